@@ -1,0 +1,286 @@
+"""The configuration: one YAML file, validated on load.
+
+The built-in default (``defaults/config.yaml``) reproduces the thesis. A
+user's file is merged onto it key by key (``null`` removes a default entry,
+``inherit: false`` makes the file stand alone). Any problem raises
+:class:`~victimfusion.errors.ConfigError` naming the file, the key, the value
+and what is accepted.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+from collections.abc import Mapping
+from importlib import resources
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from .errors import ConfigError
+from .messages import TYPE_NAME_PATTERN
+
+Color = tuple[float, float, float]
+
+PositionMethod = Literal["static", "mean", "kalman"]
+ProbabilityMethod = Literal["static", "detection_rate", "sensor"]
+AssignmentMethod = Literal["greedy", "global"]
+ObjectPositionMethod = Literal["sphere", "weighted", "inverse_radius"]
+ObjectProbabilityMethod = Literal["mean", "max", "combination"]
+
+
+class _Config(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+
+class FeatureTypeConfig(_Config):
+    """How one feature type is tracked (4.3) and fused (4.4)."""
+
+    new_track_score: float = Field(default=1.5, gt=0.0)
+    assignment: AssignmentMethod = "greedy"
+    position_method: PositionMethod = "mean"
+    kalman_measurement_variance: float = Field(default=0.01, gt=0.0)
+    probability_method: ProbabilityMethod = "sensor"
+    initial_probability: float = Field(default=0.5, gt=0.0, le=1.0)
+    probability_clamp: tuple[float, float] | None = None
+    deletion_threshold: float = Field(default=0.1, ge=0.0, lt=1.0)
+    min_features: int = Field(default=3, ge=1)
+    text_match: bool = False
+    shared: bool = False
+    max_per_object: int = Field(default=1, ge=1, le=8)
+    exclusive: bool = False
+    verification: bool = False
+    fusion_weight: float = Field(default=1.0, gt=0.0)
+    color: Color = (1.0, 1.0, 1.0)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _verification_defaults(cls, data: Any) -> Any:
+        # A verification feature keeps the operator's position, radius and
+        # probability 1 and is its own track from the first feature (4.6).
+        if isinstance(data, Mapping) and data.get("verification"):
+            data = dict(data)
+            data.setdefault("position_method", "static")
+            data.setdefault("probability_method", "static")
+            data.setdefault("initial_probability", 1.0)
+            data.setdefault("min_features", 1)
+        return data
+
+    @model_validator(mode="after")
+    def _consistent(self) -> FeatureTypeConfig:
+        if self.probability_clamp is not None:
+            lo, hi = self.probability_clamp
+            if not 0.0 < lo < hi < 1.0:
+                raise ValueError(
+                    f"probability_clamp must be [min, max] with 0 < min < max < 1, "
+                    f"got [{lo}, {hi}]"
+                )
+        if self.verification:
+            wrong = {
+                "position_method": (self.position_method, "static"),
+                "probability_method": (self.probability_method, "static"),
+                "min_features": (self.min_features, 1),
+                "max_per_object": (self.max_per_object, 1),
+                "shared": (self.shared, False),
+            }
+            for key, (value, wanted) in wrong.items():
+                if value != wanted:
+                    raise ValueError(
+                        f"a verification type needs {key}: {json.dumps(wanted)} "
+                        f"(4.6: the operator's feature is kept as given), got {json.dumps(value)}"
+                    )
+        return self
+
+
+class ObjectTypeConfig(_Config):
+    """One object type and its weight per feature type (Table 4.1)."""
+
+    weights: dict[str, float]
+    color: Color = (1.0, 1.0, 1.0)
+
+    @model_validator(mode="after")
+    def _has_positive_weight(self) -> ObjectTypeConfig:
+        if not any(w > 0 for w in self.weights.values()):
+            raise ValueError(
+                "an object type needs at least one positive weight (eq. 4.30 divides by "
+                f"their sum), got {dict(self.weights)}"
+            )
+        return self
+
+
+class FusionConfig(_Config):
+    """Object fusion (4.4) and the object's position and probability (4.4.1, 4.4.2)."""
+
+    penalty_no_feature: float = Field(default=0.5, ge=0.0)
+    penalty_new_object: float = Field(default=1.0, ge=0.0)
+    position_method: ObjectPositionMethod = "inverse_radius"
+    probability_method: ObjectProbabilityMethod = "combination"
+    interval: float | None = Field(default=1.0, ge=0.0)
+
+
+class Config(_Config):
+    """The whole configuration of a world model."""
+
+    feature_types: dict[str, FeatureTypeConfig]
+    object_types: dict[str, ObjectTypeConfig]
+    fusion: FusionConfig = FusionConfig()
+    source: str = Field(default="<built-in default>", exclude=True)
+
+    @model_validator(mode="after")
+    def _cross_checks(self) -> Config:
+        import re
+
+        if not self.feature_types:
+            raise ValueError("feature_types: at least one feature type is needed")
+        if not self.object_types:
+            raise ValueError("object_types: at least one object type is needed")
+        for kind, names in (("feature_types", self.feature_types), ("object_types", self.object_types)):
+            for name in names:
+                if not re.match(TYPE_NAME_PATTERN, name):
+                    raise ValueError(
+                        f"{kind}.{name}: type names are lower-case snake case "
+                        "(letters, digits, _; starting with a letter)"
+                    )
+        for name, obj in self.object_types.items():
+            unknown = sorted(set(obj.weights) - set(self.feature_types))
+            if unknown:
+                raise ValueError(
+                    f"object_types.{name}.weights: unknown feature type(s) {unknown}; "
+                    f"known: {sorted(self.feature_types)}"
+                )
+        return self
+
+    # ------------------------------------------------------------------ helpers
+    def weight(self, object_type: str, feature_type: str) -> float:
+        """The Table 4.1 weight of ``feature_type`` for ``object_type`` (0 when unlisted)."""
+        return self.object_types[object_type].weights.get(feature_type, 0.0)
+
+    def to_yaml(self) -> str:
+        """The effective config as YAML (what ``victimfusion config show`` prints)."""
+        data = self.model_dump(mode="json")
+        return yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=100)
+
+
+# ---------------------------------------------------------------------------- loading
+
+
+def default_config_text() -> str:
+    """The text of the built-in default config file."""
+    return resources.files("victimfusion").joinpath("defaults/config.yaml").read_text("utf-8")
+
+
+def _merge(base: Any, override: Any) -> Any:
+    """Merge ``override`` onto ``base``: mappings key by key, ``None`` deletes."""
+    if isinstance(base, dict) and isinstance(override, dict):
+        out = copy.deepcopy(base)
+        for key, value in override.items():
+            if value is None:
+                out.pop(key, None)
+            elif key in out:
+                out[key] = _merge(out[key], value)
+            else:
+                out[key] = copy.deepcopy(value)
+        return out
+    return copy.deepcopy(override)
+
+
+def _accepted_keys(loc: tuple[Any, ...]) -> list[str] | None:
+    """The keys the config mapping that holds ``loc[-1]`` accepts."""
+    model: type[BaseModel] = Config
+    skip_entry_name = False
+    for part in loc[:-1]:
+        if skip_entry_name:  # the name of an entry of a dict[str, Model]
+            skip_entry_name = False
+            continue
+        field = model.model_fields.get(str(part))
+        if field is None:
+            return None
+        annotation = field.annotation
+        args = getattr(annotation, "__args__", ())
+        if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+            model = annotation
+        elif args and isinstance(args[-1], type) and issubclass(args[-1], BaseModel):
+            model, skip_entry_name = args[-1], True
+        else:
+            return None
+    if skip_entry_name:
+        return None
+    return [k for k in model.model_fields if k != "source"]
+
+
+def _describe(source: str, exc: ValidationError) -> str:
+    parts = []
+    for err in exc.errors(include_url=False):
+        loc = tuple(err["loc"])
+        key = ".".join(str(p) for p in loc) or "(top level)"
+        if err["type"] == "extra_forbidden":
+            accepted = _accepted_keys(loc)
+            hint = f"; accepted keys: {', '.join(accepted)}" if accepted else ""
+            parts.append(f"{key}: unknown key{hint}")
+            continue
+        if err["type"] == "missing":
+            parts.append(f"{key}: missing (required)")
+            continue
+        value = json.dumps(err.get("input"), default=str)
+        if len(value) > 80:
+            value = value[:77] + "..."
+        msg = err["msg"].removeprefix("Value error, ")
+        parts.append(f"{key} = {value}: {msg}")
+    return f"{source}: " + "; ".join(parts)
+
+
+def config_from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> Config:
+    """Validate an already-merged config mapping.
+
+    Raises:
+        ConfigError: naming ``source``, the key, the value and what is accepted.
+    """
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{source}: the config must be a YAML mapping, got {type(data).__name__}")
+    try:
+        return Config.model_validate({**data, "source": source})
+    except ValidationError as exc:
+        raise ConfigError(_describe(source, exc)) from None
+
+
+def _read_yaml(path: Path) -> Any:
+    try:
+        text = path.read_text("utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: config file not found") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read config file: {exc.strerror}") from None
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc)
+        raise ConfigError(f"{path}: invalid YAML{where}: {problem}") from None
+
+
+def load_config(path: str | Path | None = None) -> Config:
+    """Load the config: the built-in default, or ``path`` merged onto it.
+
+    Args:
+        path: a YAML file, or None for the built-in default.
+
+    Raises:
+        ConfigError: the file is missing, unreadable, not YAML, or invalid.
+    """
+    default = yaml.safe_load(default_config_text())
+    if path is None:
+        return config_from_mapping(default, "<built-in default>")
+    path = Path(path)
+    user = _read_yaml(path)
+    if user is None:
+        user = {}
+    if not isinstance(user, dict):
+        raise ConfigError(f"{path}: the config must be a YAML mapping, got {type(user).__name__}")
+    inherit = user.pop("inherit", True)
+    if not isinstance(inherit, bool):
+        raise ConfigError(f"{path}: inherit = {json.dumps(inherit)}: must be true or false")
+    merged = _merge(default, user) if inherit else user
+    return config_from_mapping(merged, str(path))

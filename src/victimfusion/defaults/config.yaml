@@ -1,0 +1,140 @@
+# victimfusion's built-in configuration. It reproduces the thesis
+# ("Feature based Sensor Fusion for Victim Detection in the Rescue Robotics
+# Domain", chapter 4); section and equation numbers below refer to it.
+#
+# A config file of your own is merged onto this one key by key, so it only
+# needs the values it changes. `null` removes an entry of this file (e.g.
+# `feature_types: {motion: null}`), and `inherit: false` at the top level
+# makes your file stand alone. `victimfusion config show` prints the result,
+# `victimfusion config check FILE` validates a file.
+
+# The order of the feature types is the order of the trackers in the object
+# fusion (Algorithm 2). Thanks to the N_t term of eq. 4.23 it does not change
+# which objects are found, only how ties are broken.
+feature_types:
+  face:
+    # Score of the "new track" hypothesis (4.3, default 1.5 from the thesis'
+    # simulator experiments). Assigning a feature to a track scores
+    # distance / (radius_track + radius_feature) (eq. 4.9); a feature further
+    # than 1.5 summed radii away starts a new track.
+    new_track_score: 1.5
+    # greedy: Algorithm 1, best hypothesis first (Figure 4.17).
+    # global: minimum total score over the batch (linear assignment on the
+    # same scores, "new track" as each feature's alternative); 7.1 names the
+    # greedy choice as a known weakness when objects are close together.
+    assignment: greedy
+    # static | mean (eq. 4.10/4.11) | kalman (eq. 4.12-4.17)
+    position_method: mean
+    # Measurement noise R of the static Kalman filter, as a variance in m^2
+    # (P_0 = I as in the thesis). Used only by position_method: kalman.
+    kalman_measurement_variance: 0.01
+    # static | detection_rate (eq. 4.18) | sensor (eq. 4.19/4.20)
+    probability_method: sensor
+    # Starting probability: 0.5 for the sensor method (4.3.2); the value a
+    # static track keeps.
+    initial_probability: 0.5
+    # Optional [min, max] clamp of the sensor probability, as OctoMap does,
+    # so a track seen for a long time can still change its mind. Off by
+    # default as in the thesis: clamping at e.g. 0.97 lets a true victim be
+    # deleted after about a dozen frames without detection.
+    probability_clamp: null
+    # Tracks whose probability falls below this are deleted (4.3). The thesis
+    # gives no value; 0.1 deletes a single false detection after about eight
+    # frames that see nothing there (p_seen 0.7, p_unseen 0.4) and keeps
+    # true tracks with low detection rates alive.
+    deletion_threshold: 0.1
+    # A track counts (is published and fused) once it was assigned this many
+    # features; before that it is tentative. 3 keeps a single false detection
+    # from ever becoming an object (7: "a minimum number of features is
+    # needed at the same location").
+    min_features: 3
+    # Weight of this type in the object position (4.4.1, method weighted).
+    fusion_weight: 2.0
+    # Marker colour, RGB in [0, 1] (5.5.4).
+    color: [1.0, 0.85, 0.0]
+  heat:
+    # Heat is unspecific: one heat track may belong to several objects
+    # (a victim and a heated hole, Figure 4.18).
+    shared: true
+    fusion_weight: 0.5
+    color: [1.0, 0.1, 0.1]
+  hole:
+    fusion_weight: 2.0
+    color: [0.2, 0.4, 1.0]
+  motion:
+    shared: true
+    fusion_weight: 0.5
+    color: [0.0, 0.8, 0.2]
+  qr:
+    # Only features with the same decoded text match a track (4.3).
+    text_match: true
+    # A sheet holds several codes: up to 3 tracks per object (Figure 4.19).
+    max_per_object: 3
+    # QR objects hold only QR tracks (4.4).
+    exclusive: true
+    fusion_weight: 1.0
+    color: [0.7, 0.2, 0.9]
+  verified_victim:
+    # Operator verification (4.6): each one creates its own track with the
+    # operator's position and radius and probability 1; deleted only by id.
+    # verification: true sets position_method and probability_method to
+    # static, initial_probability to 1 and min_features to 1.
+    verification: true
+    fusion_weight: 10.0
+    color: [0.0, 1.0, 1.0]
+  false_victim:
+    verification: true
+    fusion_weight: 10.0
+    color: [0.5, 0.5, 0.5]
+
+# Object types and their weights per feature type (Table 4.1). A feature type
+# left out has weight 0. Score (eq. 4.29) = sum of weight * probability of the
+# object's most probable track of each type / sum of the type's positive
+# weights (eq. 4.30). The highest score names the object.
+object_types:
+  face:
+    weights: {face: 1.0, heat: -2.0, hole: -2.0, motion: 0.0, qr: 0.0, verified_victim: -5.0, false_victim: -5.0}
+    color: [1.0, 0.85, 0.0]
+  heat_source:
+    weights: {face: -2.0, heat: 1.0, hole: -2.0, motion: 0.0, qr: 0.0, verified_victim: -5.0, false_victim: -5.0}
+    color: [1.0, 0.1, 0.1]
+  heated_hole:
+    weights: {face: -2.0, heat: 1.0, hole: 1.0, motion: 0.0, qr: 0.0, verified_victim: -5.0, false_victim: -5.0}
+    color: [1.0, 0.5, 0.0]
+  hole:
+    weights: {face: -2.0, heat: -2.0, hole: 1.0, motion: 0.0, qr: 0.0, verified_victim: -5.0, false_victim: -5.0}
+    color: [0.2, 0.4, 1.0]
+  victim:
+    weights: {face: 1.0, heat: 1.0, hole: 0.0, motion: 1.0, qr: 0.0, verified_victim: -5.0, false_victim: -5.0}
+    color: [1.0, 0.0, 1.0]
+  qr_code:
+    weights: {face: 0.0, heat: 0.0, hole: 0.0, motion: 0.0, qr: 1.0, verified_victim: -5.0, false_victim: -5.0}
+    color: [0.7, 0.2, 0.9]
+  verified_victim:
+    weights: {face: 0.0, heat: 0.0, hole: 0.0, motion: 0.0, qr: 0.0, verified_victim: 1.0, false_victim: -5.0}
+    color: [0.0, 1.0, 1.0]
+  false_victim:
+    weights: {face: 0.0, heat: 0.0, hole: 0.0, motion: 0.0, qr: 0.0, verified_victim: -5.0, false_victim: 1.0}
+    color: [0.5, 0.5, 0.5]
+
+fusion:
+  # Cost of an object slot left empty (eq. 4.22), in metres: a track joins a
+  # hypothesis when it is closer than this to the hypothesis' position, so it
+  # is the distance below which tracks are fused. 0.5 m keeps the parts of a
+  # victim (face, heat, hole within a box) together and victims in separate
+  # boxes apart. The thesis gives no value.
+  penalty_no_feature: 0.5
+  # Cost of starting an object (eq. 4.23). Every complete hypothesis starts
+  # exactly one object, so this shifts all scores alike; it does not change
+  # which objects are found.
+  penalty_new_object: 1.0
+  # sphere (circumscribed sphere) | weighted (eq. 4.24/4.25 with each feature
+  # type's fusion_weight) | inverse_radius (eq. 4.26; the default, as it
+  # avoids the sphere's problem with large heat tracks, 4.4.1)
+  position_method: inverse_radius
+  # mean | max | combination (eq. 4.27/4.28; the default, since more tracks
+  # never lower an object's probability, 4.4.2)
+  probability_method: combination
+  # Stream seconds between fusion cycles while messages are handled, so that
+  # object ids evolve as on the robot. Objects are also fused on demand.
+  interval: 1.0
