@@ -20,3 +20,15 @@ class MessageError(VictimFusionError, ValueError):
 
 class ConfigError(VictimFusionError, ValueError):
     """A configuration file or value is invalid."""
+
+
+class GeometryError(VictimFusionError, ValueError):
+    """A transform, camera, map or ray is invalid (a missing file or key, NaN, zero length)."""
+
+
+class DetectorError(VictimFusionError, ValueError):
+    """A detector's input is unusable: an image of the wrong dtype or shape, images of
+    different sizes, a missing image the detector needs, or a file that cannot be read.
+
+    The message names the image, its dtype/shape and what is accepted.
+    """
