@@ -74,8 +74,7 @@ class FeatureTypeConfig(_Config):
             lo, hi = self.probability_clamp
             if not 0.0 < lo < hi < 1.0:
                 raise ValueError(
-                    f"probability_clamp must be [min, max] with 0 < min < max < 1, "
-                    f"got [{lo}, {hi}]"
+                    f"probability_clamp must be [min, max] with 0 < min < max < 1, got [{lo}, {hi}]"
                 )
         if self.verification:
             wrong = {
@@ -136,7 +135,8 @@ class Config(_Config):
             raise ValueError("feature_types: at least one feature type is needed")
         if not self.object_types:
             raise ValueError("object_types: at least one object type is needed")
-        for kind, names in (("feature_types", self.feature_types), ("object_types", self.object_types)):
+        named = (("feature_types", self.feature_types), ("object_types", self.object_types))
+        for kind, names in named:
             for name in names:
                 if not re.match(TYPE_NAME_PATTERN, name):
                     raise ValueError(

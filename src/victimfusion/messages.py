@@ -90,7 +90,7 @@ class SensorView(_Message):
     @classmethod
     def _unit_quaternion(cls, q: Quaternion) -> Quaternion:
         norm = math.sqrt(sum(c * c for c in q))
-        if not 1e-6 < norm:
+        if not norm > 1e-6:
             raise ValueError("a quaternion (x, y, z, w) of non-zero length is required")
         return tuple(c / norm for c in q)  # type: ignore[return-value]
 

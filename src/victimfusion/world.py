@@ -1,6 +1,249 @@
-"""WorldModel: being written in this session (feature tracking, fusion, classification)."""
+"""WorldModel: the façade over tracking, fusion, classification and verification.
+
+    wm = WorldModel(load_config())
+    wm.handle({"stamp": 1.0, "detector": "kinect_face", "feature_type": "face", ...})
+    wm.tracks()    # the feature tracks that count (4.3)
+    wm.objects()   # fused (4.4) and classified (4.5) objects, verification included (4.6)
+
+The world model has no clock and no I/O: time is the stamp inside messages,
+so a replay gives the same result every time. A message that is malformed or
+does not fit the config raises :class:`MessageError` and changes nothing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from .classify import classify
+from .config import Config, load_config
+from .errors import MessageError
+from .fusion.hypothesis import FusionRules, FusionTrack, Hypothesis
+from .fusion.objects import (
+    OBJECT_POSITION_METHODS,
+    OBJECT_PROBABILITY_METHODS,
+    track_weight,
+)
+from .fusion.search import fuse
+from .messages import (
+    FeatureBatch,
+    Message,
+    ObjectSnapshot,
+    TrackSnapshot,
+    Verification,
+    parse_message,
+)
+from .tracking.tracker import BatchResult, FeatureTracker, OcclusionTest
 
 
-class WorldModel:  # replaced by the real world model before this lands
-    def __init__(self, *args, **kwargs):
-        raise NotImplementedError("the world model is being written")
+@dataclass(frozen=True)
+class Handled:
+    """What :meth:`WorldModel.handle` did with one message."""
+
+    kind: str  # "batch", "verification_add" or "verification_delete"
+    batch: BatchResult | None = None
+    track_id: str | None = None  # the verification track added or deleted
+
+
+class WorldModel:
+    """Feature trackers per type, object fusion, classification and verification.
+
+    Args:
+        config: the configuration; None loads the built-in default.
+        occlusion: an optional occlusion test ``(sensor, points) -> visible mask``
+            used by every tracker, so a track hidden behind a wall is not
+            counted as unseen (see :mod:`victimfusion.geometry`).
+    """
+
+    def __init__(self, config: Config | None = None, occlusion: OcclusionTest | None = None):
+        self.config = config if config is not None else load_config()
+        self.occlusion = occlusion
+        self.trackers: dict[str, FeatureTracker] = {
+            name: FeatureTracker(name, cfg) for name, cfg in self.config.feature_types.items()
+        }
+        self._rules = FusionRules.from_config(self.config)
+        self._objects: list[ObjectSnapshot] = []
+        self._next_object = 1
+        self._dirty = False
+        self._last_fusion_stamp: float | None = None
+        self.stamp: float | None = None
+        self.n_handled = 0
+
+    # ------------------------------------------------------------------ input
+    def handle(self, message: Message | Mapping[str, Any]) -> Handled:
+        """Handle one FeatureBatch or Verification (a parsed dict or a message object).
+
+        Raises:
+            MessageError: the message is malformed or names a type the config
+                does not know; the world model is unchanged.
+        """
+        msg = parse_message(message)
+        if isinstance(msg, FeatureBatch):
+            handled = self._handle_batch(msg)
+        else:
+            handled = self._handle_verification(msg)
+        self.n_handled += 1
+        self._dirty = True
+        self.stamp = msg.stamp if self.stamp is None else max(self.stamp, msg.stamp)
+        interval = self.config.fusion.interval
+        if interval is not None and (
+            self._last_fusion_stamp is None or self.stamp - self._last_fusion_stamp >= interval
+        ):
+            self._fuse()
+        return handled
+
+    def _tracker(self, feature_type: str, field: str) -> FeatureTracker:
+        tracker = self.trackers.get(feature_type)
+        if tracker is None:
+            raise MessageError(
+                f"{field} = {feature_type!r}: unknown feature type; "
+                f"the config knows {', '.join(self.trackers)}"
+            )
+        return tracker
+
+    def _handle_batch(self, batch: FeatureBatch) -> Handled:
+        tracker = self._tracker(batch.feature_type, "feature_type")
+        if tracker.config.text_match:
+            for i, f in enumerate(batch.features):
+                if f.text is None:
+                    raise MessageError(
+                        f"features.{i}.text = null: feature type {batch.feature_type!r} "
+                        "matches tracks by text, so every feature needs its decoded text"
+                    )
+        return Handled("batch", batch=tracker.handle(batch, self.occlusion))
+
+    def _handle_verification(self, msg: Verification) -> Handled:
+        v = msg.verification
+        if v.action == "add":
+            assert v.type is not None and v.position is not None and v.radius is not None
+            tracker = self._tracker(v.type, "verification.type")
+            if not tracker.config.verification:
+                raise MessageError(
+                    f"verification.type = {v.type!r}: not a verification type; "
+                    f"verification types: {', '.join(self._verification_types())}"
+                )
+            track_id = tracker.add_verification(msg.stamp, v.position, v.radius)
+            return Handled("verification_add", track_id=track_id)
+        assert v.id is not None
+        feature_type, _, number = v.id.rpartition("/")
+        tracker = self.trackers.get(feature_type)
+        if tracker is None or not tracker.config.verification or not number.isdigit():
+            raise MessageError(
+                f"verification.id = {v.id!r}: not the id of a verification track "
+                f"(expected TYPE/NUMBER with TYPE one of {', '.join(self._verification_types())})"
+            )
+        if not tracker.delete(int(number)):
+            raise MessageError(f"verification.id = {v.id!r}: no such verification track")
+        return Handled("verification_delete", track_id=v.id)
+
+    def _verification_types(self) -> list[str]:
+        return [n for n, t in self.trackers.items() if t.config.verification]
+
+    # ------------------------------------------------------------------ output
+    def tracks(self, include_tentative: bool = False) -> list[TrackSnapshot]:
+        """The feature tracks that count (``min_features`` reached), all types in config order."""
+        out: list[TrackSnapshot] = []
+        for tracker in self.trackers.values():
+            out.extend(tracker.tracks(include_tentative))
+        return out
+
+    def objects(self) -> list[ObjectSnapshot]:
+        """The fused and classified objects, fusing now if anything changed since the last time."""
+        if self._dirty:
+            self._fuse()
+        return list(self._objects)
+
+    def tracks_document(self) -> dict[str, Any]:
+        """``tracks.json`` (DESIGN.md)."""
+        return {"stamp": self.stamp, "tracks": [t.to_dict() for t in self.tracks()]}
+
+    def objects_document(self) -> dict[str, Any]:
+        """``objects.json`` (DESIGN.md)."""
+        return {"stamp": self.stamp, "objects": [o.to_dict() for o in self.objects()]}
+
+    # ------------------------------------------------------------------ fusion
+    def fusion_tracks(self) -> list[FusionTrack]:
+        """The tracks that count, as the object fusion sees them (type order, then age)."""
+        method = self.config.fusion.position_method
+        out: list[FusionTrack] = []
+        for k, tracker in enumerate(self.trackers.values()):
+            t = tracker.table
+            weight = tracker.config.fusion_weight
+            for row in tracker.counted_rows().tolist():
+                radius = float(t.radius[row])
+                out.append(
+                    FusionTrack(
+                        key=len(out),
+                        id=tracker.track_id(int(t.number[row])),
+                        type_index=k,
+                        position=tuple(float(c) for c in t.position[row]),  # type: ignore[arg-type]
+                        radius=radius,
+                        probability=float(t.probability[row]),
+                        weight=track_weight(method, weight, radius),
+                    )
+                )
+        return out
+
+    def _fuse(self) -> None:
+        chosen = fuse(self._rules, self.fusion_tracks())
+        objects = [self._make_object(h) for h in chosen]
+        self._objects = self._assign_ids(objects)
+        self._dirty = False
+        self._last_fusion_stamp = self.stamp
+
+    def _make_object(self, h: Hypothesis) -> ObjectSnapshot:
+        cfg = self.config.fusion
+        position, radius = OBJECT_POSITION_METHODS[cfg.position_method](h.tracks)
+        probability = OBJECT_PROBABILITY_METHODS[cfg.probability_method](
+            [t.probability for t in h.tracks]
+        )
+        names = self._rules.type_names
+        object_type, scores = classify(
+            self.config, [(names[t.type_index], t.probability) for t in h.tracks]
+        )
+        return ObjectSnapshot(
+            id="",
+            type=object_type,
+            position=tuple(float(c) for c in position),  # type: ignore[arg-type]
+            radius=float(radius),
+            probability=float(probability),
+            scores=scores,
+            tracks=tuple(t.id for t in h.tracks),
+        )
+
+    def _assign_ids(self, objects: list[ObjectSnapshot]) -> list[ObjectSnapshot]:
+        """Keep object ids stable across fusion cycles.
+
+        A new object takes the id of the previous object it shares the most
+        tracks with (an operator who verified "object/2" finds it again).
+        """
+        previous = [(o.id, set(o.tracks)) for o in self._objects]
+        overlaps = []
+        for i, obj in enumerate(objects):
+            mine = set(obj.tracks)
+            for j, (_, theirs) in enumerate(previous):
+                n = len(mine & theirs)
+                if n:
+                    overlaps.append((-n, j, i))
+        overlaps.sort()
+        ids: dict[int, str] = {}
+        taken: set[int] = set()
+        for _, j, i in overlaps:
+            if i not in ids and j not in taken:
+                ids[i] = previous[j][0]
+                taken.add(j)
+        out = []
+        for i, obj in enumerate(objects):
+            if i not in ids:
+                ids[i] = f"object/{self._next_object}"
+                self._next_object += 1
+            out.append(_with_id(obj, ids[i]))
+        out.sort(key=lambda o: int(o.id.rpartition("/")[2]))
+        return out
+
+
+def _with_id(obj: ObjectSnapshot, object_id: str) -> ObjectSnapshot:
+    from dataclasses import replace
+
+    return replace(obj, id=object_id)

@@ -1,0 +1,208 @@
+"""Hypotheses of the object fusion (thesis 4.4, Algorithm 2) and their scores.
+
+A hypothesis is an object candidate: a set of feature tracks, built one
+feature type (tracker) after the other in config order. Its score is
+
+* eq. 4.23 when it starts a new object with a track of the k-th type:
+  ``penalty_new_object + penalty_no_feature * N_t``, N_t counting the slots of
+  the earlier types (all empty);
+* eq. 4.21 for adding a track: ``+ d(pos_old, pos_track)``, where ``pos_old``
+  is the position of the object the hypothesis' tracks form so far (4.4.1);
+* eq. 4.22 for leaving a slot empty: ``+ penalty_no_feature``.
+
+A type that allows M tracks per object (``max_per_object``, QR sheets) has M
+slots, each empty one costing ``penalty_no_feature``. Its tracks are added as
+combinations, not permutations (Figure 4.19): in increasing track order, and
+once a slot of the type is left empty the type's later slots stay empty.
+
+The rules of 4.4 that restrict which tracks a hypothesis may combine live
+here too: exclusive types (QR objects hold only QR tracks) and at most one
+verification track per object. The rules about which hypotheses stay valid
+during selection (shared types, "needs a track no object holds yet") live in
+the selection code.
+
+Both the literal Algorithm 2 (:mod:`.literal`, the test oracle) and the
+production search (:mod:`.search`) build hypotheses with the functions of this
+module, so their scores are the same floating-point numbers.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from ..config import Config
+
+
+@dataclass(frozen=True)
+class FusionTrack:
+    """A feature track as the fusion sees it.
+
+    Attributes:
+        key: the track's place in a total order (type order, then age); ties
+            between equal scores are broken by these keys.
+        id: the track's id, e.g. ``"face/3"``.
+        type_index: index of the feature type in config order.
+        position, radius, probability: the track's estimates.
+        weight: the track's weight in an object's position (4.4.1): 1 for
+            ``sphere``, the type's ``fusion_weight`` for ``weighted``, 1/radius
+            for ``inverse_radius``.
+    """
+
+    key: int
+    id: str
+    type_index: int
+    position: tuple[float, float, float]
+    radius: float
+    probability: float
+    weight: float
+
+
+@dataclass(frozen=True)
+class FusionRules:
+    """Per-type rules and the penalties, derived from the config once per fusion."""
+
+    type_names: tuple[str, ...]
+    slots: tuple[int, ...]  # max_per_object per type
+    shared: tuple[bool, ...]
+    exclusive: tuple[bool, ...]
+    verification: tuple[bool, ...]
+    penalty_no_feature: float
+    penalty_new_object: float
+
+    @classmethod
+    def from_config(cls, config: Config) -> FusionRules:
+        names = tuple(config.feature_types)
+        ft = [config.feature_types[n] for n in names]
+        return cls(
+            type_names=names,
+            slots=tuple(c.max_per_object for c in ft),
+            shared=tuple(c.shared for c in ft),
+            exclusive=tuple(c.exclusive for c in ft),
+            verification=tuple(c.verification for c in ft),
+            penalty_no_feature=config.fusion.penalty_no_feature,
+            penalty_new_object=config.fusion.penalty_new_object,
+        )
+
+    @property
+    def total_slots(self) -> int:
+        return sum(self.slots)
+
+    def slots_before(self, type_index: int) -> int:
+        """N_t of eq. 4.23: the slots of the trackers before this one."""
+        return sum(self.slots[:type_index])
+
+    def singleton_score(self) -> float:
+        """The score of every one-track hypothesis: eq. 4.23 plus all other slots empty.
+
+        No hypothesis scoring more than this is ever chosen: as long as some
+        track is in no object, its singleton is valid and scores this much.
+        """
+        return self.penalty_new_object + self.penalty_no_feature * (self.total_slots - 1)
+
+
+@dataclass(frozen=True)
+class Hypothesis:
+    """A (partial) object candidate.
+
+    ``slot`` is the index of the next slot to decide (slots are numbered over
+    all types in config order); a hypothesis with ``slot == total_slots`` is
+    complete. ``tracks`` are in the order they were added.
+    """
+
+    score: float
+    slot: int
+    tracks: tuple[FusionTrack, ...]
+    sum_weighted_position: tuple[float, float, float]
+    sum_weight: float
+    # whether the previous slot of the current type was left empty
+    type_closed: bool
+
+    @property
+    def key(self) -> tuple[int, ...]:
+        return tuple(t.key for t in self.tracks)
+
+    @property
+    def position(self) -> tuple[float, float, float]:
+        """Position of the object these tracks form so far (weighted mean, 4.4.1)."""
+        s, w = self.sum_weighted_position, self.sum_weight
+        return (s[0] / w, s[1] / w, s[2] / w)
+
+
+def slot_types(rules: FusionRules) -> tuple[tuple[int, int], ...]:
+    """For each slot: (type index, index of the slot within its type)."""
+    return tuple((k, j) for k, m in enumerate(rules.slots) for j in range(m))
+
+
+def new_object(rules: FusionRules, track: FusionTrack) -> Hypothesis:
+    """Eq. 4.23: ``track`` starts a new object; the next slot follows its type's first."""
+    k = track.type_index
+    n_t = rules.slots_before(k)
+    w = track.weight
+    p = track.position
+    return Hypothesis(
+        score=rules.penalty_new_object + rules.penalty_no_feature * n_t,
+        slot=n_t + 1,
+        tracks=(track,),
+        sum_weighted_position=(w * p[0], w * p[1], w * p[2]),
+        sum_weight=w,
+        type_closed=False,
+    )
+
+
+def leave_empty(
+    rules: FusionRules, h: Hypothesis, slot_table: Sequence[tuple[int, int]]
+) -> Hypothesis:
+    """Eq. 4.22: the next slot holds no track."""
+    nxt = h.slot + 1
+    # A new type starts open; within a type, an empty slot closes the type.
+    closed = nxt < len(slot_table) and slot_table[nxt][1] != 0
+    return Hypothesis(
+        score=h.score + rules.penalty_no_feature,
+        slot=nxt,
+        tracks=h.tracks,
+        sum_weighted_position=h.sum_weighted_position,
+        sum_weight=h.sum_weight,
+        type_closed=closed,
+    )
+
+
+def add_track(h: Hypothesis, track: FusionTrack) -> Hypothesis:
+    """Eq. 4.21: the next slot holds ``track``, at its distance to the hypothesis' position."""
+    p = track.position
+    w = track.weight
+    s = h.sum_weighted_position
+    return Hypothesis(
+        score=h.score + math.dist(h.position, p),
+        slot=h.slot + 1,
+        tracks=(*h.tracks, track),
+        sum_weighted_position=(s[0] + w * p[0], s[1] + w * p[1], s[2] + w * p[2]),
+        sum_weight=h.sum_weight + w,
+        type_closed=False,
+    )
+
+
+def may_add(rules: FusionRules, h: Hypothesis, slot: tuple[int, int], track: FusionTrack) -> bool:
+    """Whether ``track`` may fill the next slot of ``h`` (combinations and the rules of 4.4)."""
+    k, j = slot
+    if track.type_index != k or h.type_closed:
+        return False
+    if j > 0:
+        last = h.tracks[-1]
+        # combinations, not permutations (Figure 4.19): increasing order within a type
+        if last.type_index != k or track.key <= last.key:
+            return False
+    types = {t.type_index for t in h.tracks}
+    # exclusive types: an object with such a track holds only tracks of that type
+    if rules.exclusive[k] and types - {k}:
+        return False
+    if any(rules.exclusive[x] for x in types) and k not in types:
+        return False
+    # at most one verification track per object (4.6)
+    return not (rules.verification[k] and any(rules.verification[x] for x in types))
+
+
+def must_leave_empty(h: Hypothesis, slot: tuple[int, int]) -> bool:
+    """Whether the next slot can only stay empty (its type was closed by an empty slot)."""
+    return slot[1] > 0 and h.type_closed

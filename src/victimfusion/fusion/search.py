@@ -1,0 +1,138 @@
+"""The production object fusion: the same objects as the literal Algorithm 2, fast.
+
+The literal algorithm (:mod:`.literal`) builds every hypothesis and then
+takes the best valid one again and again. Because scores never change and a
+hypothesis that became invalid never becomes valid again, that is the same as
+walking through all hypotheses in increasing (score, track keys) order and
+taking each one that is still valid. This module produces them in that order
+without building them all, and it is exact:
+
+1. **Best-first search.** Every step of a hypothesis adds a distance or a
+   penalty, both >= 0, so a partial hypothesis never scores more than its
+   completions. A priority queue of partial hypotheses (popped before complete
+   ones of equal score) therefore yields the complete hypotheses in
+   increasing order, like uniform-cost search. A partial hypothesis holding a
+   non-shared track that an object already holds is dropped: every
+   completion of it is invalid.
+2. **Bound.** No hypothesis scoring more than a single track alone
+   (:meth:`FusionRules.singleton_score`, U) is ever chosen: the chosen one
+   must hold a track in no object, and that track alone is a valid
+   hypothesis scoring U. Partial hypotheses above U are never expanded.
+3. **Independent clusters.** A hypothesis with score <= U has summed
+   distances of at most ``penalty_no_feature * (slots - 1)``; since each
+   position so far is a weighted mean of its tracks, no two of its tracks are
+   further apart than that. Tracks are split into the connected components of
+   "closer than that bound", and each component is fused on its own.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+from collections.abc import Sequence
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+from .hypothesis import (
+    FusionRules,
+    FusionTrack,
+    Hypothesis,
+    add_track,
+    leave_empty,
+    may_add,
+    must_leave_empty,
+    new_object,
+    slot_types,
+)
+
+
+def clusters(rules: FusionRules, tracks: Sequence[FusionTrack]) -> list[list[FusionTrack]]:
+    """Split tracks into groups that no choosable hypothesis spans (see module doc)."""
+    n = len(tracks)
+    if n <= 1:
+        return [list(tracks)] if n else []
+    reach = rules.penalty_no_feature * (rules.total_slots - 1)
+    reach = reach * (1.0 + 1e-9) + 1e-12  # never split on a rounding error
+    positions = np.array([t.position for t in tracks], dtype=float)
+    pairs = cKDTree(positions).query_pairs(reach, output_type="ndarray")
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    _, labels = connected_components(graph, directed=False)
+    groups: dict[int, list[FusionTrack]] = {}
+    for label, track in zip(labels.tolist(), tracks, strict=True):
+        groups.setdefault(label, []).append(track)
+    return list(groups.values())
+
+
+def _select_in_cluster(rules: FusionRules, tracks: Sequence[FusionTrack]) -> list[Hypothesis]:
+    table = slot_types(rules)
+    n_slots = len(table)
+    bound = rules.singleton_score()
+    bound += 1e-9 * (1.0 + abs(bound))  # keep ties with U despite rounding
+    by_type: dict[int, list[FusionTrack]] = {}
+    for t in sorted(tracks, key=lambda t: t.key):
+        by_type.setdefault(t.type_index, []).append(t)
+    type_positions = {
+        k: np.array([t.position for t in ts], dtype=float) for k, ts in by_type.items()
+    }
+    held: set[int] = set()
+    blocked: set[int] = set()  # held tracks of non-shared types
+    chosen: list[Hypothesis] = []
+    counter = itertools.count()
+    # Entries: (score, 0, counter, h) for partial and (score, 1, key, h) for
+    # complete hypotheses, so partial ones are expanded before complete ones of
+    # equal score and complete ones are ordered as the literal selection orders them.
+    heap: list[tuple] = []
+
+    def push(h: Hypothesis) -> None:
+        if h.score > bound:
+            return
+        if h.slot == n_slots:
+            heapq.heappush(heap, (h.score, 1, h.key, h))
+        else:
+            heapq.heappush(heap, (h.score, 0, next(counter), h))
+
+    for ts in by_type.values():
+        for t in ts:
+            push(new_object(rules, t))
+
+    while heap:
+        _, complete, _, h = heapq.heappop(heap)
+        if any(t.key in blocked for t in h.tracks):
+            continue  # shares a non-shared track with a chosen object: never valid again
+        if complete:
+            if all(t.key in held for t in h.tracks):
+                continue  # needs a track that no object holds yet
+            chosen.append(h)
+            for t in h.tracks:
+                held.add(t.key)
+                if not rules.shared[t.type_index]:
+                    blocked.add(t.key)
+            continue
+        k, j = table[h.slot]
+        push(leave_empty(rules, h, table))
+        if must_leave_empty(h, (k, j)) or k not in by_type:
+            continue
+        candidates = by_type[k]
+        room = bound - h.score
+        diff = type_positions[k] - np.asarray(h.position)
+        near = np.flatnonzero(np.einsum("ij,ij->i", diff, diff) <= room * room * (1 + 1e-9))
+        for i in near.tolist():
+            t = candidates[i]
+            if t.key not in blocked and may_add(rules, h, (k, j), t):
+                push(add_track(h, t))
+    return chosen
+
+
+def fuse(rules: FusionRules, tracks: Sequence[FusionTrack]) -> list[Hypothesis]:
+    """The objects of Algorithm 2 + the rules of 4.4, as chosen hypotheses.
+
+    Returns them in the literal algorithm's selection order (score, then track keys).
+    """
+    chosen: list[Hypothesis] = []
+    for group in clusters(rules, tracks):
+        chosen.extend(_select_in_cluster(rules, group))
+    chosen.sort(key=lambda h: (h.score, h.key))
+    return chosen

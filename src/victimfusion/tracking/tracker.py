@@ -1,0 +1,318 @@
+"""The feature tracker of one feature type (thesis 4.3, Algorithm 1).
+
+The life cycle of a feature track, in one place:
+
+1. **Create.** A feature that is not assigned to an existing track starts a
+   new one at the feature's position and radius. The creating feature counts
+   as the first detection: the probability starts at ``initial_probability``
+   (0.5 for the sensor method) and is updated as *seen* in the same batch.
+2. **Assign.** Each batch scores every (feature, track) pair with eq. 4.9,
+   ``d(pos_track, pos_feature) / (radius_track + radius_feature)``, against
+   the type's ``new_track_score`` for "new track" (default 1.5). QR-like
+   types (``text_match``) only pair features and tracks with the same text.
+   ``greedy`` takes the best hypothesis first and drops all others with the
+   same feature or track, exactly as Algorithm 1 / Figure 4.17; ``global``
+   minimises the batch's total score instead (7.1).
+3. **Update.** An assigned track updates its position and radius (4.3.1) and
+   its probability as seen (4.3.2). Every other track inside the batch's field
+   of view, and not hidden according to the optional occlusion test, updates
+   its probability as unseen.
+4. **Confirm.** A track *counts* (is published and fused) once it was
+   assigned ``min_features`` features (default 3); before that it is
+   tentative, tracked and updated like any other.
+5. **Delete.** A track whose probability falls below ``deletion_threshold``
+   is deleted. Verification tracks (4.6) never decay: they are deleted only
+   by id, on the operator's request.
+
+Ties between equal scores are broken by feature order in the batch, then by
+track age, so a replay always gives the same tracks.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+from scipy.spatial import cKDTree
+
+from ..config import FeatureTypeConfig
+from ..geometry.fov import points_in_view
+from ..messages import Feature, FeatureBatch, SensorView, TrackSnapshot
+from .position import POSITION_METHODS
+from .probability import PROBABILITY_METHODS, logit
+from .table import TrackTable
+
+#: An occlusion test: which of the given points (n×3, already inside the
+#: sensor's field of view) the sensor could actually see. The geometry
+#: package's ``OcclusionTest`` casts rays through a map.
+OcclusionTest = Callable[[SensorView, np.ndarray], np.ndarray]
+
+# Below this many (feature, track) pairs all scores are computed densely;
+# above it a k-d tree finds only the pairs that can beat "new track".
+_DENSE_PAIRS = 4096
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """What one batch did to a tracker (for tests, logs and the CLI)."""
+
+    assigned: dict[int, int]  # feature index -> track number
+    created: tuple[int, ...]  # track numbers created by this batch
+    unseen: tuple[int, ...]  # track numbers updated as visible but unseen
+    deleted: tuple[int, ...]  # track numbers deleted by this batch
+
+
+class FeatureTracker:
+    """Tracks the features of one type over time (Algorithm 1).
+
+    Args:
+        feature_type: the type's name, e.g. ``"face"``.
+        config: the type's settings (``feature_types.<name>`` of the config).
+    """
+
+    def __init__(self, feature_type: str, config: FeatureTypeConfig) -> None:
+        self.feature_type = feature_type
+        self.config = config
+        self.table = TrackTable()
+        self._next_number = 1
+        self._update_position = POSITION_METHODS[config.position_method]
+        self._observe = PROBABILITY_METHODS[config.probability_method]
+
+    # ------------------------------------------------------------------ reading
+    def __len__(self) -> int:
+        return len(self.table)
+
+    def track_id(self, number: int) -> str:
+        return f"{self.feature_type}/{number}"
+
+    def counted_rows(self) -> np.ndarray:
+        """Rows of the tracks that count (``n_features >= min_features``)."""
+        return np.flatnonzero(self.table.n_features >= self.config.min_features)
+
+    def snapshot(self, row: int) -> TrackSnapshot:
+        t = self.table
+        return TrackSnapshot(
+            id=self.track_id(int(t.number[row])),
+            feature_type=self.feature_type,
+            position=tuple(float(c) for c in t.position[row]),  # type: ignore[arg-type]
+            radius=float(t.radius[row]),
+            probability=float(t.probability[row]),
+            n_features=int(t.n_features[row]),
+            n_visible=int(t.n_visible[row]),
+            text=t.text[row],
+        )
+
+    def tracks(self, include_tentative: bool = False) -> list[TrackSnapshot]:
+        """Snapshots of the tracks that count (or of all tracks)."""
+        rows = range(len(self.table)) if include_tentative else self.counted_rows()
+        return [self.snapshot(int(r)) for r in rows]
+
+    # ------------------------------------------------------------------ writing
+    def handle(self, batch: FeatureBatch, occlusion: OcclusionTest | None = None) -> BatchResult:
+        """Process one batch: assign, create, update, delete (Algorithm 1)."""
+        features = batch.features
+        n_old = len(self.table)
+        positions = np.array([f.position for f in features], dtype=float).reshape(-1, 3)
+        radii = np.array([f.radius for f in features], dtype=float)
+
+        if self.config.verification or n_old == 0 or not features:
+            pairs: list[tuple[int, int]] = []  # each verification feature is its own track (4.6)
+        elif self.config.assignment == "global":
+            pairs = self._assign_global(features, positions, radii)
+        else:
+            pairs = self._assign_greedy(features, positions, radii)
+
+        t = self.table
+        assigned_features = np.array([f for f, _ in pairs], dtype=np.int64)
+        assigned_rows = np.array([r for _, r in pairs], dtype=np.int64)
+        assigned = {int(f): int(t.number[r]) for f, r in pairs}
+
+        # 3. update the assigned tracks: position/radius (4.3.1), seen (4.3.2)
+        if len(assigned_rows):
+            t.n_features[assigned_rows] += 1
+            t.n_visible[assigned_rows] += 1
+            t.last_stamp[assigned_rows] = batch.stamp
+            self._update_position(
+                t,
+                assigned_rows,
+                positions[assigned_features],
+                radii[assigned_features],
+                self.config.kalman_measurement_variance,
+            )
+            self._observe(t, assigned_rows, batch.p_seen, self.config.probability_clamp)
+
+        # ... every other visible track: unseen
+        unseen_rows = self._visible_unassigned(batch.sensor, n_old, assigned_rows, occlusion)
+        if len(unseen_rows):
+            t.n_visible[unseen_rows] += 1
+            self._observe(t, unseen_rows, batch.p_unseen, self.config.probability_clamp)
+        unseen = tuple(int(n) for n in t.number[unseen_rows])
+
+        # 1. create tracks for the features left over; the creating feature is seen
+        taken = np.zeros(len(features), dtype=bool)
+        taken[assigned_features] = True
+        new_features = np.flatnonzero(~taken)
+        created = self._create(batch, new_features, positions, radii)
+
+        # 5. delete what fell below the threshold
+        deleted: tuple[int, ...] = ()
+        if not self.config.verification:
+            doomed = t.probability < self.config.deletion_threshold
+            if doomed.any():
+                deleted = tuple(int(n) for n in t.number[doomed])
+                t.keep(~doomed)
+        return BatchResult(assigned=assigned, created=created, unseen=unseen, deleted=deleted)
+
+    def add_verification(self, stamp: float, position: Sequence[float], radius: float) -> str:
+        """Create a verification track with the operator's position and radius (4.6)."""
+        feature = Feature(position=tuple(position), radius=radius)  # type: ignore[arg-type]
+        batch = FeatureBatch(
+            stamp=stamp,
+            detector="operator",
+            feature_type=self.feature_type,
+            p_seen=0.5,  # a static probability ignores it
+            p_unseen=0.5,
+            features=(feature,),
+        )
+        created = self.handle(batch).created
+        return self.track_id(created[0])
+
+    def delete(self, number: int) -> bool:
+        """Delete the track with this number; False when there is none."""
+        mask = self.table.number != number
+        if mask.all():
+            return False
+        self.table.keep(mask)
+        return True
+
+    # ------------------------------------------------------------ assignment
+    def _candidate_pairs(
+        self, features: Sequence[Feature], positions: np.ndarray, radii: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(feature, row, score) of the pairs whose eq. 4.9 score beats "new track".
+
+        Only these can ever be chosen: a feature's own "new track" hypothesis
+        (score ``new_track_score``) comes before any pair scoring as much or
+        more, so pruning the rest changes nothing (ties go to "new track").
+        """
+        t = self.table
+        s_new = self.config.new_track_score
+        n_old = len(t)
+        if len(features) * n_old <= _DENSE_PAIRS:
+            diff = positions[:, None, :] - t.position[None, :, :]
+            dist = np.sqrt(np.einsum("ftk,ftk->ft", diff, diff))
+            score = dist / (t.radius[None, :] + radii[:, None])  # eq. 4.9
+            f_idx, rows = np.nonzero(score < s_new)
+            scores = score[f_idx, rows]
+        else:
+            tree = cKDTree(t.position)
+            # score < s_new  =>  d < s_new * (r_track + r_feature) <= s_new * (r_max + r_feature)
+            reach = s_new * (radii + t.radius.max())
+            hits = tree.query_ball_point(positions, reach)
+            counts = np.fromiter((len(h) for h in hits), dtype=np.int64, count=len(hits))
+            f_idx = np.repeat(np.arange(len(features)), counts)
+            rows = np.fromiter((r for h in hits for r in h), dtype=np.int64, count=counts.sum())
+            d = np.linalg.norm(positions[f_idx] - t.position[rows], axis=1)
+            scores = d / (t.radius[rows] + radii[f_idx])  # eq. 4.9
+            keep = scores < s_new
+            f_idx, rows, scores = f_idx[keep], rows[keep], scores[keep]
+        if self.config.text_match and len(f_idx):
+            texts = [features[i].text for i in f_idx]
+            same = np.array([a == b for a, b in zip(texts, t.text[rows], strict=True)], dtype=bool)
+            f_idx, rows, scores = f_idx[same], rows[same], scores[same]
+        return f_idx, rows, scores
+
+    def _assign_greedy(
+        self, features: Sequence[Feature], positions: np.ndarray, radii: np.ndarray
+    ) -> list[tuple[int, int]]:
+        """Algorithm 1: repeatedly take the best hypothesis, drop its feature and track."""
+        f_idx, rows, scores = self._candidate_pairs(features, positions, radii)
+        # Best first; ties by feature order, then by track age (row order).
+        order = np.lexsort((rows, f_idx, scores))
+        feature_free = np.ones(len(features), dtype=bool)
+        row_free = np.ones(len(self.table), dtype=bool)
+        pairs = []
+        for k in order.tolist():
+            f, r = int(f_idx[k]), int(rows[k])
+            if feature_free[f] and row_free[r]:
+                feature_free[f] = row_free[r] = False
+                pairs.append((f, r))
+        # Every feature still free takes its "new track" hypothesis.
+        return pairs
+
+    def _assign_global(
+        self, features: Sequence[Feature], positions: np.ndarray, radii: np.ndarray
+    ) -> list[tuple[int, int]]:
+        """Minimum total score: each feature to one track or to a new track of its own."""
+        f_idx, rows, scores = self._candidate_pairs(features, positions, radii)
+        if not len(f_idx):
+            return []
+        cand_rows, col = np.unique(rows, return_inverse=True)
+        n_f, n_t = len(features), len(cand_rows)
+        s_new = self.config.new_track_score
+        forbidden = 1e6 * (1.0 + s_new)
+        cost = np.full((n_f, n_t + n_f), forbidden)
+        cost[f_idx, col] = scores
+        cost[np.arange(n_f), n_t + np.arange(n_f)] = s_new  # "new track" for feature i only
+        chosen_f, chosen_c = linear_sum_assignment(cost)
+        pairs = [
+            (int(f), int(cand_rows[c]))
+            for f, c in zip(chosen_f, chosen_c, strict=True)
+            if c < n_t and cost[f, c] < s_new
+        ]
+        return sorted(pairs)
+
+    # ------------------------------------------------------------ visibility
+    def _visible_unassigned(
+        self,
+        sensor: SensorView,
+        n_old: int,
+        assigned_rows: np.ndarray,
+        occlusion: OcclusionTest | None,
+    ) -> np.ndarray:
+        """Rows of existing tracks that the sensor should have seen but got no feature."""
+        if n_old == 0 or sensor.fov is None or self.config.probability_method == "static":
+            return np.zeros(0, dtype=np.int64)
+        inside = points_in_view(sensor, self.table.position[:n_old])
+        inside[assigned_rows] = False
+        rows = np.flatnonzero(inside)
+        if occlusion is not None and len(rows):
+            # Hook for ray casting through a map: a track behind a wall is not "unseen".
+            visible = np.asarray(occlusion(sensor, self.table.position[rows]), dtype=bool)
+            rows = rows[visible]
+        return rows
+
+    # -------------------------------------------------------------- creation
+    def _create(
+        self,
+        batch: FeatureBatch,
+        new_features: np.ndarray,
+        positions: np.ndarray,
+        radii: np.ndarray,
+    ) -> tuple[int, ...]:
+        n = len(new_features)
+        if n == 0:
+            return ()
+        numbers = np.arange(self._next_number, self._next_number + n, dtype=np.int64)
+        self._next_number += n
+        p0 = self.config.initial_probability
+        rows = self.table.append(
+            number=numbers,
+            position=positions[new_features].copy(),
+            radius=radii[new_features].copy(),
+            n_features=np.ones(n, dtype=np.int64),
+            n_visible=np.ones(n, dtype=np.int64),
+            probability=np.full(n, p0),
+            log_odds=np.full(n, logit(p0) if p0 < 1.0 else np.inf),
+            kalman_variance=np.ones((n, 4)),  # P_0 = I (4.3.1)
+            text=np.array([batch.features[i].text for i in new_features] + [None], dtype=object)[
+                :-1
+            ],
+            first_stamp=np.full(n, batch.stamp),
+            last_stamp=np.full(n, batch.stamp),
+        )
+        # The creating feature is the track's first detection (DESIGN.md).
+        self._observe(self.table, rows, batch.p_seen, self.config.probability_clamp)
+        return tuple(int(x) for x in numbers)
