@@ -1,0 +1,177 @@
+"""Face detection with a Haar cascade, filtered by the face's height in metres (thesis 4.2.2).
+
+OpenCV's ``CascadeClassifier`` [VJ01, LM02] runs a search window over the
+grey, histogram-equalised colour image at several scales. Each face's height
+in metres follows from its height in pixels and its distance from the depth
+image (metres = pixels · depth / f_y); faces outside the instance's height
+range are discarded. Two instances with different ranges tell persons from
+baby dolls (4.2.2: "an easy way to distinguish between persons and baby
+dolls").
+
+The cascades are those shipped with ``opencv-python-headless`` below 5
+(``cv2.data.haarcascades``); ``cascade`` is one of their file names or a path.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from pathlib import Path
+from typing import Literal
+
+import cv2
+import numpy as np
+from pydantic import Field, field_validator, model_validator
+
+from .base import Detector, DetectorSettings, PlacementSettings, register_detector
+from .blobs import Blob
+from .frame import Frame
+from .placement import region_depth
+
+__all__ = ["FaceDetector", "FaceSettings", "available_cascades", "cascade_path"]
+
+
+def available_cascades() -> list[str]:
+    """The Haar cascade files shipped with OpenCV."""
+    return sorted(p.name for p in Path(cv2.data.haarcascades).glob("*.xml"))
+
+
+def cascade_path(cascade: str) -> Path:
+    """The file of a cascade given by a shipped file name or a path.
+
+    Raises:
+        ValueError: naming the shipped cascades when it is neither.
+    """
+    path = Path(cascade).expanduser()
+    if path.is_file():
+        return path
+    shipped = Path(cv2.data.haarcascades) / cascade
+    if shipped.is_file():
+        return shipped
+    raise ValueError(
+        f"cascade {cascade!r} is neither a file nor one of OpenCV's cascades: "
+        f"{', '.join(available_cascades())}"
+    )
+
+
+class FaceSettings(DetectorSettings, PlacementSettings):
+    """Settings of the face detector (4.2.2).
+
+    Attributes:
+        cascade: A Haar cascade: a file name in ``cv2.data.haarcascades`` or a path.
+        scale_factor: How much the search window grows per scale (> 1; smaller
+            finds more faces, slower).
+        min_neighbors: Overlapping detections a face needs (higher: fewer false faces).
+        min_size_px: Smallest face searched for, in full-resolution pixels.
+        max_size_px: Largest face searched for, or None for any.
+        equalize_histogram: Equalise the grey image first (the OpenCV tutorial's step).
+        face_height_min_m: Faces shorter than this (in metres) are discarded; None: no limit.
+        face_height_max_m: Faces taller than this are discarded; None: no limit.
+    """
+
+    type: Literal["face"] = "face"
+    feature_type: str = Field(default="face", pattern=r"^[a-z][a-z0-9_]*$")
+    cascade: str = "haarcascade_frontalface_default.xml"
+    scale_factor: float = Field(default=1.1, gt=1.0, le=2.0)
+    min_neighbors: int = Field(default=4, ge=0)
+    min_size_px: int = Field(default=24, ge=1)
+    max_size_px: int | None = Field(default=None, ge=1)
+    equalize_histogram: bool = True
+    face_height_min_m: float | None = Field(default=0.12, gt=0.0)
+    face_height_max_m: float | None = Field(default=0.40, gt=0.0)
+    annotation_color_bgr: tuple[int, int, int] = (0, 255, 0)  # green, Figure 4.9
+
+    @field_validator("cascade")
+    @classmethod
+    def _cascade_exists(cls, value: str) -> str:
+        cascade_path(value)
+        return value
+
+    @model_validator(mode="after")
+    def _ranges(self) -> FaceSettings:
+        lo, hi = self.face_height_min_m, self.face_height_max_m
+        if lo is not None and hi is not None and lo > hi:
+            raise ValueError(f"face_height_min_m ({lo}) must not exceed face_height_max_m ({hi})")
+        if self.max_size_px is not None and self.max_size_px < self.min_size_px:
+            raise ValueError(
+                f"max_size_px ({self.max_size_px}) must not be below min_size_px "
+                f"({self.min_size_px})"
+            )
+        if self.placement != "depth" and (lo is not None or hi is not None):
+            # Without a depth image the distance is a guess and the height meaningless.
+            raise ValueError(
+                "face_height_min_m/face_height_max_m need placement: depth (the face's "
+                "height in metres comes from the depth image); set them to null otherwise"
+            )
+        return self
+
+
+@register_detector
+class FaceDetector(Detector):
+    """Finds faces in the colour image, keeps those of a metric height range (4.2.2)."""
+
+    type_name = "face"
+    settings_model = FaceSettings
+    image = "color"
+
+    def __init__(self, settings: FaceSettings) -> None:
+        super().__init__(settings)
+        path = cascade_path(settings.cascade)
+        self._classifier = cv2.CascadeClassifier(str(path))
+        if self._classifier.empty():
+            raise ValueError(f"cascade {str(path)!r} could not be loaded by OpenCV")
+
+    def find_faces_px(self, bgr: np.ndarray, scale: float = 1.0) -> list[Blob]:
+        """The cascade's faces in a BGR image, in its pixels, not filtered by height.
+
+        Args:
+            bgr: The (possibly downscaled) colour image.
+            scale: Its size relative to the full-resolution image, which
+                ``min_size_px``/``max_size_px`` refer to.
+        """
+        s: FaceSettings = self.settings  # type: ignore[assignment]
+        grey = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
+        if s.equalize_histogram:
+            grey = cv2.equalizeHist(grey)
+        min_px = max(1, round(s.min_size_px * scale))
+        max_px = round(s.max_size_px * scale) if s.max_size_px is not None else 0
+        faces = self._classifier.detectMultiScale(
+            grey,
+            scaleFactor=s.scale_factor,
+            minNeighbors=s.min_neighbors,
+            minSize=(min_px, min_px),
+            maxSize=(max_px, max_px) if max_px else (0, 0),
+        )
+        return [
+            Blob(
+                u=float(x + w / 2.0 - 0.5), v=float(y + h / 2.0 - 0.5),
+                width_px=float(w), height_px=float(h), area_px=float(w * h),
+            )
+            for (x, y, w, h) in faces
+        ]
+
+    def face_height_m(self, frame: Frame, blob: Blob) -> tuple[float, float]:
+        """(distance along the optical axis, face height) in metres; NaN without depth."""
+        if frame.depth_m is None:
+            return math.nan, math.nan
+        depth = region_depth(frame.depth_m, blob, fraction=0.5)
+        return depth, blob.height_px * depth / frame.camera.fy
+
+    def find_blobs(self, frame: Frame) -> list[Blob]:
+        s: FaceSettings = self.settings  # type: ignore[assignment]
+        assert frame.color is not None
+        small, su, sv = self.downscale(frame.color)
+        blobs = self.upscale_blobs(self.find_faces_px(small, su), su, sv)
+        if s.placement != "depth":
+            return blobs
+        kept = []
+        for blob in blobs:
+            depth, height = self.face_height_m(frame, blob)
+            if not math.isfinite(height):
+                continue
+            if s.face_height_min_m is not None and height < s.face_height_min_m:
+                continue
+            if s.face_height_max_m is not None and height > s.face_height_max_m:
+                continue
+            kept.append(replace(blob, depth_m=depth))
+        return kept
