@@ -43,3 +43,11 @@ def test_rescale_maps_pixel_centres_back_to_full_resolution():
     (blob,) = rescale_blobs([Blob(u=9.5, v=4.5, width_px=10, height_px=6, area_px=60)], 0.5, 0.5)
     assert (blob.u, blob.v) == (19.5, 9.5)
     assert (blob.width_px, blob.height_px, blob.area_px) == (20, 12, 240)
+
+
+@pytest.mark.parametrize("size_px", [2, 3, 4, 5])
+def test_morphology_does_not_shift_areas(size_px):
+    mask = np.zeros((60, 60), np.uint8)
+    mask[20:40, 10:30] = 255
+    (blob,) = mask_to_blobs(mask, min_area_px=1, opening_px=size_px, closing_px=size_px)
+    assert (blob.u, blob.v) == pytest.approx((19.5, 29.5), abs=0.05)

@@ -49,10 +49,15 @@ class Blob:
 
 
 def structuring_element(size_px: int) -> np.ndarray | None:
-    """An elliptical structuring element of ``size_px`` pixels, None for sizes below 2."""
+    """An elliptical structuring element of ``size_px`` pixels, None for sizes below 2.
+
+    Even sizes are rounded up to the next odd one: an even element has no
+    centre pixel, and OpenCV's opening and closing would shift areas by a pixel.
+    """
     if size_px < 2:
         return None
-    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size_px, size_px))
+    size = size_px | 1
+    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
 
 
 def clean_mask(mask: np.ndarray, opening_px: int, closing_px: int) -> np.ndarray:
