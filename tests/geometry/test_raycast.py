@@ -108,7 +108,7 @@ direction = st.tuples(component, component, component).filter(
 )
 def test_batch_cast_equals_single_cast(rays, max_range):
     room = make_room()
-    caster = GridRayCaster(room, floor=0.0, ceiling=2.0)
+    caster = GridRayCaster(room, floor=0.0, ceiling=2.0, backend="numpy")
     starts = np.array([r[0] for r in rays])
     dirs = np.array([r[1] for r in rays])
     batch = caster.cast_many(starts, dirs, max_range)
@@ -121,3 +121,28 @@ def test_batch_cast_equals_single_cast(rays, max_range):
         if single.kind == "obstacle":
             col, row = room.world_to_cell(single.point + dirs[i] / np.linalg.norm(dirs[i]) * 1e-6)
             assert room.data[row[0], col[0]] == 100
+
+
+def test_numba_backend_matches_numpy(room):
+    pytest.importorskip("numba")
+    rng = np.random.default_rng(7)
+    starts = np.column_stack(
+        [rng.uniform(-0.9, 8.9, 2000), rng.uniform(-2.9, 2.9, 2000), rng.uniform(0, 2, 2000)]
+    )
+    dirs = rng.normal(size=(2000, 3))
+    fast = GridRayCaster(room, floor=0.0, ceiling=2.0, backend="numba")
+    slow = GridRayCaster(room, floor=0.0, ceiling=2.0, backend="numpy")
+    assert fast.backend == "numba" and slow.backend == "numpy"
+    a, b = fast.cast_many(starts, dirs, 6.0), slow.cast_many(starts, dirs, 6.0)
+    np.testing.assert_array_equal(a.codes, b.codes)
+    np.testing.assert_array_equal(a.distances, b.distances)
+    assert len(set(a.kinds)) == 6  # every kind of hit occurs
+    targets = starts[::-1]
+    np.testing.assert_array_equal(
+        fast.visible_many(starts[0], targets), slow.visible_many(starts[0], targets)
+    )
+
+
+def test_unknown_backend_is_named(room):
+    with pytest.raises(GeometryError, match="backend 'gpu' is not known"):
+        GridRayCaster(room, backend="gpu")

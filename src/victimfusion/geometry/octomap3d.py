@@ -63,18 +63,24 @@ def import_octomap() -> Any:
     return octomap
 
 
-def _box_interval(start: np.ndarray, d: np.ndarray, lo: np.ndarray, hi: np.ndarray):
-    """Entry and exit distances of a ray through an axis-aligned box (slab method)."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t0 = (lo - start) / d
-        t1 = (hi - start) / d
-    near = np.where(d != 0.0, np.minimum(t0, t1), -np.inf)
-    far = np.where(d != 0.0, np.maximum(t0, t1), np.inf)
-    # A ray parallel to a slab is inside it (or never) for all t.
-    outside = (d == 0.0) & ((start < lo) | (start > hi))
-    if outside.any():
-        return np.inf, -np.inf
-    return float(near.max()), float(far.min())
+def _box_interval(start, d, lo, hi) -> tuple[float, float]:
+    """Entry and exit distances of a ray through an axis-aligned box (slab method).
+
+    Plain floats: this runs once or twice per ray, where numpy's call
+    overhead would dominate.
+    """
+    near, far = -math.inf, math.inf
+    for k in range(3):
+        s, dk, a, b = float(start[k]), float(d[k]), float(lo[k]), float(hi[k])
+        if dk == 0.0:
+            if s < a or s > b:  # parallel to this slab and outside it
+                return math.inf, -math.inf
+            continue
+        t0, t1 = (a - s) / dk, (b - s) / dk
+        if t0 > t1:
+            t0, t1 = t1, t0
+        near, far = max(near, t0), min(far, t1)
+    return near, far
 
 
 class OctoMapRayCaster(RayCaster):
@@ -217,14 +223,26 @@ class OctoMapRayCaster(RayCaster):
         half = self.resolution / 2.0
         return centre - half, centre + half
 
+    def _bounds(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The metric bounding box of the known map; None for an empty map."""
+        if self.tree.size() == 0:
+            return None
+        return (np.asarray(self.tree.getMetricMin(), dtype=float),
+                np.asarray(self.tree.getMetricMax(), dtype=float))
+
     def _walk(
-        self, start: np.ndarray, d: np.ndarray, limit: float, limit_code: int, ignore_unknown: bool
+        self,
+        start: np.ndarray,
+        d: np.ndarray,
+        limit: float,
+        limit_code: int,
+        ignore_unknown: bool,
+        bounds: tuple[np.ndarray, np.ndarray] | None,
     ) -> tuple[float, int]:
         """Distance and kind code where one ray ends (``OcTree.castRay`` does the walking)."""
-        if self.tree.size() == 0:
+        if bounds is None:
             return 0.0, _UNKNOWN
-        lo = np.asarray(self.tree.getMetricMin(), dtype=float)
-        hi = np.asarray(self.tree.getMetricMax(), dtype=float)
+        lo, hi = bounds
         if (start < lo).any() or (start > hi).any():
             return 0.0, _BORDER
         _, t_box = _box_interval(start, d, lo, hi)
@@ -266,8 +284,11 @@ class OctoMapRayCaster(RayCaster):
         limit, limit_code = self._limits(s, d, r)
         dist = np.empty(len(s))
         codes = np.empty(len(s), dtype=np.int8)
+        bounds = self._bounds()
         for i in range(len(s)):
-            dist[i], codes[i] = self._walk(s[i], d[i], float(limit[i]), int(limit_code[i]), False)
+            dist[i], codes[i] = self._walk(
+                s[i], d[i], float(limit[i]), int(limit_code[i]), False, bounds
+            )
         return RayHits(s + d * dist[:, None], dist, codes)  # eq. 4.8
 
     def _reaches(self, observer, targets, tolerance, unknown_occludes):
@@ -279,8 +300,9 @@ class OctoMapRayCaster(RayCaster):
         starts = np.broadcast_to(o, targets.shape)
         limit, limit_code = self._limits(starts, dirs, length - tolerance)
         out = np.empty(len(targets), dtype=bool)
+        bounds = self._bounds()
         for i in range(len(targets)):
             _, code = self._walk(observer, dirs[i], float(limit[i]), int(limit_code[i]),
-                                 not unknown_occludes)
+                                 not unknown_occludes, bounds)
             out[i] = code in (_MAX_RANGE, _BORDER)
         return out

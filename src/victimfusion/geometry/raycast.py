@@ -280,6 +280,23 @@ class RayCaster(ABC):
         return bool(self.visible_many(observer, target, tolerance, unknown_occludes)[0])
 
 
+def _numba_kernel(backend: str):
+    """The compiled traversal for ``backend``, or None for the numpy path."""
+    if backend not in ("auto", "numpy", "numba"):
+        raise GeometryError(f"backend {backend!r} is not known; accepted: auto, numpy, numba")
+    if backend == "numpy":
+        return None
+    try:
+        from . import _raycast_numba
+    except ImportError as exc:
+        if backend == "numba":
+            raise GeometryError(
+                f"backend 'numba' needs numba: pip install victimfusion[fast] ({exc})"
+            ) from exc
+        return None
+    return _raycast_numba.walk_many
+
+
 class GridRayCaster(RayCaster):
     """Ray casting through an :class:`~victimfusion.geometry.grid.OccupancyGrid` (4.1.2, 5.1).
 
@@ -291,6 +308,11 @@ class GridRayCaster(RayCaster):
         max_range: Default ray length in metres.
         occupied_threshold: Cells with occupancy ≥ this (0–100) are
             obstacles; map_server's default ``occupied_thresh`` is 0.65.
+        backend: How :meth:`cast_many` and visibility walk the grid:
+            ``numpy`` (lock-step vectorised), ``numba`` (compiled loop,
+            ``pip install victimfusion[fast]``) or ``auto`` (numba when
+            installed). All give the same results; :meth:`cast` is always a
+            plain Python loop.
 
     Raises:
         GeometryError: When ``floor >= ceiling`` or a value is out of range.
@@ -303,6 +325,7 @@ class GridRayCaster(RayCaster):
         ceiling: float = 2.5,
         max_range: float = math.inf,
         occupied_threshold: int = 65,
+        backend: str = "auto",
     ) -> None:
         if not (math.isfinite(floor) and math.isfinite(ceiling) and floor < ceiling):
             raise GeometryError(
@@ -314,6 +337,8 @@ class GridRayCaster(RayCaster):
             raise GeometryError(
                 f"occupied_threshold must be in 0..100, got {occupied_threshold!r}"
             )
+        self._numba = _numba_kernel(backend)
+        self.backend = "numba" if self._numba is not None else "numpy"
         self.grid = grid
         self.floor, self.ceiling, self.max_range = float(floor), float(ceiling), float(max_range)
         self.occupied_threshold = int(occupied_threshold)
@@ -430,6 +455,9 @@ class GridRayCaster(RayCaster):
         width, height, cells = self.grid.width, self.grid.height, self._cells
         dist = np.zeros(n)
         codes = np.full(n, _BORDER, dtype=np.int8)
+        if self._numba is not None:
+            return self._numba(col, row, step_c, step_r, next_c, next_r, delta_c, delta_r,
+                               limit, limit_code, cells, bool(unknown_passes), dist, codes)
         active = np.flatnonzero((col >= 0) & (col < width) & (row >= 0) & (row < height))
         while active.size:
             nc, nr = next_c[active], next_r[active]
