@@ -22,6 +22,7 @@ of a frame have the camera's resolution (colour and depth are registered).
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -104,7 +105,7 @@ class Frame:
     raycaster: Any = None
 
     def __post_init__(self) -> None:
-        if not isinstance(self.stamp, int | float) or not math.isfinite(self.stamp):
+        if not isinstance(self.stamp, numbers.Real) or not math.isfinite(self.stamp):
             raise DetectorError(
                 f"frame stamp must be a finite number of seconds, got {self.stamp!r}"
             )
