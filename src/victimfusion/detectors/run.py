@@ -7,7 +7,8 @@
 * :func:`load_frames` / :func:`load_frame`: image files + camera calibration
   YAML + pose → :class:`~victimfusion.detectors.frame.Frame` objects (one per
   sensor); problems raise :class:`~victimfusion.errors.DetectorError` (images,
-  pose) or :class:`~victimfusion.errors.GeometryError` (calibration file).
+  pose) or :class:`~victimfusion.errors.GeometryError` (calibration file). A
+  map for ray casting comes from :func:`victimfusion.geometry.visibility.load_map`.
 * :func:`run_detectors`: every detector on every frame it has the images for →
   FeatureBatches and, on request, one annotated BGR image.
 """
@@ -25,8 +26,6 @@ from pydantic import ValidationError
 
 from ..errors import ConfigError, DetectorError
 from ..geometry.camera import PinholeCamera
-from ..geometry.grid import OccupancyGrid
-from ..geometry.raycast import GridRayCaster
 from ..geometry.transforms import Transform
 from ..messages import FeatureBatch
 from .annotate import base_image, draw_detections
@@ -42,7 +41,6 @@ __all__ = [
     "load_frame",
     "load_frames",
     "load_image",
-    "load_raycaster",
     "parse_pose",
     "run_detections",
     "run_detectors",
@@ -229,22 +227,6 @@ def load_image(path: str | Path, kind: str) -> np.ndarray:
         elif image.ndim == 3 and image.shape[2] == 4:
             image = cv2.cvtColor(image, cv2.COLOR_BGRA2BGR)
     return check_image(kind, np.ascontiguousarray(image), str(path))
-
-
-def load_raycaster(
-    map_yaml: str | Path, floor_m: float = 0.0, ceiling_m: float = 2.5
-) -> GridRayCaster:
-    """A ray caster over a ``map_server`` occupancy grid (``--map MAP.yaml``, 4.1.2, 5.1).
-
-    Args:
-        map_yaml: The map's YAML file (its image path is relative to it).
-        floor_m: Height of the floor plane in ``map``.
-        ceiling_m: Height of the ceiling plane.
-
-    Raises:
-        GeometryError: naming the file when it is missing or invalid.
-    """
-    return GridRayCaster(OccupancyGrid.load(map_yaml), floor=floor_m, ceiling=ceiling_m)
 
 
 def parse_pose(text: str | Sequence[float] | None) -> Transform:
