@@ -119,12 +119,31 @@ class FusionConfig(_Config):
     interval: float | None = Field(default=1.0, ge=0.0)
 
 
+class MapConfig(_Config):
+    """The map that the occlusion test casts rays through (4.3, 5.1, 7.1).
+
+    With a map, a track that a wall hides from the sensor is not counted as
+    unseen. ``file`` is a ROS ``map_server`` YAML (``kind: grid``) or a binary
+    OctoMap ``.bt`` file (``kind: octomap``); a relative path is relative to
+    the config file.
+    """
+
+    file: str | None = None
+    kind: Literal["grid", "octomap"] = "grid"
+    floor: float | None = None
+    ceiling: float | None = None
+    unknown_occludes: bool = False
+
+
 class Config(_Config):
     """The whole configuration of a world model."""
 
     feature_types: dict[str, FeatureTypeConfig]
     object_types: dict[str, ObjectTypeConfig]
     fusion: FusionConfig = FusionConfig()
+    map: MapConfig = MapConfig()
+    # Detector instances by name (4.2, Table 5.1); validated by victimfusion.detectors.
+    detectors: dict[str, dict[str, Any]] = Field(default_factory=dict)
     source: str = Field(default="<built-in default>", exclude=True)
 
     @model_validator(mode="after")
@@ -143,6 +162,13 @@ class Config(_Config):
                         f"{kind}.{name}: type names are lower-case snake case "
                         "(letters, digits, _; starting with a letter)"
                     )
+        for name, det in self.detectors.items():
+            ft = det.get("feature_type", det.get("type"))
+            if ft is not None and ft not in self.feature_types:
+                raise ValueError(
+                    f"detectors.{name}.feature_type = {ft!r}: not a feature type of this config; "
+                    f"known: {', '.join(self.feature_types)} (add it under feature_types)"
+                )
         for name, obj in self.object_types.items():
             unknown = sorted(set(obj.weights) - set(self.feature_types))
             if unknown:
@@ -239,10 +265,16 @@ def config_from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> C
     """
     if not isinstance(data, Mapping):
         raise ConfigError(f"{source}: the config must be a YAML mapping, got {type(data).__name__}")
+    data = {k: v for k, v in data.items() if k != "detectors" or v is not None}
     try:
-        return Config.model_validate({**data, "source": source})
+        config = Config.model_validate({**data, "source": source})
     except ValidationError as exc:
         raise ConfigError(_describe(source, exc)) from None
+    if config.detectors:
+        from .detectors import build_detectors  # OpenCV is imported only when detectors exist
+
+        build_detectors(config.detectors, source=source)  # raises ConfigError
+    return config
 
 
 def _read_yaml(path: Path) -> Any:
@@ -283,4 +315,7 @@ def load_config(path: str | Path | None = None) -> Config:
     if not isinstance(inherit, bool):
         raise ConfigError(f"{path}: inherit = {json.dumps(inherit)}: must be true or false")
     merged = _merge(default, user) if inherit else user
+    map_file = (merged.get("map") or {}).get("file") if isinstance(merged, dict) else None
+    if isinstance(map_file, str) and not Path(map_file).is_absolute():
+        merged["map"] = {**merged["map"], "file": str((path.parent / map_file).resolve())}
     return config_from_mapping(merged, str(path))

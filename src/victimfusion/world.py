@@ -53,11 +53,17 @@ class WorldModel:
         config: the configuration; None loads the built-in default.
         occlusion: an optional occlusion test ``(sensor, points) -> visible mask``
             used by every tracker, so a track hidden behind a wall is not
-            counted as unseen (see :mod:`victimfusion.geometry`).
+            counted as unseen (see :mod:`victimfusion.geometry`). Without one,
+            the map named by the config's ``map.file`` is loaded for it.
+
+    Raises:
+        GeometryError: the config's map cannot be loaded.
     """
 
     def __init__(self, config: Config | None = None, occlusion: OcclusionTest | None = None):
         self.config = config if config is not None else load_config()
+        if occlusion is None and self.config.map.file is not None:
+            occlusion = occlusion_from_config(self.config)
         self.occlusion = occlusion
         self.trackers: dict[str, FeatureTracker] = {
             name: FeatureTracker(name, cfg) for name, cfg in self.config.feature_types.items()
@@ -241,6 +247,17 @@ class WorldModel:
             out.append(_with_id(obj, ids[i]))
         out.sort(key=lambda o: int(o.id.rpartition("/")[2]))
         return out
+
+
+def occlusion_from_config(config: Config) -> OcclusionTest:
+    """An occlusion test through the map named by ``config.map`` (4.3, 5.1, 7.1)."""
+    from .geometry.visibility import OcclusionTest as RayOcclusion
+    from .geometry.visibility import load_map
+
+    m = config.map
+    assert m.file is not None
+    caster = load_map(m.file, kind=m.kind, floor=m.floor, ceiling=m.ceiling)
+    return RayOcclusion(caster, unknown_occludes=m.unknown_occludes)
 
 
 def _with_id(obj: ObjectSnapshot, object_id: str) -> ObjectSnapshot:

@@ -138,3 +138,76 @@ fusion:
   # Stream seconds between fusion cycles while messages are handled, so that
   # object ids evolve as on the robot. Objects are also fused on demand.
   interval: 1.0
+
+# The map the trackers' occlusion test casts rays through, so a track hidden
+# behind a wall is not counted as unseen (4.3; the raycasting_map node of 5.1;
+# a 3D OctoMap as 7.1 proposes). file: a ROS map_server YAML (kind: grid) or
+# a binary OctoMap .bt file (kind: octomap), relative to this config file.
+# Without a map the visibility test is the field of view alone.
+map:
+  file: null
+  kind: grid
+  # Floor and ceiling heights in metres (4.1.2); null = 0.0 and 2.5 for a
+  # grid, none for an OctoMap.
+  floor: null
+  ceiling: null
+  # Unexplored cells do not hide a track by default: we do not know that
+  # anything is there.
+  unknown_occludes: false
+
+# Detector instances (4.2, Table 5.1), used by `victimfusion detect`. The key
+# is the instance's name (FeatureBatch.detector); `type` picks the detector;
+# feature_type (default: as type) must be one of feature_types above.
+detectors:
+  # Kinect (RGB-D, 640x480 at 30 Hz); features placed with the depth image (4.1.1).
+  kinect_face_person:
+    type: face                     # Haar cascade (4.2.2)
+    cascade: haarcascade_frontalface_default.xml
+    scale_factor: 1.2              # 1.1 finds a few more faces at ~1.5x the cost
+    min_neighbors: 4
+    min_size_px: 24
+    face_height_min_m: 0.15        # an adult's face as the cascade frames it
+    face_height_max_m: 0.35
+    use_scaling: true              # half resolution: ~3.5x faster
+    frame_rate: 3.0                # the slowest detector (~50 ms a run): 3 times a second
+    max_range_m: 4.0
+  kinect_face_doll:
+    type: face
+    feature_type: face             # a doll's face is a victim's face too
+    scale_factor: 1.2
+    face_height_min_m: 0.06        # baby dolls (4.2.2)
+    face_height_max_m: 0.15
+    use_scaling: true
+    frame_rate: 3.0
+    max_range_m: 2.5
+  kinect_hole:
+    type: hole                     # enclosed, deeper regions of the depth image (4.2.3)
+    gradient_threshold_m_per_px: 0.03
+    min_depth_difference_m: 0.05
+    hole_size_min_m: 0.05
+    hole_size_max_m: 0.8
+    hole_position: opening         # at the wall, where ray-cast heat features land
+  kinect_motion:
+    type: motion                   # depth difference to the previous frame (4.2.4)
+    depth_change_threshold_m: 0.1
+    min_area_px: 200
+    max_camera_speed_m_s: 0.05     # CameraMotionDetector (5.2): off while the camera moves
+    camera_still_time_s: 1.0
+    frame_rate: 10.0
+    probability_seen: 0.6
+    probability_unseen: 0.45
+  kinect_qr:
+    type: qr                       # zxing-cpp; decoded text in the feature's text (4.2.5)
+    formats: [QRCode]
+    frame_rate: 10.0               # full resolution: small codes need every pixel
+    max_range_m: 3.0
+    probability_seen: 0.8
+    probability_unseen: 0.3
+  # Thermal camera (160x120 at 120 Hz); no depth: ray casting through the map (4.1.2).
+  thermal_heat:
+    type: heat                     # 25-50 degrees C as in the thesis (4.2.6)
+    temperature_min_c: 25.0
+    temperature_max_c: 50.0
+    default_distance_m: 2.0        # without a map or when the cast fails; null drops the feature
+    max_range_m: 8.0
+    frame_rate: 30.0

@@ -38,6 +38,7 @@ from scipy.optimize import linear_sum_assignment
 from scipy.spatial import cKDTree
 
 from ..config import FeatureTypeConfig
+from ..errors import VictimFusionError
 from ..geometry.fov import points_in_view
 from ..messages import Feature, FeatureBatch, SensorView, TrackSnapshot
 from .position import POSITION_METHODS
@@ -62,6 +63,7 @@ class BatchResult:
     created: tuple[int, ...]  # track numbers created by this batch
     unseen: tuple[int, ...]  # track numbers updated as visible but unseen
     deleted: tuple[int, ...]  # track numbers deleted by this batch
+    warnings: tuple[str, ...] = ()  # problems handled without losing anything
 
 
 class FeatureTracker:
@@ -144,7 +146,10 @@ class FeatureTracker:
             self._observe(t, assigned_rows, batch.p_seen, self.config.probability_clamp)
 
         # ... every other visible track: unseen
-        unseen_rows = self._visible_unassigned(batch.sensor, n_old, assigned_rows, occlusion)
+        warnings: list[str] = []
+        unseen_rows = self._visible_unassigned(
+            batch.sensor, n_old, assigned_rows, occlusion, warnings
+        )
         if len(unseen_rows):
             t.n_visible[unseen_rows] += 1
             self._observe(t, unseen_rows, batch.p_unseen, self.config.probability_clamp)
@@ -163,7 +168,13 @@ class FeatureTracker:
             if doomed.any():
                 deleted = tuple(int(n) for n in t.number[doomed])
                 t.keep(~doomed)
-        return BatchResult(assigned=assigned, created=created, unseen=unseen, deleted=deleted)
+        return BatchResult(
+            assigned=assigned,
+            created=created,
+            unseen=unseen,
+            deleted=deleted,
+            warnings=tuple(warnings),
+        )
 
     def add_verification(self, stamp: float, position: Sequence[float], radius: float) -> str:
         """Create a verification track with the operator's position and radius (4.6)."""
@@ -271,8 +282,14 @@ class FeatureTracker:
         n_old: int,
         assigned_rows: np.ndarray,
         occlusion: OcclusionTest | None,
+        warnings: list[str],
     ) -> np.ndarray:
-        """Rows of existing tracks that the sensor should have seen but got no feature."""
+        """Rows of existing tracks that the sensor should have seen but got no feature.
+
+        When the occlusion test fails (e.g. a sensor below the map's floor),
+        no track is counted as unseen in this batch: a track must never be
+        lost because the map could not answer.
+        """
         if n_old == 0 or sensor.fov is None or self.config.probability_method == "static":
             return np.zeros(0, dtype=np.int64)
         inside = points_in_view(sensor, self.table.position[:n_old])
@@ -280,7 +297,11 @@ class FeatureTracker:
         rows = np.flatnonzero(inside)
         if occlusion is not None and len(rows):
             # Hook for ray casting through a map: a track behind a wall is not "unseen".
-            visible = np.asarray(occlusion(sensor, self.table.position[rows]), dtype=bool)
+            try:
+                visible = np.asarray(occlusion(sensor, self.table.position[rows]), dtype=bool)
+            except VictimFusionError as exc:
+                warnings.append(f"occlusion test failed, no track counted as unseen: {exc}")
+                return np.zeros(0, dtype=np.int64)
             rows = rows[visible]
         return rows
 
