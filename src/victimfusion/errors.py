@@ -32,3 +32,7 @@ class DetectorError(VictimFusionError, ValueError):
 
     The message names the image, its dtype/shape and what is accepted.
     """
+
+
+class ScenarioError(VictimFusionError, ValueError):
+    """A simulator scenario (thesis 5.6) is invalid: the message names the file, key and value."""

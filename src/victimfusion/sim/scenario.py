@@ -1,0 +1,454 @@
+"""Scenario files of the victim simulator (thesis 5.6): one YAML file, validated on load.
+
+The thesis' ``victim_simulation`` node takes its world from an occupancy
+grid, its robots (position, orientation, radius, view distance and view
+angle), its ``SimFeatureType``/``SimObjectType`` definitions and its objects
+from a launch file. Here that launch file is a scenario: a YAML mapping
+validated with pydantic. Any problem raises
+:class:`~victimfusion.errors.ScenarioError` naming the file, the key and the
+value, e.g. ``arena.yaml: robots.0.waypoints.1.speed = -1: Input should be
+greater than 0``.
+
+The built-in scenarios (``ideal``, ``long-distance``, ``moving-robot``)
+reproduce the tests of thesis chapter 6 (6.1, 6.2, 6.3) and ship as package
+data in ``victimfusion/sim/scenarios/``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from ..errors import ScenarioError
+from ..messages import TYPE_NAME_PATTERN
+
+__all__ = [
+    "BUILTIN_SCENARIOS",
+    "FalseFeatureSpec",
+    "MapSpec",
+    "ObjectSpec",
+    "RobotSpec",
+    "Scenario",
+    "SensorSpec",
+    "builtin_path",
+    "load_scenario",
+    "scenario_from_mapping",
+]
+
+#: Names of the built-in scenarios and the thesis test each reproduces.
+BUILTIN_SCENARIOS: dict[str, str] = {
+    "ideal": "6.1 Test Under Ideal Conditions",
+    "long-distance": "6.2 Long Distance Test",
+    "moving-robot": "6.3 Moving Robot Test",
+}
+
+Vec2 = tuple[float, float]
+Vec3 = tuple[float, float, float]
+Sigma3 = tuple[
+    float, float, float
+]  # standard deviations per axis (x, y, z) in metres, each >= 0
+
+
+class _Spec(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+
+def _check_sigma(value: tuple[float, ...], name: str) -> None:
+    if any(s < 0.0 for s in value):
+        raise ValueError(f"{name} must be >= 0 per axis")
+
+
+# ------------------------------------------------------------------------------ world
+
+
+class WallSpec(_Spec):
+    """A wall: a segment of ``thickness`` metres from ``start`` to ``end`` (x, y in ``map``)."""
+
+    start: Vec2
+    end: Vec2
+    thickness: float = Field(default=0.1, gt=0.0)
+
+
+class MapSpec(_Spec):
+    """The 2D world (5.6: "uses [the OccupancyGrid] as the 2d world of the simulation").
+
+    Either ``file`` (a ROS ``map_server`` YAML, relative to the scenario file)
+    or ``walls`` rasterised into a grid of ``resolution`` metres covering
+    ``bounds`` (x_min, y_min, x_max, y_max). ``floor``/``ceiling`` are the
+    planes of the 2D ray casting (4.1.2).
+    """
+
+    file: str | None = None
+    resolution: float = Field(default=0.05, gt=0.0, le=1.0)
+    bounds: tuple[float, float, float, float] | None = None
+    walls: tuple[WallSpec, ...] = ()
+    floor: float = -0.05
+    ceiling: float = 2.5
+
+    @model_validator(mode="after")
+    def _one_source(self) -> MapSpec:
+        if self.file is not None and self.walls:
+            raise ValueError("give either file or walls, not both")
+        if self.file is None and self.bounds is None:
+            raise ValueError("a map of walls needs bounds [x_min, y_min, x_max, y_max]")
+        if self.bounds is not None:
+            x0, y0, x1, y1 = self.bounds
+            if not (x1 > x0 and y1 > y0):
+                raise ValueError("bounds must be [x_min, y_min, x_max, y_max] with max > min")
+            if (x1 - x0) * (y1 - y0) / self.resolution**2 > 4e7:
+                raise ValueError("the grid would have more than 40 million cells")
+        if not self.floor < self.ceiling:
+            raise ValueError("floor must be below ceiling")
+        return self
+
+
+# ------------------------------------------------------------------------------ types
+
+
+class SimFeatureTypeSpec(_Spec):
+    """A ``SimFeatureType`` (5.6): a name for the tables, mapped to a config feature type.
+
+    Several simulated types may map to one config type (the big and the small
+    QR code of Table 6.1 are both found by the one QR detector).
+    """
+
+    type: str = Field(pattern=TYPE_NAME_PATTERN)
+    label: str | None = None
+
+
+class ObjectFeatureSpec(_Spec):
+    """One feature of a ``SimObjectType`` (5.6): detection probability, radius and noise.
+
+    ``offset`` is the feature's place relative to the object (rotated by the
+    object's ``yaw_deg``). ``sigma`` is the position noise per axis and
+    ``radius_sigma`` the radius noise (Tables 6.2, 6.6, 6.11), in metres.
+    """
+
+    feature: str
+    probability: float = Field(ge=0.0, le=1.0)
+    radius: float = Field(gt=0.0)
+    sigma: Sigma3 = (0.0, 0.0, 0.0)
+    radius_sigma: float = Field(default=0.0, ge=0.0)
+    offset: Vec3 = (0.0, 0.0, 0.0)
+    text: str | None = None
+
+    @model_validator(mode="after")
+    def _sigmas(self) -> ObjectFeatureSpec:
+        _check_sigma(self.sigma, "sigma")
+        return self
+
+
+class SimObjectTypeSpec(_Spec):
+    """A ``SimObjectType`` (5.6): its features and the config object type it should be found as."""
+
+    type: str = Field(pattern=TYPE_NAME_PATTERN)
+    features: tuple[ObjectFeatureSpec, ...] = Field(min_length=1)
+
+
+class ObjectSpec(_Spec):
+    """A ``SimObject`` placed in the world; ``position`` z is its height above the floor.
+
+    ``probability`` overrides the detection probability of some of its
+    features by simulated type (e.g. the heating pad that switched itself off
+    in 6.3), ``texts`` the decoded text of its QR-like features.
+    """
+
+    name: str | None = None
+    type: str
+    position: Vec3
+    yaw_deg: float = 0.0
+    probability: dict[str, float] = Field(default_factory=dict)
+    texts: dict[str, str] = Field(default_factory=dict)
+
+    @model_validator(mode="after")
+    def _probabilities(self) -> ObjectSpec:
+        for key, p in self.probability.items():
+            if not 0.0 <= p <= 1.0:
+                raise ValueError(f"probability.{key} = {p}: must be in [0, 1]")
+        return self
+
+
+# ------------------------------------------------------------------------------ robots
+
+
+class SensorSpec(_Spec):
+    """A sensor of a ``SimRobot`` (5.6: view distance and view angle) and its detectors.
+
+    The sensor ticks ``rate_hz`` times per second; each tick every detector
+    (a config feature type) emits one FeatureBatch, empty ones included.
+    ``p_seen``/``p_unseen`` (4.3.2) travel in its batches; ``p_seen_by`` and
+    ``p_unseen_by`` override them per detector.
+    """
+
+    name: str = Field(min_length=1)
+    rate_hz: float = Field(gt=0.0, le=1000.0)
+    view_distance: float = Field(gt=0.0)
+    view_angle_deg: float = Field(gt=0.0, lt=180.0)
+    v_fov_deg: float = Field(default=45.0, gt=0.0, lt=180.0)
+    min_range: float = Field(default=0.0, ge=0.0)
+    height: float = 0.5
+    mount: Vec2 = (0.0, 0.0)
+    yaw_deg: float = 0.0
+    p_seen: float = Field(default=0.7, gt=0.0, lt=1.0)
+    p_unseen: float = Field(default=0.4, gt=0.0, lt=1.0)
+    p_seen_by: dict[str, float] = Field(default_factory=dict)
+    p_unseen_by: dict[str, float] = Field(default_factory=dict)
+    detectors: tuple[str, ...] = Field(min_length=1)
+
+    @model_validator(mode="after")
+    def _ranges(self) -> SensorSpec:
+        if self.min_range >= self.view_distance:
+            raise ValueError("min_range must be below view_distance")
+        for name, table in (("p_seen_by", self.p_seen_by), ("p_unseen_by", self.p_unseen_by)):
+            for key, p in table.items():
+                if not 0.0 < p < 1.0:
+                    raise ValueError(f"{name}.{key} = {p}: must be in (0, 1)")
+                if key not in self.detectors:
+                    raise ValueError(f"{name}.{key}: not one of this sensor's detectors")
+        return self
+
+    def probabilities(self, feature_type: str) -> tuple[float, float]:
+        """(P_seen, P_unseen) of this sensor's detector of ``feature_type`` (eq. 4.20)."""
+        return (
+            self.p_seen_by.get(feature_type, self.p_seen),
+            self.p_unseen_by.get(feature_type, self.p_unseen),
+        )
+
+
+class WaypointSpec(_Spec):
+    """Drive to ``position`` at ``speed`` m/s, then stand for ``dwell`` s facing ``yaw_deg``."""
+
+    position: Vec2
+    speed: float = Field(default=0.3, gt=0.0)
+    dwell: float = Field(default=0.0, ge=0.0)
+    yaw_deg: float | None = None
+
+
+class RobotSpec(_Spec):
+    """A ``SimRobot`` (5.6): start pose, radius, sensors and an optional path."""
+
+    name: str = "robot"
+    position: Vec2
+    yaw_deg: float = 0.0
+    radius: float = Field(default=0.3, gt=0.0)
+    sensors: tuple[SensorSpec, ...] = Field(min_length=1)
+    waypoints: tuple[WaypointSpec, ...] = ()
+
+
+# ------------------------------------------------------------------------------ false features
+
+
+class ClutterSpec(_Spec):
+    """Random false features inside a sensor's field of view, ``rate`` per frame (Poisson).
+
+    Heights are uniform in ``z_range``; radii are ``radius`` with
+    ``radius_sigma`` noise.
+    """
+
+    feature: str
+    rate: float = Field(ge=0.0)
+    radius: float = Field(gt=0.0)
+    radius_sigma: float = Field(default=0.0, ge=0.0)
+    z_range: tuple[float, float] = (0.0, 1.0)
+    sensor: str | None = None
+
+
+class FalseFeatureSpec(_Spec):
+    """A persistent false feature at a fixed place, found again and again.
+
+    Faces in the wood grain (Figure 6.4) or heat projected onto a wall
+    through a hole (Figure 4.5(a)). Detected with ``probability`` per frame
+    while in view and not occluded, with ``sigma`` noise.
+    """
+
+    name: str | None = None
+    feature: str
+    position: Vec3
+    probability: float = Field(ge=0.0, le=1.0)
+    radius: float = Field(gt=0.0)
+    sigma: Sigma3 = (0.0, 0.0, 0.0)
+    radius_sigma: float = Field(default=0.0, ge=0.0)
+    text: str | None = None
+
+    @model_validator(mode="after")
+    def _sigmas(self) -> FalseFeatureSpec:
+        _check_sigma(self.sigma, "sigma")
+        return self
+
+
+class FalseFeaturesSpec(_Spec):
+    clutter: tuple[ClutterSpec, ...] = ()
+    persistent: tuple[FalseFeatureSpec, ...] = ()
+
+
+# ------------------------------------------------------------------------------ scenario
+
+
+class Scenario(_Spec):
+    """A whole simulator scenario (thesis 5.6)."""
+
+    name: str = Field(min_length=1)
+    description: str = ""
+    seed: int = Field(default=0, ge=0)
+    duration: float | None = Field(default=None, gt=0.0)
+    map: MapSpec
+    feature_types: dict[str, SimFeatureTypeSpec] = Field(min_length=1)
+    object_types: dict[str, SimObjectTypeSpec] = Field(min_length=1)
+    objects: tuple[ObjectSpec, ...] = ()
+    robots: tuple[RobotSpec, ...] = Field(min_length=1)
+    false_features: FalseFeaturesSpec = FalseFeaturesSpec()
+    #: Where the scenario came from (file path or built-in name), for messages.
+    source: str = Field(default="<scenario>", exclude=True)
+    #: Directory relative paths (``map.file``) are resolved against.
+    base_dir: str = Field(default=".", exclude=True)
+
+    @model_validator(mode="after")
+    def _cross_checks(self) -> Scenario:
+        ft = self.feature_types
+        for tname, otype in self.object_types.items():
+            for i, f in enumerate(otype.features):
+                if f.feature not in ft:
+                    raise ValueError(
+                        f"object_types.{tname}.features.{i}.feature = {f.feature!r}: "
+                        f"unknown; feature_types are {', '.join(ft)}"
+                    )
+        for i, obj in enumerate(self.objects):
+            if obj.type not in self.object_types:
+                raise ValueError(
+                    f"objects.{i}.type = {obj.type!r}: unknown; object_types are "
+                    f"{', '.join(self.object_types)}"
+                )
+            own = {f.feature for f in self.object_types[obj.type].features}
+            for key in (*obj.probability, *obj.texts):
+                if key not in own:
+                    raise ValueError(
+                        f"objects.{i}: {key!r} is not a feature of object type {obj.type!r} "
+                        f"({', '.join(sorted(own))})"
+                    )
+        sensors = {s.name for r in self.robots for s in r.sensors}
+        for kind, specs in (
+            ("clutter", self.false_features.clutter),
+            ("persistent", self.false_features.persistent),
+        ):
+            for i, spec in enumerate(specs):
+                if spec.feature not in ft:
+                    raise ValueError(
+                        f"false_features.{kind}.{i}.feature = {spec.feature!r}: unknown; "
+                        f"feature_types are {', '.join(ft)}"
+                    )
+                sensor = getattr(spec, "sensor", None)
+                if sensor is not None and sensor not in sensors:
+                    raise ValueError(
+                        f"false_features.{kind}.{i}.sensor = {sensor!r}: unknown; "
+                        f"sensors are {', '.join(sorted(sensors))}"
+                    )
+        names = [s.name for r in self.robots for s in r.sensors]
+        if len(set(names)) != len(names):
+            raise ValueError(f"sensor names must be unique across robots, got {names}")
+        if self.duration is None and not any(r.waypoints for r in self.robots):
+            raise ValueError("duration is required when no robot has waypoints")
+        return self
+
+    def feature_label(self, sim_type: str) -> str:
+        """The name of a simulated feature type in the tables."""
+        spec = self.feature_types[sim_type]
+        return spec.label or sim_type
+
+    def check_config_types(self, feature_types: Any, source: str = "the config") -> None:
+        """Check that every config type the scenario uses exists in ``feature_types``.
+
+        Raises:
+            ScenarioError: naming the scenario key and the types the config knows.
+        """
+        known = set(feature_types)
+        for name, spec in self.feature_types.items():
+            if spec.type not in known:
+                raise ScenarioError(
+                    f"{self.source}: feature_types.{name}.type = {spec.type!r}: not a feature "
+                    f"type of {source} ({', '.join(sorted(known))})"
+                )
+        for r, robot in enumerate(self.robots):
+            for s, sensor in enumerate(robot.sensors):
+                for d, det in enumerate(sensor.detectors):
+                    if det not in known:
+                        raise ScenarioError(
+                            f"{self.source}: robots.{r}.sensors.{s}.detectors.{d} = {det!r}: "
+                            f"not a feature type of {source} ({', '.join(sorted(known))})"
+                        )
+
+
+def _describe(source: str, exc: ValidationError) -> str:
+    parts = []
+    for err in exc.errors(include_url=False):
+        key = ".".join(str(p) for p in err["loc"])
+        msg = err["msg"].removeprefix("Value error, ")
+        if err["type"] == "missing":
+            parts.append(f"{key}: missing (required)")
+        elif err["type"] == "extra_forbidden":
+            parts.append(f"{key}: unknown key")
+        else:
+            value = json.dumps(err.get("input"), default=str)
+            if len(value) > 80:
+                value = value[:77] + "..."
+            parts.append(f"{key} = {value}: {msg}" if key else msg)
+    return f"{source}: " + "; ".join(parts)
+
+
+def scenario_from_mapping(
+    data: Any, source: str = "<scenario>", base_dir: str | Path = "."
+) -> Scenario:
+    """Validate a scenario mapping.
+
+    Raises:
+        ScenarioError: naming ``source``, the key and the value.
+    """
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{source}: a scenario must be a YAML mapping, got {type(data).__name__}")
+    try:
+        return Scenario.model_validate({**data, "source": source, "base_dir": str(base_dir)})
+    except ValidationError as exc:
+        raise ScenarioError(_describe(source, exc)) from None
+
+
+def builtin_path(name: str) -> Path:
+    """The package-data file of a built-in scenario."""
+    return Path(str(resources.files("victimfusion.sim").joinpath(f"scenarios/{name}.yaml")))
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Load a built-in scenario by name (``ideal``, ``long-distance``, ``moving-robot``) or a file.
+
+    Raises:
+        ScenarioError: an unknown name, a missing or unreadable file, invalid
+            YAML or an invalid scenario.
+    """
+    text_name = str(name_or_path)
+    if text_name in BUILTIN_SCENARIOS:
+        path = builtin_path(text_name)
+        source = path.name
+    else:
+        path = Path(name_or_path)
+        source = path.name
+        if not path.is_file():
+            raise ScenarioError(
+                f"{text_name}: no such scenario file; built-in scenarios: "
+                f"{', '.join(BUILTIN_SCENARIOS)}"
+            )
+    try:
+        data = yaml.safe_load(path.read_text("utf-8"))
+    except OSError as exc:
+        raise ScenarioError(f"{source}: cannot read: {exc}") from None
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"{source}: invalid YAML: {exc}") from None
+    return scenario_from_mapping(data, source=source, base_dir=path.parent)
+
+
+def deg(angle_deg: float) -> float:
+    """Degrees to radians."""
+    return math.radians(angle_deg)

@@ -1,0 +1,186 @@
+# Thesis 6.3 "Moving Robot Test" (Figure 6.3).
+#
+# "The robot drives from one location to another and then observes the
+# objects from the new location for a few seconds." The arena holds the five
+# objects of 6.2 (west room, seen from the start as in 6.2) and more: 2 QR
+# code sheets (the thesis: 2 QR codes; Table 6.12 lists five sheets), 1 more
+# victim, 1 face (a baby doll without heating pad) and 2 holes, plus the
+# "last victim" the system missed and a hole beyond the two extra ones so
+# that the object counts of Table 6.14 (3 persons, 4 holes, 5 QR sheets)
+# exist. The Kinect ran for 533 turns and the thermal camera for 1899: 3 Hz
+# and 10.7 Hz over the ~175 s path.
+#
+# Detector statistics (Table 6.10, Table 6.11):
+# * face: P_TP 0.6164 over all faces, 59 false faces, "not detected at random
+#   positions, but repeatedly at the same ones" (Figure 6.4: an eye chart, a
+#   face in the wood grain): four persistent false faces and a little clutter.
+#   The last victim's face is never found (the shadow of the hole, 6.3).
+# * heat: P_TP 0.6367; the last heating pad "automatically switched off after
+#   30 min" (probability 0); one heating pad seen through a hole in a wall is
+#   projected onto the wall (Figure 4.5(a)): a persistent false heat feature.
+# * hole: P_TP 0.5896 and 47 false holes: two holes seen at a grazing angle
+#   (Table 6.15: 0.01 at 45 degrees) are rarely found, three dark places are
+#   found again and again, and some random clutter.
+# * QR: big codes 0.6854, small codes never, no false QR code.
+# Sigma per detector from Table 6.11.
+name: moving-robot
+description: "Thesis 6.3: the robot explores an arena of two rooms and stops to look"
+seed: 63
+
+map:
+  resolution: 0.05
+  bounds: [0.0, 0.0, 8.0, 6.0]
+  walls:
+    - {start: [0.0, 0.0], end: [8.0, 0.0]}
+    - {start: [8.0, 0.0], end: [8.0, 6.0]}
+    - {start: [8.0, 6.0], end: [0.0, 6.0]}
+    - {start: [0.0, 6.0], end: [0.0, 0.0]}
+    # Wall A divides the west and the east room; the rooms connect north of it.
+    - {start: [4.0, 0.0], end: [4.0, 3.6]}
+    # Wall B: a short wall in the west room.
+    - {start: [0.0, 4.0], end: [2.2, 4.0]}
+
+feature_types:
+  face: {type: face, label: Face}
+  heat: {type: heat, label: Heat}
+  hole: {type: hole, label: Hole}
+  qr_big: {type: qr, label: QR Code (big)}
+  qr_small: {type: qr, label: QR Code (small)}
+
+object_types:
+  sitting_victim:
+    type: victim
+    features:
+      - {feature: face, probability: 0.8, radius: 0.07, offset: [0.0, 0.0, 0.05],
+         sigma: [0.066356, 0.044867, 0.032872], radius_sigma: 0.0029309}
+      # Heat projected on the ground behind the doll, as in 6.2.
+      - {feature: heat, probability: 0.85, radius: 0.10, offset: [0.15, 0.0, -0.10],
+         sigma: [0.047901, 0.021553, 0.024331], radius_sigma: 0.028772}
+  victim_in_hole:
+    type: victim
+    features:
+      - {feature: face, probability: 0.8, radius: 0.07, offset: [0.0, 0.0, 0.04],
+         sigma: [0.066356, 0.044867, 0.032872], radius_sigma: 0.0029309}
+      - {feature: heat, probability: 0.85, radius: 0.10,
+         sigma: [0.047901, 0.021553, 0.024331], radius_sigma: 0.028772}
+      - {feature: hole, probability: 0.7, radius: 0.12,
+         sigma: [0.021715, 0.021705, 0.028039], radius_sigma: 0.0058677}
+  doll:
+    type: face
+    features:
+      - {feature: face, probability: 0.8, radius: 0.07,
+         sigma: [0.066356, 0.044867, 0.032872], radius_sigma: 0.0029309}
+  heated_hole:
+    type: heated_hole
+    features:
+      - {feature: hole, probability: 0.7, radius: 0.12,
+         sigma: [0.021715, 0.021705, 0.028039], radius_sigma: 0.0058677}
+      - {feature: heat, probability: 0.85, radius: 0.10, offset: [0.03, 0.0, 0.0],
+         sigma: [0.047901, 0.021553, 0.024331], radius_sigma: 0.028772}
+  hole:
+    type: hole
+    features:
+      - {feature: hole, probability: 0.7, radius: 0.12,
+         sigma: [0.021715, 0.021705, 0.028039], radius_sigma: 0.0058677}
+  qr_sheet:
+    type: qr_code
+    features:
+      # Table 6.10 QR Code (big): 220 / 321 = 0.6854.
+      - {feature: qr_big, probability: 0.6854, radius: 0.06, offset: [0.0, 0.07, 0.0],
+         sigma: [0.029344, 0.019791, 0.014583], radius_sigma: 0.0023371}
+      # "The QR code detector did never detect the small features" (6.3).
+      - {feature: qr_small, probability: 0.0, radius: 0.03, offset: [0.0, -0.07, 0.0],
+         sigma: [0.029344, 0.019791, 0.014583], radius_sigma: 0.0023371}
+
+objects:
+  # West room: the objects of 6.2.
+  - {name: Person 1, type: sitting_victim, position: [3.7, 2.2, 0.20]}
+  - {name: Heated Hole 1, type: heated_hole, position: [3.88, 1.2, 0.35]}
+  - {name: Hole 1, type: hole, position: [3.88, 0.5, 0.35]}
+  - {name: QR Code Sheet 1, type: qr_sheet, position: [3.9, 2.9, 0.50]}
+  - {name: QR Code Sheet 2, type: qr_sheet, position: [1.5, 3.9, 0.60], yaw_deg: 90}
+  # East room.
+  - {name: Person 2, type: victim_in_hole, position: [7.88, 1.0, 0.40]}
+  # The last victim: heating pad off, face in the shadow of the hole (6.3).
+  - name: Person 3
+    type: victim_in_hole
+    position: [7.88, 2.8, 0.40]
+    probability: {face: 0.0, heat: 0.0, hole: 0.0}
+  - {name: Face 1, type: doll, position: [5.5, 0.12, 0.30]}
+  - {name: Hole 2, type: hole, position: [7.88, 4.5, 0.30]}
+  # Seen only at a grazing angle (Table 6.15) and missed.
+  - {name: Hole 3, type: hole, position: [5.5, 5.88, 0.30], probability: {hole: 0.05}}
+  - {name: Hole 4, type: hole, position: [4.12, 1.8, 0.30], probability: {hole: 0.05}}
+  - {name: QR Code Sheet 3, type: qr_sheet, position: [5.0, 5.9, 0.60], yaw_deg: 90}
+  - {name: QR Code Sheet 4, type: qr_sheet, position: [7.9, 5.0, 0.60]}
+  - {name: QR Code Sheet 5, type: qr_sheet, position: [6.0, 0.1, 0.60], yaw_deg: 90}
+
+false_features:
+  persistent:
+    # Figure 6.4(a): an eye chart detected as a face.
+    - {name: eye chart, feature: face, position: [0.1, 3.0, 0.9], probability: 0.45,
+       radius: 0.08, sigma: [0.03, 0.03, 0.03], radius_sigma: 0.003}
+    # Figure 6.4(b): faces in the wood grain.
+    - {name: wood grain 1, feature: face, position: [4.1, 2.6, 0.5], probability: 0.35,
+       radius: 0.07, sigma: [0.03, 0.03, 0.03], radius_sigma: 0.003}
+    - {name: wood grain 2, feature: face, position: [7.9, 3.6, 0.7], probability: 0.35,
+       radius: 0.07, sigma: [0.03, 0.03, 0.03], radius_sigma: 0.003}
+    - {name: wood grain 3, feature: face, position: [3.9, 0.2, 0.6], probability: 0.35,
+       radius: 0.07, sigma: [0.03, 0.03, 0.03], radius_sigma: 0.003}
+    # A heating pad seen through a hole, projected onto the wall (Figure 4.5(a)).
+    - {name: heat on wall, feature: heat, position: [4.06, 3.2, 0.6], probability: 0.6,
+       radius: 0.15, sigma: [0.02, 0.05, 0.03], radius_sigma: 0.03}
+    # Dark places the hole detector takes for holes.
+    - {name: dark corner, feature: hole, position: [0.1, 2.0, 0.2], probability: 0.5,
+       radius: 0.12, sigma: [0.02, 0.02, 0.03], radius_sigma: 0.006}
+    - {name: shadow 1, feature: hole, position: [4.4, 5.9, 0.2], probability: 0.5,
+       radius: 0.12, sigma: [0.02, 0.02, 0.03], radius_sigma: 0.006}
+    - {name: shadow 2, feature: hole, position: [7.9, 2.0, 0.15], probability: 0.5,
+       radius: 0.12, sigma: [0.02, 0.02, 0.03], radius_sigma: 0.006}
+  clutter:
+    - {feature: face, rate: 0.03, radius: 0.07, radius_sigma: 0.01, z_range: [0.1, 1.2]}
+    - {feature: heat, rate: 0.02, radius: 0.1, radius_sigma: 0.03, z_range: [0.0, 1.0]}
+    - {feature: hole, rate: 0.03, radius: 0.1, radius_sigma: 0.03, z_range: [0.05, 0.8]}
+
+robots:
+  - name: robot
+    position: [1.0, 1.5]
+    yaw_deg: 0.0
+    radius: 0.3
+    waypoints:
+      # Look at the objects of 6.2 from the start, as in 6.2.
+      - {position: [1.0, 1.5], dwell: 15.0, yaw_deg: 0}
+      - {position: [2.0, 2.5], speed: 0.3, dwell: 8.0, yaw_deg: 90}
+      - {position: [3.0, 4.7], speed: 0.3}
+      - {position: [5.0, 4.7], speed: 0.3, dwell: 8.0, yaw_deg: 90}
+      - {position: [6.5, 4.5], speed: 0.3, dwell: 8.0, yaw_deg: 0}
+      - {position: [6.0, 3.0], speed: 0.3, dwell: 8.0, yaw_deg: 0}
+      - {position: [6.0, 1.2], speed: 0.3, dwell: 8.0, yaw_deg: 0}
+      - {position: [5.5, 1.5], speed: 0.3, dwell: 8.0, yaw_deg: -90}
+      - {position: [5.0, 2.0], speed: 0.3, dwell: 8.0, yaw_deg: 180}
+      - {position: [5.0, 3.0], speed: 0.3, dwell: 8.0, yaw_deg: 180}
+      - {position: [5.0, 4.7], speed: 0.3}
+      - {position: [3.0, 4.7], speed: 0.3}
+      - {position: [1.5, 2.5], speed: 0.3, dwell: 10.0, yaw_deg: 180}
+    sensors:
+      - name: kinect
+        rate_hz: 3.0
+        view_distance: 4.0
+        view_angle_deg: 57.0
+        v_fov_deg: 43.0
+        min_range: 0.5
+        height: 0.5
+        p_seen: 0.7
+        p_unseen: 0.4
+        p_unseen_by: {face: 0.45, qr: 0.48}
+        p_seen_by: {qr: 0.9}
+        detectors: [face, hole, qr]
+      - name: thermal
+        rate_hz: 10.7
+        view_distance: 4.0
+        view_angle_deg: 57.0
+        v_fov_deg: 43.0
+        height: 0.5
+        p_seen: 0.7
+        p_unseen: 0.4
+        detectors: [heat]
