@@ -37,8 +37,9 @@ app = typer.Typer(
 config_app = typer.Typer(help="Show or check a configuration file.", no_args_is_help=True)
 app.add_typer(config_app, name="config")
 
-out = Console()
-err = Console(stderr=True)
+# Piped output is not cut at 80 columns: tables keep whole type names.
+out = Console(soft_wrap=True, width=None if sys.stdout.isatty() else 160)
+err = Console(stderr=True, soft_wrap=True)
 
 EXAMPLE_STREAM = "examples/arena.jsonl"
 

@@ -249,10 +249,13 @@ def _describe(source: str, exc: ValidationError) -> str:
         if err["type"] == "missing":
             parts.append(f"{key}: missing (required)")
             continue
+        msg = err["msg"].removeprefix("Value error, ")
+        if not loc or err["type"] == "value_error":
+            parts.append(msg if not loc else f"{key}: {msg}")
+            continue
         value = json.dumps(err.get("input"), default=str)
         if len(value) > 80:
             value = value[:77] + "..."
-        msg = err["msg"].removeprefix("Value error, ")
         parts.append(f"{key} = {value}: {msg}")
     return f"{source}: " + "; ".join(parts)
 
@@ -293,6 +296,32 @@ def _read_yaml(path: Path) -> Any:
         raise ConfigError(f"{path}: invalid YAML{where}: {problem}") from None
 
 
+def _drop_references_to_removed_types(default: dict, user: dict, merged: dict) -> None:
+    """A feature type the user removed (``motion: null``) leaves the default's
+    weights and detectors for it too; what the user's own file says stays (and
+    is reported if it names a type that is gone)."""
+    types = merged.get("feature_types")
+    if not isinstance(types, dict):
+        return
+    removed = set(default["feature_types"]) - set(types)
+    if not removed:
+        return
+    user_objects = user.get("object_types") or {}
+    for name, obj in (merged.get("object_types") or {}).items():
+        if not isinstance(obj, dict) or not isinstance(obj.get("weights"), dict):
+            continue
+        own = (user_objects.get(name) or {}).get("weights") or {}
+        obj["weights"] = {k: v for k, v in obj["weights"].items() if k not in removed or k in own}
+    user_detectors = user.get("detectors") or {}
+    detectors = merged.get("detectors")
+    if isinstance(detectors, dict):
+        for name in list(detectors):
+            det = detectors[name]
+            ft = det.get("feature_type", det.get("type")) if isinstance(det, dict) else None
+            if ft in removed and name not in user_detectors:
+                del detectors[name]
+
+
 def load_config(path: str | Path | None = None) -> Config:
     """Load the config: the built-in default, or ``path`` merged onto it.
 
@@ -315,6 +344,8 @@ def load_config(path: str | Path | None = None) -> Config:
     if not isinstance(inherit, bool):
         raise ConfigError(f"{path}: inherit = {json.dumps(inherit)}: must be true or false")
     merged = _merge(default, user) if inherit else user
+    if inherit and isinstance(merged, dict):
+        _drop_references_to_removed_types(default, user, merged)
     map_file = (merged.get("map") or {}).get("file") if isinstance(merged, dict) else None
     if isinstance(map_file, str) and not Path(map_file).is_absolute():
         merged["map"] = {**merged["map"], "file": str((path.parent / map_file).resolve())}

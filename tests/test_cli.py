@@ -1,0 +1,163 @@
+"""End-to-end: the ``victimfusion`` command as a user runs it."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from conftest import batch
+
+EXE = shutil.which("victimfusion")
+CMD = [EXE] if EXE else [sys.executable, "-m", "victimfusion"]
+
+
+def run(*args, input=None, cwd=None):
+    return subprocess.run(
+        [*CMD, *args], input=input, capture_output=True, text=True, cwd=cwd, timeout=120
+    )
+
+
+def test_track_on_the_built_in_example(tmp_path):
+    res = run("track", "--out", str(tmp_path / "out"))
+    assert res.returncode == 0, res.stderr
+    objects = json.loads((tmp_path / "out" / "objects.json").read_text())
+    tracks = json.loads((tmp_path / "out" / "tracks.json").read_text())
+    types = sorted(o["type"] for o in objects["objects"])
+    # the example's victim was verified by the operator at the end
+    assert types == ["face", "heated_hole", "hole", "qr_code", "verified_victim"]
+    assert objects["stamp"] == tracks["stamp"] == 15.0
+    for t in tracks["tracks"]:
+        assert set(t) == {
+            "id",
+            "feature_type",
+            "position",
+            "radius",
+            "probability",
+            "n_features",
+            "n_visible",
+            "text",
+        }
+    assert "verified_victim" in res.stdout and "objects" in res.stdout
+
+
+def test_track_default_output_folder_is_under_runs(tmp_path):
+    res = run("track", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    (folder,) = (tmp_path / "runs").iterdir()
+    assert folder.name.startswith("track-") and (folder / "objects.json").exists()
+
+
+def test_bad_lines_are_reported_with_line_numbers_and_skipped(tmp_path):
+    good = [json.dumps(batch(0.1 * i, "face", [((2.0, 0.0, 0.3), 0.1)])) for i in range(5)]
+    lines = [
+        good[0],
+        "{broken json",
+        good[1],
+        json.dumps(batch(0.3, "smoke", [])),
+        "",
+        good[2],
+        json.dumps(batch(0.4, "face", [((2.0, 0.0, 0.3), -0.1)])),
+        good[3],
+        good[4],
+    ]
+    stream = tmp_path / "stream.jsonl"
+    stream.write_text("\n".join(lines) + "\n")
+    res = run("track", str(stream), "--out", str(tmp_path / "out"))
+    assert res.returncode == 0
+    assert f"{stream}:2: skipped: invalid JSON" in res.stderr
+    assert f"{stream}:4: skipped: feature_type = 'smoke': unknown feature type" in res.stderr
+    assert f"{stream}:7: skipped: invalid FeatureBatch: features.0.radius = -0.1" in res.stderr
+    (track,) = json.loads((tmp_path / "out" / "tracks.json").read_text())["tracks"]
+    assert track["n_features"] == 5
+    assert "8 messages, 3 skipped" in res.stdout.replace("\n", " ")
+
+
+def test_track_reads_stdin(tmp_path):
+    text = "".join(
+        json.dumps(batch(0.1 * i, "hole", [((1.0, 0.5, 0.2), 0.1)])) + "\n" for i in range(4)
+    )
+    res = run("track", "-", "--out", str(tmp_path), input=text)
+    assert res.returncode == 0, res.stderr
+    (obj,) = json.loads((tmp_path / "objects.json").read_text())["objects"]
+    assert obj["type"] == "hole" and obj["tracks"] == ["hole/1"]
+
+
+def test_unreadable_input_exits_non_zero(tmp_path):
+    res = run("track", str(tmp_path / "missing.jsonl"), "--out", str(tmp_path))
+    assert res.returncode == 2 and "missing.jsonl: no such input file" in res.stderr
+    res = run("track", str(tmp_path), "--out", str(tmp_path / "o"))
+    assert res.returncode == 2 and "is a directory" in res.stderr
+
+
+def test_track_with_a_bad_config_exits_non_zero(tmp_path):
+    cfg = tmp_path / "bad.yaml"
+    cfg.write_text("fusion:\n  penalty_no_feature: -3\n")
+    res = run("track", "--config", str(cfg), "--out", str(tmp_path))
+    assert res.returncode == 2
+    assert "bad.yaml: fusion.penalty_no_feature = -3" in res.stderr
+
+
+def test_config_show_and_check(tmp_path):
+    res = run("config", "show")
+    assert res.returncode == 0 and "new_track_score: 1.5" in res.stdout
+    good = tmp_path / "good.yaml"
+    good.write_text("feature_types:\n  face:\n    assignment: global\n")
+    res = run("config", "check", str(good))
+    assert res.returncode == 0 and "ok" in res.stdout
+    assert "assignment: global" in run("config", "show", "--config", str(good)).stdout
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("feature_types:\n  face:\n    assignment: hungarian\n")
+    res = run("config", "check", str(bad))
+    assert res.returncode == 2
+    assert 'bad.yaml: feature_types.face.assignment = "hungarian"' in res.stderr
+
+
+def test_detect_finds_qr_codes_in_an_image(tmp_path):
+    segno = pytest.importorskip("segno")
+    import cv2
+    import numpy as np
+
+    png = tmp_path / "code.png"
+    segno.make_qr("VICTIM-42").save(str(png), scale=8, border=4)
+    code = cv2.imread(str(png))
+    image = np.full((480, 640, 3), 255, np.uint8)
+    image[100 : 100 + code.shape[0], 200 : 200 + code.shape[1]] = code
+    cv2.imwrite(str(png), image)
+    depth = np.full((480, 640), 1500, np.uint16)  # a wall 1.5 m in front of the camera
+    depth_png = tmp_path / "depth.png"
+    cv2.imwrite(str(depth_png), depth)
+    res = run(
+        "detect",
+        "--color",
+        str(png),
+        "--depth",
+        str(depth_png),
+        "--detector",
+        "kinect_qr",
+        "--annotate",
+        str(tmp_path / "annotated.png"),
+    )
+    assert res.returncode == 0, res.stderr
+    (line,) = res.stdout.splitlines()
+    fb = json.loads(line)
+    assert fb["feature_type"] == "qr" and fb["detector"] == "kinect_qr"
+    (feature,) = fb["features"]
+    assert feature["text"] == "VICTIM-42"
+    assert feature["position"][0] == pytest.approx(1.5, abs=0.05)  # x forward (REP-103)
+    assert Path(tmp_path / "annotated.png").stat().st_size > 0
+    # ... and the batch replays through the world model
+    stream = tmp_path / "qr.jsonl"
+    stream.write_text(line + "\n")
+    assert run("track", str(stream), "--out", str(tmp_path / "t")).returncode == 0
+
+
+def test_detect_errors(tmp_path):
+    res = run("detect", "--color", str(tmp_path / "none.png"))
+    assert res.returncode == 2 and "none.png" in res.stderr
+    res = run("detect", "--detector", "kinect_smell", "--color", str(tmp_path / "none.png"))
+    assert res.returncode == 2

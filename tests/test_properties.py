@@ -1,0 +1,147 @@
+"""Property tests (hypothesis) of tracking and fusion invariants."""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from conftest import batch, config_with
+from victimfusion import MessageError, WorldModel, parse_message
+from victimfusion.fusion.hypothesis import FusionRules, FusionTrack
+from victimfusion.fusion.literal import fuse_literal
+from victimfusion.fusion.search import fuse
+from victimfusion.tracking.tracker import FeatureTracker
+
+coord = st.floats(min_value=-1.5, max_value=1.5, allow_nan=False).map(lambda c: round(c, 3))
+radius = st.floats(min_value=0.02, max_value=0.6, allow_nan=False).map(lambda r: round(r, 3))
+
+
+@st.composite
+def fusion_scenes(draw):
+    """Random rules over 2-4 feature types and 1-7 tracks in a small area."""
+    n_types = draw(st.integers(2, 4))
+    slots = tuple(draw(st.integers(1, 3)) for _ in range(n_types))
+    shared = tuple(draw(st.booleans()) for _ in range(n_types))
+    exclusive = tuple(draw(st.booleans()) and slots[k] > 0 for k in range(n_types))
+    verification = tuple(
+        draw(st.booleans()) and not shared[k] and slots[k] == 1 for k in range(n_types)
+    )
+    rules = FusionRules(
+        type_names=tuple(f"t{k}" for k in range(n_types)),
+        slots=slots,
+        shared=shared,
+        exclusive=exclusive,
+        verification=verification,
+        penalty_no_feature=draw(st.sampled_from([0.0, 0.2, 0.5, 1.0])),
+        penalty_new_object=draw(st.sampled_from([0.0, 1.0])),
+    )
+    n = draw(st.integers(1, 7))
+    specs = sorted(
+        (draw(st.integers(0, n_types - 1)), (draw(coord), draw(coord), draw(coord)), draw(radius))
+        for _ in range(n)
+    )
+    method = draw(st.sampled_from(["sphere", "inverse_radius"]))
+    tracks = [
+        FusionTrack(
+            key=i,
+            id=f"t{k}/{i}",
+            type_index=k,
+            position=p,
+            radius=r,
+            probability=0.9,
+            weight=1.0 if method == "sphere" else 1.0 / r,
+        )
+        for i, (k, p, r) in enumerate(specs)
+    ]
+    return rules, tracks
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(fusion_scenes())
+def test_production_fusion_equals_the_literal_algorithm_2(scene):
+    rules, tracks = scene
+    literal = fuse_literal(rules, tracks)
+    production = fuse(rules, tracks)
+    assert [h.key for h in production] == [h.key for h in literal]
+    assert [h.score for h in production] == [h.score for h in literal]
+    # every track ends up in some object, and a non-shared one in exactly one
+    held = [t.key for h in literal for t in h.tracks]
+    assert set(held) == {t.key for t in tracks}
+    for t in tracks:
+        if not rules.shared[t.type_index]:
+            assert held.count(t.key) == 1
+
+
+features_strategy = st.lists(
+    st.tuples(st.tuples(coord, coord, st.just(0.3)), radius), min_size=0, max_size=8
+)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(features_strategy, min_size=1, max_size=12),
+    st.sampled_from(["greedy", "global"]),
+    st.sampled_from(["sensor", "detection_rate"]),
+)
+def test_tracking_invariants(frames, assignment, probability_method):
+    cfg = config_with(face={"assignment": assignment, "probability_method": probability_method})
+    t = FeatureTracker("face", cfg.feature_types["face"])
+    for i, feats in enumerate(frames):
+        n_before = len(t)
+        res = t.handle(parse_message(batch(0.1 * i, "face", feats, sensor_position=(-2, 0, 0.3))))
+        # no feature is assigned to two tracks, no track gets two features
+        assert len(set(res.assigned.values())) == len(res.assigned)
+        assert all(0 <= f < len(feats) for f in res.assigned)
+        # every feature is either assigned or starts a track
+        assert len(res.assigned) + len(res.created) == len(feats)
+        assert len(t) == n_before + len(res.created) - len(res.deleted)
+        p = t.table.probability
+        assert np.all((p >= 0.0) & (p <= 1.0)) and not np.isnan(p).any()
+        assert np.all(t.table.n_features <= t.table.n_visible)
+
+
+bad_values = st.sampled_from(
+    [float("nan"), float("inf"), -1.0, 0.0, 1.0, 2.0, "x", None, [], {}, [1.0, 2.0]]
+)
+fields = st.sampled_from(
+    [
+        "stamp",
+        "p_seen",
+        "p_unseen",
+        "feature_type",
+        "features.0.radius",
+        "features.0.position",
+        "sensor.position",
+        "sensor.orientation",
+        "sensor.fov.max_range",
+        "sensor.fov.h_fov_deg",
+    ]
+)
+
+
+@settings(max_examples=150, deadline=None)
+@given(fields, bad_values)
+def test_a_malformed_message_never_changes_state(field, value):
+    wm = WorldModel()
+    for i in range(4):
+        wm.handle(batch(0.1 * i, "face", [((2.0, 0.0, 0.3), 0.1)]))
+    msg = batch(1.0, "face", [((2.0, 0.0, 0.3), 0.1)])
+    bad = copy.deepcopy(msg)
+    *path, last = field.split(".")
+    node = bad
+    for part in path:
+        node = node[int(part)] if part.isdigit() else node[part]
+    node[last] = value
+    before = (wm.tracks(include_tentative=True), wm.objects(), wm.stamp, wm.n_handled)
+    try:
+        wm.handle(bad)
+    except MessageError:
+        after = (wm.tracks(include_tentative=True), wm.objects(), wm.stamp, wm.n_handled)
+        assert after == before
+    else:
+        # the value happened to be valid there (e.g. stamp 2.0): then it was handled normally
+        assert all(math.isfinite(c) for t in wm.tracks() for c in t.position)
