@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -12,8 +11,9 @@ import pytest
 
 from conftest import batch
 
-EXE = shutil.which("victimfusion")
-CMD = [EXE] if EXE else [sys.executable, "-m", "victimfusion"]
+# The console script of the Python that runs the tests (not another install on PATH).
+EXE = Path(sys.executable).with_name("victimfusion")
+CMD = [str(EXE)] if EXE.exists() else [sys.executable, "-m", "victimfusion"]
 
 
 def run(*args, input=None, cwd=None):
