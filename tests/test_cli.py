@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import batch
+from tests.helpers import batch
 
 # The console script of the Python that runs the tests (not another install on PATH).
 EXE = Path(sys.executable).with_name("victimfusion")

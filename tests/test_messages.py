@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from conftest import batch
+from tests.helpers import batch
 from victimfusion import FeatureBatch, MessageError, Verification, parse_line, parse_message
 from victimfusion.messages import message_to_dict
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import batch
+from tests.helpers import batch
 from victimfusion import WorldModel, load_config
 from victimfusion.geometry import OccupancyGrid
 

@@ -9,7 +9,7 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from conftest import batch, config_with
+from tests.helpers import batch, config_with
 from victimfusion import MessageError, WorldModel, parse_message
 from victimfusion.fusion.hypothesis import FusionRules, FusionTrack
 from victimfusion.fusion.literal import fuse_literal

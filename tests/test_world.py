@@ -6,7 +6,7 @@ import copy
 
 import pytest
 
-from conftest import batch
+from tests.helpers import batch
 from victimfusion import MessageError, WorldModel
 
 

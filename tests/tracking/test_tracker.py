@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import batch, config_with
+from tests.helpers import batch, config_with
 from victimfusion import WorldModel, parse_message
 from victimfusion.tracking.probability import sensor_update_eq_4_19
 from victimfusion.tracking.tracker import FeatureTracker
