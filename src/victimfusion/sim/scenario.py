@@ -409,7 +409,9 @@ def scenario_from_mapping(
         ScenarioError: naming ``source``, the key and the value.
     """
     if not isinstance(data, dict):
-        raise ScenarioError(f"{source}: a scenario must be a YAML mapping, got {type(data).__name__}")
+        raise ScenarioError(
+            f"{source}: a scenario must be a YAML mapping, got {type(data).__name__}"
+        )
     try:
         return Scenario.model_validate({**data, "source": source, "base_dir": str(base_dir)})
     except ValidationError as exc:

@@ -1,0 +1,219 @@
+"""The HTML report of a simulator run: one self-contained file (``report.html``).
+
+The map with the robots' paths, the ground-truth objects, the feature tracks
+and the detected objects drawn as circles of their radius in their type's
+colour (config ``color``), darkened by the marker brightness of eq. 5.1/5.2
+(``factor = 0.25 + 0.75 * probability``; "All markers with low probabilities
+would look black without it", 5.5.4), a legend, and the evaluation tables of
+chapter 6 as HTML tables. The figure is rendered by matplotlib (Agg backend)
+to SVG in memory and inlined, so the file needs nothing from the network.
+"""
+
+from __future__ import annotations
+
+import html
+import io
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from ..config import Config
+from ..evaluation.tables import tables
+from ..geometry.grid import OccupancyGrid
+
+__all__ = ["marker_color", "render_map_svg", "render_report"]
+
+#: "The variable start is set to 0.25" (5.5.4).
+MARKER_START = 0.25
+
+
+def marker_color(base: Sequence[float], probability: float) -> tuple[float, float, float]:
+    """Eq. 5.1/5.2: color_marker = color_base * (start + (1 - start) * probability)."""
+    p = min(max(float(probability), 0.0), 1.0)
+    factor = MARKER_START + (1.0 - MARKER_START) * p  # eq. 5.1
+    return tuple(min(max(c * factor, 0.0), 1.0) for c in base)  # type: ignore[return-value]
+
+
+def _grid_extent(grid: OccupancyGrid) -> tuple[float, float, float, float]:
+    x, y, _ = grid.origin
+    return (x, x + grid.width * grid.resolution, y, y + grid.height * grid.resolution)
+
+
+def _map_image(grid: OccupancyGrid) -> np.ndarray:
+    data = grid.data.astype(float)
+    img = np.where(data < 0, 0.8, 1.0 - 0.85 * np.clip(data, 0, 100) / 100.0)
+    return img
+
+
+def render_map_svg(
+    grid: OccupancyGrid,
+    ground_truth: Mapping[str, Any],
+    tracks: Sequence[Mapping[str, Any]],
+    objects: Sequence[Mapping[str, Any]],
+    config: Config,
+) -> str:
+    """The map with paths, ground truth, tracks (left) and objects (right) as inline SVG."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Circle
+
+    plt.rcParams["svg.fonttype"] = "none"
+    extent = _grid_extent(grid)
+    aspect = (extent[3] - extent[2]) / max(extent[1] - extent[0], 1e-9)
+    width = 13.0
+    fig, axes = plt.subplots(1, 2, figsize=(width, min(max(width / 2 * aspect, 3.5), 9.0) + 1.2))
+    titles = ("Feature tracks", "Objects")
+    for ax, title, items, kind in (
+        (axes[0], titles[0], tracks, "track"),
+        (axes[1], titles[1], objects, "object"),
+    ):
+        ax.imshow(_map_image(grid), cmap="gray", vmin=0.0, vmax=1.0, origin="lower",
+                  extent=extent, interpolation="nearest")
+        for robot in ground_truth.get("robots", []):
+            traj = np.asarray(robot.get("trajectory") or [], dtype=float)
+            path = np.asarray(robot["path"], dtype=float)
+            if len(traj):
+                ax.plot(traj[:, 0], traj[:, 1], "-", color="#1f5fbf", lw=1.5, alpha=0.8)
+            ax.add_patch(Circle(tuple(path[0]), robot.get("radius", 0.3), fc="#1f5fbf",
+                                ec="none", alpha=0.6))
+            ax.plot(path[:, 0], path[:, 1], "o", color="#1f5fbf", ms=3)
+        for obj in ground_truth.get("objects", []):
+            x, y = obj["position"][:2]
+            ax.plot([x], [y], marker="x", color="black", ms=7, mew=1.6)
+            ax.annotate(obj["name"], (x, y), textcoords="offset points", xytext=(4, 4),
+                        fontsize=6.5, color="#222222")
+        for f in ground_truth.get("false_features", []):
+            x, y = f["position"][:2]
+            ax.plot([x], [y], marker="+", color="#888888", ms=6, mew=1.2)
+        for item in items:
+            if kind == "track":
+                cfg = config.feature_types.get(item["feature_type"])
+            else:
+                cfg = config.object_types.get(item["type"])
+            base = cfg.color if cfg is not None else (0.5, 0.5, 0.5)
+            color = marker_color(base, item["probability"])
+            x, y = item["position"][:2]
+            r = max(float(item["radius"]), 0.04)
+            ax.add_patch(Circle((x, y), r, fc=(*color, 0.55), ec=color, lw=1.2))
+        ax.set_title(title)
+        ax.set_xlim(extent[0], extent[1])
+        ax.set_ylim(extent[2], extent[3])
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        used = sorted({i["feature_type"] if kind == "track" else i["type"] for i in items})
+        handles = [
+            Line2D([], [], color="#1f5fbf", lw=1.5, label="robot path"),
+            Line2D([], [], color="black", marker="x", ls="none", label="ground truth object"),
+        ]
+        if ground_truth.get("false_features"):
+            handles.append(Line2D([], [], color="#888888", marker="+", ls="none",
+                                  label="persistent false feature"))
+        for name in used:
+            cfg = (config.feature_types if kind == "track" else config.object_types).get(name)
+            base = cfg.color if cfg is not None else (0.5, 0.5, 0.5)
+            handles.append(Line2D([], [], color=base, marker="o", ls="none", ms=8, label=name))
+        ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.12),
+                  ncol=3, frameon=False)
+    fig.tight_layout()
+    buf = io.StringIO()
+    fig.savefig(buf, format="svg")
+    plt.close(fig)
+    svg = buf.getvalue()
+    start = svg.find("<svg")
+    return svg[start:] if start >= 0 else svg
+
+
+_CSS = """
+body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; margin: 2em auto;
+       max-width: 1300px; color: #1b1b1b; padding: 0 1em; }
+h1 { font-size: 1.6em; margin-bottom: 0.2em; }
+h2 { font-size: 1.2em; margin-top: 1.6em; border-bottom: 1px solid #ddd; }
+.summary { color: #444; }
+.cards { display: flex; gap: 1em; flex-wrap: wrap; margin: 1em 0; }
+.card { background: #f3f6fb; border-radius: 6px; padding: 0.6em 1em; min-width: 9em; }
+.card b { display: block; font-size: 1.5em; }
+figure { margin: 0; } figure svg { width: 100%; height: auto; }
+table { border-collapse: collapse; margin: 0.5em 0 1em 0; font-size: 0.92em; }
+th, td { border: 1px solid #ccc; padding: 0.25em 0.7em; text-align: right; }
+th { background: #eef1f5; } td:first-child, th:first-child { text-align: left; }
+tr:nth-child(even) td { background: #fafafa; }
+.note { color: #666; font-size: 0.85em; }
+"""
+
+
+def _html_table(title: str, header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
+    body = "".join(
+        "<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in row) + "</tr>" for row in rows
+    )
+    return (f"<h2>{html.escape(title)}</h2>\n<table><thead><tr>{head}</tr></thead>"
+            f"<tbody>{body}</tbody></table>")
+
+
+def render_report(
+    grid: OccupancyGrid,
+    ground_truth: Mapping[str, Any],
+    tracks_document: Mapping[str, Any],
+    objects_document: Mapping[str, Any],
+    evaluation: Mapping[str, Any],
+    config: Config,
+    title: str | None = None,
+) -> str:
+    """``report.html``: one self-contained page (inline SVG figure, HTML tables)."""
+    tracks = list(tracks_document.get("tracks", []))
+    objects = list(objects_document.get("objects", []))
+    svg = render_map_svg(grid, ground_truth, tracks, objects, config)
+    rows = {r["type"]: r for r in evaluation["objects"]}
+    correct = sum(r["correct"] for r in rows.values())
+    victims = rows.get("victim", {})
+    duration = evaluation.get("duration") or 0.0
+    mean_err = evaluation.get("mean_position_error")
+    cards = [
+        ("objects found correctly", f"{correct} / {len(ground_truth['objects'])}"),
+        ("victims found", f"{victims.get('correct', 0)} / "
+                          f"{sum(1 for o in ground_truth['objects'] if o['type'] == 'victim')}"),
+        ("false objects", str(sum(r["false"] for r in rows.values()))),
+        ("wrong type", str(sum(r["wrong_type"] for r in rows.values()))),
+        ("mean position error", "-" if mean_err is None else f"{mean_err:.3f} m"),
+        ("simulated time", f"{duration:.1f} s"),
+    ]
+    card_html = "".join(f'<div class="card"><b>{html.escape(v)}</b>{html.escape(k)}</div>'
+                        for k, v in cards)
+    name = title or f"victimfusion run: {ground_truth.get('scenario')}"
+    parts = [
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
+        f"<title>{html.escape(name)}</title>",
+        f"<style>{_CSS}</style></head><body>",
+        f"<h1>{html.escape(name)}</h1>",
+        f'<p class="summary">Scenario <b>{html.escape(str(ground_truth.get("scenario")))}</b>, '
+        f"seed {html.escape(str(ground_truth.get('seed')))}, "
+        f"{len(tracks)} feature tracks and {len(objects)} objects at the end of the run.</p>",
+        f'<div class="cards">{card_html}</div>',
+        '<h2>Map</h2><figure id="map">',
+        svg,
+        '<figcaption class="note">Circles: feature tracks (left) and objects (right), radius '
+        "to scale, colour of the type darkened by eq. 5.1/5.2 (factor = 0.25 + 0.75 · "
+        "probability). ×: ground truth. Blue: robot path and start.</figcaption></figure>",
+    ]
+    for table in tables(evaluation):
+        parts.append(_html_table(table.title, table.header, table.rows))
+    found = [o for o in objects]
+    parts.append(_html_table(
+        "Detected Objects",
+        ("id", "type", "x", "y", "z", "radius", "probability", "tracks"),
+        [(o["id"], o["type"], *(f"{c:.3f}" for c in o["position"]), f"{o['radius']:.3f}",
+          f"{o['probability']:.3f}", ", ".join(o["tracks"])) for o in found],
+    ))
+    if math.isfinite(float(evaluation.get("match_distance", 0.5))):
+        parts.append(f'<p class="note">Matching within {evaluation["match_distance"]} m '
+                     f"(one-to-one, linear assignment); feature outliers beyond "
+                     f"{evaluation['outlier_distance']} m. Tables as in thesis chapter 6.</p>")
+    parts.append("</body></html>")
+    return "\n".join(parts)

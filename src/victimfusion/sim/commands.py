@@ -1,0 +1,341 @@
+"""``victimfusion run`` and ``victimfusion evaluate``: the simulator (5.6) and chapter 6.
+
+``run`` simulates a scenario faster than real time, feeds the stream through
+the world model (with the occlusion test of the scenario's map, so tracks
+behind walls are not counted unseen, 4.3), evaluates the result as in
+chapter 6 and writes a run folder::
+
+    features.jsonl     the FeatureBatch stream (replayable with `victimfusion track`)
+    tracks.json        feature tracks at the end of the run
+    objects.json       objects at the end of the run
+    ground_truth.json  objects, false features and per-feature labels of the simulator
+    evaluation.json    detection rates, noise, position errors, track/object counts
+    evaluation.md      the same as tables shaped like Tables 6.1-6.14
+    report.html        one self-contained page: map, tracks, objects, tables
+    map.yaml, map.pgm  the scenario's world as a map_server map
+    config.yaml        the world model's config with that map, so that
+                       `victimfusion track features.jsonl --config config.yaml`
+                       gives the same tracks and objects
+
+``evaluate`` re-evaluates a stored run folder.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import typer
+import yaml
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from ..config import Config, load_config
+from ..errors import VictimFusionError
+from ..evaluation import evaluate_run, to_markdown
+from ..geometry.grid import OccupancyGrid
+from ..geometry.visibility import OcclusionTest
+from ..messages import parse_line
+from ..world import WorldModel
+from .scenario import BUILTIN_SCENARIOS, Scenario, load_scenario
+from .simulator import SimResult, make_caster, simulate
+from .world import build_grid
+
+__all__ = ["RunOutput", "evaluate_folder", "register", "run_scenario", "write_run"]
+
+DEFAULT_SCENARIO = "moving-robot"
+
+
+@dataclass
+class RunOutput:
+    """A finished run: the simulation, the world model documents and the evaluation."""
+
+    sim: SimResult
+    tracks: dict[str, Any]
+    objects: dict[str, Any]
+    evaluation: dict[str, Any]
+    config: Config
+    sim_seconds: float
+    world_seconds: float
+
+
+def run_scenario(
+    scenario: Scenario,
+    config: Config | None = None,
+    seed: int | None = None,
+    match_distance: float = 0.5,
+    outlier_distance: float = 0.3,
+    progress: Callable[[str, float, float], None] | None = None,
+) -> RunOutput:
+    """Simulate ``scenario``, run the world model over the stream and evaluate (no I/O).
+
+    The world model gets ``OcclusionTest(GridRayCaster(grid, floor, ceiling))``
+    of the scenario's map. ``progress(phase, done, total)`` is called with
+    phase ``simulation`` (simulated seconds) and ``world model`` (messages).
+    """
+    config = config if config is not None else load_config()
+    t0 = time.perf_counter()
+    sim = simulate(
+        scenario, seed=seed, config=config,
+        progress=None if progress is None else (lambda t, d: progress("simulation", t, d)),
+    )
+    t1 = time.perf_counter()
+    wm = WorldModel(config, occlusion=OcclusionTest(make_caster(scenario, sim.grid)))
+    n = len(sim.messages)
+    for i, message in enumerate(sim.messages):
+        wm.handle(message)
+        if progress is not None and (i % 200 == 0 or i == n - 1):
+            progress("world model", i + 1, n)
+    tracks, objects = wm.tracks_document(), wm.objects_document()
+    t2 = time.perf_counter()
+    evaluation = evaluate_run(sim.messages, sim.ground_truth, tracks, objects, config,
+                              match_distance, outlier_distance)
+    return RunOutput(sim, tracks, objects, evaluation, config, t1 - t0, t2 - t1)
+
+
+def _write_json(path: Path, document: Any) -> None:
+    path.write_text(json.dumps(document, indent=2) + "\n", encoding="utf-8")
+
+
+def replay_config(config: Config, scenario: Scenario) -> dict[str, Any]:
+    """The config document of a run folder: ``config`` with the saved map as ``map``."""
+    data = config.model_dump(mode="json")
+    data["inherit"] = False
+    data["map"] = {"file": "map.yaml", "kind": "grid", "floor": scenario.map.floor,
+                   "ceiling": scenario.map.ceiling, "unknown_occludes": False}
+    return data
+
+
+def write_run(run: RunOutput, out_dir: Path) -> dict[str, Path]:
+    """Write a run folder (see the module docstring); returns the files by name."""
+    from ..report import render_report
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    files = {n: out_dir / n for n in (
+        "features.jsonl", "tracks.json", "objects.json", "ground_truth.json",
+        "evaluation.json", "evaluation.md", "report.html", "map.yaml", "config.yaml")}
+    with files["features.jsonl"].open("w", encoding="utf-8") as fh:
+        for message in run.sim.messages:
+            fh.write(json.dumps(message, separators=(",", ":")) + "\n")
+    _write_json(files["tracks.json"], run.tracks)
+    _write_json(files["objects.json"], run.objects)
+    _write_json(files["ground_truth.json"], run.sim.ground_truth)
+    _write_json(files["evaluation.json"], run.evaluation)
+    files["evaluation.md"].write_text(to_markdown(run.evaluation), encoding="utf-8")
+    run.sim.grid.save(files["map.yaml"])
+    files["config.yaml"].write_text(
+        "# The world model's config of this run; its map is the scenario's world.\n"
+        + yaml.safe_dump(replay_config(run.config, run.sim.scenario), sort_keys=False),
+        encoding="utf-8",
+    )
+    files["report.html"].write_text(
+        render_report(run.sim.grid, run.sim.ground_truth, run.tracks, run.objects,
+                      run.evaluation, run.config),
+        encoding="utf-8",
+    )
+    return files
+
+
+def evaluate_folder(
+    run_dir: Path,
+    scenario: Scenario | None = None,
+    config: Config | None = None,
+    match_distance: float = 0.5,
+    outlier_distance: float = 0.3,
+) -> tuple[dict[str, Any], OccupancyGrid | None, dict[str, Any]]:
+    """Evaluate a stored run: its features.jsonl, tracks.json and objects.json.
+
+    The ground truth is ``ground_truth.json`` if the folder has one, else the
+    ``scenario`` re-simulated with the seed of the run (``--seed`` of
+    ``run``; the scenario's own seed when the folder does not say).
+
+    Returns:
+        (evaluation, grid or None, ground truth).
+
+    Raises:
+        VictimFusionError: a file is missing or invalid (a ScenarioError or MessageError).
+    """
+    config = config if config is not None else load_config()
+    for name in ("features.jsonl", "tracks.json", "objects.json"):
+        if not (run_dir / name).is_file():
+            raise VictimFusionError(f"{run_dir}: no {name}; is this the folder of a run?")
+    messages = []
+    with (run_dir / "features.jsonl").open(encoding="utf-8") as fh:
+        for line in fh:
+            if line.strip():
+                parse_line(line)  # MessageError names the problem
+                messages.append(json.loads(line))
+    tracks = json.loads((run_dir / "tracks.json").read_text("utf-8"))
+    objects = json.loads((run_dir / "objects.json").read_text("utf-8"))
+    gt_path = run_dir / "ground_truth.json"
+    grid = None
+    if gt_path.is_file():
+        truth = json.loads(gt_path.read_text("utf-8"))
+        if scenario is not None:
+            grid = build_grid(scenario.map, scenario.base_dir, scenario.source)
+    elif scenario is not None:
+        seed = _stored_seed(run_dir)
+        sim = simulate(scenario, seed=seed, config=config)
+        truth, grid = sim.ground_truth, sim.grid
+    else:
+        raise VictimFusionError(
+            f"{run_dir}: no ground_truth.json; name the scenario to re-simulate"
+        )
+    evaluation = evaluate_run(messages, truth, tracks, objects, config, match_distance,
+                              outlier_distance)
+    return evaluation, grid, truth
+
+
+def _stored_seed(run_dir: Path) -> int | None:
+    ev = run_dir / "evaluation.json"
+    if ev.is_file():
+        try:
+            return json.loads(ev.read_text("utf-8")).get("seed")
+        except (OSError, json.JSONDecodeError):
+            return None
+    return None
+
+
+def _default_out(scenario: Scenario) -> Path:
+    base = Path("runs") / f"{scenario.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+    path, n = base, 1
+    while path.exists():
+        n += 1
+        path = base.with_name(f"{base.name}-{n}")
+    return path
+
+
+def _result_table(run_objects: list[dict[str, Any]], evaluation: dict[str, Any]) -> Table:
+    table = Table(title="Objects found vs ground truth", title_justify="left")
+    for col in ("ground truth", "true type", "found", "found type", "error [m]"):
+        table.add_column(col)
+    found_ids = set()
+    for e in evaluation["position_errors"]:
+        if e["found"] is None:
+            table.add_row(e["object"], e["type"], "[red]missing[/]", "", "")
+            continue
+        found_ids.add(e["found"])
+        style = "green" if e["found_type"] == e["type"] else "yellow"
+        table.add_row(e["object"], e["type"], e["found"], f"[{style}]{e['found_type']}[/]",
+                      f"{e['distance']:.3f}")
+    for o in run_objects:
+        if o["id"] not in found_ids:
+            table.add_row("[red]none (false)[/]", "", o["id"], o["type"], "")
+    return table
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``run`` and ``evaluate`` to the ``victimfusion`` command line."""
+    out = Console(soft_wrap=True)
+    err = Console(stderr=True, soft_wrap=True)
+
+    def fail(message: str) -> typer.Exit:
+        err.print(f"[bold red]error:[/] {message}", highlight=False, markup=True)
+        return typer.Exit(2)
+
+    def scenario_or_exit(name: str) -> Scenario:
+        try:
+            return load_scenario(name)
+        except VictimFusionError as exc:
+            raise fail(f"ScenarioError: {exc}") from None
+
+    def config_or_exit(path: Path | None) -> Config:
+        try:
+            return load_config(path)
+        except VictimFusionError as exc:
+            raise fail(str(exc)) from None
+
+    @app.command("run")
+    def run_command(
+        scenario: str = typer.Argument(
+            DEFAULT_SCENARIO,
+            metavar="[SCENARIO]",
+            help=f"A built-in scenario ({', '.join(BUILTIN_SCENARIOS)}) or a scenario YAML file.",
+        ),
+        config: Path | None = typer.Option(None, "--config", "-c", help="YAML config file."),
+        out_dir: Path | None = typer.Option(
+            None, "--out", "-o", help="Output folder (default: runs/<scenario>-<time>)."
+        ),
+        seed: int | None = typer.Option(
+            None, "--seed", help="Random seed (default: the scenario's)."
+        ),
+        match_distance: float = typer.Option(
+            0.5, "--match-distance", min=0.0, help="Metres within which tracks/objects match."
+        ),
+        quiet: bool = typer.Option(False, "--quiet", "-q", help="No table, only errors."),
+    ) -> None:
+        """Simulate a scenario (thesis 5.6), run the world model and evaluate it (chapter 6)."""
+        sc = scenario_or_exit(scenario)
+        cfg = config_or_exit(config)
+        with Progress(
+            TextColumn("[bold]{task.description}"), BarColumn(),
+            TextColumn("{task.fields[done]}"),
+            TimeElapsedColumn(), console=err, disable=quiet, transient=False,
+        ) as bar:
+            tasks: dict[str, Any] = {}
+
+            def progress(phase: str, done: float, total: float) -> None:
+                if phase not in tasks:
+                    name = f"{phase} ({sc.name})" if phase == "simulation" else phase
+                    tasks[phase] = bar.add_task(name, total=max(total, 1e-9), done="")
+                unit = "s simulated" if phase == "simulation" else "batches"
+                bar.update(tasks[phase], completed=done, total=max(total, 1e-9),
+                           done=f"{done:.0f}/{total:.0f} {unit}")
+
+            try:
+                run = run_scenario(sc, cfg, seed, match_distance, progress=progress)
+            except VictimFusionError as exc:
+                raise fail(str(exc)) from None
+        target = out_dir or _default_out(sc)
+        try:
+            files = write_run(run, target)
+        except (OSError, VictimFusionError) as exc:
+            raise fail(f"{target}: cannot write the run: {exc}") from None
+        if not quiet:
+            out.print(_result_table(run.objects["objects"], run.evaluation))
+            duration = run.sim.ground_truth["duration"]
+            speed = duration / max(run.sim_seconds + run.world_seconds, 1e-9)
+            out.print(
+                f"{len(run.sim.messages)} batches, {duration:.1f} s simulated in "
+                f"{run.sim_seconds + run.world_seconds:.2f} s ({speed:.0f}x real time); "
+                f"{len(run.tracks['tracks'])} tracks, {len(run.objects['objects'])} objects "
+                f"-> {target}/ ({', '.join(sorted(p.name for p in files.values()))})",
+                highlight=False,
+            )
+
+    @app.command("evaluate")
+    def evaluate_command(
+        run_dir: Path = typer.Option(..., "--run", help="The folder of a run."),
+        scenario: str | None = typer.Option(
+            None, "--scenario", help="The scenario of the run (built-in name or YAML file); "
+            "needed when the folder has no ground_truth.json."
+        ),
+        config: Path | None = typer.Option(None, "--config", "-c", help="YAML config file."),
+        match_distance: float = typer.Option(0.5, "--match-distance", min=0.0),
+        quiet: bool = typer.Option(False, "--quiet", "-q"),
+    ) -> None:
+        """Evaluate a stored run (chapter 6); write evaluation.json/.md and report.html."""
+        sc = scenario_or_exit(scenario) if scenario is not None else None
+        cfg = config_or_exit(config)
+        try:
+            evaluation, grid, truth = evaluate_folder(run_dir, sc, cfg, match_distance)
+        except VictimFusionError as exc:
+            raise fail(str(exc)) from None
+        _write_json(run_dir / "evaluation.json", evaluation)
+        (run_dir / "evaluation.md").write_text(to_markdown(evaluation), encoding="utf-8")
+        if grid is None and (run_dir / "map.yaml").is_file():
+            grid = OccupancyGrid.load(run_dir / "map.yaml")
+        if grid is not None:
+            from ..report import render_report
+
+            tracks = json.loads((run_dir / "tracks.json").read_text("utf-8"))
+            objects = json.loads((run_dir / "objects.json").read_text("utf-8"))
+            (run_dir / "report.html").write_text(
+                render_report(grid, truth, tracks, objects, evaluation, cfg), encoding="utf-8")
+        if not quiet:
+            out.print(to_markdown(evaluation), markup=False, highlight=False)
