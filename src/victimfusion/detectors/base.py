@@ -33,7 +33,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from ..errors import DetectorError
 from ..messages import TYPE_NAME_PATTERN, Feature, FeatureBatch
-from .blobs import Blob, rescale_blobs
+from .blobs import Blob, mask_to_blobs, rescale_blobs
 from .camera_motion import CameraMotionGate
 from .frame import Frame
 from .placement import place_with_depth, place_with_rays
@@ -384,3 +384,19 @@ class Detector(ABC):
     def min_area_scaled(self, min_area_px: float, scale_u: float, scale_v: float) -> float:
         """A full-resolution minimum area in pixels of the downscaled image."""
         return max(1.0, math.floor(min_area_px * scale_u * scale_v))
+
+    def mask_blobs(
+        self, mask: np.ndarray, blob: BlobSettings, scale_u: float, scale_v: float
+    ) -> list[Blob]:
+        """Mask of a downscaled image → cleaned blobs in full-resolution pixels (4.2.1).
+
+        The full-resolution ``opening_px``, ``closing_px`` and ``min_area_px``
+        of ``blob`` are scaled to the mask's resolution first.
+        """
+        blobs = mask_to_blobs(
+            mask,
+            self.min_area_scaled(blob.min_area_px, scale_u, scale_v),
+            opening_px=max(0, round(blob.opening_px * scale_u)),
+            closing_px=max(0, round(blob.closing_px * scale_u)),
+        )
+        return self.upscale_blobs(blobs, scale_u, scale_v)

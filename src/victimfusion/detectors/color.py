@@ -18,7 +18,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from .base import BlobSettings, Detector, DetectorSettings, PlacementSettings, register_detector
-from .blobs import Blob, mask_to_blobs
+from .blobs import Blob
 from .frame import Frame
 
 __all__ = ["ColorDetector", "ColorSettings", "hsv_mask"]
@@ -114,10 +114,4 @@ class ColorDetector(Detector):
             small, s.hue_min_deg, s.hue_max_deg,
             s.saturation_min, s.saturation_max, s.value_min, s.value_max,
         )
-        blobs = mask_to_blobs(
-            mask,
-            self.min_area_scaled(s.min_area_px, su, sv),
-            opening_px=max(0, round(s.opening_px * su)),
-            closing_px=max(0, round(s.closing_px * su)),
-        )
-        return self.upscale_blobs(blobs, su, sv)
+        return self.mask_blobs(mask, s, su, sv)

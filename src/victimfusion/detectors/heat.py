@@ -20,7 +20,7 @@ from pydantic import Field, model_validator
 
 from ..geometry.thermal import celsius_to_raw
 from .base import BlobSettings, Detector, DetectorSettings, PlacementSettings, register_detector
-from .blobs import Blob, mask_to_blobs
+from .blobs import Blob
 from .frame import Frame
 
 __all__ = ["HeatDetector", "HeatSettings", "temperature_mask"]
@@ -82,10 +82,4 @@ class HeatDetector(Detector):
         assert frame.thermal is not None
         small, su, sv = self.downscale(frame.thermal, cv2.INTER_NEAREST)
         mask = temperature_mask(small, s.temperature_min_c, s.temperature_max_c)
-        blobs = mask_to_blobs(
-            mask,
-            self.min_area_scaled(s.min_area_px, su, sv),
-            opening_px=max(0, round(s.opening_px * su)),
-            closing_px=max(0, round(s.closing_px * su)),
-        )
-        return self.upscale_blobs(blobs, su, sv)
+        return self.mask_blobs(mask, s, su, sv)

@@ -25,7 +25,7 @@ import numpy as np
 from pydantic import Field
 
 from .base import BlobSettings, Detector, DetectorSettings, register_detector
-from .blobs import Blob, mask_to_blobs
+from .blobs import Blob
 from .frame import Frame
 
 __all__ = ["MotionDetector", "MotionSettings", "depth_change_mask"]
@@ -90,10 +90,4 @@ class MotionDetector(Detector):
         if previous is None or previous.shape != current.shape:
             return None  # no reference yet: could not have seen motion
         mask = depth_change_mask(previous, current, s.depth_change_threshold_m)
-        blobs = mask_to_blobs(
-            mask,
-            self.min_area_scaled(s.min_area_px, su, sv),
-            opening_px=max(0, round(s.opening_px * su)),
-            closing_px=max(0, round(s.closing_px * su)),
-        )
-        return self.upscale_blobs(blobs, su, sv)
+        return self.mask_blobs(mask, s, su, sv)
