@@ -92,7 +92,7 @@ def test_object_ids_stay_stable_while_tracks_persist():
         (lambda m: m.update(p_seen=1.0), "p_seen = 1.0"),
         (lambda m: m.update(p_unseen=0.0), "p_unseen = 0.0"),
         (lambda m: m.update(feature_type="smoke"), "feature_type = 'smoke': unknown feature type"),
-        (lambda m: m.pop("stamp"), "stamp = missing"),
+        (lambda m: m.pop("stamp"), "stamp: missing (required)"),
         (lambda m: m["sensor"].update(orientation=[0, 0, 0, 0]), "sensor.orientation"),
         (lambda m: m["sensor"]["fov"].update(kind="cone"), "sensor.fov"),
         (

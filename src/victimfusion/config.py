@@ -21,6 +21,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from .errors import ConfigError
 from .messages import TYPE_NAME_PATTERN
+from .validation import describe_validation_error
 
 Color = tuple[float, float, float]
 
@@ -212,54 +213,6 @@ def _merge(base: Any, override: Any) -> Any:
     return copy.deepcopy(override)
 
 
-def _accepted_keys(loc: tuple[Any, ...]) -> list[str] | None:
-    """The keys the config mapping that holds ``loc[-1]`` accepts."""
-    model: type[BaseModel] = Config
-    skip_entry_name = False
-    for part in loc[:-1]:
-        if skip_entry_name:  # the name of an entry of a dict[str, Model]
-            skip_entry_name = False
-            continue
-        field = model.model_fields.get(str(part))
-        if field is None:
-            return None
-        annotation = field.annotation
-        args = getattr(annotation, "__args__", ())
-        if isinstance(annotation, type) and issubclass(annotation, BaseModel):
-            model = annotation
-        elif args and isinstance(args[-1], type) and issubclass(args[-1], BaseModel):
-            model, skip_entry_name = args[-1], True
-        else:
-            return None
-    if skip_entry_name:
-        return None
-    return [k for k in model.model_fields if k != "source"]
-
-
-def _describe(source: str, exc: ValidationError) -> str:
-    parts = []
-    for err in exc.errors(include_url=False):
-        loc = tuple(err["loc"])
-        key = ".".join(str(p) for p in loc) or "(top level)"
-        if err["type"] == "extra_forbidden":
-            accepted = _accepted_keys(loc)
-            hint = f"; accepted keys: {', '.join(accepted)}" if accepted else ""
-            parts.append(f"{key}: unknown key{hint}")
-            continue
-        if err["type"] == "missing":
-            parts.append(f"{key}: missing (required)")
-            continue
-        msg = err["msg"].removeprefix("Value error, ")
-        if not loc or err["type"] == "value_error":
-            parts.append(msg if not loc else f"{key}: {msg}")
-            continue
-        value = json.dumps(err.get("input"), default=str)
-        if len(value) > 80:
-            value = value[:77] + "..."
-        parts.append(f"{key} = {value}: {msg}")
-    return f"{source}: " + "; ".join(parts)
-
-
 def config_from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> Config:
     """Validate an already-merged config mapping.
 
@@ -272,7 +225,7 @@ def config_from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> C
     try:
         config = Config.model_validate({**data, "source": source})
     except ValidationError as exc:
-        raise ConfigError(_describe(source, exc)) from None
+        raise ConfigError(f"{source}: {describe_validation_error(exc, root=Config)}") from None
     if config.detectors:
         from .detectors import build_detectors  # OpenCV is imported only when detectors exist
 

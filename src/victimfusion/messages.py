@@ -35,6 +35,7 @@ from pydantic import (
 )
 
 from .errors import MessageError
+from .validation import describe_validation_error
 
 #: Names of feature and object types: lower-case snake case (DESIGN.md).
 TYPE_NAME_PATTERN = r"^[a-z][a-z0-9_]*$"
@@ -147,18 +148,6 @@ Message = FeatureBatch | Verification
 _FEATURE_BATCH_KEYS = "stamp, detector, feature_type, sensor, p_seen, p_unseen, features"
 
 
-def _describe_validation_error(kind: str, exc: ValidationError) -> str:
-    parts = []
-    for err in exc.errors(include_url=False):
-        loc = ".".join(str(p) for p in err["loc"]) or "(message)"
-        value = err.get("input")
-        shown = json.dumps(value, default=str) if err["type"] != "missing" else "missing"
-        if len(shown) > 80:
-            shown = shown[:77] + "..."
-        parts.append(f"{loc} = {shown}: {err['msg']}")
-    return f"invalid {kind}: " + "; ".join(parts)
-
-
 def parse_message(data: Any) -> Message:
     """Turn a decoded JSON object (or a message object) into a validated message.
 
@@ -186,7 +175,7 @@ def parse_message(data: Any) -> Message:
     try:
         return model.model_validate(data)  # type: ignore[return-value]
     except ValidationError as exc:
-        raise MessageError(_describe_validation_error(kind, exc)) from None
+        raise MessageError(f"invalid {kind}: {describe_validation_error(exc)}") from None
 
 
 def parse_line(line: str) -> Message:

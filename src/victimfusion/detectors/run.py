@@ -28,6 +28,7 @@ from ..errors import ConfigError, DetectorError
 from ..geometry.camera import PinholeCamera
 from ..geometry.transforms import Transform
 from ..messages import FeatureBatch
+from ..validation import describe_validation_error
 from .annotate import base_image, draw_detections
 from .base import Detection, Detector, DetectorSettings, detector_class, detector_types
 from .frame import Frame, check_image
@@ -55,25 +56,6 @@ DEFAULT_THERMAL_H_FOV_DEG = 48.0
 
 
 # ---------------------------------------------------------------------------- config
-
-
-def _describe(where: str, exc: ValidationError, model: type[DetectorSettings]) -> str:
-    parts = []
-    for err in exc.errors(include_url=False):
-        key = ".".join(str(p) for p in err["loc"])
-        full = f"{where}.{key}" if key else where
-        if err["type"] == "extra_forbidden":
-            accepted = ", ".join(k for k in model.model_fields)
-            parts.append(f"{full}: unknown key; accepted keys: {accepted}")
-        elif err["type"] == "missing":
-            parts.append(f"{full}: missing (required)")
-        else:
-            value = json.dumps(err.get("input"), default=str)
-            if len(value) > 80:
-                value = value[:77] + "..."
-            msg = err["msg"].removeprefix("Value error, ")
-            parts.append(f"{full} = {value}: {msg}")
-    return "; ".join(parts)
 
 
 def detector_settings(
@@ -112,7 +94,10 @@ def detector_settings(
         return cls.settings_model.model_validate(data)
     except ValidationError as exc:
         raise ConfigError(
-            f"{source}: " + _describe(f"detectors.{data.get('name', '?')}", exc, cls.settings_model)
+            f"{source}: "
+            + describe_validation_error(
+                exc, f"detectors.{data.get('name', '?')}", cls.settings_model
+            )
         ) from None
 
 

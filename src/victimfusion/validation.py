@@ -1,0 +1,77 @@
+"""One way to say what is wrong with validated input (messages, config, detectors, scenarios).
+
+pydantic finds the problems; this module words them the way every error of
+victimfusion is worded: ``key = value: what is accepted``, and for a key that
+does not exist, the keys that do.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from typing import Any
+
+from pydantic import BaseModel, ValidationError
+
+
+def accepted_keys(root: type[BaseModel], loc: Sequence[Any]) -> list[str] | None:
+    """The keys of the mapping that holds ``loc[-1]``, walking ``loc`` from ``root``.
+
+    Steps through nested models and through ``dict[str, Model]`` / ``list[Model]``
+    fields (whose next part of ``loc`` is an entry's name or index). None when
+    the path leaves the models.
+    """
+    model: type[BaseModel] = root
+    skip_entry = False
+    for part in loc[:-1]:
+        if skip_entry:
+            skip_entry = False
+            continue
+        field = model.model_fields.get(str(part))
+        if field is None:
+            return None
+        annotation = field.annotation
+        args = [a for a in getattr(annotation, "__args__", ()) if isinstance(a, type)]
+        if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+            model = annotation
+        elif args and issubclass(args[-1], BaseModel):
+            model, skip_entry = args[-1], True
+        else:
+            return None
+    if skip_entry:
+        return None
+    return [name for name, f in model.model_fields.items() if not f.exclude]
+
+
+def _shown(value: Any) -> str:
+    text = json.dumps(value, default=str)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def describe_validation_error(
+    exc: ValidationError, prefix: str = "", root: type[BaseModel] | None = None
+) -> str:
+    """Every error of ``exc`` as ``prefix.key = value: message``, joined by ``; ``.
+
+    Args:
+        exc: what pydantic raised.
+        prefix: put before every key (e.g. ``detectors.kinect_face``).
+        root: the validated model, to list the accepted keys of an unknown one.
+    """
+    parts = []
+    for err in exc.errors(include_url=False):
+        loc = tuple(err["loc"])
+        key = ".".join(str(p) for p in (prefix, *loc) if p != "")
+        msg = err["msg"].removeprefix("Value error, ")
+        if err["type"] == "extra_forbidden":
+            keys = accepted_keys(root, loc) if root is not None else None
+            hint = f"; accepted keys: {', '.join(keys)}" if keys else ""
+            parts.append(f"{key}: unknown key{hint}")
+        elif err["type"] == "missing":
+            parts.append(f"{key}: missing (required)")
+        elif not loc or err["type"] == "value_error":
+            # a check of the whole mapping: its message names what is wrong
+            parts.append(f"{key}: {msg}" if key else msg)
+        else:
+            parts.append(f"{key} = {_shown(err.get('input'))}: {msg}")
+    return "; ".join(parts)
