@@ -161,3 +161,39 @@ def test_detect_errors(tmp_path):
     assert res.returncode == 2 and "none.png" in res.stderr
     res = run("detect", "--detector", "kinect_smell", "--color", str(tmp_path / "none.png"))
     assert res.returncode == 2
+
+
+def test_detect_heat_through_a_map(tmp_path):
+    import cv2
+    import numpy as np
+
+    from victimfusion.geometry import OccupancyGrid
+
+    data = np.zeros((80, 120), dtype=np.int8)  # 6 m x 4 m, 0.05 m cells, origin (-1, -2)
+    data[:, 80:82] = 100  # a wall at x = 3.0 m
+    OccupancyGrid(data, 0.05, origin=(-1.0, -2.0, 0.0)).save(tmp_path / "arena.yaml")
+    thermal = np.full((120, 160), 20 * 10 + 1000, np.uint16)  # 20 degrees C (eq. 4.4)
+    thermal[55:65, 75:85] = 35 * 10 + 1000  # a 35 degree blob in the middle
+    thermal[10:20, 10:20] = 80 * 10 + 1000  # 80 degrees: outside 25-50, not a victim
+    png = tmp_path / "thermal.png"
+    cv2.imwrite(str(png), thermal)
+    res = run(
+        "detect",
+        "--thermal",
+        str(png),
+        "--map",
+        str(tmp_path / "arena.yaml"),
+        "--pose",
+        "0,0,1.0,0,0,0,1",
+        "--detector",
+        "thermal_heat",
+    )
+    assert res.returncode == 0, res.stderr
+    (fb,) = [json.loads(line) for line in res.stdout.splitlines()]
+    (feature,) = fb["features"]
+    x, y, z = feature["position"]
+    assert x == pytest.approx(3.0, abs=0.06) and abs(y) < 0.05 and z == pytest.approx(1.0, abs=0.05)
+    # without a map: the default distance along the ray (2 m)
+    res = run("detect", "--thermal", str(png), "--pose", "0,0,1.0,0,0,0,1")
+    (fb,) = [json.loads(line) for line in res.stdout.splitlines()]
+    assert fb["features"][0]["position"][0] == pytest.approx(2.0, abs=0.05)

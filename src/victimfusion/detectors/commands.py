@@ -12,6 +12,19 @@ from rich.console import Console
 err = Console(stderr=True, soft_wrap=True)
 
 
+def _with_type_colours(cfg) -> dict:
+    """The config's detectors, drawing in their feature type's colour unless they set one."""
+    out = {}
+    for name, settings in cfg.detectors.items():
+        settings = dict(settings)
+        ft = cfg.feature_types.get(settings.get("feature_type", settings.get("type")))
+        if ft is not None and "annotation_color_bgr" not in settings:
+            r, g, b = ft.color
+            settings["annotation_color_bgr"] = [round(255 * b), round(255 * g), round(255 * r)]
+        out[name] = settings
+    return out
+
+
 def register(app: typer.Typer) -> None:
     """Add the ``detect`` command to the CLI."""
 
@@ -65,7 +78,7 @@ def register(app: typer.Typer) -> None:
 
         cfg = _load_config_or_exit(config)
         try:
-            detectors = build_detectors(cfg.detectors, source=cfg.source)
+            detectors = build_detectors(_with_type_colours(cfg), source=cfg.source)
             if detector:
                 detectors = select_detectors(detectors, detector)
             caster = load_map(map_file) if map_file is not None else None
