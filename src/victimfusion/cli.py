@@ -222,21 +222,16 @@ def main() -> None:  # pragma: no cover - the console script
     app()
 
 
-def _register_optional_commands() -> None:
-    """Commands that live beside their subsystem (detect, run, evaluate)."""
+def _register_subsystem_commands() -> None:
+    """Commands that live beside their subsystem: detect (detectors), run and evaluate (sim)."""
     from .detectors.commands import register as register_detect
+    from .sim.commands import register as register_sim
 
     register_detect(app)
-    try:
-        from .sim.commands import register as register_sim
-    except ImportError as exc:  # the simulator is part of the package once written
-        if "victimfusion.sim" not in str(exc):
-            raise
-    else:
-        register_sim(app)
+    register_sim(app)
 
 
-_register_optional_commands()
+_register_subsystem_commands()
 
 if __name__ == "__main__":  # pragma: no cover
     main()
