@@ -9,9 +9,7 @@ victimfusion run [SCENARIO] ...        (the simulator, when installed)
 
 from __future__ import annotations
 
-import json
 import sys
-import time
 from collections.abc import Iterator
 from importlib import resources
 from pathlib import Path
@@ -25,6 +23,7 @@ from rich.table import Table
 from .config import Config, load_config
 from .errors import ConfigError, MessageError, VictimFusionError
 from .messages import ObjectSnapshot, parse_line
+from .output import default_run_dir, write_json
 from .world import WorldModel
 
 app = typer.Typer(
@@ -54,20 +53,6 @@ def _load_config_or_exit(path: Path | None) -> Config:
         return load_config(path)
     except ConfigError as exc:
         raise _fail(str(exc)) from None
-
-
-def default_run_dir(kind: str) -> Path:
-    """A new folder under ``runs/`` for a command's output."""
-    base = Path("runs") / f"{kind}-{time.strftime('%Y%m%d-%H%M%S')}"
-    path, n = base, 1
-    while path.exists():
-        n += 1
-        path = base.with_name(f"{base.name}-{n}")
-    return path
-
-
-def write_json(path: Path, document: dict) -> None:
-    path.write_text(json.dumps(document, indent=2) + "\n", encoding="utf-8")
 
 
 def objects_table(objects: list[ObjectSnapshot], title: str = "Objects") -> Table:

@@ -41,6 +41,7 @@ from ..evaluation import evaluate_run, to_markdown
 from ..geometry.grid import OccupancyGrid
 from ..geometry.visibility import OcclusionTest
 from ..messages import parse_line
+from ..output import default_run_dir, write_json
 from ..world import WorldModel
 from .scenario import BUILTIN_SCENARIOS, Scenario, load_scenario
 from .simulator import SimResult, make_caster, simulate
@@ -98,10 +99,6 @@ def run_scenario(
     return RunOutput(sim, tracks, objects, evaluation, config, t1 - t0, t2 - t1)
 
 
-def _write_json(path: Path, document: Any) -> None:
-    path.write_text(json.dumps(document, indent=2) + "\n", encoding="utf-8")
-
-
 def replay_config(config: Config, scenario: Scenario) -> dict[str, Any]:
     """The config document of a run folder: ``config`` with the saved map as ``map``."""
     data = config.model_dump(mode="json")
@@ -122,10 +119,10 @@ def write_run(run: RunOutput, out_dir: Path) -> dict[str, Path]:
     with files["features.jsonl"].open("w", encoding="utf-8") as fh:
         for message in run.sim.messages:
             fh.write(json.dumps(message, separators=(",", ":")) + "\n")
-    _write_json(files["tracks.json"], run.tracks)
-    _write_json(files["objects.json"], run.objects)
-    _write_json(files["ground_truth.json"], run.sim.ground_truth)
-    _write_json(files["evaluation.json"], run.evaluation)
+    write_json(files["tracks.json"], run.tracks)
+    write_json(files["objects.json"], run.objects)
+    write_json(files["ground_truth.json"], run.sim.ground_truth)
+    write_json(files["evaluation.json"], run.evaluation)
     files["evaluation.md"].write_text(to_markdown(run.evaluation), encoding="utf-8")
     run.sim.grid.save(files["map.yaml"])
     files["config.yaml"].write_text(
@@ -202,12 +199,7 @@ def _stored_seed(run_dir: Path) -> int | None:
 
 
 def _default_out(scenario: Scenario) -> Path:
-    base = Path("runs") / f"{scenario.name}-{time.strftime('%Y%m%d-%H%M%S')}"
-    path, n = base, 1
-    while path.exists():
-        n += 1
-        path = base.with_name(f"{base.name}-{n}")
-    return path
+    return default_run_dir(scenario.name)
 
 
 def _result_table(run_objects: list[dict[str, Any]], evaluation: dict[str, Any]) -> Table:
@@ -326,7 +318,7 @@ def register(app: typer.Typer) -> None:
             evaluation, grid, truth = evaluate_folder(run_dir, sc, cfg, match_distance)
         except VictimFusionError as exc:
             raise fail(str(exc)) from None
-        _write_json(run_dir / "evaluation.json", evaluation)
+        write_json(run_dir / "evaluation.json", evaluation)
         (run_dir / "evaluation.md").write_text(to_markdown(evaluation), encoding="utf-8")
         if grid is None and (run_dir / "map.yaml").is_file():
             grid = OccupancyGrid.load(run_dir / "map.yaml")

@@ -16,7 +16,6 @@ data in ``victimfusion/sim/scenarios/``.
 
 from __future__ import annotations
 
-import json
 import math
 from importlib import resources
 from pathlib import Path
@@ -27,6 +26,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from ..errors import ScenarioError
 from ..messages import TYPE_NAME_PATTERN
+from ..validation import describe_validation_error
 
 __all__ = [
     "BUILTIN_SCENARIOS",
@@ -383,23 +383,6 @@ class Scenario(_Spec):
                         )
 
 
-def _describe(source: str, exc: ValidationError) -> str:
-    parts = []
-    for err in exc.errors(include_url=False):
-        key = ".".join(str(p) for p in err["loc"])
-        msg = err["msg"].removeprefix("Value error, ")
-        if err["type"] == "missing":
-            parts.append(f"{key}: missing (required)")
-        elif err["type"] == "extra_forbidden":
-            parts.append(f"{key}: unknown key")
-        else:
-            value = json.dumps(err.get("input"), default=str)
-            if len(value) > 80:
-                value = value[:77] + "..."
-            parts.append(f"{key} = {value}: {msg}" if key else msg)
-    return f"{source}: " + "; ".join(parts)
-
-
 def scenario_from_mapping(
     data: Any, source: str = "<scenario>", base_dir: str | Path = "."
 ) -> Scenario:
@@ -415,7 +398,7 @@ def scenario_from_mapping(
     try:
         return Scenario.model_validate({**data, "source": source, "base_dir": str(base_dir)})
     except ValidationError as exc:
-        raise ScenarioError(_describe(source, exc)) from None
+        raise ScenarioError(f"{source}: {describe_validation_error(exc, root=Scenario)}") from None
 
 
 def builtin_path(name: str) -> Path:
