@@ -118,6 +118,8 @@ class Hypothesis:
     sum_weight: float
     # whether the previous slot of the current type was left empty
     type_closed: bool
+    # the feature types (indices) of the tracks
+    types: frozenset[int]
 
     @property
     def key(self) -> tuple[int, ...]:
@@ -148,6 +150,7 @@ def new_object(rules: FusionRules, track: FusionTrack) -> Hypothesis:
         sum_weighted_position=(w * p[0], w * p[1], w * p[2]),
         sum_weight=w,
         type_closed=False,
+        types=frozenset((k,)),
     )
 
 
@@ -165,6 +168,7 @@ def leave_empty(
         sum_weighted_position=h.sum_weighted_position,
         sum_weight=h.sum_weight,
         type_closed=closed,
+        types=h.types,
     )
 
 
@@ -180,27 +184,37 @@ def add_track(h: Hypothesis, track: FusionTrack) -> Hypothesis:
         sum_weighted_position=(s[0] + w * p[0], s[1] + w * p[1], s[2] + w * p[2]),
         sum_weight=h.sum_weight + w,
         type_closed=False,
+        types=h.types | {track.type_index},
     )
+
+
+def can_fill(rules: FusionRules, h: Hypothesis, slot: tuple[int, int]) -> bool:
+    """Whether some track of the slot's type may fill the next slot of ``h`` (the rules of 4.4).
+
+    Everything but the order of tracks within a type (see :func:`may_add`) is
+    decided by the slot and the types ``h`` holds already.
+    """
+    k, j = slot
+    if h.type_closed or (j > 0 and h.tracks[-1].type_index != k):
+        return False
+    types = h.types
+    # exclusive types: an object with such a track holds only tracks of that type
+    exclusive = rules.exclusive[k] or any(rules.exclusive[x] for x in types)
+    if types and exclusive and types != {k}:
+        return False
+    # at most one verification track per object (4.6)
+    return not (rules.verification[k] and any(rules.verification[x] for x in types))
 
 
 def may_add(rules: FusionRules, h: Hypothesis, slot: tuple[int, int], track: FusionTrack) -> bool:
     """Whether ``track`` may fill the next slot of ``h`` (combinations and the rules of 4.4)."""
     k, j = slot
-    if track.type_index != k or h.type_closed:
+    if track.type_index != k:
         return False
-    if j > 0:
-        last = h.tracks[-1]
-        # combinations, not permutations (Figure 4.19): increasing order within a type
-        if last.type_index != k or track.key <= last.key:
-            return False
-    types = {t.type_index for t in h.tracks}
-    # exclusive types: an object with such a track holds only tracks of that type
-    if rules.exclusive[k] and types - {k}:
+    # combinations, not permutations (Figure 4.19): increasing order within a type
+    if j > 0 and track.key <= h.tracks[-1].key:
         return False
-    if any(rules.exclusive[x] for x in types) and k not in types:
-        return False
-    # at most one verification track per object (4.6)
-    return not (rules.verification[k] and any(rules.verification[x] for x in types))
+    return can_fill(rules, h, slot)
 
 
 def must_leave_empty(h: Hypothesis, slot: tuple[int, int]) -> bool:

@@ -41,9 +41,8 @@ from .hypothesis import (
     FusionTrack,
     Hypothesis,
     add_track,
+    can_fill,
     leave_empty,
-    may_add,
-    must_leave_empty,
     new_object,
     slot_types,
 )
@@ -66,64 +65,114 @@ def clusters(rules: FusionRules, tracks: Sequence[FusionTrack]) -> list[list[Fus
     return list(groups.values())
 
 
-def _select_in_cluster(rules: FusionRules, tracks: Sequence[FusionTrack]) -> list[Hypothesis]:
-    table = slot_types(rules)
-    n_slots = len(table)
-    bound = rules.singleton_score()
-    bound += 1e-9 * (1.0 + abs(bound))  # keep ties with U despite rounding
-    by_type: dict[int, list[FusionTrack]] = {}
-    for t in sorted(tracks, key=lambda t: t.key):
-        by_type.setdefault(t.type_index, []).append(t)
-    type_positions = {
-        k: np.array([t.position for t in ts], dtype=float) for k, ts in by_type.items()
-    }
-    held: set[int] = set()
-    blocked: set[int] = set()  # held tracks of non-shared types
-    chosen: list[Hypothesis] = []
-    counter = itertools.count()
-    # Entries: (score, 0, counter, h) for partial and (score, 1, key, h) for
-    # complete hypotheses, so partial ones are expanded before complete ones of
-    # equal score and complete ones are ordered as the literal selection orders them.
-    heap: list[tuple] = []
+class _ClusterSearch:
+    """Best-first search over the hypotheses of one cluster (see the module doc).
 
-    def push(h: Hypothesis) -> None:
-        if h.score > bound:
-            return
-        if h.slot == n_slots:
-            heapq.heappush(heap, (h.score, 1, h.key, h))
-        else:
-            heapq.heappush(heap, (h.score, 0, next(counter), h))
+    The priority of a partial hypothesis is its score plus ``penalty_no_feature``
+    for every later slot that can only stay empty (a type with too few tracks
+    left in the cluster, an exclusive type that cannot mix, a second
+    verification type). That estimate never exceeds what any completion adds
+    and never falls by more than a step's cost (it is consistent, as in A*),
+    so complete hypotheses still come out in increasing order, and far fewer
+    partial ones are expanded.
+    """
 
-    for ts in by_type.values():
-        for t in ts:
-            push(new_object(rules, t))
+    def __init__(self, rules: FusionRules, tracks: Sequence[FusionTrack]) -> None:
+        self.rules = rules
+        self.table = slot_types(rules)
+        self.n_slots = len(self.table)
+        bound = rules.singleton_score()
+        self.bound = bound + 1e-9 * (1.0 + abs(bound))  # keep ties with U despite rounding
+        self.by_type: dict[int, list[FusionTrack]] = {}
+        for t in sorted(tracks, key=lambda t: t.key):
+            self.by_type.setdefault(t.type_index, []).append(t)
+        self.positions = {
+            k: np.array([t.position for t in ts], dtype=float) for k, ts in self.by_type.items()
+        }
+        self.index = {t.key: i for ts in self.by_type.values() for i, t in enumerate(ts)}
+        self.count = [len(self.by_type.get(k, ())) for k in range(len(rules.slots))]
+        # first slot of each type
+        self.first_slot = [rules.slots_before(k) for k in range(len(rules.slots))]
 
-    while heap:
-        _, complete, _, h = heapq.heappop(heap)
-        if any(t.key in blocked for t in h.tracks):
-            continue  # shares a non-shared track with a chosen object: never valid again
-        if complete:
-            if all(t.key in held for t in h.tracks):
-                continue  # needs a track that no object holds yet
-            chosen.append(h)
-            for t in h.tracks:
-                held.add(t.key)
-                if not rules.shared[t.type_index]:
-                    blocked.add(t.key)
-            continue
-        k, j = table[h.slot]
-        push(leave_empty(rules, h, table))
-        if must_leave_empty(h, (k, j)) or k not in by_type:
-            continue
-        candidates = by_type[k]
-        room = bound - h.score
-        diff = type_positions[k] - np.asarray(h.position)
-        near = np.flatnonzero(np.einsum("ij,ij->i", diff, diff) <= room * room * (1 + 1e-9))
-        for i in near.tolist():
-            t = candidates[i]
-            if t.key not in blocked and may_add(rules, h, (k, j), t):
-                push(add_track(h, t))
-    return chosen
+    def forced_empty(self, h: Hypothesis) -> int:
+        """How many of the slots still to decide can only stay empty (a lower bound)."""
+        rules, types = self.rules, h.types
+        exclusive_in = [x for x in types if rules.exclusive[x]]
+        verified = any(rules.verification[x] for x in types)
+        forced = 0
+        s = h.slot
+        while s < self.n_slots:
+            k, j = self.table[s]
+            left = rules.slots[k] - j  # slots of type k from s on
+            if (
+                (exclusive_in and k != exclusive_in[0])
+                or (rules.exclusive[k] and types and types != {k})
+                or (rules.verification[k] and verified)
+                or (j > 0 and (h.type_closed or h.tracks[-1].type_index != k))
+            ):
+                forced += left
+            else:
+                available = self.count[k]
+                if j > 0:  # combinations: only tracks after the last one added
+                    available -= self.index[h.tracks[-1].key] + 1
+                forced += max(0, left - available)
+            s += left
+        return forced
+
+    def priority(self, h: Hypothesis) -> float:
+        return h.score + self.rules.penalty_no_feature * self.forced_empty(h)
+
+    def select(self) -> list[Hypothesis]:
+        rules, table, n_slots, bound = self.rules, self.table, self.n_slots, self.bound
+        held: set[int] = set()
+        blocked: set[int] = set()  # held tracks of non-shared types
+        chosen: list[Hypothesis] = []
+        counter = itertools.count()
+        # Entries: (priority, 0, counter, h) for partial and (score, 1, key, h) for
+        # complete hypotheses, so partial ones are expanded before complete ones of
+        # equal score and complete ones come out in the literal selection's order.
+        heap: list[tuple] = []
+
+        def push(h: Hypothesis) -> None:
+            if h.slot == n_slots:
+                if h.score <= bound:
+                    heapq.heappush(heap, (h.score, 1, h.key, h))
+                return
+            f = self.priority(h)
+            if f <= bound:
+                heapq.heappush(heap, (f, 0, next(counter), h))
+
+        for ts in self.by_type.values():
+            for t in ts:
+                push(new_object(rules, t))
+
+        while heap:
+            _, complete, _, h = heapq.heappop(heap)
+            if any(t.key in blocked for t in h.tracks):
+                continue  # shares a non-shared track with a chosen object: never valid again
+            if complete:
+                if all(t.key in held for t in h.tracks):
+                    continue  # needs a track that no object holds yet
+                chosen.append(h)
+                for t in h.tracks:
+                    held.add(t.key)
+                    if not rules.shared[t.type_index]:
+                        blocked.add(t.key)
+                continue
+            k, j = table[h.slot]
+            push(leave_empty(rules, h, table))
+            if k not in self.by_type or not can_fill(rules, h, (k, j)):
+                continue
+            candidates = self.by_type[k]
+            start = self.index[h.tracks[-1].key] + 1 if j > 0 else 0
+            room = bound - h.score
+            diff = self.positions[k][start:] - np.asarray(h.position)
+            near = np.flatnonzero(np.einsum("ij,ij->i", diff, diff) <= room * room * (1 + 1e-9))
+            for i in (near + start).tolist():
+                t = candidates[i]
+                if t.key not in blocked:
+                    push(add_track(h, t))
+        return chosen
 
 
 def fuse(rules: FusionRules, tracks: Sequence[FusionTrack]) -> list[Hypothesis]:
@@ -133,6 +182,6 @@ def fuse(rules: FusionRules, tracks: Sequence[FusionTrack]) -> list[Hypothesis]:
     """
     chosen: list[Hypothesis] = []
     for group in clusters(rules, tracks):
-        chosen.extend(_select_in_cluster(rules, group))
+        chosen.extend(_ClusterSearch(rules, group).select())
     chosen.sort(key=lambda h: (h.score, h.key))
     return chosen
