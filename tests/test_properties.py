@@ -6,6 +6,7 @@ import copy
 import math
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -145,3 +146,32 @@ def test_a_malformed_message_never_changes_state(field, value):
     else:
         # the value happened to be valid there (e.g. stamp 2.0): then it was handled normally
         assert all(math.isfinite(c) for t in wm.tracks() for c in t.position)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    st.lists(st.tuples(st.tuples(coord, coord, st.just(0.0)), radius), min_size=1, max_size=8),
+    st.lists(st.tuples(st.tuples(coord, coord, st.just(0.0)), radius), min_size=1, max_size=8),
+)
+def test_global_assignment_reaches_the_minimum_total_score(tracks, features):
+    from scipy.optimize import linear_sum_assignment
+
+    cfg = config_with(face={"assignment": "global"})
+    t = FeatureTracker("face", cfg.feature_types["face"])
+    t.handle(parse_message(batch(0.0, "face", tracks, fov=None)))
+    pos = np.array([f[0] for f in features], dtype=float)
+    rad = np.array([f[1] for f in features], dtype=float)
+    feats = parse_message(batch(0.1, "face", features, fov=None)).features
+    pairs = t._assign_global(feats, pos, rad)
+    s_new = cfg.feature_types["face"].new_track_score
+    d = np.linalg.norm(pos[:, None, :] - t.table.position[None, :, :], axis=2)
+    score = d / (t.table.radius[None, :] + rad[:, None])  # eq. 4.9, every pair
+    ours = sum(score[f, r] for f, r in pairs) + s_new * (len(features) - len(pairs))
+    # the reference: one dense assignment over all features, all tracks and "new track"
+    m, n = score.shape
+    cost = np.full((m, n + m), 1e9)
+    cost[:, :n] = np.where(score < s_new, score, 1e9)
+    cost[np.arange(m), n + np.arange(m)] = s_new
+    r_f, r_c = linear_sum_assignment(cost)
+    reference = cost[r_f, r_c].sum()
+    assert ours == pytest.approx(reference, rel=1e-9, abs=1e-9)

@@ -35,6 +35,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from ..config import FeatureTypeConfig
@@ -256,23 +258,40 @@ class FeatureTracker:
     def _assign_global(
         self, features: Sequence[Feature], positions: np.ndarray, radii: np.ndarray
     ) -> list[tuple[int, int]]:
-        """Minimum total score: each feature to one track or to a new track of its own."""
+        """Minimum total score: each feature to one track or to a new track of its own.
+
+        Features and tracks fall apart into groups linked by the pairs that beat
+        "new track"; the total is a sum over groups, so each group is solved on
+        its own (exact). A lone pair is simply taken; larger groups go to a
+        linear assignment.
+        """
         f_idx, rows, scores = self._candidate_pairs(features, positions, radii)
         if not len(f_idx):
             return []
+        s_new = self.config.new_track_score
         cand_rows, col = np.unique(rows, return_inverse=True)
         n_f, n_t = len(features), len(cand_rows)
-        s_new = self.config.new_track_score
-        forbidden = 1e6 * (1.0 + s_new)
-        cost = np.full((n_f, n_t + n_f), forbidden)
-        cost[f_idx, col] = scores
-        cost[np.arange(n_f), n_t + np.arange(n_f)] = s_new  # "new track" for feature i only
-        chosen_f, chosen_c = linear_sum_assignment(cost)
-        pairs = [
-            (int(f), int(cand_rows[c]))
-            for f, c in zip(chosen_f, chosen_c, strict=True)
-            if c < n_t and cost[f, c] < s_new
-        ]
+        links = coo_matrix((np.ones(len(f_idx)), (f_idx, n_f + col)), shape=(n_f + n_t, n_f + n_t))
+        _, label = connected_components(links, directed=False)
+        pair_label = label[f_idx]
+        pairs_in_group = np.bincount(pair_label, minlength=label.max() + 1)
+        lone = pairs_in_group[pair_label] == 1
+        pairs = [(int(f), int(r)) for f, r in zip(f_idx[lone], rows[lone], strict=True)]
+        shared = np.flatnonzero(~lone)
+        if len(shared):
+            order = shared[np.argsort(pair_label[shared], kind="stable")]
+            groups = np.split(order, np.flatnonzero(np.diff(pair_label[order])) + 1)
+            for group in groups:
+                g_f, g_f_col = np.unique(f_idx[group], return_inverse=True)
+                g_r, g_r_col = np.unique(rows[group], return_inverse=True)
+                m, n = len(g_f), len(g_r)
+                cost = np.full((m, n + m), 1e6 * (1.0 + s_new))
+                cost[g_f_col, g_r_col] = scores[group]
+                cost[np.arange(m), n + np.arange(m)] = s_new  # "new track" of feature i only
+                chosen_f, chosen_c = linear_sum_assignment(cost)
+                for fi, c in zip(chosen_f.tolist(), chosen_c.tolist(), strict=True):
+                    if c < n and cost[fi, c] < s_new:
+                        pairs.append((int(g_f[fi]), int(g_r[c])))
         return sorted(pairs)
 
     # ------------------------------------------------------------ visibility
