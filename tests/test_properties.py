@@ -15,6 +15,7 @@ from victimfusion import MessageError, WorldModel, parse_message
 from victimfusion.fusion.hypothesis import FusionRules, FusionTrack
 from victimfusion.fusion.literal import fuse_literal
 from victimfusion.fusion.search import fuse
+from victimfusion.tracking import tracker as tracker_module
 from victimfusion.tracking.tracker import FeatureTracker
 
 coord = st.floats(min_value=-1.5, max_value=1.5, allow_nan=False).map(lambda c: round(c, 3))
@@ -162,11 +163,14 @@ def test_global_assignment_reaches_the_minimum_total_score(tracks, features):
     pos = np.array([f[0] for f in features], dtype=float)
     rad = np.array([f[1] for f in features], dtype=float)
     feats = parse_message(batch(0.1, "face", features, fov=None)).features
-    pairs = t._assign_global(feats, pos, rad)
     s_new = cfg.feature_types["face"].new_track_score
     d = np.linalg.norm(pos[:, None, :] - t.table.position[None, :, :], axis=2)
     score = d / (t.table.radius[None, :] + rad[:, None])  # eq. 4.9, every pair
-    ours = sum(score[f, r] for f, r in pairs) + s_new * (len(features) - len(pairs))
+
+    def total(pairs):
+        assert len({f for f, _ in pairs}) == len(pairs) == len({r for _, r in pairs})
+        return sum(score[f, r] for f, r in pairs) + s_new * (len(features) - len(pairs))
+
     # the reference: one dense assignment over all features, all tracks and "new track"
     m, n = score.shape
     cost = np.full((m, n + m), 1e9)
@@ -174,4 +178,11 @@ def test_global_assignment_reaches_the_minimum_total_score(tracks, features):
     cost[np.arange(m), n + np.arange(m)] = s_new
     r_f, r_c = linear_sum_assignment(cost)
     reference = cost[r_f, r_c].sum()
-    assert ours == pytest.approx(reference, rel=1e-9, abs=1e-9)
+    assert total(t._assign_global(feats, pos, rad)) == pytest.approx(reference, abs=1e-9)
+    # ... also through the split into groups of linked features and tracks (large batches)
+    small = tracker_module._SMALL_ASSIGNMENT
+    try:
+        tracker_module._SMALL_ASSIGNMENT = 0
+        assert total(t._assign_global(feats, pos, rad)) == pytest.approx(reference, abs=1e-9)
+    finally:
+        tracker_module._SMALL_ASSIGNMENT = small

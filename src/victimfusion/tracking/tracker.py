@@ -55,6 +55,8 @@ OcclusionTest = Callable[[SensorView, np.ndarray], np.ndarray]
 # Below this many (feature, track) pairs all scores are computed densely;
 # above it a k-d tree finds only the pairs that can beat "new track".
 _DENSE_PAIRS = 4096
+# Up to this many candidate pairs, the global assignment is one linear assignment.
+_SMALL_ASSIGNMENT = 48
 
 
 @dataclass(frozen=True)
@@ -268,7 +270,8 @@ class FeatureTracker:
         f_idx, rows, scores = self._candidate_pairs(features, positions, radii)
         if not len(f_idx):
             return []
-        s_new = self.config.new_track_score
+        if len(f_idx) <= _SMALL_ASSIGNMENT:  # one small assignment beats finding the groups
+            return self._linear_assignment(f_idx, rows, scores)
         cand_rows, col = np.unique(rows, return_inverse=True)
         n_f, n_t = len(features), len(cand_rows)
         links = coo_matrix((np.ones(len(f_idx)), (f_idx, n_f + col)), shape=(n_f + n_t, n_f + n_t))
@@ -280,19 +283,27 @@ class FeatureTracker:
         shared = np.flatnonzero(~lone)
         if len(shared):
             order = shared[np.argsort(pair_label[shared], kind="stable")]
-            groups = np.split(order, np.flatnonzero(np.diff(pair_label[order])) + 1)
-            for group in groups:
-                g_f, g_f_col = np.unique(f_idx[group], return_inverse=True)
-                g_r, g_r_col = np.unique(rows[group], return_inverse=True)
-                m, n = len(g_f), len(g_r)
-                cost = np.full((m, n + m), 1e6 * (1.0 + s_new))
-                cost[g_f_col, g_r_col] = scores[group]
-                cost[np.arange(m), n + np.arange(m)] = s_new  # "new track" of feature i only
-                chosen_f, chosen_c = linear_sum_assignment(cost)
-                for fi, c in zip(chosen_f.tolist(), chosen_c.tolist(), strict=True):
-                    if c < n and cost[fi, c] < s_new:
-                        pairs.append((int(g_f[fi]), int(g_r[c])))
+            for group in np.split(order, np.flatnonzero(np.diff(pair_label[order])) + 1):
+                pairs.extend(self._linear_assignment(f_idx[group], rows[group], scores[group]))
         return sorted(pairs)
+
+    def _linear_assignment(
+        self, f_idx: np.ndarray, rows: np.ndarray, scores: np.ndarray
+    ) -> list[tuple[int, int]]:
+        """Minimum total score over these pairs, each feature's "new track" as its alternative."""
+        s_new = self.config.new_track_score
+        g_f, g_f_col = np.unique(f_idx, return_inverse=True)
+        g_r, g_r_col = np.unique(rows, return_inverse=True)
+        m, n = len(g_f), len(g_r)
+        cost = np.full((m, n + m), 1e6 * (1.0 + s_new))
+        cost[g_f_col, g_r_col] = scores
+        cost[np.arange(m), n + np.arange(m)] = s_new  # "new track" of feature i only
+        chosen_f, chosen_c = linear_sum_assignment(cost)
+        return [
+            (int(g_f[fi]), int(g_r[c]))
+            for fi, c in zip(chosen_f.tolist(), chosen_c.tolist(), strict=True)
+            if c < n and cost[fi, c] < s_new
+        ]
 
     # ------------------------------------------------------------ visibility
     def _visible_unassigned(
