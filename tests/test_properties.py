@@ -107,7 +107,21 @@ def test_tracking_invariants(frames, assignment, probability_method):
 
 
 bad_values = st.sampled_from(
-    [float("nan"), float("inf"), -1.0, 0.0, 1.0, 2.0, "x", None, [], {}, [1.0, 2.0]]
+    [
+        float("nan"),
+        float("inf"),
+        1e308,
+        -1.0,
+        0.0,
+        1.0,
+        2.0,
+        "x",
+        None,
+        [],
+        {},
+        [1.0, 2.0],
+        [1e308, 0.0, 0.0],
+    ]
 )
 fields = st.sampled_from(
     [

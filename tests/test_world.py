@@ -89,6 +89,11 @@ def test_object_ids_stay_stable_while_tracks_persist():
     [
         (lambda m: m["features"][0].update(position=[float("nan"), 0, 0]), "features.0.position"),
         (lambda m: m["features"][0].update(radius=-0.1), "features.0.radius = -0.1"),
+        (
+            lambda m: m["features"][0].update(position=[1e308, 0, 0]),
+            "features.0.position.0 = 1e+308",
+        ),
+        (lambda m: m["features"][0].update(radius=1e300), "features.0.radius = 1e+300"),
         (lambda m: m.update(p_seen=1.0), "p_seen = 1.0"),
         (lambda m: m.update(p_unseen=0.0), "p_unseen = 0.0"),
         (lambda m: m.update(feature_type="smoke"), "feature_type = 'smoke': unknown feature type"),

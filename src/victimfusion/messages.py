@@ -40,8 +40,15 @@ from .validation import describe_validation_error
 #: Names of feature and object types: lower-case snake case (DESIGN.md).
 TYPE_NAME_PATTERN = r"^[a-z][a-z0-9_]*$"
 
-Vec3 = tuple[float, float, float]
+#: Coordinates and lengths beyond these are rejected: they are not a place in
+#: a rescue robot's map, and their squares would overflow distance computations.
+MAX_COORDINATE_M = 1.0e6
+MAX_LENGTH_M = 1.0e4
+
+Coordinate = Annotated[float, Field(ge=-MAX_COORDINATE_M, le=MAX_COORDINATE_M)]
+Vec3 = tuple[Coordinate, Coordinate, Coordinate]
 Quaternion = tuple[float, float, float, float]
+Length = Annotated[float, Field(gt=0.0, le=MAX_LENGTH_M)]
 
 
 class _Message(BaseModel):
@@ -60,15 +67,15 @@ class FrustumFov(_Message):
     kind: Literal["frustum"] = "frustum"
     h_fov_deg: float = Field(gt=0.0, le=360.0)
     v_fov_deg: float = Field(gt=0.0, le=180.0)
-    min_range: float = Field(default=0.0, ge=0.0)
-    max_range: float = Field(gt=0.0)
+    min_range: float = Field(default=0.0, ge=0.0, le=MAX_LENGTH_M)
+    max_range: Length
 
 
 class SphereFov(_Message):
     """A field of view that is a ball around the sensor (microphones, CO2)."""
 
     kind: Literal["sphere"] = "sphere"
-    radius: float = Field(gt=0.0)
+    radius: Length
 
 
 FieldOfView = Annotated[FrustumFov | SphereFov, Field(discriminator="kind")]
@@ -100,7 +107,7 @@ class Feature(_Message):
     """One detected life sign: a position in ``map`` and a radius in metres."""
 
     position: Vec3
-    radius: float = Field(gt=0.0)
+    radius: Length
     text: str | None = None
 
 
@@ -122,7 +129,7 @@ class VerificationAction(_Message):
     action: Literal["add", "delete"]
     type: str | None = Field(default=None, pattern=TYPE_NAME_PATTERN)
     position: Vec3 | None = None
-    radius: float | None = Field(default=None, gt=0.0)
+    radius: Length | None = None
     id: str | None = None
 
     @model_validator(mode="after")

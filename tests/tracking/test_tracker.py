@@ -224,7 +224,7 @@ def test_mean_position_and_radius_eq_4_10_4_11():
 def test_mean_is_numerically_sound_over_a_long_run():
     t = tracker("face")
     rng = np.random.default_rng(7)
-    centre = np.array([1e6 + 0.123456789, -3.0, 0.5])
+    centre = np.array([9e5 + 0.123456789, -3.0, 0.5])
     noise = rng.normal(0.0, 0.01, size=(20000, 3))
     for i, n in enumerate(noise):
         handle(t, batch(float(i), "face", [(tuple(centre + n), 0.1)], fov=None))
