@@ -76,3 +76,13 @@ def test_use_scaling_reports_full_resolution_pixels(astronaut):
     (a,), (b,) = full.process(frame).blobs, half.process(frame).blobs
     assert abs(a.u - b.u) < 10 and abs(a.v - b.v) < 10
     assert b.height_px == pytest.approx(a.height_px, rel=0.2)
+
+
+def test_instances_with_the_same_cascade_settings_share_one_run(astronaut, detectors):
+    frame = _frame(astronaut, 1.0)
+    for d in detectors:  # persons and dolls: same cascade, different height ranges
+        d.detect(frame)
+    assert len([k for k in frame.memo if k[0] == "face"]) == 1
+    other = build_detectors({"strict": {"type": "face", "min_neighbors": 9}})[0]
+    other.detect(frame)
+    assert len([k for k in frame.memo if k[0] == "face"]) == 2  # other settings: own run

@@ -117,6 +117,7 @@ class FaceDetector(Detector):
     def __init__(self, settings: FaceSettings) -> None:
         super().__init__(settings)
         path = cascade_path(settings.cascade)
+        self._cascade_file = str(path)
         self._classifier = cv2.CascadeClassifier(str(path))
         if self._classifier.empty():
             raise ValueError(f"cascade {str(path)!r} could not be loaded by OpenCV")
@@ -160,8 +161,15 @@ class FaceDetector(Detector):
     def find_blobs(self, frame: Frame) -> list[Blob]:
         s: FaceSettings = self.settings  # type: ignore[assignment]
         assert frame.color is not None
-        small, su, sv = self.downscale(frame.color)
-        blobs = self.upscale_blobs(self.find_faces_px(small, su), su, sv)
+        # Instances that differ only in their height range (persons, dolls) share one run.
+        key = (
+            "face", self._cascade_file, self.scale, s.scale_factor, s.min_neighbors,
+            s.min_size_px, s.max_size_px, s.equalize_histogram,
+        )
+        blobs = frame.memo.get(key)
+        if blobs is None:
+            small, su, sv = self.downscale(frame.color)
+            blobs = frame.memo[key] = self.upscale_blobs(self.find_faces_px(small, su), su, sv)
         if s.placement != "depth":
             return blobs
         kept = []

@@ -89,6 +89,8 @@ class Frame:
             hit with ``distance`` (and ``kind``) or None: the occupancy map
             the ray-casting placement (4.1.2) uses. None places features at a
             detector's default distance.
+        memo: Results that detectors running on this frame share (two face
+            instances with the same cascade settings run the cascade once).
 
     Raises:
         DetectorError: an image of the wrong dtype/shape, or images whose size
@@ -103,6 +105,7 @@ class Frame:
     thermal: np.ndarray | None = None
     sensor: str = "camera"
     raycaster: Any = None
+    memo: dict[Any, Any] = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not isinstance(self.stamp, numbers.Real) or not math.isfinite(self.stamp):
