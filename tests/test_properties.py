@@ -24,11 +24,15 @@ radius = st.floats(min_value=0.02, max_value=0.6, allow_nan=False).map(lambda r:
 
 @st.composite
 def fusion_scenes(draw):
-    """Random rules over 2-4 feature types and 1-7 tracks in a small area."""
-    n_types = draw(st.integers(2, 4))
+    """Random rules over 1-4 feature types and 1-7 tracks in a small area.
+
+    Penalties that are not exact in binary (0.1, 1/3) and large new-object
+    penalties make rounding matter; coincident and grid-aligned tracks make ties.
+    """
+    n_types = draw(st.integers(1, 4))
     slots = tuple(draw(st.integers(1, 3)) for _ in range(n_types))
     shared = tuple(draw(st.booleans()) for _ in range(n_types))
-    exclusive = tuple(draw(st.booleans()) and slots[k] > 0 for k in range(n_types))
+    exclusive = tuple(draw(st.booleans()) for _ in range(n_types))
     verification = tuple(
         draw(st.booleans()) and not shared[k] and slots[k] == 1 for k in range(n_types)
     )
@@ -38,15 +42,27 @@ def fusion_scenes(draw):
         shared=shared,
         exclusive=exclusive,
         verification=verification,
-        penalty_no_feature=draw(st.sampled_from([0.0, 0.2, 0.5, 1.0])),
-        penalty_new_object=draw(st.sampled_from([0.0, 1.0])),
+        penalty_no_feature=draw(st.sampled_from([0.0, 0.1, 0.2, 0.3, 1 / 3, 0.5, 0.7, 1.0, 2.0])),
+        penalty_new_object=draw(st.sampled_from([0.0, 0.1, 1 / 3, 1.0, 7.0, 100.0])),
     )
     n = draw(st.integers(1, 7))
-    specs = sorted(
-        (draw(st.integers(0, n_types - 1)), (draw(coord), draw(coord), draw(coord)), draw(radius))
-        for _ in range(n)
+    grid = draw(st.sampled_from([None, 0.1, 0.25, 1 / 3]))
+    point = (
+        st.tuples(coord, coord, coord)
+        if grid is None
+        else st.tuples(*[st.integers(-3, 3).map(lambda i, g=grid: i * g)] * 3)
     )
-    method = draw(st.sampled_from(["sphere", "inverse_radius"]))
+    specs = []
+    for _ in range(n):
+        k = draw(st.integers(0, n_types - 1))
+        if specs and draw(st.integers(0, 3)) == 0:
+            p = draw(st.sampled_from(specs))[1]  # coincident with another track
+        else:
+            p = draw(point)
+        specs.append((k, p, draw(radius)))
+    specs.sort(key=lambda s: s[0])
+    method = draw(st.sampled_from(["sphere", "inverse_radius", "weighted"]))
+    weights = [draw(st.sampled_from([0.5, 1.0, 2.0, 10.0])) for _ in range(n_types)]
     tracks = [
         FusionTrack(
             key=i,
@@ -55,14 +71,14 @@ def fusion_scenes(draw):
             position=p,
             radius=r,
             probability=0.9,
-            weight=1.0 if method == "sphere" else 1.0 / r,
+            weight={"sphere": 1.0, "inverse_radius": 1.0 / r}.get(method, weights[k]),
         )
         for i, (k, p, r) in enumerate(specs)
     ]
     return rules, tracks
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=600, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(fusion_scenes())
 def test_production_fusion_equals_the_literal_algorithm_2(scene):
     rules, tracks = scene

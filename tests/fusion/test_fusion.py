@@ -168,3 +168,38 @@ def test_object_probability_methods_eq_4_27_4_28():
     # P = 0.9 + 0.1*0.8 + 0.02*0.5 = 0.99 = 1 - 0.1*0.2*0.5
     assert probability_combination(ps) == pytest.approx(0.99)
     assert probability_combination([0.6]) == pytest.approx(0.6)
+
+
+def _two_heat_tracks(rules, x0, x1):
+    return [
+        FusionTrack(0, "heat/1", 0, (x0, 0.0, 0.0), 0.1, 0.9, 1.0),
+        FusionTrack(1, "heat/2", 0, (x1, 0.0, 0.0), 0.1, 0.9, 1.0),
+    ]
+
+
+@pytest.mark.parametrize("p", [0.1, 0.2, 0.3, 0.7, 1 / 3])
+@pytest.mark.parametrize("new", [0.0, 0.1, 0.3, 1.0])
+@pytest.mark.parametrize("x", [0.1, 0.2, 0.3, 0.7, 1 / 3, 0.6, 0.9])
+def test_search_priority_rounds_like_the_scores(p, new, x):
+    # Regression: the estimate "score + p * empty slots" rounded one step above the
+    # score the completion adds up to (0.2 -> 0.30000000000000004, p = 0.1), so a
+    # complete hypothesis came out first and took a shared track out of order.
+    for base in (0.0, 0.1, 0.2, 0.3):
+        for face_slots in (1, 2, 3, 4):
+            rules = FusionRules(
+                ("heat", "face"),
+                (2, face_slots),
+                (True, False),
+                (False, False),
+                (False, False),
+                p,
+                new,
+            )
+            both(_two_heat_tracks(rules, base, base + x), rules)
+
+
+def test_clusters_do_not_split_what_rounding_joins():
+    # With penalty_no_feature 0 and a huge new-object penalty, a 5e-11 m distance
+    # vanishes from the scores: the pair ties with the single tracks.
+    rules = FusionRules(("heat",), (2,), (True,), (False,), (False,), 0.0, 1e6)
+    assert both(_two_heat_tracks(rules, 0.0, 5e-11), rules) == [("heat/1",), ("heat/1", "heat/2")]

@@ -188,8 +188,20 @@ def add_track(h: Hypothesis, track: FusionTrack) -> Hypothesis:
     )
 
 
+def type_allowed(rules: FusionRules, types: frozenset[int], k: int) -> bool:
+    """Whether a hypothesis holding tracks of ``types`` may take a track of type ``k`` (4.4).
+
+    Exclusive types: an object with such a track holds only tracks of that
+    type. Verification: at most one verification track per object (4.6).
+    """
+    exclusive = rules.exclusive[k] or any(rules.exclusive[x] for x in types)
+    if types and exclusive and types != {k}:
+        return False
+    return not (rules.verification[k] and any(rules.verification[x] for x in types))
+
+
 def can_fill(rules: FusionRules, h: Hypothesis, slot: tuple[int, int]) -> bool:
-    """Whether some track of the slot's type may fill the next slot of ``h`` (the rules of 4.4).
+    """Whether some track of the slot's type may fill the next slot of ``h``.
 
     Everything but the order of tracks within a type (see :func:`may_add`) is
     decided by the slot and the types ``h`` holds already.
@@ -197,13 +209,7 @@ def can_fill(rules: FusionRules, h: Hypothesis, slot: tuple[int, int]) -> bool:
     k, j = slot
     if h.type_closed or (j > 0 and h.tracks[-1].type_index != k):
         return False
-    types = h.types
-    # exclusive types: an object with such a track holds only tracks of that type
-    exclusive = rules.exclusive[k] or any(rules.exclusive[x] for x in types)
-    if types and exclusive and types != {k}:
-        return False
-    # at most one verification track per object (4.6)
-    return not (rules.verification[k] and any(rules.verification[x] for x in types))
+    return type_allowed(rules, h.types, k)
 
 
 def may_add(rules: FusionRules, h: Hypothesis, slot: tuple[int, int], track: FusionTrack) -> bool:

@@ -45,6 +45,7 @@ from .hypothesis import (
     leave_empty,
     new_object,
     slot_types,
+    type_allowed,
 )
 
 
@@ -54,7 +55,9 @@ def clusters(rules: FusionRules, tracks: Sequence[FusionTrack]) -> list[list[Fus
     if n <= 1:
         return [list(tracks)] if n else []
     reach = rules.penalty_no_feature * (rules.total_slots - 1)
-    reach = reach * (1.0 + 1e-9) + 1e-12  # never split on a rounding error
+    # never split on a rounding error: a distance below the scores' rounding
+    # step vanishes from them, so allow the slack the bound U has
+    reach += 1e-9 * (reach + 1.0 + abs(rules.singleton_score()))
     positions = np.array([t.position for t in tracks], dtype=float)
     pairs = cKDTree(positions).query_pairs(reach, output_type="ndarray")
     graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
@@ -96,20 +99,13 @@ class _ClusterSearch:
 
     def forced_empty(self, h: Hypothesis) -> int:
         """How many of the slots still to decide can only stay empty (a lower bound)."""
-        rules, types = self.rules, h.types
-        exclusive_in = [x for x in types if rules.exclusive[x]]
-        verified = any(rules.verification[x] for x in types)
+        rules = self.rules
         forced = 0
         s = h.slot
         while s < self.n_slots:
             k, j = self.table[s]
             left = rules.slots[k] - j  # slots of type k from s on
-            if (
-                (exclusive_in and k != exclusive_in[0])
-                or (rules.exclusive[k] and types and types != {k})
-                or (rules.verification[k] and verified)
-                or (j > 0 and (h.type_closed or h.tracks[-1].type_index != k))
-            ):
+            if not (can_fill(rules, h, (k, j)) if j > 0 else type_allowed(rules, h.types, k)):
                 forced += left
             else:
                 available = self.count[k]
@@ -120,7 +116,15 @@ class _ClusterSearch:
         return forced
 
     def priority(self, h: Hypothesis) -> float:
-        return h.score + self.rules.penalty_no_feature * self.forced_empty(h)
+        """The score plus one penalty per slot that must stay empty.
+
+        Added one by one, as the completions add them: a product could round
+        above the sum and put a hypothesis behind its own completion.
+        """
+        f = h.score
+        for _ in range(self.forced_empty(h)):
+            f += self.rules.penalty_no_feature
+        return f
 
     def select(self) -> list[Hypothesis]:
         rules, table, n_slots, bound = self.rules, self.table, self.n_slots, self.bound
