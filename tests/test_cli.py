@@ -197,3 +197,14 @@ def test_detect_heat_through_a_map(tmp_path):
     res = run("detect", "--thermal", str(png), "--pose", "0,0,1.0,0,0,0,1")
     (fb,) = [json.loads(line) for line in res.stdout.splitlines()]
     assert fb["features"][0]["position"][0] == pytest.approx(2.0, abs=0.05)
+
+
+def test_a_line_that_is_not_utf8_is_skipped_not_the_replay(tmp_path):
+    good = json.dumps(batch(0.0, "hole", [((1.0, 0.5, 0.2), 0.1)])).encode()
+    stream = tmp_path / "mixed.jsonl"
+    stream.write_bytes(b"\n".join([good, b'{"stamp": 1, "detector": "\xff"}', good, good]) + b"\n")
+    res = run("track", str(stream), "--out", str(tmp_path / "out"))
+    assert res.returncode == 0
+    assert f"{stream}:2: skipped: not UTF-8 text" in res.stderr
+    (track,) = json.loads((tmp_path / "out" / "tracks.json").read_text())["tracks"]
+    assert track["n_features"] == 3

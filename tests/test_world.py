@@ -158,3 +158,28 @@ def test_accepts_message_objects_as_well_as_dicts():
     wm = WorldModel()
     wm.handle(parse_message(batch(0.0, "face", [((2.0, 0.0, 0.4), 0.1)])))
     assert len(wm.tracks(include_tentative=True)) == 1
+
+
+def test_inputs_found_in_review_are_clear_errors():
+    wm = WorldModel()
+    seen_victim(wm)
+    before = wm.tracks(include_tentative=True)
+    # a huge quaternion used to normalise to zero and crash after changing a track
+    huge = batch(5.0, "face", [((2.0, 0.0, 0.4), 0.1)], orientation=(1e200, 0.0, 0.0, 0.0))
+    wm.handle(huge)  # valid: it is the rotation (1, 0, 0, 0)
+    after = {t.id: t.n_features for t in wm.tracks()}
+    assert after["face/1"] == before[0].n_features + 1
+    for bad_id in ("verified_victim/²", "verified_victim/٣", "verified_victim/01"):
+        with pytest.raises(MessageError, match="not the id of a verification track"):
+            wm.handle({"stamp": 6.0, "verification": {"action": "delete", "id": bad_id}})
+    with pytest.raises(MessageError, match="only the operator adds those"):
+        wm.handle(batch(6.0, "verified_victim", [((2.0, 0.0, 0.4), 0.3)]))
+    with pytest.raises(MessageError, match="stamp = true"):
+        wm.handle({**batch(6.0, "face", []), "stamp": True})
+
+
+def test_deeply_nested_json_is_a_message_error():
+    from victimfusion import parse_line
+
+    with pytest.raises(MessageError, match="nested too deeply"):
+        parse_line("[" * 100000 + "]" * 100000)

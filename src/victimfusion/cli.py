@@ -9,6 +9,7 @@ victimfusion run [SCENARIO] ...        (the simulator, when installed)
 
 from __future__ import annotations
 
+import io
 import sys
 from collections.abc import Iterator
 from importlib import resources
@@ -75,20 +76,16 @@ def objects_table(objects: list[ObjectSnapshot], title: str = "Objects") -> Tabl
 # ------------------------------------------------------------------------- track
 
 
-def _open_stream(source: str | None) -> tuple[str, IO[str], int | None]:
-    """(name, text stream, size in bytes or None) of the input."""
+def _open_stream(source: str | None) -> tuple[str, IO[bytes], int | None]:
+    """(name, byte stream, size in bytes or None) of the input; lines are decoded one by one."""
     if source is None:
-        ref = resources.files("victimfusion").joinpath(EXAMPLE_STREAM)
-        name = f"<built-in example {EXAMPLE_STREAM}>"
-        text = ref.read_text("utf-8")
-        import io
-
-        return name, io.StringIO(text), len(text)
+        data = resources.files("victimfusion").joinpath(EXAMPLE_STREAM).read_bytes()
+        return f"<built-in example {EXAMPLE_STREAM}>", io.BytesIO(data), len(data)
     if source == "-":
-        return "<stdin>", sys.stdin, None
+        return "<stdin>", sys.stdin.buffer, None
     path = Path(source)
     try:
-        return str(path), path.open("r", encoding="utf-8"), path.stat().st_size
+        return str(path), path.open("rb"), path.stat().st_size
     except FileNotFoundError:
         raise _fail(f"{path}: no such input file") from None
     except IsADirectoryError:
@@ -97,7 +94,7 @@ def _open_stream(source: str | None) -> tuple[str, IO[str], int | None]:
         raise _fail(f"{path}: cannot read: {exc.strerror}") from None
 
 
-def _lines_with_progress(stream: IO[str], size: int | None, name: str) -> Iterator[str]:
+def _lines_with_progress(stream: IO[bytes], size: int | None, name: str) -> Iterator[bytes]:
     show = err.is_terminal and size is not None and size > 1_000_000
     with Progress(
         TextColumn("[bold]replaying[/] {task.description}"),
@@ -110,7 +107,7 @@ def _lines_with_progress(stream: IO[str], size: int | None, name: str) -> Iterat
     ) as progress:
         task = progress.add_task(Path(name).name, total=size)
         for line in stream:
-            progress.advance(task, len(line.encode("utf-8")))
+            progress.advance(task, len(line))
             yield line
 
 
@@ -141,22 +138,37 @@ def track(
     name, stream, size = _open_stream(input)
     n_lines = n_bad = 0
     try:
-        for lineno, line in enumerate(_lines_with_progress(stream, size, name), start=1):
-            if not line.strip():
+        for lineno, raw in enumerate(_lines_with_progress(stream, size, name), start=1):
+            if not raw.strip():
                 continue
             n_lines += 1
             try:
-                handled = wm.handle(parse_line(line))
+                handled = wm.handle(parse_line(raw.decode("utf-8")))
+            except UnicodeDecodeError as exc:
+                n_bad += 1
+                err.print(
+                    f"{name}:{lineno}: skipped: not UTF-8 text ({exc.reason} at byte {exc.start})",
+                    highlight=False,
+                    markup=False,
+                )
+                continue
             except MessageError as exc:
                 n_bad += 1
                 err.print(f"{name}:{lineno}: skipped: {exc}", highlight=False, markup=False)
                 continue
+            except Exception as exc:  # a bug must not lose the whole replay's results
+                n_bad += 1
+                err.print(
+                    f"{name}:{lineno}: skipped after an internal error (please report it "
+                    f"with this line): {type(exc).__name__}: {exc}",
+                    highlight=False,
+                    markup=False,
+                )
+                continue
             for warning in handled.batch.warnings if handled.batch else ():
                 err.print(f"{name}:{lineno}: warning: {warning}", highlight=False, markup=False)
-    except UnicodeDecodeError as exc:
-        raise _fail(f"{name}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     finally:
-        if stream is not sys.stdin:
+        if stream is not sys.stdin.buffer:
             stream.close()
 
     out_dir = out_dir or default_run_dir("track")

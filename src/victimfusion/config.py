@@ -77,6 +77,11 @@ class FeatureTypeConfig(_Config):
                 raise ValueError(
                     f"probability_clamp must be [min, max] with 0 < min < max < 1, got [{lo}, {hi}]"
                 )
+        if self.probability_method == "sensor" and self.initial_probability >= 1.0:
+            raise ValueError(
+                "initial_probability must be below 1 for probability_method sensor: a track "
+                "starting at 1 could never lose probability nor be deleted"
+            )
         if self.verification:
             wrong = {
                 "position_method": (self.position_method, "static"),
@@ -259,13 +264,18 @@ def _drop_references_to_removed_types(default: dict, user: dict, merged: dict) -
     removed = set(default["feature_types"]) - set(types)
     if not removed:
         return
-    user_objects = user.get("object_types") or {}
-    for name, obj in (merged.get("object_types") or {}).items():
+    user_objects = user.get("object_types")
+    user_objects = user_objects if isinstance(user_objects, dict) else {}
+    objects = merged.get("object_types")
+    for name, obj in (objects.items() if isinstance(objects, dict) else ()):
         if not isinstance(obj, dict) or not isinstance(obj.get("weights"), dict):
             continue
-        own = (user_objects.get(name) or {}).get("weights") or {}
+        mine = user_objects.get(name)
+        own = mine.get("weights") if isinstance(mine, dict) else None
+        own = own if isinstance(own, dict) else {}
         obj["weights"] = {k: v for k, v in obj["weights"].items() if k not in removed or k in own}
-    user_detectors = user.get("detectors") or {}
+    user_detectors = user.get("detectors")
+    user_detectors = user_detectors if isinstance(user_detectors, dict) else {}
     detectors = merged.get("detectors")
     if isinstance(detectors, dict):
         for name in list(detectors):
@@ -299,7 +309,8 @@ def load_config(path: str | Path | None = None) -> Config:
     merged = _merge(default, user) if inherit else user
     if inherit and isinstance(merged, dict):
         _drop_references_to_removed_types(default, user, merged)
-    map_file = (merged.get("map") or {}).get("file") if isinstance(merged, dict) else None
+    map_section = merged.get("map") if isinstance(merged, dict) else None
+    map_file = map_section.get("file") if isinstance(map_section, dict) else None
     if isinstance(map_file, str) and not Path(map_file).is_absolute():
         merged["map"] = {**merged["map"], "file": str((path.parent / map_file).resolve())}
     return config_from_mapping(merged, str(path))

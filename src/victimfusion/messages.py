@@ -27,6 +27,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import (
     BaseModel,
+    BeforeValidator,
     ConfigDict,
     Field,
     ValidationError,
@@ -97,7 +98,7 @@ class SensorView(_Message):
     @field_validator("orientation")
     @classmethod
     def _unit_quaternion(cls, q: Quaternion) -> Quaternion:
-        norm = math.sqrt(sum(c * c for c in q))
+        norm = math.hypot(*q)  # no overflow for huge components
         if not norm > 1e-6:
             raise ValueError("a quaternion (x, y, z, w) of non-zero length is required")
         return tuple(c / norm for c in q)  # type: ignore[return-value]
@@ -111,10 +112,19 @@ class Feature(_Message):
     text: str | None = None
 
 
+def _no_bool(value: Any) -> Any:
+    if isinstance(value, bool):
+        raise ValueError("a number of seconds is required, not true/false")
+    return value
+
+
+Stamp = Annotated[float, BeforeValidator(_no_bool)]
+
+
 class FeatureBatch(_Message):
     """The features of one type found by one detector in one sensor view."""
 
-    stamp: float
+    stamp: Stamp
     detector: str = Field(min_length=1)
     feature_type: str = Field(pattern=TYPE_NAME_PATTERN)
     sensor: SensorView = Field(default_factory=SensorView)
@@ -146,7 +156,7 @@ class VerificationAction(_Message):
 class Verification(_Message):
     """A verification message as it appears in the stream (thesis 4.6)."""
 
-    stamp: float
+    stamp: Stamp
     verification: VerificationAction
 
 
@@ -195,6 +205,8 @@ def parse_line(line: str) -> Message:
         data = json.loads(line)
     except json.JSONDecodeError as exc:
         raise MessageError(f"invalid JSON: {exc.msg} at column {exc.colno}") from None
+    except RecursionError:
+        raise MessageError("invalid JSON: nested too deeply") from None
     return parse_message(data)
 
 

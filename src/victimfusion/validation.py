@@ -69,8 +69,8 @@ def describe_validation_error(
             parts.append(f"{key}: unknown key{hint}")
         elif err["type"] == "missing":
             parts.append(f"{key}: missing (required)")
-        elif not loc or err["type"] == "value_error":
-            # a check of the whole mapping: its message names what is wrong
+        elif not loc or (err["type"] == "value_error" and isinstance(err.get("input"), dict)):
+            # a check of a whole mapping: its message names what is wrong
             parts.append(f"{key}: {msg}" if key else msg)
         else:
             parts.append(f"{key} = {_shown(err.get('input'))}: {msg}")

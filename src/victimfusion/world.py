@@ -12,6 +12,7 @@ does not fit the config raises :class:`MessageError` and changes nothing.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -110,6 +111,11 @@ class WorldModel:
 
     def _handle_batch(self, batch: FeatureBatch) -> Handled:
         tracker = self._tracker(batch.feature_type, "feature_type")
+        if tracker.config.verification:
+            raise MessageError(
+                f"feature_type = {batch.feature_type!r}: a verification type; only the "
+                "operator adds those, with a Verification message (action add)"
+            )
         if tracker.config.text_match:
             for i, f in enumerate(batch.features):
                 if f.text is None:
@@ -134,7 +140,11 @@ class WorldModel:
         assert v.id is not None
         feature_type, _, number = v.id.rpartition("/")
         tracker = self.trackers.get(feature_type)
-        if tracker is None or not tracker.config.verification or not number.isdigit():
+        if (
+            tracker is None
+            or not tracker.config.verification
+            or not re.fullmatch(r"[1-9][0-9]*", number)
+        ):
             raise MessageError(
                 f"verification.id = {v.id!r}: not the id of a verification track "
                 f"(expected TYPE/NUMBER with TYPE one of {', '.join(self._verification_types())})"

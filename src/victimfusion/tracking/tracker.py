@@ -24,8 +24,9 @@ The life cycle of a feature track, in one place:
    is deleted. Verification tracks (4.6) never decay: they are deleted only
    by id, on the operator's request.
 
-Ties between equal scores are broken by feature order in the batch, then by
-track age, so a replay always gives the same tracks.
+With ``greedy``, ties between equal scores are broken by feature order in the
+batch, then by track age; ``global`` breaks ties as scipy's linear assignment
+does. Both are deterministic: a replay always gives the same tracks.
 """
 
 from __future__ import annotations
@@ -134,6 +135,11 @@ class FeatureTracker:
         assigned_features = np.array([f for f, _ in pairs], dtype=np.int64)
         assigned_rows = np.array([r for _, r in pairs], dtype=np.int64)
         assigned = {int(f): int(t.number[r]) for f, r in pairs}
+        # Everything that can fail (the visibility test) happens before the first change.
+        warnings: list[str] = []
+        unseen_rows = self._visible_unassigned(
+            batch.sensor, n_old, assigned_rows, occlusion, warnings
+        )
 
         # 3. update the assigned tracks: position/radius (4.3.1), seen (4.3.2)
         if len(assigned_rows):
@@ -150,10 +156,6 @@ class FeatureTracker:
             self._observe(t, assigned_rows, batch.p_seen, self.config.probability_clamp)
 
         # ... every other visible track: unseen
-        warnings: list[str] = []
-        unseen_rows = self._visible_unassigned(
-            batch.sensor, n_old, assigned_rows, occlusion, warnings
-        )
         if len(unseen_rows):
             t.n_visible[unseen_rows] += 1
             self._observe(t, unseen_rows, batch.p_unseen, self.config.probability_clamp)
