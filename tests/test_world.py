@@ -131,7 +131,7 @@ def test_qr_features_need_their_text():
 
 def test_bad_verification_messages():
     wm = WorldModel()
-    with pytest.raises(MessageError, match="needs type, position, radius"):
+    with pytest.raises(MessageError, match="action .add. needs type"):
         wm.handle({"stamp": 0.0, "verification": {"action": "add"}})
     with pytest.raises(MessageError, match="not a verification type"):
         wm.handle(
@@ -183,3 +183,26 @@ def test_deeply_nested_json_is_a_message_error():
 
     with pytest.raises(MessageError, match="nested too deeply"):
         parse_line("[" * 100000 + "]" * 100000)
+
+
+def test_the_operator_verifies_a_found_object_by_its_id():
+    wm = WorldModel()
+    seen_victim(wm)
+    (victim,) = wm.objects()
+    added = wm.handle(
+        {
+            "stamp": 1.0,
+            "verification": {"action": "add", "type": "verified_victim", "object": victim.id},
+        }
+    )
+    (obj,) = wm.objects()
+    assert obj.id == victim.id and obj.type == "verified_victim"
+    (vtrack,) = [t for t in wm.tracks() if t.id == added.track_id]
+    assert vtrack.position == pytest.approx(victim.position) and vtrack.radius == victim.radius
+    with pytest.raises(MessageError, match=r"verification.object = 'object/9': no such object"):
+        wm.handle(
+            {
+                "stamp": 2.0,
+                "verification": {"action": "add", "type": "false_victim", "object": "object/9"},
+            }
+        )

@@ -134,20 +134,31 @@ class FeatureBatch(_Message):
 
 
 class VerificationAction(_Message):
-    """An operator's verification: ``add`` a verification feature or ``delete`` one by id."""
+    """An operator's verification: ``add`` a verification feature or ``delete`` one by id.
+
+    ``add`` places the verification feature at ``position`` with ``radius``, or
+    on a found object: ``object`` names it (``"object/2"``) and lends its
+    position and radius.
+    """
 
     action: Literal["add", "delete"]
     type: str | None = Field(default=None, pattern=TYPE_NAME_PATTERN)
     position: Vec3 | None = None
     radius: Length | None = None
+    object: str | None = None
     id: str | None = None
 
     @model_validator(mode="after")
     def _fields_for_action(self) -> VerificationAction:
         if self.action == "add":
-            missing = [k for k in ("type", "position", "radius") if getattr(self, k) is None]
-            if missing:
-                raise ValueError(f"action 'add' needs {', '.join(missing)}")
+            if self.type is None:
+                raise ValueError("action 'add' needs type")
+            if self.object is None:
+                missing = [k for k in ("position", "radius") if getattr(self, k) is None]
+                if missing:
+                    raise ValueError(
+                        f"action 'add' needs {' and '.join(missing)}, or the object to verify"
+                    )
         elif self.id is None:
             raise ValueError("action 'delete' needs the id of a verification track")
         return self

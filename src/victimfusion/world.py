@@ -128,14 +128,26 @@ class WorldModel:
     def _handle_verification(self, msg: Verification) -> Handled:
         v = msg.verification
         if v.action == "add":
-            assert v.type is not None and v.position is not None and v.radius is not None
+            assert v.type is not None
             tracker = self._tracker(v.type, "verification.type")
             if not tracker.config.verification:
                 raise MessageError(
                     f"verification.type = {v.type!r}: not a verification type; "
                     f"verification types: {', '.join(self._verification_types())}"
                 )
-            track_id = tracker.add_verification(msg.stamp, v.position, v.radius)
+            position, radius = v.position, v.radius
+            if v.object is not None:
+                found = {o.id: o for o in self.objects()}
+                obj = found.get(v.object)
+                if obj is None:
+                    raise MessageError(
+                        f"verification.object = {v.object!r}: no such object; "
+                        f"objects now: {', '.join(found) or '(none)'}"
+                    )
+                position = position if position is not None else obj.position
+                radius = radius if radius is not None else obj.radius
+            assert position is not None and radius is not None
+            track_id = tracker.add_verification(msg.stamp, position, radius)
             return Handled("verification_add", track_id=track_id)
         assert v.id is not None
         feature_type, _, number = v.id.rpartition("/")
