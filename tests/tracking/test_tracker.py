@@ -279,3 +279,16 @@ def test_single_false_detection_never_becomes_an_object():
         wm.handle(batch(0.1 * i, "face", []))
         assert wm.objects() == []
     assert wm.tracks(include_tentative=True) == []  # deleted after 8 unseen updates
+
+
+def test_a_failing_occlusion_test_loses_no_track():
+    from victimfusion.errors import GeometryError
+
+    def broken(sensor, points):
+        raise GeometryError("ray start below the floor")
+
+    t = tracker("face")
+    handle(t, batch(0.0, "face", [((2.0, 0.0, 0.3), 0.1)]))
+    res = handle(t, batch(1.0, "face", []), occlusion=broken)
+    assert res.unseen == () and "occlusion test failed" in res.warnings[0]
+    assert t.tracks(include_tentative=True)[0].probability == pytest.approx(0.7)
