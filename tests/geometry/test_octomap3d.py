@@ -132,3 +132,17 @@ def test_without_octomap_the_error_says_what_to_install(monkeypatch):
     monkeypatch.setitem(sys.modules, "octomap", None)  # as if the package were not installed
     with pytest.raises(GeometryError, match=r"pip install victimfusion\[map3d\]"):
         OctoMapRayCaster()
+
+
+def test_visibility_with_an_empty_map_and_from_outside_the_known_box():
+    # Review regressions: an empty map hid everything; an observer outside the box of
+    # known voxels saw through walls (and visibility was not symmetric).
+    empty = OctoMapRayCaster(resolution=0.1)
+    assert empty.visible_many([0, 0, 0.5], [[2, 0, 0.5]]).tolist() == [True]
+    wall = OctoMapRayCaster(resolution=0.1)
+    ys, zs = np.meshgrid(np.arange(-2, 2, 0.05), np.arange(0.0, 2.0, 0.05))
+    wall.insert_point_cloud(
+        np.column_stack([np.full(ys.size, 2.05), ys.ravel(), zs.ravel()]), [0, 0, 1.0]
+    )
+    a, b = [0.02, 0.01, 1.0], [2.3, 0.3, 1.0]  # b lies beyond the wall, outside the known box
+    assert not wall.is_visible(a, b) and not wall.is_visible(b, a)

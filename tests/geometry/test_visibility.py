@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from victimfusion.errors import GeometryError
+from victimfusion.geometry.grid import OccupancyGrid
 from victimfusion.geometry.raycast import GridRayCaster
 from victimfusion.geometry.visibility import OcclusionTest, load_map, visible_points
 from victimfusion.messages import FrustumFov, SensorView
@@ -33,7 +34,15 @@ def test_behind_the_wall_is_hidden_in_front_is_visible(caster):
         ]
     )
     assert caster.visible_many(EYE, targets).tolist() == [
-        False, True, True, True, False, True, False, False, True,
+        False,
+        True,
+        True,
+        True,
+        False,
+        True,
+        False,
+        False,
+        True,
     ]
     assert caster.is_visible(EYE, (2.0, 0.5, 0.5))
     assert not caster.is_visible(EYE, (5.0, 0.0, 0.5))
@@ -69,3 +78,11 @@ def test_load_map_grid(tmp_path, room):
     assert loaded.cast(EYE, (1, 0, 0)).distance == pytest.approx(3.0)
     with pytest.raises(GeometryError, match="accepted: grid, octomap"):
         load_map(tmp_path / "room.yaml", kind="voxels")
+
+
+def test_a_target_just_below_the_floor_stays_visible_at_a_grazing_angle():
+    # Review regression: a track on the floor whose mean z is 1-2 cm below it was hidden.
+    g = GridRayCaster(OccupancyGrid(np.zeros((100, 100), np.int8), 0.05), floor=0.0, ceiling=2.5)
+    for dz in (0.0, -0.01, -0.02):
+        assert g.is_visible([0.5, 2.5, 0.5], [4.5, 2.5, dz])
+    assert not g.is_visible([0.5, 2.5, 0.5], [4.5, 2.5, -0.3])  # well below: not a place

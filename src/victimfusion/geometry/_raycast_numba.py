@@ -13,8 +13,22 @@ import numpy as np
 
 
 @numba.njit(cache=True, nogil=True)
-def walk_many(col, row, step_c, step_r, next_c, next_r, delta_c, delta_r,
-              limit, limit_code, cells, unknown_passes, dist, codes):  # pragma: no cover - jitted
+def walk_many(
+    col,
+    row,
+    step_c,
+    step_r,
+    next_c,
+    next_r,
+    delta_c,
+    delta_r,
+    limit,
+    limit_code,
+    cells,
+    unknown_passes,
+    dist,
+    codes,
+):  # pragma: no cover - jitted
     """Walk each ray through ``cells``; writes ``dist`` and ``codes`` (kind codes of raycast)."""
     height, width = cells.shape
     for i in range(col.shape[0]):
@@ -55,5 +69,19 @@ def warm_up() -> None:
     """Compile (or load from cache) once."""
     one = np.zeros(1)
     ints = np.zeros(1, dtype=np.int64)
-    walk_many(ints, ints, ints, ints, one, one, one, one, one, np.zeros(1, np.int8),
-              np.zeros((1, 1), np.int8), False, np.zeros(1), np.zeros(1, np.int8))
+    walk_many(
+        ints,
+        ints,
+        ints,
+        ints,
+        one,
+        one,
+        one,
+        one,
+        one,
+        np.zeros(1, np.int8),
+        np.zeros((1, 1), np.int8),
+        False,
+        np.zeros(1),
+        np.zeros(1, np.int8),
+    )

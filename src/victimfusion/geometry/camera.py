@@ -157,8 +157,12 @@ class PinholeCamera:
             )
         try:
             return cls(
-                fx=k[0], fy=k[4], cx=k[2], cy=k[5],
-                width=doc["image_width"], height=doc["image_height"],
+                fx=k[0],
+                fy=k[4],
+                cx=k[2],
+                cy=k[5],
+                width=doc["image_width"],
+                height=doc["image_height"],
                 name=str(doc.get("camera_name", "camera")),
             )
         except GeometryError as exc:
@@ -232,9 +236,7 @@ class PinholeCamera:
             u = np.where(front, self.fx * x / z + self.cx, np.nan)
             v = np.where(front, self.fy * y / z + self.cy, np.nan)
             inside = (
-                front
-                & (u >= -0.5) & (u < self.width - 0.5)
-                & (v >= -0.5) & (v < self.height - 0.5)
+                front & (u >= -0.5) & (u < self.width - 0.5) & (v >= -0.5) & (v < self.height - 0.5)
             )
         return u, v, inside
 
@@ -246,8 +248,10 @@ class PinholeCamera:
         off the image centre is not represented.
         """
         return FrustumFov(
-            h_fov_deg=self.h_fov_deg, v_fov_deg=self.v_fov_deg,
-            min_range=float(min_range), max_range=float(max_range),
+            h_fov_deg=self.h_fov_deg,
+            v_fov_deg=self.v_fov_deg,
+            min_range=float(min_range),
+            max_range=float(max_range),
         )
 
 
@@ -302,8 +306,12 @@ def robust_depth(depth_m: np.ndarray, u: object, v: object, window: int = 5) -> 
         float64 depth(s) with the shape of ``broadcast(u, v)``; NaN where the
         patch holds no valid reading or the pixel lies outside the image.
     """
-    if isinstance(window, bool) or not isinstance(window, (int, np.integer)) or window < 1 \
-            or window % 2 == 0:
+    if (
+        isinstance(window, bool)
+        or not isinstance(window, (int, np.integer))
+        or window < 1
+        or window % 2 == 0
+    ):
         raise GeometryError(f"window must be a positive odd integer, got {window!r}")
     depth = np.asarray(depth_m, dtype=float)
     if depth.ndim != 2:

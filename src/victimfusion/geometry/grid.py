@@ -122,9 +122,11 @@ class OccupancyGrid:
         """Map (x, y, 0) of cell centres, shape (n, 3)."""
         col_arr, row_arr = np.broadcast_arrays(np.asarray(col, float), np.asarray(row, float))
         local = np.column_stack(
-            [(col_arr.reshape(-1) + 0.5) * self.resolution,
-             (row_arr.reshape(-1) + 0.5) * self.resolution,
-             np.zeros(col_arr.size)]
+            [
+                (col_arr.reshape(-1) + 0.5) * self.resolution,
+                (row_arr.reshape(-1) + 0.5) * self.resolution,
+                np.zeros(col_arr.size),
+            ]
         )
         return self.origin_transform.apply(local)
 
@@ -202,9 +204,7 @@ class OccupancyGrid:
                 f"is not an image OpenCV can read"
             )
         if image.dtype != np.uint8:
-            raise GeometryError(
-                f"{image_path}: map images must be 8-bit, got {image.dtype}"
-            )
+            raise GeometryError(f"{image_path}: map images must be 8-bit, got {image.dtype}")
         data = _image_to_data(image, bool(negate), occ_th, free_th, mode)
         try:
             return cls(data, resolution, tuple(origin))

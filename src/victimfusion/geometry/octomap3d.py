@@ -227,8 +227,10 @@ class OctoMapRayCaster(RayCaster):
         """The metric bounding box of the known map; None for an empty map."""
         if self.tree.size() == 0:
             return None
-        return (np.asarray(self.tree.getMetricMin(), dtype=float),
-                np.asarray(self.tree.getMetricMax(), dtype=float))
+        return (
+            np.asarray(self.tree.getMetricMin(), dtype=float),
+            np.asarray(self.tree.getMetricMax(), dtype=float),
+        )
 
     def _walk(
         self,
@@ -239,20 +241,39 @@ class OctoMapRayCaster(RayCaster):
         ignore_unknown: bool,
         bounds: tuple[np.ndarray, np.ndarray] | None,
     ) -> tuple[float, int]:
-        """Distance and kind code where one ray ends (``OcTree.castRay`` does the walking)."""
-        if bounds is None:
-            return 0.0, _UNKNOWN
+        """Distance and kind code where one ray ends (``OcTree.castRay`` does the walking).
+
+        Outside the box of known voxels everything is unexplored: a ray that
+        starts there ends at once (``border``, as leaving the map), unless
+        unknown space lets it pass (visibility), in which case it is walked from
+        where it enters the box, or reaches its limit when it never does.
+        """
+        if bounds is None:  # an empty map: nothing known anywhere
+            return (limit, limit_code) if ignore_unknown else (0.0, _UNKNOWN)
         lo, hi = bounds
         if (start < lo).any() or (start > hi).any():
-            return 0.0, _BORDER
+            if not ignore_unknown:
+                return 0.0, _BORDER
+            near, far = _box_interval(start, d, lo, hi)
+            if near > far or far <= 0.0 or near >= limit:
+                return limit, limit_code  # never enters the known box
+            entry = max(near, 0.0)
+            inside = np.clip(start + d * entry, lo, hi)
+            dist, code = self._walk(inside, d, limit - entry, limit_code, True, bounds)
+            return entry + dist, code
         _, t_box = _box_interval(start, d, lo, hi)
         length = min(limit, t_box)
         offset = 0.0
         origin = start
         end = np.zeros(3)
         for _ in range(2):
-            hit = self.tree.castRay(origin, d, end, ignoreUnknownCells=ignore_unknown,
-                                    maxRange=max(length - offset, 1e-9))
+            hit = self.tree.castRay(
+                origin,
+                d,
+                end,
+                ignoreUnknownCells=ignore_unknown,
+                maxRange=max(length - offset, 1e-9),
+            )
             vlo, vhi = self._voxel(end)
             entry, leave = _box_interval(origin, d, vlo, vhi)
             if hit and entry <= 0.0 <= leave and offset == 0.0:
@@ -302,7 +323,8 @@ class OctoMapRayCaster(RayCaster):
         out = np.empty(len(targets), dtype=bool)
         bounds = self._bounds()
         for i in range(len(targets)):
-            _, code = self._walk(observer, dirs[i], float(limit[i]), int(limit_code[i]),
-                                 not unknown_occludes, bounds)
+            _, code = self._walk(
+                observer, dirs[i], float(limit[i]), int(limit_code[i]), not unknown_occludes, bounds
+            )
             out[i] = code in (_MAX_RANGE, _BORDER)
         return out

@@ -55,7 +55,12 @@ __all__ = [
 
 #: The kinds of intersection of the ``raycasting`` service (Section 5.1).
 OBSTACLE, FLOOR, CEILING, UNKNOWN, BORDER, MAX_RANGE = (
-    "obstacle", "floor", "ceiling", "unknown", "border", "max_range",
+    "obstacle",
+    "floor",
+    "ceiling",
+    "unknown",
+    "border",
+    "max_range",
 )
 #: All kinds, indexed by the integer codes used in :class:`RayHits`.
 HIT_KINDS: tuple[str, ...] = (OBSTACLE, FLOOR, CEILING, UNKNOWN, BORDER, MAX_RANGE)
@@ -139,9 +144,7 @@ def prepare_rays(
     try:
         s, d = np.broadcast_arrays(s, d)
     except ValueError as exc:
-        raise GeometryError(
-            f"{len(s)} ray starts do not match {len(d)} ray directions"
-        ) from exc
+        raise GeometryError(f"{len(s)} ray starts do not match {len(d)} ray directions") from exc
     for arr, name in ((s, "ray start"), (d, "ray direction")):
         bad = ~np.isfinite(arr).all(axis=1)
         if bad.any():
@@ -191,9 +194,7 @@ class RayCaster(ABC):
         """Cell (voxel) edge length in metres; the default visibility tolerance."""
 
     @abstractmethod
-    def cast_many(
-        self, starts: object, directions: object, max_range: object = None
-    ) -> RayHits:
+    def cast_many(self, starts: object, directions: object, max_range: object = None) -> RayHits:
         """Cast many rays (the ``raycasting`` service in batch).
 
         Args:
@@ -212,12 +213,25 @@ class RayCaster(ABC):
         """Cast one ray (the ``raycasting`` service): where does it end, and on what?"""
         return self.cast_many(start, direction, max_range)[0]
 
-    def _limits(self, starts: np.ndarray, dirs: np.ndarray, max_range: np.ndarray):
-        """Distance to the first of floor, ceiling and max range, and which it is."""
+    def _limits(
+        self,
+        starts: np.ndarray,
+        dirs: np.ndarray,
+        max_range: np.ndarray,
+        floor: np.ndarray | float | None = None,
+        ceiling: np.ndarray | float | None = None,
+    ):
+        """Distance to the first of floor, ceiling and max range, and which it is.
+
+        ``floor``/``ceiling`` (per ray) replace the caster's planes, e.g. to let a
+        visibility ray reach a target that lies just below the floor plane.
+        """
+        floor = self.floor if floor is None else floor
+        ceiling = self.ceiling if ceiling is None else ceiling
         z, dz = starts[:, 2], dirs[:, 2]
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            t_floor = np.where(dz < 0.0, (self.floor - z) / dz, np.inf)
-            t_ceiling = np.where(dz > 0.0, (self.ceiling - z) / dz, np.inf)
+            t_floor = np.where(dz < 0.0, (floor - z) / dz, np.inf)
+            t_ceiling = np.where(dz > 0.0, (ceiling - z) / dz, np.inf)
         limit = np.minimum(max_range, np.minimum(t_floor, t_ceiling))
         code = np.full(len(z), _MAX_RANGE, dtype=np.int8)
         code[t_ceiling <= max_range] = _CEILING
@@ -334,9 +348,7 @@ class GridRayCaster(RayCaster):
         if not (isinstance(max_range, (int, float)) and max_range > 0.0):
             raise GeometryError(f"max_range must be > 0, got {max_range!r}")
         if not 0 <= occupied_threshold <= 100:
-            raise GeometryError(
-                f"occupied_threshold must be in 0..100, got {occupied_threshold!r}"
-            )
+            raise GeometryError(f"occupied_threshold must be in 0..100, got {occupied_threshold!r}")
         self._numba = _numba_kernel(backend)
         self.backend = "numba" if self._numba is not None else "numpy"
         self.grid = grid
@@ -369,10 +381,16 @@ class GridRayCaster(RayCaster):
             step_r = np.sign(dy).astype(np.int64)
             delta_c = np.where(dx != 0.0, res / np.abs(dx), np.inf)
             delta_r = np.where(dy != 0.0, res / np.abs(dy), np.inf)
-            next_c = np.where(dx > 0.0, (col + 1.0 - gx) * res / dx,
-                              np.where(dx < 0.0, (gx - col) * res / -dx, np.inf))
-            next_r = np.where(dy > 0.0, (row + 1.0 - gy) * res / dy,
-                              np.where(dy < 0.0, (gy - row) * res / -dy, np.inf))
+            next_c = np.where(
+                dx > 0.0,
+                (col + 1.0 - gx) * res / dx,
+                np.where(dx < 0.0, (gx - col) * res / -dx, np.inf),
+            )
+            next_r = np.where(
+                dy > 0.0,
+                (row + 1.0 - gy) * res / dy,
+                np.where(dy < 0.0, (gy - row) * res / -dy, np.inf),
+            )
         big = float(max(self.grid.width, self.grid.height) + 2)
         col = np.clip(col, -big, big).astype(np.int64)
         row = np.clip(row, -big, big).astype(np.int64)
@@ -448,16 +466,30 @@ class GridRayCaster(RayCaster):
         dist, codes = self._walk_many(s, d, r, unknown_passes=False)
         return self._finish(s, d, dist, codes)
 
-    def _walk_many(self, s, d, max_range, unknown_passes: bool):
+    def _walk_many(self, s, d, max_range, unknown_passes: bool, floor=None, ceiling=None):
         n = len(s)
-        limit, limit_code = self._limits(s, d, max_range)
+        limit, limit_code = self._limits(s, d, max_range, floor, ceiling)
         col, row, step_c, step_r, next_c, next_r, delta_c, delta_r = self._setup(s, d)
         width, height, cells = self.grid.width, self.grid.height, self._cells
         dist = np.zeros(n)
         codes = np.full(n, _BORDER, dtype=np.int8)
         if self._numba is not None:
-            return self._numba(col, row, step_c, step_r, next_c, next_r, delta_c, delta_r,
-                               limit, limit_code, cells, bool(unknown_passes), dist, codes)
+            return self._numba(
+                col,
+                row,
+                step_c,
+                step_r,
+                next_c,
+                next_r,
+                delta_c,
+                delta_r,
+                limit,
+                limit_code,
+                cells,
+                bool(unknown_passes),
+                dist,
+                codes,
+            )
         active = np.flatnonzero((col >= 0) & (col < width) & (row >= 0) & (row < height))
         while active.size:
             nc, nr = next_c[active], next_r[active]
@@ -497,7 +529,14 @@ class GridRayCaster(RayCaster):
         length = np.linalg.norm(offset, axis=1)
         s = np.broadcast_to(observer, targets.shape)
         self._check_heights(s[:1])
+        # The tolerance applies vertically too: a track on the floor whose mean
+        # height is a little below the plane stays visible even at a grazing angle.
         _, codes = self._walk_many(
-            np.array(s), offset / length[:, None], length - tolerance, not unknown_occludes
+            np.array(s),
+            offset / length[:, None],
+            length - tolerance,
+            not unknown_occludes,
+            floor=self.floor - tolerance,
+            ceiling=self.ceiling + tolerance,
         )
         return (codes == _MAX_RANGE) | (codes == _BORDER)
