@@ -193,6 +193,12 @@ def test_detect_heat_through_a_map(tmp_path):
     (feature,) = fb["features"]
     x, y, z = feature["position"]
     assert x == pytest.approx(3.0, abs=0.06) and abs(y) < 0.05 and z == pytest.approx(1.0, abs=0.05)
+    # the config's map is used when --map is not given
+    cfg = tmp_path / "robot.yaml"
+    cfg.write_text("map:\n  file: arena.yaml\n")
+    res = run("detect", "--thermal", str(png), "--config", str(cfg), "--pose", "0,0,1.0,0,0,0,1")
+    (fb,) = [json.loads(line) for line in res.stdout.splitlines()]
+    assert fb["features"][0]["position"][0] == pytest.approx(3.0, abs=0.06)
     # without a map: the default distance along the ray (2 m)
     res = run("detect", "--thermal", str(png), "--pose", "0,0,1.0,0,0,0,1")
     (fb,) = [json.loads(line) for line in res.stdout.splitlines()]

@@ -112,3 +112,14 @@ def test_bad_intrinsics_name_the_field():
         PinholeCamera(0.0, 1.0, 0.0, 0.0, 10, 10)
     with pytest.raises(GeometryError, match="cy"):
         PinholeCamera(1.0, 1.0, 0.0, float("nan"), 10, 10)
+
+
+def test_from_yaml_uses_the_projection_matrix_of_rectified_images(tmp_path):
+    path = tmp_path / "thermal.yaml"
+    path.write_text(
+        KINECT_YAML
+        + "projection_matrix:\n  rows: 3\n  cols: 4\n"
+        + "  data: [500.0, 0.0, 321.0, 0.0, 0.0, 502.0, 241.0, 0.0, 0.0, 0.0, 1.0, 0.0]\n"
+    )
+    cam = PinholeCamera.from_yaml(path)
+    assert (cam.fx, cam.fy, cam.cx, cam.cy) == (500.0, 502.0, 321.0, 241.0)

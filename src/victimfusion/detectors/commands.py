@@ -48,7 +48,10 @@ def register(app: typer.Typer) -> None:
             None, "--thermal-camera", help="ROS camera-calibration YAML of the thermal camera."
         ),
         map_file: Path | None = typer.Option(
-            None, "--map", help="map_server YAML the heat detector casts its rays through."
+            None,
+            "--map",
+            help="map_server YAML the heat detector casts its rays through (default: the "
+            "config's map.file).",
         ),
         pose: str | None = typer.Option(
             None,
@@ -65,8 +68,8 @@ def register(app: typer.Typer) -> None:
 
         Only the detectors that the given images allow run. Without --camera the
         camera's intrinsics follow from the image size and a 58 degree horizontal
-        field of view; without --map heat features are placed at the detector's
-        default_distance_m along their rays.
+        field of view; without --map (and no map.file in the config) heat features
+        are placed at the detector's default_distance_m along their rays.
         """
         import cv2
 
@@ -81,7 +84,14 @@ def register(app: typer.Typer) -> None:
             detectors = build_detectors(_with_type_colours(cfg), source=cfg.source)
             if detector:
                 detectors = select_detectors(detectors, detector)
-            caster = load_map(map_file) if map_file is not None else None
+            # --map, else the config's map (with its floor and ceiling), else none
+            if map_file is not None:
+                caster = load_map(map_file, floor=cfg.map.floor, ceiling=cfg.map.ceiling)
+            elif cfg.map.file is not None:
+                m = cfg.map
+                caster = load_map(m.file, kind=m.kind, floor=m.floor, ceiling=m.ceiling)
+            else:
+                caster = None
             frames = load_frames(
                 color=color,
                 depth=depth,

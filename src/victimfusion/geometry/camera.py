@@ -114,8 +114,10 @@ class PinholeCamera:
 
         Reads ``image_width``, ``image_height``, ``camera_matrix`` (``rows``,
         ``cols``, ``data`` = the row-major 3×3 K) and the optional
-        ``camera_name``. ``distortion_*``, ``rectification_matrix`` and
-        ``projection_matrix`` are ignored: use rectified images.
+        ``camera_name``. With a ``projection_matrix`` P, its intrinsics are used
+        (those of the rectified image, as ROS ``image_geometry`` does);
+        ``distortion_*`` and ``rectification_matrix`` are ignored: use
+        rectified images.
 
         Raises:
             GeometryError: Naming the file and the key when the file is
@@ -155,6 +157,22 @@ class PinholeCamera:
                 f"{where}: key 'camera_matrix' must be 3x3 (9 numbers), got rows={rows!r}, "
                 f"cols={cols!r}, {k.size} numbers"
             )
+        # Rectified images follow the projection matrix P (as ROS image_geometry
+        # does); K describes the raw, distorted image.
+        projection = doc.get("projection_matrix")
+        if isinstance(projection, dict) and projection.get("data") is not None:
+            try:
+                p = np.asarray(projection["data"], dtype=float)
+            except (TypeError, ValueError) as exc:
+                raise GeometryError(
+                    f"{where}: key 'projection_matrix.data' must be numbers"
+                ) from exc
+            if p.shape != (12,):
+                raise GeometryError(
+                    f"{where}: key 'projection_matrix' must be 3x4 (12 numbers), got {p.size}"
+                )
+            if p[0] > 0 and p[5] > 0:
+                k = np.array([p[0], 0.0, p[2], 0.0, p[5], p[6], 0.0, 0.0, 1.0])
         try:
             return cls(
                 fx=k[0],
