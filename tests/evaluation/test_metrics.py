@@ -33,38 +33,98 @@ def test_eq_6_1_to_6_4_on_the_numbers_of_table_6_1_and_6_10():
 def _ground_truth():
     """Two frames of one face detector, two of one QR detector (big + small codes)."""
     objects = [
-        {"index": 0, "name": "Person 1", "type": "victim", "position": [1.0, 0.0, 0.3],
-         "features": [{"id": "o0/f0", "feature": "face", "feature_type": "face",
-                       "position": [1.0, 0.0, 0.3], "radius": 0.07, "text": None}]},
-        {"index": 1, "name": "QR Code Sheet 1", "type": "qr_code", "position": [1.0, 1.0, 0.4],
-         "features": [
-             {"id": "o1/f0", "feature": "qr_big", "feature_type": "qr",
-              "position": [1.0, 1.07, 0.4], "radius": 0.06, "text": "A"},
-             {"id": "o1/f1", "feature": "qr_small", "feature_type": "qr",
-              "position": [1.0, 0.93, 0.4], "radius": 0.03, "text": "B"}]},
+        {
+            "index": 0,
+            "name": "Person 1",
+            "type": "victim",
+            "position": [1.0, 0.0, 0.3],
+            "features": [
+                {
+                    "id": "o0/f0",
+                    "feature": "face",
+                    "feature_type": "face",
+                    "position": [1.0, 0.0, 0.3],
+                    "radius": 0.07,
+                    "text": None,
+                }
+            ],
+        },
+        {
+            "index": 1,
+            "name": "QR Code Sheet 1",
+            "type": "qr_code",
+            "position": [1.0, 1.0, 0.4],
+            "features": [
+                {
+                    "id": "o1/f0",
+                    "feature": "qr_big",
+                    "feature_type": "qr",
+                    "position": [1.0, 1.07, 0.4],
+                    "radius": 0.06,
+                    "text": "A",
+                },
+                {
+                    "id": "o1/f1",
+                    "feature": "qr_small",
+                    "feature_type": "qr",
+                    "position": [1.0, 0.93, 0.4],
+                    "radius": 0.03,
+                    "text": "B",
+                },
+            ],
+        },
     ]
     frames = [
         # face seen and detected, plus one false face
-        {"sensor": "kinect", "stamp": 0.0, "feature_type": "face", "visible": ["o0/f0"],
-         "labels": [{"source": "object", "id": "o0/f0", "feature": "face"},
-                    {"source": "clutter", "id": "clutter/0", "feature": "face"}]},
+        {
+            "sensor": "kinect",
+            "stamp": 0.0,
+            "feature_type": "face",
+            "visible": ["o0/f0"],
+            "labels": [
+                {"source": "object", "id": "o0/f0", "feature": "face"},
+                {"source": "clutter", "id": "clutter/0", "feature": "face"},
+            ],
+        },
         # face seen, missed
-        {"sensor": "kinect", "stamp": 1.0, "feature_type": "face", "visible": ["o0/f0"],
-         "labels": []},
+        {
+            "sensor": "kinect",
+            "stamp": 1.0,
+            "feature_type": "face",
+            "visible": ["o0/f0"],
+            "labels": [],
+        },
         # face out of view: one true negative, then one false positive
         {"sensor": "kinect", "stamp": 2.0, "feature_type": "face", "visible": [], "labels": []},
-        {"sensor": "kinect", "stamp": 3.0, "feature_type": "face", "visible": [],
-         "labels": [{"source": "persistent", "id": "false/0", "feature": "face"}]},
+        {
+            "sensor": "kinect",
+            "stamp": 3.0,
+            "feature_type": "face",
+            "visible": [],
+            "labels": [{"source": "persistent", "id": "false/0", "feature": "face"}],
+        },
         # both codes visible, only the small one detected
-        {"sensor": "kinect", "stamp": 0.0, "feature_type": "qr", "visible": ["o1/f0", "o1/f1"],
-         "labels": [{"source": "object", "id": "o1/f1", "feature": "qr_small"}]},
+        {
+            "sensor": "kinect",
+            "stamp": 0.0,
+            "feature_type": "qr",
+            "visible": ["o1/f0", "o1/f1"],
+            "labels": [{"source": "object", "id": "o1/f1", "feature": "qr_small"}],
+        },
     ]
     return {
-        "scenario": "hand", "seed": 0, "duration": 4.0,
-        "feature_types": {"face": {"type": "face", "label": "Face"},
-                          "qr_big": {"type": "qr", "label": "QR Code (big)"},
-                          "qr_small": {"type": "qr", "label": "QR Code (small)"}},
-        "objects": objects, "false_features": [], "robots": [], "frames": frames,
+        "scenario": "hand",
+        "seed": 0,
+        "duration": 4.0,
+        "feature_types": {
+            "face": {"type": "face", "label": "Face"},
+            "qr_big": {"type": "qr", "label": "QR Code (big)"},
+            "qr_small": {"type": "qr", "label": "QR Code (small)"},
+        },
+        "objects": objects,
+        "false_features": [],
+        "robots": [],
+        "frames": frames,
     }
 
 
@@ -83,9 +143,23 @@ def test_detection_rates_count_tp_fp_tn_fn_per_frame():
 def test_sigma_is_pooled_over_clusters_and_outliers_are_excluded():
     gt = _ground_truth()
     gt["objects"].append(
-        {"index": 2, "name": "Face 1", "type": "face", "position": [3.0, 0.0, 0.3],
-         "features": [{"id": "o2/f0", "feature": "face", "feature_type": "face",
-                       "position": [3.0, 0.0, 0.3], "radius": 0.07, "text": None}]})
+        {
+            "index": 2,
+            "name": "Face 1",
+            "type": "face",
+            "position": [3.0, 0.0, 0.3],
+            "features": [
+                {
+                    "id": "o2/f0",
+                    "feature": "face",
+                    "feature_type": "face",
+                    "position": [3.0, 0.0, 0.3],
+                    "radius": 0.07,
+                    "text": None,
+                }
+            ],
+        }
+    )
     a = [[1.00, 0.0, 0.3], [1.02, 0.0, 0.3], [1.04, 0.0, 0.3]]  # var_x 0.0004 (ddof 1)
     b = [[3.0, 0.0, 0.3], [3.1, 0.0, 0.3]]  # var_x 0.005
     outlier = [[2.0, 0.0, 0.3]]  # 1 m from both faces
@@ -128,8 +202,9 @@ def test_tracks_correct_false_missing_and_qr_texts():
 
 def test_objects_correct_wrong_type_false_missing_and_position_error():
     gt = _ground_truth()
-    gt["objects"].append({"index": 2, "name": "Hole 1", "type": "hole",
-                          "position": [4.0, 0.0, 0.3], "features": []})
+    gt["objects"].append(
+        {"index": 2, "name": "Hole 1", "type": "hole", "position": [4.0, 0.0, 0.3], "features": []}
+    )
     objects = [
         {"id": "object/1", "type": "victim", "position": [1.1, -0.05, 0.3]},
         {"id": "object/2", "type": "hole", "position": [1.0, 1.0, 0.45]},  # the QR sheet
@@ -154,8 +229,30 @@ def test_markdown_has_the_tables_of_chapter_6():
     gt = _ground_truth()
     ev = evaluate_run([], gt, {"tracks": []}, {"objects": []}, load_config())
     md = to_markdown(ev)
-    for title in ("Detection Rates", "Standard Deviation of Position and Radius",
-                  "Position Error", "Feature Tracks", "Objects"):
+    for title in (
+        "Detection Rates",
+        "Standard Deviation of Position and Radius",
+        "Position Error",
+        "Feature Tracks",
+        "Objects",
+    ):
         assert f"## {title}" in md
     assert "| QR Code (big) | 1 | 0 | 0 | 0 | 0 | 1 | 0 | * |" in md
     assert "| Person 1 | - | - | - | - | missing |" in md
+
+
+def test_the_report_map_keeps_thin_walls_of_a_large_grid():
+    import numpy as np
+
+    from victimfusion.geometry.grid import OccupancyGrid
+    from victimfusion.report import MAP_IMAGE_PX, _map_image
+
+    data = np.zeros((4000, 4000), np.int8)  # 200 m x 200 m at 0.05 m
+    data[:, 2000] = 100  # one cell thin wall
+    data[:100, :100] = -1
+    img, extent = _map_image(OccupancyGrid(data, 0.05))
+    assert max(img.shape) <= MAP_IMAGE_PX
+    assert (img < 0.3).any(axis=0).sum() == 1  # the wall is one dark column
+    assert img[0, 0] == 0.8  # an unexplored corner stays unexplored
+    block = 0.05 * 4000 / img.shape[1]  # the last block is padded with unknown cells
+    assert extent[0] == 0.0 and 200.0 <= extent[1] < 200.0 + block

@@ -17,8 +17,17 @@ from victimfusion.sim.commands import register
 
 EXE = Path(sys.executable).with_name("victimfusion")
 CMD = [str(EXE)] if EXE.exists() else [sys.executable, "-m", "victimfusion.cli"]
-RUN_FILES = ("features.jsonl", "tracks.json", "objects.json", "evaluation.json",
-             "evaluation.md", "ground_truth.json", "report.html", "map.yaml", "config.yaml")
+RUN_FILES = (
+    "features.jsonl",
+    "tracks.json",
+    "objects.json",
+    "evaluation.json",
+    "evaluation.md",
+    "ground_truth.json",
+    "report.html",
+    "map.yaml",
+    "config.yaml",
+)
 
 
 def _app() -> typer.Typer:
@@ -94,52 +103,88 @@ def _registered() -> bool:
 @pytest.mark.skipif(not _registered(), reason="cli.py does not register the sim commands yet")
 def test_victimfusion_run_end_to_end_and_replay_with_track(tmp_path):
     out = tmp_path / "run"
-    proc = subprocess.run([*CMD, "run", "--out", str(out), "--seed", "4"], capture_output=True,
-                          text=True, timeout=120, cwd=tmp_path)
+    proc = subprocess.run(
+        [*CMD, "run", "--out", str(out), "--seed", "4"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tmp_path,
+    )
     assert proc.returncode == 0, proc.stderr
     assert "Objects found vs ground truth" in proc.stdout
     for name in RUN_FILES:
         assert (out / name).is_file(), name
     assert json.loads((out / "ground_truth.json").read_text())["scenario"] == "moving-robot"
     lines = (out / "features.jsonl").read_text().splitlines()
-    assert all(json.loads(line)["feature_type"] in ("face", "heat", "hole", "qr")
-               for line in lines)
+    assert all(json.loads(line)["feature_type"] in ("face", "heat", "hole", "qr") for line in lines)
     # The stream replays through `victimfusion track` to the same tracks and objects.
     replay = tmp_path / "replay"
-    proc = subprocess.run([*CMD, "track", str(out / "features.jsonl"), "--config",
-                           str(out / "config.yaml"), "--out", str(replay), "--quiet"],
-                          capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [
+            *CMD,
+            "track",
+            str(out / "features.jsonl"),
+            "--config",
+            str(out / "config.yaml"),
+            "--out",
+            str(replay),
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 0, proc.stderr
     for name in ("tracks.json", "objects.json"):
         assert json.loads((replay / name).read_text()) == json.loads((out / name).read_text())
     # Same seed, same stream; the default folder is runs/<scenario>-<time>.
-    proc = subprocess.run([*CMD, "run", "--seed", "4", "-q"], capture_output=True, text=True,
-                          timeout=120, cwd=tmp_path)
+    proc = subprocess.run(
+        [*CMD, "run", "--seed", "4", "-q"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tmp_path,
+    )
     assert proc.returncode == 0, proc.stderr
     (default,) = (tmp_path / "runs").iterdir()
     assert re.fullmatch(r"moving-robot-\d{8}-\d{6}", default.name)
     assert (default / "features.jsonl").read_bytes() == (out / "features.jsonl").read_bytes()
 
 
-CHROMIUM = next((p for p in map(shutil.which, ("chromium", "chromium-browser",
-                                               "google-chrome")) if p), None)
+CHROMIUM = next(
+    (p for p in map(shutil.which, ("chromium", "chromium-browser", "google-chrome")) if p), None
+)
 
 
 @pytest.mark.skipif(CHROMIUM is None, reason="no chromium binary (apt-get install chromium)")
 def test_report_renders_in_headless_chromium(ideal_dir, tmp_path):
     report = (ideal_dir[0] / "report.html").resolve()
-    flags = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-             "--no-first-run", "--disable-background-networking", "--disable-component-update",
-             "--disable-sync", f"--user-data-dir={tmp_path / 'profile'}",
-             "--window-size=1280,2000"]
-    dom = subprocess.run([*flags, "--dump-dom", report.as_uri()], capture_output=True,
-                         text=True, timeout=90)
+    flags = [
+        CHROMIUM,
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        f"--user-data-dir={tmp_path / 'profile'}",
+        "--window-size=1280,2000",
+    ]
+    dom = subprocess.run(
+        [*flags, "--dump-dom", report.as_uri()], capture_output=True, text=True, timeout=90
+    )
     assert dom.returncode == 0, dom.stderr[-2000:]
     assert dom.stdout.count("<table") >= 5 and "<svg" in dom.stdout
     assert "Detection Rates" in dom.stdout and "Person 1" in dom.stdout
     shot = tmp_path / "report.png"
-    proc = subprocess.run([*flags, f"--screenshot={shot}", report.as_uri()],
-                          capture_output=True, text=True, timeout=90)
+    proc = subprocess.run(
+        [*flags, f"--screenshot={shot}", report.as_uri()],
+        capture_output=True,
+        text=True,
+        timeout=90,
+    )
     assert proc.returncode == 0 and shot.is_file(), proc.stderr[-2000:]
     import cv2
 
@@ -149,3 +194,24 @@ def test_report_renders_in_headless_chromium(ideal_dir, tmp_path):
     # The map is drawn: the SVG's dark walls and coloured markers are on screen.
     assert (image.max(axis=2) - image.min(axis=2) > 80).sum() > 200  # coloured pixels
     assert (image.max(axis=2) < 60).sum() > 1000  # black walls and text
+
+
+def test_evaluate_a_run_whose_ground_truth_has_no_frames(tmp_path):
+    import json
+
+    from victimfusion.sim.commands import evaluate_folder, run_scenario, write_run
+    from victimfusion.sim.scenario import load_scenario
+
+    run_dir = tmp_path / "run"
+    write_run(run_scenario(load_scenario("ideal")), run_dir)
+    truth = json.loads((run_dir / "ground_truth.json").read_text())
+    truth.pop("frames")
+    truth["duration"] = None
+    (run_dir / "ground_truth.json").write_text(json.dumps(truth))
+    evaluation, _, _ = evaluate_folder(run_dir)
+    assert evaluation["objects"]  # objects are still matched against the ground truth
+    (run_dir / "tracks.json").write_text("{broken")
+    from victimfusion import VictimFusionError
+
+    with pytest.raises(VictimFusionError, match=r"tracks.json: cannot be read as JSON"):
+        evaluate_folder(run_dir)

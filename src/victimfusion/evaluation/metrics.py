@@ -102,7 +102,7 @@ def detection_rates(ground_truth: Mapping[str, Any]) -> list[dict[str, Any]]:
     by_config: dict[str, list[str]] = {}
     for s, spec in types.items():
         by_config.setdefault(spec["type"], []).append(s)
-    for frame in ground_truth["frames"]:
+    for frame in ground_truth.get("frames", []):
         sims = by_config.get(frame["feature_type"], [])
         if not sims:
             continue
@@ -417,6 +417,6 @@ def evaluate_run(
 def _frame_counts(ground_truth: Mapping[str, Any]) -> dict[str, int]:
     """Cycles per sensor ("The Kinect runs for 228 cycles"), one detector's frames each."""
     seen: dict[str, set[float]] = {}
-    for frame in ground_truth["frames"]:
+    for frame in ground_truth.get("frames", []):
         seen.setdefault(frame["sensor"], set()).add(frame["stamp"])
     return {s: len(v) for s, v in seen.items()}

@@ -103,7 +103,7 @@ def to_markdown(evaluation: Mapping[str, Any]) -> str:
     frames = evaluation.get("frames") or {}
     if frames:
         cycles = ", ".join(f"{s}: {n} cycles" for s, n in frames.items())
-        lines += [f"Simulated {evaluation.get('duration', 0):.1f} s; {cycles}. "
+        lines += [f"Simulated {evaluation.get('duration') or 0.0:.1f} s; {cycles}. "
                   f"Matching distance {evaluation['match_distance']} m, outliers beyond "
                   f"{evaluation['outlier_distance']} m.", ""]
     for table in tables(evaluation):

@@ -36,15 +36,26 @@ def marker_color(base: Sequence[float], probability: float) -> tuple[float, floa
     return tuple(min(max(c * factor, 0.0), 1.0) for c in base)  # type: ignore[return-value]
 
 
-def _grid_extent(grid: OccupancyGrid) -> tuple[float, float, float, float]:
+#: The map image is reduced to at most this many pixels a side, keeping every
+#: occupied cell (block maximum): matplotlib would drop thin walls when it
+#: scales a large grid down to the figure by itself.
+MAP_IMAGE_PX = 480
+
+
+def _map_image(grid: OccupancyGrid) -> tuple[np.ndarray, tuple[float, float, float, float]]:
+    """Grey levels of the map (black occupied, light grey unknown, white free) and its extent."""
+    data = grid.data.astype(np.int16)
+    f = max(1, math.ceil(max(data.shape) / MAP_IMAGE_PX))
+    if f > 1:
+        h, w = data.shape
+        padded = np.pad(data, ((0, -h % f), (0, -w % f)), constant_values=-1)
+        # occupied wins, then free; a block is unknown only when all of it is
+        data = padded.reshape(padded.shape[0] // f, f, padded.shape[1] // f, f).max(axis=(1, 3))
     x, y, _ = grid.origin
-    return (x, x + grid.width * grid.resolution, y, y + grid.height * grid.resolution)
-
-
-def _map_image(grid: OccupancyGrid) -> np.ndarray:
-    data = grid.data.astype(float)
+    size = grid.resolution * f
+    extent = (x, x + data.shape[1] * size, y, y + data.shape[0] * size)
     img = np.where(data < 0, 0.8, 1.0 - 0.85 * np.clip(data, 0, 100) / 100.0)
-    return img
+    return img, extent
 
 
 def render_map_svg(
@@ -63,7 +74,7 @@ def render_map_svg(
     from matplotlib.patches import Circle
 
     plt.rcParams["svg.fonttype"] = "none"
-    extent = _grid_extent(grid)
+    image, extent = _map_image(grid)
     aspect = (extent[3] - extent[2]) / max(extent[1] - extent[0], 1e-9)
     width = 13.0
     fig, axes = plt.subplots(1, 2, figsize=(width, min(max(width / 2 * aspect, 3.5), 9.0) + 1.2))
@@ -72,21 +83,35 @@ def render_map_svg(
         (axes[0], titles[0], tracks, "track"),
         (axes[1], titles[1], objects, "object"),
     ):
-        ax.imshow(_map_image(grid), cmap="gray", vmin=0.0, vmax=1.0, origin="lower",
-                  extent=extent, interpolation="nearest")
+        ax.imshow(
+            image,
+            cmap="gray",
+            vmin=0.0,
+            vmax=1.0,
+            origin="lower",
+            extent=extent,
+            interpolation="nearest",
+        )
         for robot in ground_truth.get("robots", []):
             traj = np.asarray(robot.get("trajectory") or [], dtype=float)
             path = np.asarray(robot["path"], dtype=float)
             if len(traj):
                 ax.plot(traj[:, 0], traj[:, 1], "-", color="#1f5fbf", lw=1.5, alpha=0.8)
-            ax.add_patch(Circle(tuple(path[0]), robot.get("radius", 0.3), fc="#1f5fbf",
-                                ec="none", alpha=0.6))
+            ax.add_patch(
+                Circle(tuple(path[0]), robot.get("radius", 0.3), fc="#1f5fbf", ec="none", alpha=0.6)
+            )
             ax.plot(path[:, 0], path[:, 1], "o", color="#1f5fbf", ms=3)
         for obj in ground_truth.get("objects", []):
             x, y = obj["position"][:2]
             ax.plot([x], [y], marker="x", color="black", ms=7, mew=1.6)
-            ax.annotate(obj["name"], (x, y), textcoords="offset points", xytext=(4, 4),
-                        fontsize=6.5, color="#222222")
+            ax.annotate(
+                obj["name"],
+                (x, y),
+                textcoords="offset points",
+                xytext=(4, 4),
+                fontsize=6.5,
+                color="#222222",
+            )
         for f in ground_truth.get("false_features", []):
             x, y = f["position"][:2]
             ax.plot([x], [y], marker="+", color="#888888", ms=6, mew=1.2)
@@ -112,14 +137,23 @@ def render_map_svg(
             Line2D([], [], color="black", marker="x", ls="none", label="ground truth object"),
         ]
         if ground_truth.get("false_features"):
-            handles.append(Line2D([], [], color="#888888", marker="+", ls="none",
-                                  label="persistent false feature"))
+            handles.append(
+                Line2D(
+                    [], [], color="#888888", marker="+", ls="none", label="persistent false feature"
+                )
+            )
         for name in used:
             cfg = (config.feature_types if kind == "track" else config.object_types).get(name)
             base = cfg.color if cfg is not None else (0.5, 0.5, 0.5)
             handles.append(Line2D([], [], color=base, marker="o", ls="none", ms=8, label=name))
-        ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.12),
-                  ncol=3, frameon=False)
+        ax.legend(
+            handles=handles,
+            fontsize=7,
+            loc="upper left",
+            bbox_to_anchor=(0.0, -0.12),
+            ncol=3,
+            frameon=False,
+        )
     fig.tight_layout()
     buf = io.StringIO()
     fig.savefig(buf, format="svg")
@@ -152,8 +186,10 @@ def _html_table(title: str, header: Sequence[str], rows: Sequence[Sequence[str]]
     body = "".join(
         "<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in row) + "</tr>" for row in rows
     )
-    return (f"<h2>{html.escape(title)}</h2>\n<table><thead><tr>{head}</tr></thead>"
-            f"<tbody>{body}</tbody></table>")
+    return (
+        f"<h2>{html.escape(title)}</h2>\n<table><thead><tr>{head}</tr></thead>"
+        f"<tbody>{body}</tbody></table>"
+    )
 
 
 def render_report(
@@ -176,15 +212,19 @@ def render_report(
     mean_err = evaluation.get("mean_position_error")
     cards = [
         ("objects found correctly", f"{correct} / {len(ground_truth['objects'])}"),
-        ("victims found", f"{victims.get('correct', 0)} / "
-                          f"{sum(1 for o in ground_truth['objects'] if o['type'] == 'victim')}"),
+        (
+            "victims found",
+            f"{victims.get('correct', 0)} / "
+            f"{sum(1 for o in ground_truth['objects'] if o['type'] == 'victim')}",
+        ),
         ("false objects", str(sum(r["false"] for r in rows.values()))),
         ("wrong type", str(sum(r["wrong_type"] for r in rows.values()))),
         ("mean position error", "-" if mean_err is None else f"{mean_err:.3f} m"),
         ("simulated time", f"{duration:.1f} s"),
     ]
-    card_html = "".join(f'<div class="card"><b>{html.escape(v)}</b>{html.escape(k)}</div>'
-                        for k, v in cards)
+    card_html = "".join(
+        f'<div class="card"><b>{html.escape(v)}</b>{html.escape(k)}</div>' for k, v in cards
+    )
     name = title or f"victimfusion run: {ground_truth.get('scenario')}"
     parts = [
         "<!DOCTYPE html>",
@@ -205,15 +245,28 @@ def render_report(
     for table in tables(evaluation):
         parts.append(_html_table(table.title, table.header, table.rows))
     found = [o for o in objects]
-    parts.append(_html_table(
-        "Detected Objects",
-        ("id", "type", "x", "y", "z", "radius", "probability", "tracks"),
-        [(o["id"], o["type"], *(f"{c:.3f}" for c in o["position"]), f"{o['radius']:.3f}",
-          f"{o['probability']:.3f}", ", ".join(o["tracks"])) for o in found],
-    ))
+    parts.append(
+        _html_table(
+            "Detected Objects",
+            ("id", "type", "x", "y", "z", "radius", "probability", "tracks"),
+            [
+                (
+                    o["id"],
+                    o["type"],
+                    *(f"{c:.3f}" for c in o["position"]),
+                    f"{o['radius']:.3f}",
+                    f"{o['probability']:.3f}",
+                    ", ".join(o["tracks"]),
+                )
+                for o in found
+            ],
+        )
+    )
     if math.isfinite(float(evaluation.get("match_distance", 0.5))):
-        parts.append(f'<p class="note">Matching within {evaluation["match_distance"]} m '
-                     f"(one-to-one, linear assignment); feature outliers beyond "
-                     f"{evaluation['outlier_distance']} m. Tables as in thesis chapter 6.</p>")
+        parts.append(
+            f'<p class="note">Matching within {evaluation["match_distance"]} m '
+            f"(one-to-one, linear assignment); feature outliers beyond "
+            f"{evaluation['outlier_distance']} m. Tables as in thesis chapter 6.</p>"
+        )
     parts.append("</body></html>")
     return "\n".join(parts)

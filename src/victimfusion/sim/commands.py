@@ -36,7 +36,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from ..config import Config, load_config
-from ..errors import VictimFusionError
+from ..errors import MessageError, VictimFusionError
 from ..evaluation import evaluate_run, to_markdown
 from ..geometry.grid import OccupancyGrid
 from ..geometry.visibility import OcclusionTest
@@ -82,7 +82,9 @@ def run_scenario(
     config = config if config is not None else load_config()
     t0 = time.perf_counter()
     sim = simulate(
-        scenario, seed=seed, config=config,
+        scenario,
+        seed=seed,
+        config=config,
         progress=None if progress is None else (lambda t, d: progress("simulation", t, d)),
     )
     t1 = time.perf_counter()
@@ -94,8 +96,9 @@ def run_scenario(
             progress("world model", i + 1, n)
     tracks, objects = wm.tracks_document(), wm.objects_document()
     t2 = time.perf_counter()
-    evaluation = evaluate_run(sim.messages, sim.ground_truth, tracks, objects, config,
-                              match_distance, outlier_distance)
+    evaluation = evaluate_run(
+        sim.messages, sim.ground_truth, tracks, objects, config, match_distance, outlier_distance
+    )
     return RunOutput(sim, tracks, objects, evaluation, config, t1 - t0, t2 - t1)
 
 
@@ -103,8 +106,13 @@ def replay_config(config: Config, scenario: Scenario) -> dict[str, Any]:
     """The config document of a run folder: ``config`` with the saved map as ``map``."""
     data = config.model_dump(mode="json")
     data["inherit"] = False
-    data["map"] = {"file": "map.yaml", "kind": "grid", "floor": scenario.map.floor,
-                   "ceiling": scenario.map.ceiling, "unknown_occludes": False}
+    data["map"] = {
+        "file": "map.yaml",
+        "kind": "grid",
+        "floor": scenario.map.floor,
+        "ceiling": scenario.map.ceiling,
+        "unknown_occludes": False,
+    }
     return data
 
 
@@ -113,9 +121,20 @@ def write_run(run: RunOutput, out_dir: Path) -> dict[str, Path]:
     from ..report import render_report
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    files = {n: out_dir / n for n in (
-        "features.jsonl", "tracks.json", "objects.json", "ground_truth.json",
-        "evaluation.json", "evaluation.md", "report.html", "map.yaml", "config.yaml")}
+    files = {
+        n: out_dir / n
+        for n in (
+            "features.jsonl",
+            "tracks.json",
+            "objects.json",
+            "ground_truth.json",
+            "evaluation.json",
+            "evaluation.md",
+            "report.html",
+            "map.yaml",
+            "config.yaml",
+        )
+    }
     with files["features.jsonl"].open("w", encoding="utf-8") as fh:
         for message in run.sim.messages:
             fh.write(json.dumps(message, separators=(",", ":")) + "\n")
@@ -131,8 +150,9 @@ def write_run(run: RunOutput, out_dir: Path) -> dict[str, Path]:
         encoding="utf-8",
     )
     files["report.html"].write_text(
-        render_report(run.sim.grid, run.sim.ground_truth, run.tracks, run.objects,
-                      run.evaluation, run.config),
+        render_report(
+            run.sim.grid, run.sim.ground_truth, run.tracks, run.objects, run.evaluation, run.config
+        ),
         encoding="utf-8",
     )
     return files
@@ -163,16 +183,20 @@ def evaluate_folder(
             raise VictimFusionError(f"{run_dir}: no {name}; is this the folder of a run?")
     messages = []
     with (run_dir / "features.jsonl").open(encoding="utf-8") as fh:
-        for line in fh:
+        for lineno, line in enumerate(fh, start=1):
             if line.strip():
-                parse_line(line)  # MessageError names the problem
+                try:
+                    parse_line(line)
+                except MessageError as exc:
+                    raise MessageError(f"{run_dir / 'features.jsonl'}:{lineno}: {exc}") from None
                 messages.append(json.loads(line))
-    tracks = json.loads((run_dir / "tracks.json").read_text("utf-8"))
-    objects = json.loads((run_dir / "objects.json").read_text("utf-8"))
+    tracks = _read_document(run_dir / "tracks.json", ("tracks",))
+    objects = _read_document(run_dir / "objects.json", ("objects",))
     gt_path = run_dir / "ground_truth.json"
     grid = None
     if gt_path.is_file():
-        truth = json.loads(gt_path.read_text("utf-8"))
+        truth = _read_document(gt_path, ("feature_types", "objects"))
+        truth.setdefault("frames", [])  # without frames there are no detection rates
         if scenario is not None:
             grid = build_grid(scenario.map, scenario.base_dir, scenario.source)
     elif scenario is not None:
@@ -183,9 +207,24 @@ def evaluate_folder(
         raise VictimFusionError(
             f"{run_dir}: no ground_truth.json; name the scenario to re-simulate"
         )
-    evaluation = evaluate_run(messages, truth, tracks, objects, config, match_distance,
-                              outlier_distance)
+    evaluation = evaluate_run(
+        messages, truth, tracks, objects, config, match_distance, outlier_distance
+    )
     return evaluation, grid, truth
+
+
+def _read_document(path: Path, keys: tuple[str, ...]) -> dict[str, Any]:
+    """A JSON document of a run folder, with the keys the evaluation needs."""
+    try:
+        document = json.loads(path.read_text("utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise VictimFusionError(f"{path}: cannot be read as JSON: {exc}") from None
+    if not isinstance(document, dict):
+        raise VictimFusionError(f"{path}: must be a JSON object")
+    missing = [k for k in keys if k not in document]
+    if missing:
+        raise VictimFusionError(f"{path}: lacks {', '.join(missing)}")
+    return document
 
 
 def _stored_seed(run_dir: Path) -> int | None:
@@ -213,8 +252,13 @@ def _result_table(run_objects: list[dict[str, Any]], evaluation: dict[str, Any])
             continue
         found_ids.add(e["found"])
         style = "green" if e["found_type"] == e["type"] else "yellow"
-        table.add_row(e["object"], e["type"], e["found"], f"[{style}]{e['found_type']}[/]",
-                      f"{e['distance']:.3f}")
+        table.add_row(
+            e["object"],
+            e["type"],
+            e["found"],
+            f"[{style}]{e['found_type']}[/]",
+            f"{e['distance']:.3f}",
+        )
     for o in run_objects:
         if o["id"] not in found_ids:
             table.add_row("[red]none (false)[/]", "", o["id"], o["type"], "")
@@ -265,9 +309,13 @@ def register(app: typer.Typer) -> None:
         sc = scenario_or_exit(scenario)
         cfg = config_or_exit(config)
         with Progress(
-            TextColumn("[bold]{task.description}"), BarColumn(),
+            TextColumn("[bold]{task.description}"),
+            BarColumn(),
             TextColumn("{task.fields[done]}"),
-            TimeElapsedColumn(), console=err, disable=quiet, transient=False,
+            TimeElapsedColumn(),
+            console=err,
+            disable=quiet,
+            transient=False,
         ) as bar:
             tasks: dict[str, Any] = {}
 
@@ -276,8 +324,12 @@ def register(app: typer.Typer) -> None:
                     name = f"{phase} ({sc.name})" if phase == "simulation" else phase
                     tasks[phase] = bar.add_task(name, total=max(total, 1e-9), done="")
                 unit = "s simulated" if phase == "simulation" else "batches"
-                bar.update(tasks[phase], completed=done, total=max(total, 1e-9),
-                           done=f"{done:.0f}/{total:.0f} {unit}")
+                bar.update(
+                    tasks[phase],
+                    completed=done,
+                    total=max(total, 1e-9),
+                    done=f"{done:.0f}/{total:.0f} {unit}",
+                )
 
             try:
                 run = run_scenario(sc, cfg, seed, match_distance, progress=progress)
@@ -304,8 +356,10 @@ def register(app: typer.Typer) -> None:
     def evaluate_command(
         run_dir: Path = typer.Option(..., "--run", help="The folder of a run."),
         scenario: str | None = typer.Option(
-            None, "--scenario", help="The scenario of the run (built-in name or YAML file); "
-            "needed when the folder has no ground_truth.json."
+            None,
+            "--scenario",
+            help="The scenario of the run (built-in name or YAML file); "
+            "needed when the folder has no ground_truth.json.",
         ),
         config: Path | None = typer.Option(None, "--config", "-c", help="YAML config file."),
         match_distance: float = typer.Option(0.5, "--match-distance", min=0.0),
@@ -328,6 +382,7 @@ def register(app: typer.Typer) -> None:
             tracks = json.loads((run_dir / "tracks.json").read_text("utf-8"))
             objects = json.loads((run_dir / "objects.json").read_text("utf-8"))
             (run_dir / "report.html").write_text(
-                render_report(grid, truth, tracks, objects, evaluation, cfg), encoding="utf-8")
+                render_report(grid, truth, tracks, objects, evaluation, cfg), encoding="utf-8"
+            )
         if not quiet:
             out.print(to_markdown(evaluation), markup=False, highlight=False)
