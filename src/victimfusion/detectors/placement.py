@@ -24,6 +24,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from ..errors import GeometryError
 from ..geometry.camera import PinholeCamera, robust_depth
 from ..geometry.transforms import Transform
 from ..messages import Feature
@@ -144,7 +145,8 @@ def place_with_rays(
         raycaster: The occupancy map's ray caster, or None.
         max_range_m: Rays are cast this far.
         default_distance_m: Distance along the ray used without a map, or where
-            the cast fails (unexplored cell, map border, nothing hit); None
+            the cast fails (unexplored cell, map border, nothing hit, a camera
+            outside the map's floor..ceiling band); None
             drops such blobs (the thesis' behaviour with a map).
 
     Returns:
@@ -160,7 +162,10 @@ def place_with_rays(
         direction = optical_to_map.apply_vector(ray / norm)  # eq. 4.7
         distance: float | None = None
         if raycaster is not None:
-            hit = raycaster.cast(start, direction, max_range_m)
+            try:
+                hit = raycaster.cast(start, direction, max_range_m)
+            except GeometryError:
+                hit = None  # e.g. a camera above the map's ceiling: the cast failed
             if hit is not None and _hit_kind_ok(hit):
                 distance = float(hit.distance)
         if distance is None:
