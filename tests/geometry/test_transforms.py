@@ -127,3 +127,13 @@ def test_buffer_drops_old_stamps():
         buf.set_transform("map", "base_link", Transform([float(s), 0, 0]), stamp=float(s))
     assert buf.can_transform("map", "base_link", 3.5)
     assert not buf.can_transform("map", "base_link", 1.0)
+
+
+def test_buffer_keeps_the_stamp_before_its_window():
+    # Review regression: with a 1 s window and stamps 0 ... 1.6, a lookup at 0.61 lies
+    # inside the window and must interpolate between 0.4 and 0.8 (as tf2 does).
+    buf = TransformBuffer(cache_seconds=1.0)
+    for s in (0.0, 0.4, 0.8, 1.2, 1.6):
+        buf.set_transform("map", "base_link", Transform([s, 0, 0]), stamp=s)
+    assert buf.lookup("map", "base_link", 0.61).position[0] == pytest.approx(0.61)
+    assert not buf.can_transform("map", "base_link", 0.2)

@@ -347,7 +347,9 @@ class TransformBuffer:
             edge.stamps.insert(i, stamp)
             edge.transforms.insert(i, transform)
         oldest = edge.stamps[-1] - self.cache_seconds
-        drop = bisect.bisect_left(edge.stamps, oldest)
+        # keep the last stamp before the window too, so every stamp inside the
+        # window can still be interpolated (as tf2 does)
+        drop = max(bisect.bisect_left(edge.stamps, oldest) - 1, 0)
         if drop:
             del edge.stamps[:drop]
             del edge.transforms[:drop]
