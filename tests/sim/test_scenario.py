@@ -62,6 +62,8 @@ def test_minimal_scenario_loads(tmp_path):
         (("object_types", "doll", "features", 0, "feature"), "fase",
          "object_types.doll.features.0.feature = 'fase': unknown"),
         (("map", "bounds"), [0, 0, -1, 4], "max > min"),
+        (("robots", 0, "sensors", 0, "height"), 3.0,
+         "robots.0.sensors.0.height = 3.0: must lie between map.floor"),
     ],
 )
 def test_errors_name_the_file_and_the_key(tmp_path, path, value, expected):

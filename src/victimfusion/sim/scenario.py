@@ -348,6 +348,14 @@ class Scenario(_Spec):
                         f"false_features.{kind}.{i}.sensor = {sensor!r}: unknown; "
                         f"sensors are {', '.join(sorted(sensors))}"
                     )
+        for r, robot in enumerate(self.robots):
+            for k, sensor in enumerate(robot.sensors):
+                if not self.map.floor <= sensor.height <= self.map.ceiling:
+                    raise ValueError(
+                        f"robots.{r}.sensors.{k}.height = {sensor.height}: must lie between "
+                        f"map.floor ({self.map.floor}) and map.ceiling ({self.map.ceiling}), "
+                        "or no ray from it can be cast"
+                    )
         names = [s.name for r in self.robots for s in r.sensors]
         if len(set(names)) != len(names):
             raise ValueError(f"sensor names must be unique across robots, got {names}")
