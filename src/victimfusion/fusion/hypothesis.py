@@ -31,6 +31,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 from ..config import Config
 
@@ -84,6 +85,14 @@ class FusionRules:
             penalty_no_feature=config.fusion.penalty_no_feature,
             penalty_new_object=config.fusion.penalty_new_object,
         )
+
+    @cached_property
+    def exclusive_types(self) -> frozenset[int]:
+        return frozenset(k for k, e in enumerate(self.exclusive) if e)
+
+    @cached_property
+    def verification_types(self) -> frozenset[int]:
+        return frozenset(k for k, v in enumerate(self.verification) if v)
 
     @property
     def total_slots(self) -> int:
@@ -194,10 +203,10 @@ def type_allowed(rules: FusionRules, types: frozenset[int], k: int) -> bool:
     Exclusive types: an object with such a track holds only tracks of that
     type. Verification: at most one verification track per object (4.6).
     """
-    exclusive = rules.exclusive[k] or any(rules.exclusive[x] for x in types)
-    if types and exclusive and types != {k}:
+    exclusive, verification = rules.exclusive_types, rules.verification_types
+    if types and (k in exclusive or types & exclusive) and types != {k}:
         return False
-    return not (rules.verification[k] and any(rules.verification[x] for x in types))
+    return not (k in verification and types & verification)
 
 
 def can_fill(rules: FusionRules, h: Hypothesis, slot: tuple[int, int]) -> bool:

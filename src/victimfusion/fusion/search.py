@@ -94,11 +94,18 @@ class _ClusterSearch:
         }
         self.index = {t.key: i for ts in self.by_type.values() for i, t in enumerate(ts)}
         self.count = [len(self.by_type.get(k, ())) for k in range(len(rules.slots))]
-        # first slot of each type
-        self.first_slot = [rules.slots_before(k) for k in range(len(rules.slots))]
+        self._forced: dict[tuple, int] = {}  # forced_empty by what it depends on
 
     def forced_empty(self, h: Hypothesis) -> int:
         """How many of the slots still to decide can only stay empty (a lower bound)."""
+        j = self.table[h.slot][1] if h.slot < self.n_slots else 0
+        key = (h.slot, h.types, h.type_closed, h.tracks[-1].key if j > 0 else None)
+        forced = self._forced.get(key)
+        if forced is None:
+            forced = self._forced[key] = self._count_forced(h)
+        return forced
+
+    def _count_forced(self, h: Hypothesis) -> int:
         rules = self.rules
         forced = 0
         s = h.slot
