@@ -14,7 +14,7 @@ import json
 from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
@@ -23,7 +23,8 @@ from .errors import ConfigError
 from .messages import TYPE_NAME_PATTERN
 from .validation import describe_validation_error
 
-Color = tuple[float, float, float]
+Channel = Annotated[float, Field(ge=0.0, le=1.0)]
+Color = tuple[Channel, Channel, Channel]  # RGB in [0, 1]
 
 PositionMethod = Literal["static", "mean", "kalman"]
 ProbabilityMethod = Literal["static", "detection_rate", "sensor"]

@@ -45,11 +45,13 @@ TYPE_NAME_PATTERN = r"^[a-z][a-z0-9_]*$"
 #: a rescue robot's map, and their squares would overflow distance computations.
 MAX_COORDINATE_M = 1.0e6
 MAX_LENGTH_M = 1.0e4
+#: Radii below this (a micrometre) are rejected: 1/radius weights would overflow.
+MIN_LENGTH_M = 1.0e-6
 
 Coordinate = Annotated[float, Field(ge=-MAX_COORDINATE_M, le=MAX_COORDINATE_M)]
 Vec3 = tuple[Coordinate, Coordinate, Coordinate]
 Quaternion = tuple[float, float, float, float]
-Length = Annotated[float, Field(gt=0.0, le=MAX_LENGTH_M)]
+Length = Annotated[float, Field(ge=MIN_LENGTH_M, le=MAX_LENGTH_M)]
 
 
 class _Message(BaseModel):

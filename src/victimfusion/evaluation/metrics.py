@@ -226,8 +226,9 @@ def match(
 ) -> list[tuple[int, int, float]]:
     """One-to-one matching of points ``a`` to points ``b`` within ``max_distance`` metres.
 
-    Minimises the total distance over the pairs (linear assignment); pairs
-    farther than ``max_distance`` or not ``allowed[i, j]`` are never matched.
+    Matches as many pairs as possible and, among those matchings, minimises
+    the total distance (linear assignment); pairs farther than
+    ``max_distance`` or not ``allowed[i, j]`` are never matched.
 
     Returns:
         (index in a, index in b, distance) for every matched pair.
@@ -240,7 +241,11 @@ def match(
     ok = dist <= max_distance
     if allowed is not None:
         ok &= allowed
-    big = max_distance * 10.0 + 1.0 + float(dist.max())
+    if not ok.any():
+        return []
+    # A pair that is not allowed costs more than all allowed pairs together, so
+    # the assignment first matches as many pairs as possible, then the closest.
+    big = 1.0 + 2.0 * float(dist[ok].sum())
     cost = np.where(ok, dist, big)
     rows, cols = linear_sum_assignment(cost)
     pairs = zip(rows.tolist(), cols.tolist(), strict=True)

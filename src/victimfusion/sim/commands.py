@@ -298,10 +298,14 @@ def register(app: typer.Typer) -> None:
             None, "--out", "-o", help="Output folder (default: runs/<scenario>-<time>)."
         ),
         seed: int | None = typer.Option(
-            None, "--seed", help="Random seed (default: the scenario's)."
+            None, "--seed", min=0, help="Random seed (default: the scenario's)."
         ),
         match_distance: float = typer.Option(
-            0.5, "--match-distance", min=0.0, help="Metres within which tracks/objects match."
+            0.5,
+            "--match-distance",
+            min=0.0,
+            max=1e3,
+            help="Metres within which tracks/objects match.",
         ),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="No table, only errors."),
     ) -> None:
@@ -362,7 +366,7 @@ def register(app: typer.Typer) -> None:
             "needed when the folder has no ground_truth.json.",
         ),
         config: Path | None = typer.Option(None, "--config", "-c", help="YAML config file."),
-        match_distance: float = typer.Option(0.5, "--match-distance", min=0.0),
+        match_distance: float = typer.Option(0.5, "--match-distance", min=0.0, max=1e3),
         quiet: bool = typer.Option(False, "--quiet", "-q"),
     ) -> None:
         """Evaluate a stored run (chapter 6); write evaluation.json/.md and report.html."""
