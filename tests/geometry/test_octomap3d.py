@@ -146,3 +146,9 @@ def test_visibility_with_an_empty_map_and_from_outside_the_known_box():
     )
     a, b = [0.02, 0.01, 1.0], [2.3, 0.3, 1.0]  # b lies beyond the wall, outside the known box
     assert not wall.is_visible(a, b) and not wall.is_visible(b, a)
+    hiding = OcclusionTest(wall, unknown_occludes=True)
+    view = SensorView(position=(2.3, 0.3, 1.0))
+    assert hiding(view, np.array([[0.02, 0.01, 1.0]])).tolist() == [False]
+    # the tolerance applies vertically, as in the 2D grid
+    floor = OctoMapRayCaster(resolution=0.1, floor=0.0)
+    assert floor.visible_many([0, 0, 0.5], [[3.0, 0, -0.03]], tolerance=0.1).tolist() == [True]

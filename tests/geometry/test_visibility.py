@@ -86,3 +86,19 @@ def test_a_target_just_below_the_floor_stays_visible_at_a_grazing_angle():
     for dz in (0.0, -0.01, -0.02):
         assert g.is_visible([0.5, 2.5, 0.5], [4.5, 2.5, dz])
     assert not g.is_visible([0.5, 2.5, 0.5], [4.5, 2.5, -0.3])  # well below: not a place
+
+
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+def test_an_observer_outside_the_grid_does_not_see_through_walls(backend):
+    pytest.importorskip("numba") if backend == "numba" else None
+    data = np.zeros((20, 20), dtype=np.int8)  # 1 m x 1 m at 0.05 m
+    data[:, 10] = 100  # a wall at x = 0.5 .. 0.55
+    g = GridRayCaster(OccupancyGrid(data, 0.05), floor=0.0, ceiling=2.0, backend=backend)
+    outside = [-0.3, 0.5, 0.5]
+    assert g.visible_many(
+        outside, [[0.8, 0.5, 0.5], [0.3, 0.5, 0.5], [-0.6, 0.5, 0.5]]
+    ).tolist() == [
+        False,  # behind the wall
+        True,  # in front of it, inside the grid
+        True,  # outside the grid too: no cell in between
+    ]

@@ -319,9 +319,17 @@ class OctoMapRayCaster(RayCaster):
         length = np.linalg.norm(offset, axis=1)
         dirs = offset / length[:, None]
         starts = np.broadcast_to(o, targets.shape)
-        limit, limit_code = self._limits(starts, dirs, length - tolerance)
+        # the tolerance applies vertically too (as in the 2D grid)
+        limit, limit_code = self._limits(
+            starts, dirs, length - tolerance, self.floor - tolerance, self.ceiling + tolerance
+        )
         out = np.empty(len(targets), dtype=bool)
         bounds = self._bounds()
+        if unknown_occludes and (
+            bounds is None or (observer < bounds[0]).any() or (observer > bounds[1]).any()
+        ):
+            out[:] = False  # the observer stands in unexplored space, which hides
+            return out
         for i in range(len(targets)):
             _, code = self._walk(
                 observer, dirs[i], float(limit[i]), int(limit_code[i]), not unknown_occludes, bounds

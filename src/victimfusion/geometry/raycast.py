@@ -524,17 +524,57 @@ class GridRayCaster(RayCaster):
                 active = active[~ended]
         return dist, codes
 
+    def _entry_distance(self, starts: np.ndarray, dirs: np.ndarray) -> np.ndarray:
+        """How far each ray travels before it enters the grid (0 inside, inf never)."""
+        px, py = starts[:, 0] - self._ox, starts[:, 1] - self._oy
+        x = self._cos * px + self._sin * py
+        y = -self._sin * px + self._cos * py
+        dx = self._cos * dirs[:, 0] + self._sin * dirs[:, 1]
+        dy = -self._sin * dirs[:, 0] + self._cos * dirs[:, 1]
+        near = np.zeros(len(starts))
+        far = np.full(len(starts), np.inf)
+        for pos, d, size in (
+            (x, dx, self.grid.width * self.grid.resolution),
+            (y, dy, self.grid.height * self.grid.resolution),
+        ):
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t0, t1 = (0.0 - pos) / d, (size - pos) / d
+            lo, hi = np.minimum(t0, t1), np.maximum(t0, t1)
+            parallel = d == 0.0
+            outside = parallel & ((pos < 0.0) | (pos > size))
+            lo = np.where(parallel, -np.inf, lo)
+            hi = np.where(parallel, np.where(outside, -np.inf, np.inf), hi)
+            near, far = np.maximum(near, lo), np.minimum(far, hi)
+        return np.where(near <= far, near, np.inf)
+
     def _reaches(self, observer, targets, tolerance, unknown_occludes):
         offset = targets - observer
         length = np.linalg.norm(offset, axis=1)
         s = np.broadcast_to(observer, targets.shape)
         self._check_heights(s[:1])
+        dirs = offset / length[:, None]
+        # An observer outside the grid: walk each ray from where it enters the grid
+        # (a ray that never enters before its target passes no cell).
+        entry = self._entry_distance(np.array(s), dirs)
+        if (entry > 0.0).any():
+            never = entry >= length - tolerance
+            shift = np.where(never | (entry <= 0.0), 0.0, entry + 1e-9)
+            starts = np.array(s) + dirs * shift[:, None]
+            reach = self._reaches_inside(
+                starts, dirs, length - tolerance - shift, tolerance, unknown_occludes
+            )
+            return reach | never
+        return self._reaches_inside(
+            np.array(s), dirs, length - tolerance, tolerance, unknown_occludes
+        )
+
+    def _reaches_inside(self, starts, dirs, lengths, tolerance, unknown_occludes):
         # The tolerance applies vertically too: a track on the floor whose mean
         # height is a little below the plane stays visible even at a grazing angle.
         _, codes = self._walk_many(
-            np.array(s),
-            offset / length[:, None],
-            length - tolerance,
+            starts,
+            dirs,
+            np.maximum(lengths, 0.0),
             not unknown_occludes,
             floor=self.floor - tolerance,
             ceiling=self.ceiling + tolerance,
