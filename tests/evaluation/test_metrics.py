@@ -256,3 +256,25 @@ def test_the_report_map_keeps_thin_walls_of_a_large_grid():
     assert img[0, 0] == 0.8  # an unexplored corner stays unexplored
     block = 0.05 * 4000 / img.shape[1]  # the last block is padded with unknown cells
     assert extent[0] == 0.0 and 200.0 <= extent[1] < 200.0 + block
+
+
+def test_matching_finds_the_most_matches_on_a_long_chain():
+    # Review regression: places 0.5 m apart along a snake; a_i sits at place i and b_i at
+    # place i + 1, so a perfect one-to-one matching within 0.5 m exists. The cheapest
+    # assignment with a small "no match" cost used to give up one pair for it.
+    import numpy as np
+
+    from victimfusion.evaluation.metrics import match
+
+    sites = []
+    for r in range(3):
+        xs = [i * 0.5 for i in range(7)]
+        xs = xs[::-1] if r % 2 else xs
+        sites += [(x, r * 0.75) for x in xs]
+        if r < 2:
+            sites.append((xs[-1] + (0.3 if r % 2 == 0 else -0.3), r * 0.75 + 0.375))
+    n = len(sites) - 1
+    a = [(*sites[i], 0.0) for i in range(n)]
+    b = [(*sites[i + 1], 0.0) for i in range(n)]
+    assert np.allclose([np.hypot(p[0] - q[0], p[1] - q[1]) for p, q in zip(a, b)], 0.5, atol=0.1)
+    assert len(match(a, b, 0.5)) == n

@@ -207,6 +207,9 @@ def test_evaluate_a_run_whose_ground_truth_has_no_frames(tmp_path):
     truth = json.loads((run_dir / "ground_truth.json").read_text())
     truth.pop("frames")
     truth["duration"] = None
+    for obj in truth["objects"]:  # as a person would write it for a real test
+        obj.pop("features")
+        obj.pop("index")
     (run_dir / "ground_truth.json").write_text(json.dumps(truth))
     evaluation, _, _ = evaluate_folder(run_dir)
     assert evaluation["objects"]  # objects are still matched against the ground truth

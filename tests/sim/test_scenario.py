@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import math
 
 import numpy as np
 import pytest
@@ -18,14 +19,31 @@ MINIMAL = {
     "name": "arena",
     "map": {"bounds": [0, 0, 4, 4], "walls": [{"start": [3, 0], "end": [3, 4]}]},
     "feature_types": {"face": {"type": "face"}},
-    "object_types": {"doll": {"type": "face", "features": [
-        {"feature": "face", "probability": 1.0, "radius": 0.07}]}},
+    "object_types": {
+        "doll": {
+            "type": "face",
+            "features": [{"feature": "face", "probability": 1.0, "radius": 0.07}],
+        }
+    },
     "objects": [{"type": "doll", "position": [2.5, 2.0, 0.5]}],
-    "robots": [{"position": [0.5, 2.0], "waypoints": [
-        {"position": [1.0, 2.0], "speed": 0.5, "dwell": 2.0},
-        {"position": [1.5, 2.0], "speed": 0.5}],
-        "sensors": [{"name": "kinect", "rate_hz": 5, "view_distance": 4,
-                     "view_angle_deg": 58, "detectors": ["face"]}]}],
+    "robots": [
+        {
+            "position": [0.5, 2.0],
+            "waypoints": [
+                {"position": [1.0, 2.0], "speed": 0.5, "dwell": 2.0},
+                {"position": [1.5, 2.0], "speed": 0.5},
+            ],
+            "sensors": [
+                {
+                    "name": "kinect",
+                    "rate_hz": 5,
+                    "view_distance": 4,
+                    "view_angle_deg": 58,
+                    "detectors": ["face"],
+                }
+            ],
+        }
+    ],
 }
 
 
@@ -52,18 +70,33 @@ def test_minimal_scenario_loads(tmp_path):
 @pytest.mark.parametrize(
     ("path", "value", "expected"),
     [
-        (("robots", 0, "waypoints", 1, "speed"), -1,
-         "arena.yaml: robots.0.waypoints.1.speed = -1: Input should be greater than 0"),
-        (("robots", 0, "sensors", 0, "view_angle_deg"), 200,
-         "robots.0.sensors.0.view_angle_deg = 200"),
-        (("object_types", "doll", "features", 0, "probability"), 1.5,
-         "object_types.doll.features.0.probability = 1.5"),
+        (
+            ("robots", 0, "waypoints", 1, "speed"),
+            -1,
+            "arena.yaml: robots.0.waypoints.1.speed = -1: Input should be greater than 0",
+        ),
+        (
+            ("robots", 0, "sensors", 0, "view_angle_deg"),
+            200,
+            "robots.0.sensors.0.view_angle_deg = 200",
+        ),
+        (
+            ("object_types", "doll", "features", 0, "probability"),
+            1.5,
+            "object_types.doll.features.0.probability = 1.5",
+        ),
         (("objects", 0, "type"), "dool", "objects.0.type = 'dool': unknown"),
-        (("object_types", "doll", "features", 0, "feature"), "fase",
-         "object_types.doll.features.0.feature = 'fase': unknown"),
+        (
+            ("object_types", "doll", "features", 0, "feature"),
+            "fase",
+            "object_types.doll.features.0.feature = 'fase': unknown",
+        ),
         (("map", "bounds"), [0, 0, -1, 4], "max > min"),
-        (("robots", 0, "sensors", 0, "height"), 3.0,
-         "robots.0.sensors.0.height = 3.0: must lie between map.floor"),
+        (
+            ("robots", 0, "sensors", 0, "height"),
+            3.0,
+            "robots.0.sensors.0.height = 3.0: must lie between map.floor",
+        ),
     ],
 )
 def test_errors_name_the_file_and_the_key(tmp_path, path, value, expected):
@@ -124,3 +157,16 @@ def test_map_from_a_map_server_file(tmp_path):
     scenario_data["map"] = {"file": "maps/missing.yaml"}
     with pytest.raises(ScenarioError, match="map.file = 'maps/missing.yaml'"):
         simulate(load_scenario(write(tmp_path, scenario_data)))
+
+
+def test_a_turn_on_the_spot_is_kept_and_a_path_of_no_time_needs_a_duration(tmp_path):
+    from victimfusion.sim.world import RobotPath
+
+    data = copy.deepcopy(MINIMAL)
+    data["duration"] = 5.0
+    data["robots"][0]["waypoints"] = [{"position": data["robots"][0]["position"], "yaw_deg": 90}]
+    scenario = load_scenario(write(tmp_path, data))
+    assert RobotPath(scenario.robots[0]).pose(2.0)[2] == pytest.approx(math.pi / 2)
+    del data["duration"]
+    with pytest.raises(ScenarioError, match="duration is required"):
+        load_scenario(write(tmp_path, data))

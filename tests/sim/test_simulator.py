@@ -30,8 +30,7 @@ def test_ideal_finds_every_object_with_the_right_type(ideal_run):
     objects = ideal_run.objects["objects"]
     assert len(objects) == len(truth) == 2
     for t in truth:
-        near = [o for o in objects
-                if math.dist(o["position"], t["position"]) < 0.1]
+        near = [o for o in objects if math.dist(o["position"], t["position"]) < 0.1]
         assert [o["type"] for o in near] == [t["type"]], t["name"]
     # Table 6.3: one correct track per feature, nothing false or missing.
     for row in ideal_run.evaluation["tracks"]:
@@ -75,7 +74,8 @@ def test_every_tick_emits_one_valid_batch_per_detector_empty_ones_included(movin
     duration = moving_run.sim.ground_truth["duration"]
     expected = sum(
         math.ceil(duration * s.rate_hz - 1e-9) * len(s.detectors)
-        for r in scenario.robots for s in r.sensors
+        for r in scenario.robots
+        for s in r.sensors
     )
     messages = moving_run.sim.messages
     assert len(messages) == expected
@@ -103,8 +103,10 @@ def _behind_the_wall_scenario():
     data = copy.deepcopy(MINIMAL)
     data["duration"] = 10.0
     data["robots"][0]["waypoints"] = []
-    data["map"] = {"bounds": [0, 0, 5, 4], "walls": [
-        {"start": [2.0, 2.3], "end": [2.0, 3.7], "thickness": 0.1}]}
+    data["map"] = {
+        "bounds": [0, 0, 5, 4],
+        "walls": [{"start": [2.0, 2.3], "end": [2.0, 3.7], "thickness": 0.1}],
+    }
     # Both dolls are inside the view (robot at (0.5, 2), facing +x); a wall hides one.
     data["objects"] = [
         {"name": "hidden", "type": "doll", "position": [3.0, 2.6, 0.5]},
@@ -125,8 +127,12 @@ def test_an_object_behind_a_wall_is_never_detected():
     assert labels.count(seen[0]) == len(gt["frames"])  # probability 1, always in view
     view = SensorView.model_validate(result.messages[0]["sensor"])
     assert points_in_view(view, np.array([[3.0, 2.6, 0.5]]))[0]  # in view, only the wall hides it
-    near_hidden = [f for m in result.messages for f in m["features"]
-                   if math.dist(f["position"], (3.0, 2.6, 0.5)) < 0.5]
+    near_hidden = [
+        f
+        for m in result.messages
+        for f in m["features"]
+        if math.dist(f["position"], (3.0, 2.6, 0.5)) < 0.5
+    ]
     assert near_hidden == []
 
 
@@ -137,8 +143,16 @@ def test_false_features_clutter_in_view_and_persistent_ones_at_their_place():
     data["robots"][0]["waypoints"] = []
     data["false_features"] = {
         "clutter": [{"feature": "face", "rate": 2.0, "radius": 0.05, "z_range": [0.3, 0.7]}],
-        "persistent": [{"name": "wood grain", "feature": "face", "position": [2.5, 2.2, 0.5],
-                        "probability": 0.5, "radius": 0.07, "sigma": [0.01, 0.01, 0.01]}],
+        "persistent": [
+            {
+                "name": "wood grain",
+                "feature": "face",
+                "position": [2.5, 2.2, 0.5],
+                "probability": 0.5,
+                "radius": 0.07,
+                "sigma": [0.01, 0.01, 0.01],
+            }
+        ],
     }
     result = simulate(scenario_from_mapping(data, "false.yaml"), seed=5)
     clutter, persistent = [], []
@@ -160,10 +174,12 @@ def test_noise_and_detection_probability_follow_the_object_type():
     data["duration"] = 80.0
     data["robots"][0]["waypoints"] = []
     data["object_types"]["doll"]["features"][0].update(
-        probability=0.3, sigma=[0.02, 0.01, 0.005], radius_sigma=0.004)
+        probability=0.3, sigma=[0.02, 0.01, 0.005], radius_sigma=0.004
+    )
     result = simulate(scenario_from_mapping(data, "noise.yaml"), seed=1)
-    feats = np.array([f["position"] + [f["radius"]] for m in result.messages
-                      for f in m["features"]])
+    feats = np.array(
+        [f["position"] + [f["radius"]] for m in result.messages for f in m["features"]]
+    )
     assert abs(len(feats) / len(result.messages) - 0.3) < 0.05
     np.testing.assert_allclose(feats[:, :3].mean(axis=0), [2.5, 2.0, 0.5], atol=0.005)
     np.testing.assert_allclose(feats.std(axis=0), [0.02, 0.01, 0.005, 0.004], rtol=0.2)
@@ -184,8 +200,9 @@ def test_robot_path_speeds_dwell_and_heading():
 
 
 def test_walls_are_rasterised_with_their_thickness():
-    grid = rasterise_walls([WallSpec(start=(1.0, 0.0), end=(1.0, 2.0), thickness=0.2)],
-                           (0.0, 0.0, 2.0, 2.0), 0.05)
+    grid = rasterise_walls(
+        [WallSpec(start=(1.0, 0.0), end=(1.0, 2.0), thickness=0.2)], (0.0, 0.0, 2.0, 2.0), 0.05
+    )
     assert grid.width == 40 and grid.height == 40
     assert grid.value_at([[1.0, 1.0], [0.92, 1.0], [1.08, 1.0]]).tolist() == [100, 100, 100]
     assert grid.value_at([[0.85, 1.0], [1.15, 1.0], [0.5, 0.5]]).tolist() == [0, 0, 0]

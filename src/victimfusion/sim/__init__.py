@@ -1,9 +1,9 @@
 """The victim simulator (thesis 5.6): scenarios, the simulated world and the simulation.
 
-    from victimfusion.sim import load_scenario, simulate
-    result = simulate(load_scenario("moving-robot"), seed=1)
-    result.messages      # the FeatureBatch stream (features.jsonl lines)
-    result.ground_truth  # objects, false features, per-feature labels
+from victimfusion.sim import load_scenario, simulate
+result = simulate(load_scenario("moving-robot"), seed=1)
+result.messages      # the FeatureBatch stream (features.jsonl lines)
+result.ground_truth  # objects, false features, per-feature labels
 """
 
 from .scenario import BUILTIN_SCENARIOS, Scenario, load_scenario, scenario_from_mapping

@@ -197,6 +197,13 @@ def evaluate_folder(
     if gt_path.is_file():
         truth = _read_document(gt_path, ("feature_types", "objects"))
         truth.setdefault("frames", [])  # without frames there are no detection rates
+        for i, obj in enumerate(truth["objects"]):
+            if not isinstance(obj, dict) or not {"name", "type", "position"} <= set(obj):
+                raise VictimFusionError(
+                    f"{gt_path}: objects.{i} needs name, type and position, got {obj!r:.80}"
+                )
+            obj.setdefault("index", i)
+            obj.setdefault("features", [])
         if scenario is not None:
             grid = build_grid(scenario.map, scenario.base_dir, scenario.source)
     elif scenario is not None:

@@ -50,9 +50,7 @@ BUILTIN_SCENARIOS: dict[str, str] = {
 
 Vec2 = tuple[float, float]
 Vec3 = tuple[float, float, float]
-Sigma3 = tuple[
-    float, float, float
-]  # standard deviations per axis (x, y, z) in metres, each >= 0
+Sigma3 = tuple[float, float, float]  # standard deviations per axis (x, y, z) in metres, each >= 0
 
 
 class _Spec(BaseModel):
@@ -230,6 +228,15 @@ class WaypointSpec(_Spec):
     yaw_deg: float | None = None
 
 
+def _path_seconds(robot: RobotSpec) -> float:
+    """How long a robot's waypoints take: driving at their speeds plus dwelling."""
+    total, here = 0.0, robot.position
+    for wp in robot.waypoints:
+        total += math.dist(here, wp.position) / wp.speed + wp.dwell
+        here = wp.position
+    return total
+
+
 class RobotSpec(_Spec):
     """A ``SimRobot`` (5.6): start pose, radius, sensors and an optional path."""
 
@@ -359,8 +366,11 @@ class Scenario(_Spec):
         names = [s.name for r in self.robots for s in r.sensors]
         if len(set(names)) != len(names):
             raise ValueError(f"sensor names must be unique across robots, got {names}")
-        if self.duration is None and not any(r.waypoints for r in self.robots):
-            raise ValueError("duration is required when no robot has waypoints")
+        if self.duration is None and max(_path_seconds(r) for r in self.robots) <= 0.0:
+            raise ValueError(
+                "duration is required when no robot's waypoints take any time "
+                "(no distance to drive, no dwell)"
+            )
         return self
 
     def feature_label(self, sim_type: str) -> str:

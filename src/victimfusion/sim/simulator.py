@@ -273,8 +273,9 @@ def simulate(
                     radius = max(c.radius + rng.normal() * c.radius_sigma, 0.2 * c.radius)
                     text = f"clutter/{n_clutter}" if det in text_types else None
                     features.append({"position": pos, "radius": float(radius), "text": text})
-                    labels.append({"source": "clutter", "id": f"clutter/{n_clutter}",
-                                   "feature": c.feature})
+                    labels.append(
+                        {"source": "clutter", "id": f"clutter/{n_clutter}", "feature": c.feature}
+                    )
                     n_clutter += 1
             p_seen, p_unseen = sensor.probabilities(det)
             batch = _VALIDATE(
@@ -334,9 +335,7 @@ def simulate(
                 "name": r.name,
                 "radius": r.radius,
                 "path": p.polyline().tolist(),
-                "trajectory": [
-                    list(p.pose(t)) for t in np.linspace(0.0, duration, 200).tolist()
-                ],
+                "trajectory": [list(p.pose(t)) for t in np.linspace(0.0, duration, 200).tolist()],
             }
             for r, p in zip(scenario.robots, paths, strict=True)
         ],

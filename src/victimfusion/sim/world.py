@@ -135,10 +135,7 @@ class RobotPath:
                 f = max(0.0, (t - leg.t0) / (leg.t1 - leg.t0))
                 p = leg.start + f * (leg.end - leg.start)
                 return float(p[0]), float(p[1]), leg.yaw
-        if not self._legs:
-            x, y = self.robot.position
-            return float(x), float(y), math.radians(self.robot.yaw_deg)
-        pos, yaw = self._final
+        pos, yaw = self._final  # after the last leg (a turn on the spot has none)
         return float(pos[0]), float(pos[1]), yaw
 
     def polyline(self) -> np.ndarray:
