@@ -276,5 +276,7 @@ def test_matching_finds_the_most_matches_on_a_long_chain():
     n = len(sites) - 1
     a = [(*sites[i], 0.0) for i in range(n)]
     b = [(*sites[i + 1], 0.0) for i in range(n)]
-    assert np.allclose([np.hypot(p[0] - q[0], p[1] - q[1]) for p, q in zip(a, b)], 0.5, atol=0.1)
+    assert np.allclose(
+        [np.hypot(p[0] - q[0], p[1] - q[1]) for p, q in zip(a, b, strict=True)], 0.5, atol=0.1
+    )
     assert len(match(a, b, 0.5)) == n
