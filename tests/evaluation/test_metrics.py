@@ -280,3 +280,30 @@ def test_matching_finds_the_most_matches_on_a_long_chain():
         [np.hypot(p[0] - q[0], p[1] - q[1]) for p, q in zip(a, b, strict=True)], 0.5, atol=0.1
     )
     assert len(match(a, b, 0.5)) == n
+
+
+def test_matching_prefers_an_object_of_the_true_type():
+    # A victim at 0; a heat source found 0.1 m away and a victim 0.3 m away: the victim
+    # is the correct match, the heat source a false object (not a "wrong type").
+    from victimfusion.evaluation.metrics import match_objects
+
+    objects = [
+        {"id": "object/1", "type": "heat_source", "position": [0.1, 0, 0]},
+        {"id": "object/2", "type": "victim", "position": [0.3, 0, 0]},
+    ]
+    truth = {
+        "objects": [
+            {
+                "index": 0,
+                "name": "Person 1",
+                "type": "victim",
+                "position": [0, 0, 0],
+                "features": [],
+            }
+        ]
+    }
+    rows, errors = match_objects(objects, truth, None, 0.5)
+    by_type = {r["type"]: r for r in rows}
+    assert by_type["victim"]["correct"] == 1 and by_type["victim"]["wrong_type"] == 0
+    assert by_type["heat_source"]["false"] == 1
+    assert errors[0]["found"] == "object/2"

@@ -127,8 +127,12 @@ def detection_rates(ground_truth: Mapping[str, Any]) -> list[dict[str, Any]]:
     for s, spec in types.items():
         tp, fp, tn, fn = counts[s]
         rows.append(
-            {"feature": s, "label": spec.get("label") or s, "feature_type": spec["type"],
-             **_rates_row(tp, fp, tn, fn)}
+            {
+                "feature": s,
+                "label": spec.get("label") or s,
+                "feature_type": spec["type"],
+                **_rates_row(tp, fp, tn, fn),
+            }
         )
     return rows
 
@@ -223,12 +227,13 @@ def match(
     b: Sequence[Sequence[float]],
     max_distance: float,
     allowed: np.ndarray | None = None,
+    penalty: np.ndarray | None = None,
 ) -> list[tuple[int, int, float]]:
     """One-to-one matching of points ``a`` to points ``b`` within ``max_distance`` metres.
 
     Matches as many pairs as possible and, among those matchings, minimises
-    the total distance (linear assignment); pairs farther than
-    ``max_distance`` or not ``allowed[i, j]`` are never matched.
+    the total distance plus ``penalty[i, j]`` (linear assignment); pairs
+    farther than ``max_distance`` or not ``allowed[i, j]`` are never matched.
 
     Returns:
         (index in a, index in b, distance) for every matched pair.
@@ -243,10 +248,11 @@ def match(
         ok &= allowed
     if not ok.any():
         return []
+    score = dist if penalty is None else dist + penalty
     # A pair that is not allowed costs more than all allowed pairs together, so
     # the assignment first matches as many pairs as possible, then the closest.
-    big = 1.0 + 2.0 * float(dist[ok].sum())
-    cost = np.where(ok, dist, big)
+    big = 1.0 + 2.0 * float(score[ok].sum())
+    cost = np.where(ok, score, big)
     rows, cols = linear_sum_assignment(cost)
     pairs = zip(rows.tolist(), cols.tolist(), strict=True)
     return [(i, j, float(dist[i, j])) for i, j in pairs if ok[i, j]]
@@ -272,23 +278,36 @@ def match_tracks(
     types: Mapping[str, Any] = ground_truth["feature_types"]
     truth = _true_features(ground_truth)
     rows = {
-        s: {"feature": s, "label": spec.get("label") or s, "feature_type": spec["type"],
-            "correct": 0, "false": 0, "missing": 0}
+        s: {
+            "feature": s,
+            "label": spec.get("label") or s,
+            "feature_type": spec["type"],
+            "correct": 0,
+            "false": 0,
+            "missing": 0,
+        }
         for s, spec in types.items()
     }
     pairs: list[dict[str, Any]] = []
-    config_types = list(dict.fromkeys([s["type"] for s in types.values()]
-                                      + [t["feature_type"] for t in tracks]))
+    config_types = list(
+        dict.fromkeys([s["type"] for s in types.values()] + [t["feature_type"] for t in tracks])
+    )
     for ftype in config_types:
         mine = [t for t in tracks if t["feature_type"] == ftype]
         true = [f for f in truth if f["feature_type"] == ftype]
         allowed = np.array(
-            [[f["text"] is None or t.get("text") is None or t.get("text") == f["text"]
-              for f in true] for t in mine],
+            [
+                [
+                    f["text"] is None or t.get("text") is None or t.get("text") == f["text"]
+                    for f in true
+                ]
+                for t in mine
+            ],
             dtype=bool,
         ).reshape(len(mine), len(true))
-        matched = match([t["position"] for t in mine], [f["position"] for f in true],
-                        match_distance, allowed)
+        matched = match(
+            [t["position"] for t in mine], [f["position"] for f in true], match_distance, allowed
+        )
         got_t = {i for i, _, _ in matched}
         got_f = {j for _, j, _ in matched}
         for i, j, d in matched:
@@ -302,16 +321,23 @@ def match_tracks(
             if i in got_t:
                 continue
             if true:
-                d = [float(np.linalg.norm(np.subtract(t["position"], f["position"])))
-                     for f in true]
+                d = [float(np.linalg.norm(np.subtract(t["position"], f["position"]))) for f in true]
                 row = true[int(np.argmin(d))]["feature"]
             elif sims:
                 row = sims[0]
             else:
                 row = ftype
-                rows.setdefault(ftype, {"feature": ftype, "label": type_label(ftype),
-                                        "feature_type": ftype, "correct": 0, "false": 0,
-                                        "missing": 0})
+                rows.setdefault(
+                    ftype,
+                    {
+                        "feature": ftype,
+                        "label": type_label(ftype),
+                        "feature_type": ftype,
+                        "correct": 0,
+                        "false": 0,
+                        "missing": 0,
+                    },
+                )
             rows[row]["false"] += 1
     return list(rows.values()), pairs
 
@@ -340,7 +366,8 @@ def match_objects(
     """Table 6.4/6.9/6.14 and Table 6.7/6.12.
 
     Detected objects are matched one-to-one to the ground-truth objects
-    within ``match_distance`` regardless of type. A matched object of the
+    within ``match_distance`` whatever their type, as many as possible; among
+    equally many matches, objects of the true type are preferred. A matched object of the
     right type is correct, of another type a wrong type (counted in the row
     of the true type); an unmatched detected object is false (row of its
     type), an unmatched true object missing.
@@ -352,25 +379,52 @@ def match_objects(
     truth = ground_truth["objects"]
     present = [o["type"] for o in truth] + [o["type"] for o in objects]
     rows = {
-        n: {"type": n, "label": type_label(n), "correct": 0, "false": 0, "missing": 0,
-            "wrong_type": 0}
+        n: {
+            "type": n,
+            "label": type_label(n),
+            "correct": 0,
+            "false": 0,
+            "missing": 0,
+            "wrong_type": 0,
+        }
         for n in _object_rows(config, present)
     }
-    matched = match([o["position"] for o in objects], [t["position"] for t in truth],
-                    match_distance)
+    # Between two objects within reach, the one of the true type is preferred.
+    other_type = np.array(
+        [[float(o["type"] != t["type"]) for t in truth] for o in objects]
+    ).reshape(len(objects), len(truth))
+    matched = match(
+        [o["position"] for o in objects],
+        [t["position"] for t in truth],
+        match_distance,
+        penalty=match_distance * other_type,
+    )
     by_truth = {j: (i, d) for i, j, d in matched}
     got = {i for i, _, _ in matched}
     errors = []
     for j, t in enumerate(truth):
-        entry: dict[str, Any] = {"object": t["name"], "type": t["type"], "found": None,
-                                 "found_type": None, "x": None, "y": None, "z": None,
-                                 "distance": None}
+        entry: dict[str, Any] = {
+            "object": t["name"],
+            "type": t["type"],
+            "found": None,
+            "found_type": None,
+            "x": None,
+            "y": None,
+            "z": None,
+            "distance": None,
+        }
         if j in by_truth:
             i, d = by_truth[j]
             o = objects[i]
             err = np.subtract(o["position"], t["position"])
-            entry.update(found=o["id"], found_type=o["type"], x=float(err[0]), y=float(err[1]),
-                         z=float(err[2]), distance=d)
+            entry.update(
+                found=o["id"],
+                found_type=o["type"],
+                x=float(err[0]),
+                y=float(err[1]),
+                z=float(err[2]),
+                distance=d,
+            )
             rows[t["type"]]["correct" if o["type"] == t["type"] else "wrong_type"] += 1
         else:
             rows[t["type"]]["missing"] += 1

@@ -47,8 +47,12 @@ def tables(evaluation: Mapping[str, Any]) -> list[Table]:
             "Detection Rates",
             ("Detector", "P", "N", "TP", "FP", "TN", "FN", "P_TP", "P_TN"),
             tuple(
-                (r["label"], *(str(r[k]) for k in ("P", "N", "TP", "FP", "TN", "FN")),
-                 fmt_rate(r["P_TP"]), fmt_rate(r["P_TN"]))
+                (
+                    r["label"],
+                    *(str(r[k]) for k in ("P", "N", "TP", "FP", "TN", "FN")),
+                    fmt_rate(r["P_TP"]),
+                    fmt_rate(r["P_TN"]),
+                )
                 for r in evaluation["detection_rates"]
             ),
         ),
@@ -56,9 +60,15 @@ def tables(evaluation: Mapping[str, Any]) -> list[Table]:
             "Standard Deviation of Position and Radius",
             ("Detector", "σ_X", "σ_Y", "σ_Z", "σ_radius", "features", "outliers"),
             tuple(
-                (r["label"], fmt_metres(r["sigma_x"]), fmt_metres(r["sigma_y"]),
-                 fmt_metres(r["sigma_z"]), fmt_metres(r["sigma_radius"]), str(r["n"]),
-                 str(r["outliers"]))
+                (
+                    r["label"],
+                    fmt_metres(r["sigma_x"]),
+                    fmt_metres(r["sigma_y"]),
+                    fmt_metres(r["sigma_z"]),
+                    fmt_metres(r["sigma_radius"]),
+                    str(r["n"]),
+                    str(r["outliers"]),
+                )
                 for r in evaluation["noise"]
             ),
         ),
@@ -66,9 +76,14 @@ def tables(evaluation: Mapping[str, Any]) -> list[Table]:
             "Position Error",
             ("Objects", "X", "Y", "Z", "Distance", "found as"),
             tuple(
-                (e["object"], fmt_metres(e["x"]), fmt_metres(e["y"]), fmt_metres(e["z"]),
-                 fmt_metres(e["distance"]),
-                 "missing" if e["found"] is None else f"{e['found']} ({e['found_type']})")
+                (
+                    e["object"],
+                    fmt_metres(e["x"]),
+                    fmt_metres(e["y"]),
+                    fmt_metres(e["z"]),
+                    fmt_metres(e["distance"]),
+                    "missing" if e["found"] is None else f"{e['found']} ({e['found_type']})",
+                )
                 for e in evaluation["position_errors"]
             ),
         ),
@@ -84,8 +99,13 @@ def tables(evaluation: Mapping[str, Any]) -> list[Table]:
             "Objects",
             ("Objects", "N_correct", "N_false", "N_missing", "N_wrong type"),
             tuple(
-                (r["label"], str(r["correct"]), str(r["false"]), str(r["missing"]),
-                 str(r["wrong_type"]))
+                (
+                    r["label"],
+                    str(r["correct"]),
+                    str(r["false"]),
+                    str(r["missing"]),
+                    str(r["wrong_type"]),
+                )
                 for r in evaluation["objects"]
             ),
         ),
@@ -103,12 +123,19 @@ def to_markdown(evaluation: Mapping[str, Any]) -> str:
     frames = evaluation.get("frames") or {}
     if frames:
         cycles = ", ".join(f"{s}: {n} cycles" for s, n in frames.items())
-        lines += [f"Simulated {evaluation.get('duration') or 0.0:.1f} s; {cycles}. "
-                  f"Matching distance {evaluation['match_distance']} m, outliers beyond "
-                  f"{evaluation['outlier_distance']} m.", ""]
+        lines += [
+            f"Simulated {evaluation.get('duration') or 0.0:.1f} s; {cycles}. "
+            f"Matching distance {evaluation['match_distance']} m, outliers beyond "
+            f"{evaluation['outlier_distance']} m.",
+            "",
+        ]
     for table in tables(evaluation):
-        lines += [f"## {table.title}", "", _md_row(table.header),
-                  _md_row(["---"] * len(table.header))]
+        lines += [
+            f"## {table.title}",
+            "",
+            _md_row(table.header),
+            _md_row(["---"] * len(table.header)),
+        ]
         lines += [_md_row(r) for r in table.rows]
         lines.append("")
     return "\n".join(lines)
