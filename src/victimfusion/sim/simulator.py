@@ -370,22 +370,33 @@ def _clutter_points(
     view: SensorView,
     caster: GridRayCaster,
 ) -> list[list[float]]:
-    """``Poisson(rate)`` random points inside the view that the map does not hide."""
+    """``Poisson(rate)`` random points inside the view that the map does not hide.
+
+    Candidates are drawn in the view's sector and height range and kept when
+    they lie inside the frustum and are not hidden; drawing goes on (a bounded
+    number of rounds) until ``n`` are kept, so the rate holds even where most
+    of the sector lies outside the vertical field of view.
+    """
     n = int(rng.poisson(clutter.rate))
     if n == 0:
         return []
-    m = 4 * n
     r_min, r_max = sensor.min_range, sensor.view_distance
-    r = np.sqrt(rng.uniform(r_min * r_min, r_max * r_max, m))
     half = math.radians(sensor.view_angle_deg) / 2.0
-    a = rng.uniform(-half, half, m)
-    z = rng.uniform(clutter.z_range[0], clutter.z_range[1], m)
     qz, qw = view.orientation[2], view.orientation[3]
     yaw = 2.0 * math.atan2(qz, qw)
     sx, sy, _ = view.position
-    pts = np.column_stack([sx + r * np.cos(yaw + a), sy + r * np.sin(yaw + a), z])
-    ok = points_in_view(view, pts)
-    if ok.any():
-        idx = np.flatnonzero(ok)
-        ok[idx] = caster.visible_many(np.asarray(view.position, dtype=float), pts[idx])
-    return [[float(c) for c in p] for p in pts[ok][:n]]
+    kept: list[np.ndarray] = []
+    for _ in range(16):
+        m = 4 * n
+        r = np.sqrt(rng.uniform(r_min * r_min, r_max * r_max, m))
+        a = rng.uniform(-half, half, m)
+        z = rng.uniform(clutter.z_range[0], clutter.z_range[1], m)
+        pts = np.column_stack([sx + r * np.cos(yaw + a), sy + r * np.sin(yaw + a), z])
+        ok = points_in_view(view, pts)
+        if ok.any():
+            idx = np.flatnonzero(ok)
+            ok[idx] = caster.visible_many(np.asarray(view.position, dtype=float), pts[idx])
+        kept.extend(pts[ok])
+        if len(kept) >= n:
+            break
+    return [[float(c) for c in p] for p in kept[:n]]
