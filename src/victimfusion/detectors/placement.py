@@ -110,13 +110,7 @@ def place_with_depth(
             out.append(None)
             continue
         point = optical_to_map.apply(camera.pixel_to_point(blob.u, blob.v, d))  # eq. 4.2, 4.3
-        out.append(
-            Feature(
-                position=tuple(float(c) for c in point),
-                radius=blob_radius_m(blob, camera, d),
-                text=blob.text,
-            )
-        )
+        out.append(_feature(point, blob, camera, d))
     return out
 
 
@@ -175,11 +169,14 @@ def place_with_rays(
             continue
         point = start + direction * distance  # eq. 4.8
         z = distance / norm  # distance along the optical axis (the ray has z = 1)
-        out.append(
-            Feature(
-                position=tuple(float(c) for c in point),
-                radius=blob_radius_m(blob, camera, z),
-                text=blob.text,
-            )
-        )
+        out.append(_feature(point, blob, camera, z))
     return out
+
+
+def _feature(point: np.ndarray, blob: Blob, camera: PinholeCamera, depth_m: float) -> Feature:
+    """The Feature of a blob placed at ``point``, ``depth_m`` ahead of the camera."""
+    return Feature(
+        position=tuple(float(c) for c in point),  # type: ignore[arg-type]
+        radius=blob_radius_m(blob, camera, depth_m),
+        text=blob.text,
+    )
