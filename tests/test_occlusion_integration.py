@@ -37,7 +37,7 @@ def seed_tracks(wm: WorldModel) -> None:
 
 
 def test_with_the_map_a_track_behind_the_wall_keeps_its_probability(walled_config):
-    wm = WorldModel(walled_config)
+    wm = WorldModel.from_config(walled_config)
     seed_tracks(wm)
     probs = decay(wm)
     assert probs[1.5] < 0.2  # visible, seen nothing: decays
@@ -57,4 +57,6 @@ def test_a_missing_map_file_is_a_clear_error(tmp_path):
     from victimfusion import VictimFusionError
 
     with pytest.raises(VictimFusionError, match="nowhere.yaml"):
-        WorldModel(load_config(cfg_file))
+        WorldModel.from_config(load_config(cfg_file))
+    with pytest.raises(VictimFusionError, match="does not load files"):
+        WorldModel(load_config(cfg_file))  # a map named but not loaded is never ignored

@@ -33,6 +33,7 @@ def verify(wm, stamp, kind="verified_victim", position=(2.0, 0.0, 0.4)):
 def test_verification_turns_a_victim_into_verified_victim_and_deletion_turns_it_back():
     wm = WorldModel()
     seen_victim(wm)
+    wm.flush()
     (victim,) = wm.objects()
     assert victim.type == "victim"
     added = verify(wm, 1.0)
@@ -75,10 +76,12 @@ def test_object_ids_stay_stable_while_tracks_persist():
     seen_victim(wm)
     for i in range(5):
         wm.handle(batch(0.1 * i, "hole", [((5.0, 0.0, 0.2), 0.15)]))
+    wm.flush()
     first = {o.type: o.id for o in wm.objects()}
     seen_victim(wm, t0=2.0)  # more features, new fusion cycles
     for i in range(5):
         wm.handle(batch(2.0 + 0.1 * i, "qr", [((3.5, 0.0, 0.8), 0.05, "SHEET")]))
+    wm.flush()
     later = {o.type: o.id for o in wm.objects()}
     assert later["victim"] == first["victim"] and later["hole"] == first["hole"]
     assert later["qr_code"] not in first.values()
@@ -188,6 +191,7 @@ def test_deeply_nested_json_is_a_message_error():
 def test_the_operator_verifies_a_found_object_by_its_id():
     wm = WorldModel()
     seen_victim(wm)
+    wm.flush()
     (victim,) = wm.objects()
     added = wm.handle(
         {

@@ -8,7 +8,8 @@ operator confirms or rejects what the robot found (4.6).
     from victimfusion import WorldModel, load_config
     wm = WorldModel(load_config())          # or load_config("my.yaml")
     wm.handle(message)                      # a FeatureBatch or Verification (dict or object)
-    wm.tracks(), wm.objects()
+    wm.flush()                              # at the end of a stream: fuse what changed
+    wm.tracks(), wm.objects()               # pure reads
 """
 
 from .config import Config, load_config

@@ -123,7 +123,22 @@ class FusionConfig(_Config):
     penalty_new_object: float = Field(default=1.0, ge=0.0)
     position_method: ObjectPositionMethod = "inverse_radius"
     probability_method: ObjectProbabilityMethod = "combination"
-    interval: float | None = Field(default=1.0, ge=0.0)
+    # Stream seconds between fusion cycles, or "never" (also YAML false/off): fuse only
+    # after a verification and at the end of a stream (flush).
+    interval: Annotated[float, Field(ge=0.0, strict=True)] | Literal["never"] = 1.0
+
+    @model_validator(mode="before")
+    @classmethod
+    def _interval_never(cls, data: Any) -> Any:
+        if isinstance(data, Mapping) and (data.get("interval", 1.0) is None or
+                                          data.get("interval", 1.0) is False):
+            data = {**data, "interval": "never"}
+        return data
+
+    @property
+    def interval_seconds(self) -> float | None:
+        """The fusion interval in seconds, None for "never"."""
+        return None if self.interval == "never" else float(self.interval)
 
 
 class MapConfig(_Config):
@@ -233,9 +248,11 @@ def config_from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> C
     except ValidationError as exc:
         raise ConfigError(f"{source}: {describe_validation_error(exc, root=Config)}") from None
     if config.detectors:
-        from .detectors import build_detectors  # OpenCV is imported only when detectors exist
+        # The settings are validated here; the detectors (Haar cascades, ...) are built
+        # only by the commands that run them.
+        from .detectors.run import validate_detectors
 
-        build_detectors(config.detectors, source=source)  # raises ConfigError
+        validate_detectors(config.detectors, source=source)  # raises ConfigError
     return config
 
 

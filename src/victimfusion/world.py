@@ -1,25 +1,35 @@
 """WorldModel: the façade over tracking, fusion, classification and verification.
 
     wm = WorldModel(load_config())
-    wm.handle({"stamp": 1.0, "detector": "kinect_face", "feature_type": "face", ...})
-    wm.tracks()    # the feature tracks that count (4.3)
-    wm.objects()   # fused (4.4) and classified (4.5) objects, verification included (4.6)
+    update = wm.handle({"stamp": 1.0, "detector": "kinect_face", "feature_type": "face", ...})
+    update.objects  # the new objects when this message ran a fusion cycle, else None
+    wm.flush()      # at the end of a stream: fuse what changed since the last cycle
+    wm.tracks()     # the feature tracks that count (4.3)
+    wm.objects()    # fused (4.4) and classified (4.5) objects, verification included (4.6)
+
+State changes only in :meth:`WorldModel.handle` and :meth:`WorldModel.flush`;
+reading (``tracks()``, ``objects()``) never fuses, so a console that polls
+cannot change ids or results. Fusion runs inside ``handle()`` when the
+stream's stamp passes ``fusion.interval`` and after every verification.
 
 The world model has no clock and no I/O: time is the stamp inside messages,
 so a replay gives the same result every time. A message that is malformed or
 does not fit the config raises :class:`MessageError` and changes nothing.
+The occlusion map is loaded by the caller (:func:`load_occlusion`, or
+:meth:`WorldModel.from_config`).
 """
 
 from __future__ import annotations
 
 import re
+from collections import defaultdict
 from collections.abc import Mapping
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any
 
 from .classify import classify
-from .config import Config, load_config
-from .errors import MessageError
+from .config import Config, MapConfig, load_config
+from .errors import ConfigError, MessageError
 from .fusion.hypothesis import FusionRules, FusionTrack, Hypothesis
 from .fusion.objects import (
     OBJECT_POSITION_METHODS,
@@ -37,14 +47,35 @@ from .messages import (
 )
 from .tracking.tracker import BatchResult, FeatureTracker, OcclusionTest
 
+if TYPE_CHECKING:
+    from .geometry.visibility import OcclusionTest as MapOcclusionTest
+
 
 @dataclass(frozen=True)
-class Handled:
-    """What :meth:`WorldModel.handle` did with one message."""
+class Update:
+    """What one :meth:`WorldModel.handle` (or :meth:`WorldModel.flush`) call changed.
 
-    kind: str  # "batch", "verification_add" or "verification_delete"
+    Sinks take these instead of polling the world model.
+
+    Attributes:
+        stamp: The stream's stamp after the call (the latest stamp seen).
+        kind: ``batch``, ``verification_add``, ``verification_delete`` or ``flush``.
+        batch: What a FeatureBatch did to its tracker (assigned, created, unseen,
+            deleted track numbers and warnings); None otherwise.
+        track_id: The verification track added or deleted (``verified_victim/1``).
+        objects: The new objects when this call ran a fusion cycle, else None.
+    """
+
+    stamp: float | None
+    kind: str
     batch: BatchResult | None = None
-    track_id: str | None = None  # the verification track added or deleted
+    track_id: str | None = None
+    objects: tuple[ObjectSnapshot, ...] | None = None
+
+    @property
+    def fused(self) -> bool:
+        """Whether this call ran a fusion cycle (``objects`` holds its result)."""
+        return self.objects is not None
 
 
 class WorldModel:
@@ -54,17 +85,22 @@ class WorldModel:
         config: the configuration; None loads the built-in default.
         occlusion: an optional occlusion test ``(sensor, points) -> visible mask``
             used by every tracker, so a track hidden behind a wall is not
-            counted as unseen (see :mod:`victimfusion.geometry`). Without one,
-            the map named by the config's ``map.file`` is loaded for it.
+            counted as unseen (see :mod:`victimfusion.geometry`). A config
+            that names a map (``map.file``) needs it: pass
+            ``load_occlusion(config.map)`` or use :meth:`from_config`.
 
     Raises:
-        GeometryError: the config's map cannot be loaded.
+        ConfigError: the config names a map but no occlusion test is given.
     """
 
     def __init__(self, config: Config | None = None, occlusion: OcclusionTest | None = None):
         self.config = config if config is not None else load_config()
         if occlusion is None and self.config.map.file is not None:
-            occlusion = occlusion_from_config(self.config)
+            raise ConfigError(
+                f"{self.config.source}: map.file = {self.config.map.file!r}: the world model "
+                "does not load files; pass occlusion=load_occlusion(config.map) or use "
+                "WorldModel.from_config(config)"
+            )
         self.occlusion = occlusion
         self.trackers: dict[str, FeatureTracker] = {
             name: FeatureTracker(name, cfg) for name, cfg in self.config.feature_types.items()
@@ -74,12 +110,31 @@ class WorldModel:
         self._next_object = 1
         self._dirty = False
         self._last_fusion_stamp: float | None = None
+        self._interval = self.config.fusion.interval_seconds
         self.stamp: float | None = None
         self.n_handled = 0
+        self.n_fusions = 0
+
+    @classmethod
+    def from_config(cls, config: Config | None = None) -> WorldModel:
+        """A world model with the occlusion test of the config's map (if it names one).
+
+        Raises:
+            GeometryError: the map cannot be loaded.
+        """
+        config = config if config is not None else load_config()
+        return cls(config, occlusion=load_occlusion(config.map))
 
     # ------------------------------------------------------------------ input
-    def handle(self, message: Message | Mapping[str, Any]) -> Handled:
+    def handle(self, message: Message | Mapping[str, Any]) -> Update:
         """Handle one FeatureBatch or Verification (a parsed dict or a message object).
+
+        Fuses when the stream's stamp has passed ``fusion.interval`` since the
+        last cycle, and after every accepted verification (the operator sees
+        the result at once).
+
+        Returns:
+            What changed (:class:`Update`).
 
         Raises:
             MessageError: the message is malformed or names a type the config
@@ -87,18 +142,32 @@ class WorldModel:
         """
         msg = parse_message(message)
         if isinstance(msg, FeatureBatch):
-            handled = self._handle_batch(msg)
+            kind, batch, track_id = "batch", self._handle_batch(msg), None
         else:
-            handled = self._handle_verification(msg)
+            kind, track_id = self._handle_verification(msg)
+            batch = None
         self.n_handled += 1
         self._dirty = True
         self.stamp = msg.stamp if self.stamp is None else max(self.stamp, msg.stamp)
-        interval = self.config.fusion.interval
-        if interval is not None and (
-            self._last_fusion_stamp is None or self.stamp - self._last_fusion_stamp >= interval
-        ):
-            self._fuse()
-        return handled
+        due = kind != "batch" or (
+            self._interval is not None
+            and (
+                self._last_fusion_stamp is None
+                or self.stamp - self._last_fusion_stamp >= self._interval
+            )
+        )
+        objects = self._fuse() if due else None
+        return Update(self.stamp, kind, batch=batch, track_id=track_id, objects=objects)
+
+    def flush(self) -> Update:
+        """Fuse what changed since the last cycle (call it at the end of a stream).
+
+        Returns:
+            An :class:`Update` of kind ``flush``; its ``objects`` are None when
+            nothing had changed.
+        """
+        objects = self._fuse() if self._dirty else None
+        return Update(self.stamp, "flush", objects=objects)
 
     def _tracker(self, feature_type: str, field: str) -> FeatureTracker:
         tracker = self.trackers.get(feature_type)
@@ -109,7 +178,7 @@ class WorldModel:
             )
         return tracker
 
-    def _handle_batch(self, batch: FeatureBatch) -> Handled:
+    def _handle_batch(self, batch: FeatureBatch) -> BatchResult:
         tracker = self._tracker(batch.feature_type, "feature_type")
         if tracker.config.verification:
             raise MessageError(
@@ -123,9 +192,9 @@ class WorldModel:
                         f"features.{i}.text = null: feature type {batch.feature_type!r} "
                         "matches tracks by text, so every feature needs its decoded text"
                     )
-        return Handled("batch", batch=tracker.handle(batch, self.occlusion))
+        return tracker.handle(batch, self.occlusion)
 
-    def _handle_verification(self, msg: Verification) -> Handled:
+    def _handle_verification(self, msg: Verification) -> tuple[str, str]:
         v = msg.verification
         if v.action == "add":
             assert v.type is not None
@@ -137,7 +206,7 @@ class WorldModel:
                 )
             position, radius = v.position, v.radius
             if v.object is not None:
-                found = {o.id: o for o in self.objects()}
+                found = {o.id: o for o in self._objects}  # what the operator was shown
                 obj = found.get(v.object)
                 if obj is None:
                     raise MessageError(
@@ -148,7 +217,7 @@ class WorldModel:
                 radius = radius if radius is not None else obj.radius
             assert position is not None and radius is not None
             track_id = tracker.add_verification(msg.stamp, position, radius)
-            return Handled("verification_add", track_id=track_id)
+            return "verification_add", track_id
         assert v.id is not None
         feature_type, _, number = v.id.rpartition("/")
         tracker = self.trackers.get(feature_type)
@@ -163,7 +232,7 @@ class WorldModel:
             )
         if not tracker.delete(int(number)):
             raise MessageError(f"verification.id = {v.id!r}: no such verification track")
-        return Handled("verification_delete", track_id=v.id)
+        return "verification_delete", v.id
 
     def _verification_types(self) -> list[str]:
         return [n for n, t in self.trackers.items() if t.config.verification]
@@ -177,9 +246,7 @@ class WorldModel:
         return out
 
     def objects(self) -> list[ObjectSnapshot]:
-        """The fused and classified objects, fusing now if anything changed since the last time."""
-        if self._dirty:
-            self._fuse()
+        """The objects of the last fusion cycle (a pure read: it never fuses)."""
         return list(self._objects)
 
     def tracks_document(self) -> dict[str, Any]:
@@ -213,12 +280,14 @@ class WorldModel:
                 )
         return out
 
-    def _fuse(self) -> None:
+    def _fuse(self) -> tuple[ObjectSnapshot, ...]:
         chosen = fuse(self._rules, self.fusion_tracks())
         objects = [self._make_object(h) for h in chosen]
         self._objects = self._assign_ids(objects)
         self._dirty = False
         self._last_fusion_stamp = self.stamp
+        self.n_fusions += 1
+        return tuple(self._objects)
 
     def _make_object(self, h: Hypothesis) -> ObjectSnapshot:
         cfg = self.config.fusion
@@ -246,43 +315,48 @@ class WorldModel:
         A new object takes the id of the previous object it shares the most
         tracks with (an operator who verified "object/2" finds it again).
         """
-        previous = [(o.id, set(o.tracks)) for o in self._objects]
-        overlaps = []
+        owners: dict[str, list[int]] = defaultdict(list)  # track id -> previous objects
+        for j, o in enumerate(self._objects):
+            for track_id in o.tracks:
+                owners[track_id].append(j)
+        overlaps = []  # (-shared tracks, previous index, new index): most shared first
         for i, obj in enumerate(objects):
-            mine = set(obj.tracks)
-            for j, (_, theirs) in enumerate(previous):
-                n = len(mine & theirs)
-                if n:
-                    overlaps.append((-n, j, i))
+            shared: dict[int, int] = defaultdict(int)
+            for track_id in obj.tracks:
+                for j in owners.get(track_id, ()):
+                    shared[j] += 1
+            overlaps.extend((-n, j, i) for j, n in shared.items())
         overlaps.sort()
         ids: dict[int, str] = {}
         taken: set[int] = set()
         for _, j, i in overlaps:
             if i not in ids and j not in taken:
-                ids[i] = previous[j][0]
+                ids[i] = self._objects[j].id
                 taken.add(j)
         out = []
         for i, obj in enumerate(objects):
             if i not in ids:
                 ids[i] = f"object/{self._next_object}"
                 self._next_object += 1
-            out.append(_with_id(obj, ids[i]))
+            out.append(replace(obj, id=ids[i]))
         out.sort(key=lambda o: int(o.id.rpartition("/")[2]))
         return out
 
 
-def occlusion_from_config(config: Config) -> OcclusionTest:
-    """An occlusion test through the map named by ``config.map`` (4.3, 5.1, 7.1)."""
+def load_occlusion(map_config: MapConfig) -> MapOcclusionTest | None:
+    """The occlusion test through the map of a config's ``map:`` section (4.3, 5.1, 7.1).
+
+    Returns:
+        None when the section names no file.
+
+    Raises:
+        GeometryError: the map cannot be loaded.
+    """
+    if map_config.file is None:
+        return None
     from .geometry.visibility import OcclusionTest as RayOcclusion
     from .geometry.visibility import load_map
 
-    m = config.map
-    assert m.file is not None
+    m = map_config
     caster = load_map(m.file, kind=m.kind, floor=m.floor, ceiling=m.ceiling)
     return RayOcclusion(caster, unknown_occludes=m.unknown_occludes)
-
-
-def _with_id(obj: ObjectSnapshot, object_id: str) -> ObjectSnapshot:
-    from dataclasses import replace
-
-    return replace(obj, id=object_id)

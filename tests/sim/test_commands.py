@@ -16,7 +16,7 @@ from typer.testing import CliRunner
 from victimfusion.sim.commands import register
 
 EXE = Path(sys.executable).with_name("victimfusion")
-CMD = [str(EXE)] if EXE.exists() else [sys.executable, "-m", "victimfusion.cli"]
+CMD = [str(EXE)] if EXE.exists() else [sys.executable, "-m", "victimfusion"]
 RUN_FILES = (
     "features.jsonl",
     "tracks.json",

@@ -217,5 +217,6 @@ def test_the_stream_replays_through_the_world_model_to_the_same_result(ideal_run
     wm = WorldModel(load_config(), occlusion=OcclusionTest(make_caster(sim.scenario, sim.grid)))
     for line in (json.dumps(m) for m in sim.messages):
         wm.handle(json.loads(line))
+    wm.flush()
     assert wm.tracks_document() == ideal_run.tracks
     assert wm.objects_document() == ideal_run.objects

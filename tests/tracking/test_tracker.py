@@ -269,6 +269,8 @@ def test_tentative_until_min_features():
     assert len(wm.tracks(include_tentative=True)) == 1
     wm.handle(batch(0.2, "face", f))
     assert [t.id for t in wm.tracks()] == ["face/1"]
+    assert wm.objects() == []  # reading never fuses: the next cycle is due at 1.0 s
+    assert wm.flush().objects is not None
     assert [o.type for o in wm.objects()] == ["face"]
 
 

@@ -136,7 +136,8 @@ fusion:
   # never lower an object's probability, 4.4.2)
   probability_method: combination
   # Stream seconds between fusion cycles while messages are handled, so that
-  # object ids evolve as on the robot. Objects are also fused on demand.
+  # object ids evolve as on the robot. `never` (or false/off): fuse only after
+  # a verification and when a stream ends. Reading the objects never fuses.
   interval: 1.0
 
 # The map the trackers' occlusion test casts rays through, so a track hidden

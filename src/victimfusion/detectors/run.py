@@ -47,6 +47,7 @@ __all__ = [
     "run_detectors",
     "select_detectors",
     "unrunnable",
+    "validate_detectors",
 ]
 
 #: Horizontal opening angle assumed for an RGB-D image without a calibration file (Kinect).
@@ -134,6 +135,27 @@ def build_detectors(
     Raises:
         ConfigError: an unknown type or key, a bad value, a duplicate name.
     """
+    detectors: list[Detector] = []
+    for settings in validate_detectors(config, source):
+        try:
+            detectors.append(detector_class(settings.type)(settings))
+        except ValueError as exc:  # e.g. a cascade file OpenCV cannot load
+            raise ConfigError(f"{source}: detectors.{settings.name}: {exc}") from None
+    return detectors
+
+
+def validate_detectors(
+    config: Mapping[str, Mapping[str, Any]] | Sequence[Mapping[str, Any]] | None,
+    source: str = "<mapping>",
+) -> list[DetectorSettings]:
+    """Validate a ``detectors:`` config section without building any detector.
+
+    Returns:
+        The validated settings in config order.
+
+    Raises:
+        ConfigError: as :func:`build_detectors`.
+    """
     if config is None:
         return []
     items: list[tuple[str | None, Any]]
@@ -145,18 +167,15 @@ def build_detectors(
         raise ConfigError(
             f"{source}: detectors must be a mapping name -> settings, got {type(config).__name__}"
         )
-    detectors: list[Detector] = []
+    out: list[DetectorSettings] = []
     seen: set[str] = set()
     for name, data in items:
         settings = detector_settings(data, name, source)
         if settings.name in seen:
             raise ConfigError(f"{source}: detectors: the name {settings.name!r} is used twice")
         seen.add(settings.name)
-        try:
-            detectors.append(detector_class(settings.type)(settings))
-        except ValueError as exc:
-            raise ConfigError(f"{source}: detectors.{settings.name}: {exc}") from None
-    return detectors
+        out.append(settings)
+    return out
 
 
 def select_detectors(detectors: Sequence[Detector], names: Iterable[str]) -> list[Detector]:

@@ -23,7 +23,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
 import yaml
 
@@ -197,6 +196,8 @@ class OccupancyGrid:
         image_path = Path(image_name)
         if not image_path.is_absolute():
             image_path = yaml_path.parent / image_path
+        import cv2  # imported here: the core (tracking) must not load OpenCV
+
         image = cv2.imread(str(image_path), cv2.IMREAD_UNCHANGED)
         if image is None:
             raise GeometryError(
@@ -245,6 +246,8 @@ class OccupancyGrid:
             pixels[flipped >= 65] = 0
         else:
             pixels = flipped.astype(np.uint8)  # -1 -> 255, as map_server's raw mode reads it
+        import cv2
+
         if not cv2.imwrite(str(image_path), pixels):
             raise GeometryError(f"{image_path}: OpenCV could not write the map image")
         doc: dict[str, Any] = {

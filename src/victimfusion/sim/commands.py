@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -42,7 +42,8 @@ from ..geometry.grid import OccupancyGrid
 from ..geometry.visibility import OcclusionTest
 from ..messages import parse_line
 from ..output import default_run_dir, write_json
-from ..world import WorldModel
+from ..runtime import Input, Sink, atomic_write_json, atomic_write_text, run
+from ..world import Update, WorldModel
 from .scenario import BUILTIN_SCENARIOS, Scenario, load_scenario
 from .simulator import SimResult, make_caster, simulate
 from .world import build_grid
@@ -89,17 +90,36 @@ def run_scenario(
     )
     t1 = time.perf_counter()
     wm = WorldModel(config, occlusion=OcclusionTest(make_caster(scenario, sim.grid)))
-    n = len(sim.messages)
-    for i, message in enumerate(sim.messages):
-        wm.handle(message)
-        if progress is not None and (i % 200 == 0 or i == n - 1):
-            progress("world model", i + 1, n)
+    problems: list[str] = []
+    sinks = [] if progress is None else [_Progress(progress, len(sim.messages))]
+    run(simulator_inputs(sim), wm, sinks, report=problems.append)
+    if problems:  # the simulator made a message the world model rejects: a bug, not input
+        raise VictimFusionError(f"simulated stream rejected: {problems[0]}")
     tracks, objects = wm.tracks_document(), wm.objects_document()
     t2 = time.perf_counter()
     evaluation = evaluate_run(
         sim.messages, sim.ground_truth, tracks, objects, config, match_distance, outlier_distance
     )
     return RunOutput(sim, tracks, objects, evaluation, config, t1 - t0, t2 - t1)
+
+
+def simulator_inputs(sim: SimResult) -> Iterator[Input]:
+    """The simulated stream as runtime inputs (``<scenario>@<stamp>s``)."""
+    name = sim.scenario.name
+    for message in sim.messages:
+        yield Input(f"{name}@{message['stamp']:.3f}s", message=message)
+
+
+class _Progress(Sink):
+    def __init__(self, progress: Callable[[str, float, float], None], total: int) -> None:
+        self.progress, self.total, self.done = progress, total, 0
+
+    def update(self, item: Input | None, update: Update) -> None:
+        if item is None:
+            return
+        self.done += 1
+        if self.done % 200 == 0 or self.done == self.total:
+            self.progress("world model", self.done, self.total)
 
 
 def replay_config(config: Config, scenario: Scenario) -> dict[str, Any]:
@@ -135,25 +155,26 @@ def write_run(run: RunOutput, out_dir: Path) -> dict[str, Path]:
             "config.yaml",
         )
     }
-    with files["features.jsonl"].open("w", encoding="utf-8") as fh:
-        for message in run.sim.messages:
-            fh.write(json.dumps(message, separators=(",", ":")) + "\n")
-    write_json(files["tracks.json"], run.tracks)
-    write_json(files["objects.json"], run.objects)
-    write_json(files["ground_truth.json"], run.sim.ground_truth)
-    write_json(files["evaluation.json"], run.evaluation)
-    files["evaluation.md"].write_text(to_markdown(run.evaluation), encoding="utf-8")
+    atomic_write_text(
+        files["features.jsonl"],
+        "".join(json.dumps(m, separators=(",", ":")) + "\n" for m in run.sim.messages),
+    )
+    atomic_write_json(files["tracks.json"], run.tracks)
+    atomic_write_json(files["objects.json"], run.objects)
+    atomic_write_json(files["ground_truth.json"], run.sim.ground_truth)
+    atomic_write_json(files["evaluation.json"], run.evaluation)
+    atomic_write_text(files["evaluation.md"], to_markdown(run.evaluation))
     run.sim.grid.save(files["map.yaml"])
-    files["config.yaml"].write_text(
+    atomic_write_text(
+        files["config.yaml"],
         "# The world model's config of this run; its map is the scenario's world.\n"
         + yaml.safe_dump(replay_config(run.config, run.sim.scenario), sort_keys=False),
-        encoding="utf-8",
     )
-    files["report.html"].write_text(
+    atomic_write_text(
+        files["report.html"],
         render_report(
             run.sim.grid, run.sim.ground_truth, run.tracks, run.objects, run.evaluation, run.config
         ),
-        encoding="utf-8",
     )
     return files
 

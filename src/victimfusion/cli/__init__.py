@@ -1,0 +1,41 @@
+"""The ``victimfusion`` command line: one module per command group.
+
+victimfusion track [INPUT.jsonl|-] [--out DIR] [--config FILE]   (track.py)
+victimfusion replay RECORDING [--out DIR] [--config FILE]        (replay.py)
+victimfusion detect [--color IMG] [--depth IMG] [--thermal IMG]  (detect.py)
+victimfusion config show|check                                   (config_cmd.py)
+victimfusion run [SCENARIO], victimfusion evaluate --run DIR     (victimfusion.sim.commands)
+"""
+
+from __future__ import annotations
+
+import typer
+
+from .config_cmd import config_app
+from .detect import detect
+from .track import track
+
+app = typer.Typer(
+    help="Victim detection for search-and-rescue robots (feature tracking, fusion, "
+    "classification, verification).",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+app.add_typer(config_app, name="config")
+app.command()(track)
+app.command()(detect)
+
+
+def _register_subsystem_commands() -> None:
+    """Commands that live beside their subsystem: run and evaluate (sim)."""
+    from ..sim.commands import register as register_sim
+
+    register_sim(app)
+
+
+_register_subsystem_commands()
+
+
+def main() -> None:  # pragma: no cover - the console script
+    app()

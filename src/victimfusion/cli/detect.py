@@ -1,0 +1,120 @@
+"""``victimfusion detect``: run the configured detectors on image files (thesis 4.2, 5.3, 5.4)."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import typer
+
+from .common import err, fail, load_config_or_exit
+
+
+def _with_type_colours(cfg) -> dict:
+    """The config's detectors, drawing in their feature type's colour unless they set one."""
+    out = {}
+    for name, settings in cfg.detectors.items():
+        settings = dict(settings)
+        ft = cfg.feature_types.get(settings.get("feature_type", settings.get("type")))
+        if ft is not None and "annotation_color_bgr" not in settings:
+            r, g, b = ft.color
+            settings["annotation_color_bgr"] = [round(255 * b), round(255 * g), round(255 * r)]
+        out[name] = settings
+    return out
+
+
+def detect(
+    config: Path | None = typer.Option(None, "--config", "-c", help="YAML config file."),
+    detector: list[str] = typer.Option(
+        [], "--detector", "-d", help="Run only this detector instance (repeatable)."
+    ),
+    color: Path | None = typer.Option(None, "--color", help="Colour image (BGR 8-bit)."),
+    depth: Path | None = typer.Option(
+        None, "--depth", help="Depth image: 16-bit millimetres (16UC1) or 32-bit metres."
+    ),
+    thermal: Path | None = typer.Option(
+        None, "--thermal", help="Thermal image, 16-bit, value = degrees C * 10 + 1000."
+    ),
+    camera: Path | None = typer.Option(
+        None, "--camera", help="ROS camera-calibration YAML of the RGB-D camera."
+    ),
+    thermal_camera: Path | None = typer.Option(
+        None, "--thermal-camera", help="ROS camera-calibration YAML of the thermal camera."
+    ),
+    map_file: Path | None = typer.Option(
+        None,
+        "--map",
+        help="map_server YAML the heat detector casts its rays through (default: the "
+        "config's map.file).",
+    ),
+    pose: str | None = typer.Option(
+        None,
+        "--pose",
+        help="The camera's body frame in map as x,y,z,qx,qy,qz,qw (default: the "
+        "origin, looking along +x).",
+    ),
+    stamp: float = typer.Option(0.0, "--stamp", help="Stamp of the batches, in seconds."),
+    annotate: Path | None = typer.Option(
+        None, "--annotate", help="Write a PNG with the features drawn as ellipses."
+    ),
+) -> None:
+    """Run the configured detectors on images; print one FeatureBatch JSON line per detector.
+
+    Only the detectors that the given images allow run. Without --camera the
+    camera's intrinsics follow from the image size and a 58 degree horizontal
+    field of view; without --map (and no map.file in the config) heat features
+    are placed at the detector's default_distance_m along their rays.
+    """
+    import cv2
+
+    from ..detectors.run import (
+        build_detectors,
+        load_frames,
+        run_detectors,
+        select_detectors,
+        unrunnable,
+    )
+    from ..errors import VictimFusionError
+    from ..geometry.visibility import load_map
+    from ..messages import message_to_dict
+
+    cfg = load_config_or_exit(config)
+    try:
+        detectors = build_detectors(_with_type_colours(cfg), source=cfg.source)
+        if detector:
+            detectors = select_detectors(detectors, detector)
+        # --map, else the config's map (with its floor and ceiling), else none
+        if map_file is not None:
+            caster = load_map(map_file, floor=cfg.map.floor, ceiling=cfg.map.ceiling)
+        elif cfg.map.file is not None:
+            m = cfg.map
+            caster = load_map(m.file, kind=m.kind, floor=m.floor, ceiling=m.ceiling)
+        else:
+            caster = None
+        frames = load_frames(
+            color=color,
+            depth=depth,
+            thermal=thermal,
+            camera=camera,
+            thermal_camera=thermal_camera,
+            pose=pose,
+            stamp=stamp,
+            raycaster=caster,
+        )
+        missing = unrunnable(detectors, frames)
+        runnable = [d for d in detectors if d.name not in missing]
+        if detector:
+            for name, needs in missing.items():
+                err.print(f"warning: {name} needs {' and '.join(needs)}; not run")
+        if not runnable:
+            raise fail("none of the configured detectors can run on the given images")
+        batches, image = run_detectors(runnable, frames, annotate=annotate is not None)
+    except VictimFusionError as exc:
+        raise fail(str(exc)) from None
+    for batch in batches:
+        sys.stdout.write(json.dumps(message_to_dict(batch)) + "\n")
+    if annotate is not None and image is not None:
+        if not cv2.imwrite(str(annotate), image):
+            raise fail(f"{annotate}: cannot write the annotated image")
+        err.print(f"annotated image -> {annotate}", highlight=False)

@@ -1,0 +1,87 @@
+"""``victimfusion track``: a JSON-lines stream of features through the world model."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+from ..errors import VictimFusionError
+from ..output import default_run_dir
+from ..runtime import JsonlSource, ResultFiles, SourceError, run
+from ..world import WorldModel
+from .common import err, fail, load_config_or_exit, objects_table, out, say
+
+
+def _progress_lines(source: JsonlSource, progress: Progress):
+    task = progress.add_task(Path(source.name).name, total=source.size)
+    for item in source:
+        progress.update(task, completed=source.position)
+        yield item
+
+
+def track(
+    input: str | None = typer.Argument(
+        None,
+        metavar="[INPUT]",
+        help="JSON-lines stream of FeatureBatch/Verification messages; '-' reads stdin; "
+        "omitted: the built-in example stream.",
+    ),
+    out_dir: Path | None = typer.Option(
+        None, "--out", "-o", help="Output folder (default: a new folder under runs/)."
+    ),
+    config: Path | None = typer.Option(None, "--config", "-c", help="YAML config file."),
+    checkpoint: float | None = typer.Option(
+        None,
+        "--checkpoint",
+        min=0.0,
+        max=1e9,
+        help="Also write tracks.json/objects.json every N seconds of stream time.",
+    ),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="Print only errors."),
+) -> None:
+    """Replay a stream of features through the world model; write tracks.json and objects.json.
+
+    A line that is not a valid message is reported with its line number and
+    skipped; the replay goes on. A file with no valid message at all exits 2.
+    """
+    cfg = load_config_or_exit(config)
+    try:
+        wm = WorldModel.from_config(cfg)
+    except VictimFusionError as exc:
+        raise fail(str(exc)) from None
+    out_dir = out_dir or default_run_dir("track")
+    results = ResultFiles(out_dir, checkpoint_every=checkpoint)
+    try:
+        with JsonlSource(input) as source:
+            big = source.size is not None and source.size > 1_000_000
+            with Progress(
+                TextColumn("[bold]replaying[/] {task.description}"),
+                BarColumn(),
+                TextColumn("{task.percentage:>3.0f}%"),
+                TimeElapsedColumn(),
+                console=err,
+                transient=True,
+                disable=not (err.is_terminal and big and not quiet),
+            ) as progress:
+                stats = run(_progress_lines(source, progress), wm, [results], report=say)
+            name = source.name
+    except SourceError as exc:
+        raise fail(str(exc)) from None
+    except OSError as exc:
+        raise fail(f"{out_dir}: cannot write output: {exc.strerror}") from None
+    if stats.accepted == 0 and stats.messages > 0:
+        raise fail(
+            f"{name}: 0 of {stats.messages} lines were messages the world model accepted; "
+            "nothing was tracked"
+        )
+    objects = wm.objects()
+    if not quiet:
+        out.print(objects_table(objects, title=f"Objects after {name}"))
+        out.print(
+            f"{stats.summary()}; {len(wm.tracks())} tracks, "
+            f"{len(objects)} objects -> {out_dir}/tracks.json, {out_dir}/objects.json",
+            highlight=False,
+            markup=False,
+        )

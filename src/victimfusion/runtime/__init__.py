@@ -1,0 +1,30 @@
+"""The runtime: one loop from sources through the world model to sinks (DESIGN.md).
+
+* :func:`run` — the loop, with the skip-bad-input-and-report policy.
+* Sources yield :class:`Input`: :class:`JsonlSource` (JSON lines), the
+  simulator (:func:`victimfusion.sim.source.simulator_inputs`), recordings
+  (:mod:`victimfusion.runtime.recording`, needs ``victimfusion[ros]``).
+* Sinks get :class:`~victimfusion.world.Update` events: :class:`ResultFiles`
+  (tracks.json, objects.json, manifest.json, atomically), :class:`JsonlWriter`
+  (features.jsonl), the MCAP writer and the Foxglove server.
+"""
+
+from .files import ResultFiles, atomic_write_bytes, atomic_write_json, atomic_write_text
+from .jsonl import EXAMPLE_STREAM, JsonlSource, JsonlWriter, SourceError, sniff_format
+from .loop import Input, RunStats, Sink, run
+
+__all__ = [
+    "EXAMPLE_STREAM",
+    "Input",
+    "JsonlSource",
+    "JsonlWriter",
+    "ResultFiles",
+    "RunStats",
+    "Sink",
+    "SourceError",
+    "atomic_write_bytes",
+    "atomic_write_json",
+    "atomic_write_text",
+    "run",
+    "sniff_format",
+]
