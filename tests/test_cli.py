@@ -214,3 +214,29 @@ def test_a_line_that_is_not_utf8_is_skipped_not_the_replay(tmp_path):
     assert f"{stream}:2: skipped: not UTF-8 text" in res.stderr
     (track,) = json.loads((tmp_path / "out" / "tracks.json").read_text())["tracks"]
     assert track["n_features"] == 3
+
+
+def test_track_says_a_recording_is_for_replay(tmp_path):
+    bag = tmp_path / "run.mcap"
+    bag.write_bytes(b"\x89MCAP0\r\n" + b"\x00" * 100)
+    res = run("track", str(bag), "--out", str(tmp_path / "out"))
+    assert res.returncode == 2
+    assert "this is an MCAP file" in res.stderr and "victimfusion replay" in res.stderr
+    assert not (tmp_path / "out" / "objects.json").exists()
+
+
+def test_track_on_a_file_without_a_single_message_fails(tmp_path):
+    stream = tmp_path / "notes.jsonl"
+    stream.write_text('{"hello": 1}\n[1, 2]\nnot json\n')
+    res = run("track", str(stream), "--out", str(tmp_path / "out"))
+    assert res.returncode == 2
+    assert "0 of 3 lines were messages" in res.stderr
+
+
+def test_user_text_is_never_read_as_markup(tmp_path):
+    stream = tmp_path / "[bold]odd[red] :100:.jsonl"
+    good = json.dumps(batch(0.0, "face", [((2.0, 0.0, 0.3), 0.1)]))
+    stream.write_text("not json\n" + good + "\n")
+    res = run("track", str(stream), "--out", str(tmp_path / "out"))
+    assert res.returncode == 0, res.stderr
+    assert f"{stream}:1: skipped" in res.stderr  # printed as it is: no markup, no emoji

@@ -216,3 +216,58 @@ def test_global_assignment_reaches_the_minimum_total_score(tracks, features):
         assert total(t._assign_global(feats, pos, rad)) == pytest.approx(reference, abs=1e-9)
     finally:
         tracker_module._SMALL_ASSIGNMENT = small
+
+
+@st.composite
+def changing_scenes(draw):
+    """Rules, and the tracks of two fusion cycles: islands 20 m apart, some changed between."""
+    rules, _ = draw(fusion_scenes())
+    n_types = len(rules.type_names)
+    islands = draw(st.integers(1, 4))
+    track_spec = st.tuples(
+        st.integers(0, n_types - 1), st.tuples(coord, coord, coord), radius,
+        st.sampled_from([0.6, 0.9]),
+    )
+    first = [
+        (k, (p[0] + 20.0 * i, p[1], p[2]), r, pr, f"a{i}/{j}")
+        for i in range(islands)
+        for j, (k, p, r, pr) in enumerate(draw(st.lists(track_spec, min_size=1, max_size=5)))
+    ]
+    second = []
+    for k, p, r, pr, name in first:
+        change = draw(st.sampled_from(["keep", "keep", "move", "probability", "drop"]))
+        if change == "move":
+            p = (p[0] + draw(st.sampled_from([0.05, -0.3, 0.7])), p[1], p[2])
+        elif change == "probability":
+            pr = 0.5
+        if change != "drop":
+            second.append((k, p, r, pr, name))
+    for n, (k, p, r, pr) in enumerate(draw(st.lists(track_spec, max_size=3))):
+        island = draw(st.integers(0, islands - 1))
+        second.append((k, (p[0] + 20.0 * island, p[1], p[2]), r, pr, f"new/{n}"))
+
+    def as_tracks(specs):
+        specs = sorted(specs, key=lambda s: s[0])  # type order, then age (stable)
+        return [
+            FusionTrack(key=i, id=name, type_index=k, position=p, radius=r, probability=pr,
+                        weight=1.0 / r)
+            for i, (k, p, r, pr, name) in enumerate(specs)
+        ]
+
+    return rules, as_tracks(first), as_tracks(second)
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(changing_scenes())
+def test_incremental_fusion_equals_a_full_fusion(scene):
+    from victimfusion.fusion.search import FusionCache
+
+    rules, first, second = scene
+    cache = FusionCache()
+    assert [h.key for h in fuse(rules, first, cache)] == [h.key for h in fuse(rules, first)]
+    incremental = fuse(rules, second, cache)
+    full = fuse(rules, second)
+    assert [(h.key, h.score) for h in incremental] == [(h.key, h.score) for h in full]
+    assert [[t.id for t in h.tracks] for h in incremental] == [
+        [t.id for t in h.tracks] for h in full
+    ]

@@ -1,11 +1,28 @@
-"""Where and how commands write their results: run folders and JSON documents."""
+"""Where and how commands write their results: run folders and files written atomically.
+
+Every file is written to a temporary name in its folder and renamed over the
+old one (``os.replace`` is atomic on POSIX), so a reader sees the previous
+complete file or the new complete file, never half of one.
+"""
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
+
+__all__ = [
+    "atomic_write_bytes",
+    "atomic_write_json",
+    "atomic_write_text",
+    "default_run_dir",
+    "json_document",
+    "write_json",
+]
 
 
 def default_run_dir(kind: str) -> Path:
@@ -18,6 +35,44 @@ def default_run_dir(kind: str) -> Path:
     return path
 
 
-def write_json(path: Path, document: dict[str, Any]) -> None:
-    """Write a JSON document, indented, with a final newline."""
-    path.write_text(json.dumps(document, indent=2) + "\n", encoding="utf-8")
+def atomic_write_bytes(path: str | Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file and a rename (fsync'd).
+
+    Raises:
+        OSError: the folder is not writable, the disk is full, ...; the old
+            file (if any) is left as it was.
+    """
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_text(path: str | Path, text: str) -> None:
+    """:func:`atomic_write_bytes` for UTF-8 text."""
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def json_document(document: Any) -> bytes:
+    """A strict JSON document (indented, final newline) as UTF-8 bytes.
+
+    Raises:
+        ValueError: the document holds NaN or infinity (not JSON).
+    """
+    return (json.dumps(document, indent=2, allow_nan=False) + "\n").encode("utf-8")
+
+
+def atomic_write_json(path: str | Path, document: Any) -> None:
+    """Write a strict JSON document atomically (see :func:`json_document`)."""
+    atomic_write_bytes(path, json_document(document))
+
+
+write_json = atomic_write_json

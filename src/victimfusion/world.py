@@ -36,7 +36,7 @@ from .fusion.objects import (
     OBJECT_PROBABILITY_METHODS,
     track_weight,
 )
-from .fusion.search import fuse
+from .fusion.search import FusionCache, fuse, signature
 from .messages import (
     FeatureBatch,
     Message,
@@ -106,6 +106,8 @@ class WorldModel:
             name: FeatureTracker(name, cfg) for name, cfg in self.config.feature_types.items()
         }
         self._rules = FusionRules.from_config(self.config)
+        self._fusion_cache = FusionCache()  # clusters unchanged since the last cycle
+        self._object_cache: dict = {}  # the objects (4.4.1, 4.4.2, 4.5) of those hypotheses
         self._objects: list[ObjectSnapshot] = []
         self._next_object = 1
         self._dirty = False
@@ -281,8 +283,15 @@ class WorldModel:
         return out
 
     def _fuse(self) -> tuple[ObjectSnapshot, ...]:
-        chosen = fuse(self._rules, self.fusion_tracks())
-        objects = [self._make_object(h) for h in chosen]
+        chosen = fuse(self._rules, self.fusion_tracks(), self._fusion_cache)
+        cache: dict = {}
+        objects = []
+        for h in chosen:
+            sig = signature(h.tracks, ordered=True)
+            obj = self._object_cache.get(sig)
+            cache[sig] = obj = obj if obj is not None else self._make_object(h)
+            objects.append(obj)
+        self._object_cache = cache
         self._objects = self._assign_ids(objects)
         self._dirty = False
         self._last_fusion_stamp = self.stamp

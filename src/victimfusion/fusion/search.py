@@ -23,6 +23,8 @@ without building them all, and it is exact:
    position so far is a weighted mean of its tracks, no two of its tracks are
    further apart than that. Tracks are split into the connected components of
    "closer than that bound", and each component is fused on its own.
+4. **Incremental.** With a :class:`FusionCache`, a cluster whose tracks are
+   exactly those of the last cycle reuses that cycle's hypotheses.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from __future__ import annotations
 import heapq
 import itertools
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -186,13 +189,77 @@ class _ClusterSearch:
         return chosen
 
 
-def fuse(rules: FusionRules, tracks: Sequence[FusionTrack]) -> list[Hypothesis]:
+Signature = tuple[tuple[str, int, tuple[float, float, float], float, float, float], ...]
+
+
+def signature(tracks: Sequence[FusionTrack], ordered: bool = False) -> Signature:
+    """Everything of the tracks that the search depends on, in key order (or as given).
+
+    Keys themselves are left out: the search uses them only to order tracks
+    and break ties, and a cluster's tracks keep their relative order from one
+    cycle to the next (type order, then age), whatever happens elsewhere.
+    """
+    return tuple(
+        (t.id, t.type_index, t.position, t.radius, t.probability, t.weight)
+        for t in (tracks if ordered else sorted(tracks, key=lambda t: t.key))
+    )
+
+
+class FusionCache:
+    """The chosen hypotheses of each cluster of the last cycle, by :func:`signature`.
+
+    A cluster whose tracks did not change since the last cycle (a place the
+    robot no longer looks at) has the same hypotheses, so :func:`fuse` takes
+    them from here instead of searching again: incremental, and still exact.
+    Only the clusters of the latest cycle are kept, so the cache never grows
+    beyond the current tracks.
+    """
+
+    def __init__(self) -> None:
+        self._chosen: dict[Signature, list[Hypothesis]] = {}
+        self.hits = 0
+        self.misses = 0
+
+    def cluster(self, rules: FusionRules, group: list[FusionTrack], keep: dict) -> list[Hypothesis]:
+        sig = signature(group)
+        cached = self._chosen.get(sig)
+        if cached is None:
+            self.misses += 1
+            chosen = _ClusterSearch(rules, group).select()
+        else:
+            self.hits += 1
+            by_id = {t.id: t for t in group}  # the same tracks, with this cycle's keys
+            chosen = [replace(h, tracks=tuple(by_id[t.id] for t in h.tracks)) for h in cached]
+        keep[sig] = chosen
+        return chosen
+
+    def replace_with(self, keep: dict) -> None:
+        self._chosen = keep
+
+
+def fuse(
+    rules: FusionRules, tracks: Sequence[FusionTrack], cache: FusionCache | None = None
+) -> list[Hypothesis]:
     """The objects of Algorithm 2 + the rules of 4.4, as chosen hypotheses.
 
-    Returns them in the literal algorithm's selection order (score, then track keys).
+    Args:
+        rules: The fusion rules of the config.
+        tracks: The tracks that count.
+        cache: Optional: reuse the result of clusters unchanged since the last
+            call with this cache (exact, see :class:`FusionCache`).
+
+    Returns:
+        The chosen hypotheses in the literal algorithm's selection order
+        (score, then track keys).
     """
     chosen: list[Hypothesis] = []
+    keep: dict = {}
     for group in clusters(rules, tracks):
-        chosen.extend(_ClusterSearch(rules, group).select())
+        if cache is None:
+            chosen.extend(_ClusterSearch(rules, group).select())
+        else:
+            chosen.extend(cache.cluster(rules, group, keep))
+    if cache is not None:
+        cache.replace_with(keep)
     chosen.sort(key=lambda h: (h.score, h.key))
     return chosen

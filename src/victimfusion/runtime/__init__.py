@@ -10,7 +10,15 @@
 """
 
 from .files import ResultFiles, atomic_write_bytes, atomic_write_json, atomic_write_text
-from .jsonl import EXAMPLE_STREAM, JsonlSource, JsonlWriter, SourceError, sniff_format
+from .jsonl import (
+    EXAMPLE_STREAM,
+    JsonlSource,
+    JsonlWriter,
+    SourceError,
+    jsonl_line,
+    read_messages,
+    sniff_format,
+)
 from .loop import Input, RunStats, Sink, run
 
 __all__ = [
@@ -25,6 +33,8 @@ __all__ = [
     "atomic_write_bytes",
     "atomic_write_json",
     "atomic_write_text",
+    "jsonl_line",
+    "read_messages",
     "run",
     "sniff_format",
 ]

@@ -1,8 +1,6 @@
 """Result files written so that an interrupted run never leaves a corrupt or mixed set.
 
-Every file is written to a temporary name in its folder and renamed over the
-old one (``os.replace`` is atomic on POSIX), so a reader sees the previous
-complete file or the new complete file, never half of one. :class:`ResultFiles`
+Every file is written atomically (:mod:`victimfusion.output`). :class:`ResultFiles`
 writes ``tracks.json`` and ``objects.json`` and then ``manifest.json`` with
 the stamp and the SHA-256 of both: a set whose hashes do not match the
 manifest was mixed from two writes.
@@ -10,54 +8,15 @@ manifest was mixed from two writes.
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
-import json
 import math
-import os
-import tempfile
 from pathlib import Path
-from typing import Any
 
+from ..output import atomic_write_bytes, atomic_write_json, atomic_write_text, json_document
 from ..world import Update, WorldModel
 from .loop import Input, RunStats, Sink
 
 __all__ = ["ResultFiles", "atomic_write_bytes", "atomic_write_json", "atomic_write_text"]
-
-
-def atomic_write_bytes(path: str | Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file and a rename (fsync'd).
-
-    Raises:
-        OSError: the folder is not writable, the disk is full, ...; the old
-            file (if any) is left as it was.
-    """
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
-
-
-def atomic_write_text(path: str | Path, text: str) -> None:
-    """:func:`atomic_write_bytes` for UTF-8 text."""
-    atomic_write_bytes(path, text.encode("utf-8"))
-
-
-def atomic_write_json(path: str | Path, document: Any) -> None:
-    """Write a strict JSON document (indented, final newline) atomically.
-
-    Raises:
-        ValueError: the document holds NaN or infinity (not JSON).
-    """
-    atomic_write_text(path, json.dumps(document, indent=2, allow_nan=False) + "\n")
 
 
 class ResultFiles(Sink):
@@ -99,7 +58,7 @@ class ResultFiles(Sink):
         }
         hashes = {}
         for name, document in files.items():
-            data = (json.dumps(document, indent=2, allow_nan=False) + "\n").encode("utf-8")
+            data = json_document(document)
             atomic_write_bytes(self.out_dir / name, data)
             hashes[name] = hashlib.sha256(data).hexdigest()
         atomic_write_json(

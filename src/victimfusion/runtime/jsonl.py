@@ -22,7 +22,15 @@ from ..messages import message_to_dict, parse_line
 from ..world import Update
 from .loop import Input, RunStats, Sink
 
-__all__ = ["EXAMPLE_STREAM", "JsonlSource", "JsonlWriter", "SourceError", "sniff_format"]
+__all__ = [
+    "EXAMPLE_STREAM",
+    "JsonlSource",
+    "JsonlWriter",
+    "SourceError",
+    "jsonl_line",
+    "read_messages",
+    "sniff_format",
+]
 
 #: The built-in example stream (``victimfusion track`` without an input).
 EXAMPLE_STREAM = "examples/arena.jsonl"
@@ -44,6 +52,29 @@ def sniff_format(head: bytes) -> str | None:
         if head.startswith(magic):
             return what
     return None
+
+
+def jsonl_line(message: Any) -> str:
+    """One message (a dict or a message model) as a compact, strict JSON line with newline."""
+    if not isinstance(message, dict):
+        message = message_to_dict(message)
+    return json.dumps(message, separators=(",", ":"), allow_nan=False) + "\n"
+
+
+def read_messages(path: str | Path) -> list[dict[str, Any]]:
+    """Every message of a JSON-lines file, strictly (a run folder's ``features.jsonl``).
+
+    Raises:
+        SourceError: the file cannot be read.
+        MessageError: ``file:line: what is wrong`` for the first bad line.
+    """
+    messages = []
+    with JsonlSource(path) as source:
+        for item in source:
+            if item.error is not None:
+                raise MessageError(f"{item.where}: {item.error}")
+            messages.append(message_to_dict(item.message))
+    return messages
 
 
 class JsonlSource:
@@ -154,10 +185,7 @@ class JsonlWriter(Sink):
     def update(self, item: Input | None, update: Update) -> None:
         if item is None or self._fh is None:
             return
-        message = item.message
-        if not isinstance(message, dict):
-            message = message_to_dict(message)
-        self._fh.write(json.dumps(message, separators=(",", ":"), allow_nan=False) + "\n")
+        self._fh.write(jsonl_line(item.message))
         self.n_written += 1
         if self.n_written % self.flush_every == 0:
             self._fh.flush()

@@ -36,13 +36,20 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from ..config import Config, load_config
-from ..errors import MessageError, VictimFusionError
+from ..errors import VictimFusionError
 from ..evaluation import evaluate_run, to_markdown
 from ..geometry.grid import OccupancyGrid
 from ..geometry.visibility import OcclusionTest
-from ..messages import parse_line
 from ..output import default_run_dir, write_json
-from ..runtime import Input, Sink, atomic_write_json, atomic_write_text, run
+from ..runtime import (
+    Input,
+    Sink,
+    atomic_write_json,
+    atomic_write_text,
+    jsonl_line,
+    read_messages,
+    run,
+)
 from ..world import Update, WorldModel
 from .scenario import BUILTIN_SCENARIOS, Scenario, load_scenario
 from .simulator import SimResult, make_caster, simulate
@@ -157,7 +164,7 @@ def write_run(run: RunOutput, out_dir: Path) -> dict[str, Path]:
     }
     atomic_write_text(
         files["features.jsonl"],
-        "".join(json.dumps(m, separators=(",", ":")) + "\n" for m in run.sim.messages),
+        "".join(jsonl_line(m) for m in run.sim.messages),
     )
     atomic_write_json(files["tracks.json"], run.tracks)
     atomic_write_json(files["objects.json"], run.objects)
@@ -202,15 +209,7 @@ def evaluate_folder(
     for name in ("features.jsonl", "tracks.json", "objects.json"):
         if not (run_dir / name).is_file():
             raise VictimFusionError(f"{run_dir}: no {name}; is this the folder of a run?")
-    messages = []
-    with (run_dir / "features.jsonl").open(encoding="utf-8") as fh:
-        for lineno, line in enumerate(fh, start=1):
-            if line.strip():
-                try:
-                    parse_line(line)
-                except MessageError as exc:
-                    raise MessageError(f"{run_dir / 'features.jsonl'}:{lineno}: {exc}") from None
-                messages.append(json.loads(line))
+    messages = read_messages(run_dir / "features.jsonl")
     tracks = _read_document(run_dir / "tracks.json", ("tracks",))
     objects = _read_document(run_dir / "objects.json", ("objects",))
     gt_path = run_dir / "ground_truth.json"
