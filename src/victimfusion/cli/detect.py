@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
@@ -77,7 +76,7 @@ def detect(
     )
     from ..errors import VictimFusionError
     from ..geometry.visibility import load_map
-    from ..messages import message_to_dict
+    from ..runtime.jsonl import jsonl_line
 
     cfg = load_config_or_exit(config)
     try:
@@ -113,7 +112,7 @@ def detect(
     except VictimFusionError as exc:
         raise fail(str(exc)) from None
     for batch in batches:
-        sys.stdout.write(json.dumps(message_to_dict(batch)) + "\n")
+        sys.stdout.write(jsonl_line(batch))
     if annotate is not None and image is not None:
         if not cv2.imwrite(str(annotate), image):
             raise fail(f"{annotate}: cannot write the annotated image")
