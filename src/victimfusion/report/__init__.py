@@ -19,22 +19,12 @@ from typing import Any
 
 import numpy as np
 
+from ..colors import MARKER_START, marker_color
 from ..config import Config
 from ..evaluation.tables import tables
 from ..geometry.grid import OccupancyGrid
 
-__all__ = ["marker_color", "render_map_svg", "render_report"]
-
-#: "The variable start is set to 0.25" (5.5.4).
-MARKER_START = 0.25
-
-
-def marker_color(base: Sequence[float], probability: float) -> tuple[float, float, float]:
-    """Eq. 5.1/5.2: color_marker = color_base * (start + (1 - start) * probability)."""
-    p = min(max(float(probability), 0.0), 1.0)
-    factor = MARKER_START + (1.0 - MARKER_START) * p  # eq. 5.1
-    return tuple(min(max(c * factor, 0.0), 1.0) for c in base)  # type: ignore[return-value]
-
+__all__ = ["MARKER_START", "marker_color", "render_map_svg", "render_report"]
 
 #: The map image is reduced to at most this many pixels a side, keeping every
 #: occupied cell (block maximum): matplotlib would drop thin walls when it

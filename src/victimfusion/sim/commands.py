@@ -22,9 +22,10 @@ chapter 6 and writes a run folder::
 
 from __future__ import annotations
 
+import itertools
 import json
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -43,6 +44,7 @@ from ..geometry.visibility import OcclusionTest
 from ..messages import parse_line
 from ..output import default_run_dir, write_json
 from ..runtime import Input, Sink, atomic_write_json, atomic_write_text, run
+from ..runtime.pacing import paced
 from ..world import Update, WorldModel
 from .scenario import BUILTIN_SCENARIOS, Scenario, load_scenario
 from .simulator import SimResult, make_caster, simulate
@@ -73,12 +75,21 @@ def run_scenario(
     match_distance: float = 0.5,
     outlier_distance: float = 0.3,
     progress: Callable[[str, float, float], None] | None = None,
+    sinks: Sequence[Sink] = (),
+    rate: float | None = None,
 ) -> RunOutput:
-    """Simulate ``scenario``, run the world model over the stream and evaluate (no I/O).
+    """Simulate ``scenario``, run the world model over the stream and evaluate.
 
     The world model gets ``OcclusionTest(GridRayCaster(grid, floor, ceiling))``
     of the scenario's map. ``progress(phase, done, total)`` is called with
     phase ``simulation`` (simulated seconds) and ``world model`` (messages).
+
+    Args:
+        sinks: More sinks of the loop (an MCAP writer, a Foxglove server, ...);
+            the stream starts with the scenario's map as ``data["map"]``.
+        rate: Feed the loop at ``rate`` x stream time (1.0 = real time, for a
+            live view); None is as fast as possible. Only the wall-clock time
+            changes, never the result.
     """
     config = config if config is not None else load_config()
     t0 = time.perf_counter()
@@ -91,8 +102,14 @@ def run_scenario(
     t1 = time.perf_counter()
     wm = WorldModel(config, occlusion=OcclusionTest(make_caster(scenario, sim.grid)))
     problems: list[str] = []
-    sinks = [] if progress is None else [_Progress(progress, len(sim.messages))]
-    run(simulator_inputs(sim), wm, sinks, report=problems.append)
+    loop_sinks = [] if progress is None else [_Progress(progress, len(sim.messages))]
+    loop_sinks.extend(sinks)
+    source: Iterable[Input] = itertools.chain(
+        [Input(f"{scenario.name} map", data={"map": sim.grid})], simulator_inputs(sim)
+    )
+    if rate is not None:
+        source = paced(source, rate)
+    run(source, wm, loop_sinks, report=problems.append)
     if problems:  # the simulator made a message the world model rejects: a bug, not input
         raise VictimFusionError(f"simulated stream rejected: {problems[0]}")
     tracks, objects = wm.tracks_document(), wm.objects_document()

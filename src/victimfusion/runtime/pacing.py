@@ -1,0 +1,85 @@
+"""Play a stream at a multiple of its own time (``--rate R``): a source wrapper.
+
+    run(paced(source, rate=1.0), world, sinks)   # as fast as the recording was made
+
+The loop itself has no clock (DESIGN.md: time is the stamp inside messages);
+pacing is only for a person watching a live view. :func:`paced` yields the
+inputs of ``source`` no earlier than ``(stamp - first stamp) / rate`` seconds
+after the first one, so ``rate = 2`` plays twice as fast as real time. An
+input without a stamp (a map, a note) passes at once; a stamp that goes
+back does not wait. The results are the same as unpaced: only the wall-clock
+time differs.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from typing import Any
+
+from ..errors import ConfigError
+from .loop import Input
+
+__all__ = ["input_stamp", "paced"]
+
+
+def input_stamp(item: Input) -> float | None:
+    """The stream stamp of an input: its message's ``stamp``, else ``data["stamp"]``, else None."""
+    message = item.message
+    stamp: Any = None
+    if isinstance(message, Mapping):
+        stamp = message.get("stamp")
+    elif message is not None:
+        stamp = getattr(message, "stamp", None)
+    if stamp is None:
+        stamp = item.data.get("stamp")
+    if isinstance(stamp, bool) or not isinstance(stamp, (int, float)) or not math.isfinite(stamp):
+        return None
+    return float(stamp)
+
+
+def paced(
+    source: Iterable[Input],
+    rate: float,
+    clock: Callable[[], float] = time.monotonic,
+    sleep: Callable[[float], None] = time.sleep,
+) -> Iterator[Input]:
+    """The inputs of ``source``, each held back until its stream time at ``rate`` x real time.
+
+    Args:
+        source: Any iterable of :class:`Input`.
+        rate: Stream seconds per wall-clock second (1.0 = real time); must be > 0.
+        clock: Wall-clock seconds (monotonic); replaceable for tests.
+        sleep: Waits that many seconds; replaceable for tests.
+
+    Raises:
+        ConfigError: ``rate`` is not a finite number > 0.
+    """
+    if (
+        isinstance(rate, bool)
+        or not isinstance(rate, (int, float))
+        or not (math.isfinite(rate) and rate > 0)
+    ):
+        raise ConfigError(f"rate = {rate!r}: must be a finite number > 0 (1.0 = real time)")
+    return _paced(source, float(rate), clock, sleep)
+
+
+def _paced(
+    source: Iterable[Input],
+    rate: float,
+    clock: Callable[[], float],
+    sleep: Callable[[float], None],
+) -> Iterator[Input]:
+    first: tuple[float, float] | None = None  # (stamp, wall time) of the first stamped input
+    for item in source:
+        stamp = input_stamp(item)
+        if stamp is not None:
+            if first is None:
+                first = (stamp, clock())
+            else:
+                due = first[1] + (stamp - first[0]) / rate
+                wait = due - clock()
+                if wait > 0:
+                    sleep(wait)
+        yield item
