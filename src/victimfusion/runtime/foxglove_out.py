@@ -15,6 +15,7 @@ per topic is kept. Needs ``pip install 'victimfusion[viz]'``.
 from __future__ import annotations
 
 import threading
+from collections.abc import Callable
 from typing import Any
 
 from ..errors import VictimFusionError
@@ -44,6 +45,8 @@ class FoxgloveServer(SceneSink):
         keep_open: Keep serving the final state after the run finishes until
             :meth:`close` (``victimfusion run --foxglove-keep``).
         name: The server's name shown in Foxglove.
+        image_format: ``jpeg`` or ``png`` for the annotated images.
+        announce: Called with :attr:`url` once the server listens.
 
     Raises:
         VizUnavailable: foxglove-sdk is not installed.
@@ -59,6 +62,7 @@ class FoxgloveServer(SceneSink):
         keep_open: bool = False,
         name: str = "victimfusion",
         image_format: str = "jpeg",
+        announce: Callable[[str], None] | None = None,
     ) -> None:
         super().__init__(grid=grid, image_format=image_format)
         if not 0 <= int(port) <= 65535:
@@ -67,6 +71,7 @@ class FoxgloveServer(SceneSink):
         self.requested_port = int(port)
         self.keep_open = keep_open
         self.name = name
+        self.announce = announce
         self._server: Any = None
         self._latched: dict[str, tuple[Any, int]] = {}
         self._lock = threading.Lock()
@@ -98,6 +103,8 @@ class FoxgloveServer(SceneSink):
                 f"cannot serve Foxglove on {self.host}:{self.requested_port}: {exc} "
                 "(is the port taken? pick another with --foxglove-port)"
             ) from None
+        if self.announce is not None:
+            self.announce(self.url)
 
     def finish(self, world: WorldModel, stats: RunStats) -> None:
         if not self.keep_open:

@@ -13,6 +13,8 @@ chapter 6 and writes a run folder::
     evaluation.md      the same as tables shaped like Tables 6.1-6.14
     report.html        one self-contained page: map, tracks, objects, tables
     map.yaml, map.pgm  the scenario's world as a map_server map
+    run.mcap           the run for Foxglove: map, tf, track/object markers, tables
+                       (thesis 5.5.4; needs the viz extra, --no-mcap skips it)
     config.yaml        the world model's config with that map, so that
                        `victimfusion track features.jsonl --config config.yaml`
                        gives the same tracks and objects
@@ -312,6 +314,9 @@ def _result_table(run_objects: list[dict[str, Any]], evaluation: dict[str, Any])
 
 def register(app: typer.Typer) -> None:
     """Add ``run`` and ``evaluate`` to the ``victimfusion`` command line."""
+    # imported here: victimfusion.cli imports this module while it registers its commands
+    from ..cli import viz
+    from ..runtime.foxglove_out import ServerError
     out = Console(soft_wrap=True)
     err = Console(stderr=True, soft_wrap=True)
 
@@ -353,10 +358,26 @@ def register(app: typer.Typer) -> None:
             help="Metres within which tracks/objects match.",
         ),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="No table, only errors."),
+        mcap: Path | None = viz.MCAP_OPTION,
+        no_mcap: bool = viz.NO_MCAP_OPTION,
+        foxglove: bool = viz.FOXGLOVE_OPTION,
+        foxglove_host: str = viz.FOXGLOVE_HOST_OPTION,
+        foxglove_port: int = viz.FOXGLOVE_PORT_OPTION,
+        foxglove_keep: bool = viz.FOXGLOVE_KEEP_OPTION,
+        rate: float | None = viz.RATE_OPTION,
     ) -> None:
-        """Simulate a scenario (thesis 5.6), run the world model and evaluate it (chapter 6)."""
+        """Simulate a scenario (thesis 5.6), run the world model and evaluate it (chapter 6).
+
+        The run folder gets run.mcap for Foxglove (thesis 5.5.4) unless --no-mcap;
+        --foxglove shows the run live, --rate 1 at real speed.
+        """
         sc = scenario_or_exit(scenario)
         cfg = config_or_exit(config)
+        target = out_dir or _default_out(sc)
+        options = viz.VizOptions(
+            mcap, no_mcap, foxglove, foxglove_host, foxglove_port, foxglove_keep
+        )
+        sinks = viz.scene_sinks(options, target, note=lambda line: err.print(line, markup=False))
         with Progress(
             TextColumn("[bold]{task.description}"),
             BarColumn(),
@@ -381,14 +402,20 @@ def register(app: typer.Typer) -> None:
                 )
 
             try:
-                run = run_scenario(sc, cfg, seed, match_distance, progress=progress)
+                run = run_scenario(
+                    sc, cfg, seed, match_distance, progress=progress, sinks=sinks, rate=rate
+                )
+            except ServerError as exc:
+                raise fail(str(exc)) from None
             except VictimFusionError as exc:
                 raise fail(str(exc)) from None
-        target = out_dir or _default_out(sc)
+            except OSError as exc:
+                raise fail(f"{target}: cannot write the run: {exc}") from None
         try:
             files = write_run(run, target)
         except (OSError, VictimFusionError) as exc:
             raise fail(f"{target}: cannot write the run: {exc}") from None
+        written = sorted(p.name for p in (*files.values(), *viz.written_files(sinks)))
         if not quiet:
             out.print(_result_table(run.objects["objects"], run.evaluation))
             duration = run.sim.ground_truth["duration"]
@@ -397,9 +424,10 @@ def register(app: typer.Typer) -> None:
                 f"{len(run.sim.messages)} batches, {duration:.1f} s simulated in "
                 f"{run.sim_seconds + run.world_seconds:.2f} s ({speed:.0f}x real time); "
                 f"{len(run.tracks['tracks'])} tracks, {len(run.objects['objects'])} objects "
-                f"-> {target}/ ({', '.join(sorted(p.name for p in files.values()))})",
+                f"-> {target}/ ({', '.join(written)})",
                 highlight=False,
             )
+        viz.finish_scene(sinks, note=lambda line: err.print(line, markup=False))
 
     @app.command("evaluate")
     def evaluate_command(
