@@ -27,6 +27,12 @@ def marker_color(base: Sequence[float], probability: float) -> tuple[float, floa
     Returns:
         The marker colour, RGB in 0..1.
     """
-    p = min(max(float(probability), 0.0), 1.0)
+    p = float(probability)
+    p = 0.0 if p < 0.0 else 1.0 if p > 1.0 else p
     factor = MARKER_START + (1.0 - MARKER_START) * p  # eq. 5.1
-    return tuple(min(max(c * factor, 0.0), 1.0) for c in base)  # type: ignore[return-value]  # eq. 5.2
+    r, g, b = base
+    return (_unit(r * factor), _unit(g * factor), _unit(b * factor))  # eq. 5.2
+
+
+def _unit(c: float) -> float:
+    return 0.0 if c < 0.0 else 1.0 if c > 1.0 else c

@@ -116,7 +116,7 @@ def test_a_client_lists_the_channels_subscribes_and_receives_the_objects_of_a_ru
     assert client.error is None, client.error
     assert client.subprotocol in SUBPROTOCOLS
     topics = set(client.channels)
-    assert {"/map", "/tf", "/objects", "/tracks", "/markers/objects/victim"} <= topics
+    assert {"/map", "/tf", "/objects", "/markers/objects/victim"} <= topics
     assert {"/markers/tracks/face", "/markers/objects/qr_code"} <= topics
     assert client.channels["/objects"]["encoding"] == "json"
     assert json.loads(client.channels["/objects"]["schema"])["title"] == "victimfusion.Objects"

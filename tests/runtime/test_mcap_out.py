@@ -79,7 +79,7 @@ def test_every_channel_decodes_and_the_file_is_complete(example_run):
     out, _, stats, sink, messages, channels = example_run
     assert stats.skipped == 0
     assert not (out / "run.mcap.part").exists()
-    assert {"/map", "/tf", "/objects", "/tracks", "/annotated/kinect_face"} <= set(messages)
+    assert {"/map", "/tf", "/objects", "/annotated/kinect_face"} <= set(messages)
     assert sum(len(v) for v in messages.values()) == sink.n_messages
     for topic, (encoding, schema) in channels.items():
         if topic.startswith("/markers/"):
@@ -119,8 +119,7 @@ def test_the_last_tables_are_the_result_files_and_follow_their_schemas(example_r
     assert objects == json.loads((out / "objects.json").read_text())
     assert log_time == stamp_ns(world.stamp)
     ObjectsDocument.model_validate(objects)
-    TracksDocument.model_validate(messages["/tracks"][-1][1])
-    assert messages["/tracks"][-1][1] == json.loads((out / "tracks.json").read_text())
+    TracksDocument.model_validate_json((out / "tracks.json").read_text())
     encoding, schema = channels["/objects"]
     assert encoding == "json" and schema.encoding == "jsonschema"
     assert json.loads(schema.data) == ObjectsDocument.model_json_schema()

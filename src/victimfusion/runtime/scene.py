@@ -15,9 +15,9 @@ The channels (topics):
   one topic per object type.
 * ``/annotated/<detector>`` (``foxglove.CompressedImage``, JPEG or PNG):
   each ``data["annotated"]``.
-* ``/objects`` and ``/tracks`` (JSON with the ``victimfusion.Objects`` /
-  ``victimfusion.Tracks`` JSON schemas): each fusion cycle, as objects.json
-  and tracks.json.
+* ``/objects`` (JSON with the ``victimfusion.Objects`` JSON schema,
+  :class:`~victimfusion.documents.ObjectsDocument`): each fusion cycle, as
+  objects.json.
 
 The markers follow 5.5.4: a sphere of the track's or object's radius in its
 type's colour darkened by its probability (eq. 5.1/5.2,
@@ -34,6 +34,7 @@ foxglove-sdk is an optional extra: :func:`require_foxglove` raises
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -42,7 +43,7 @@ import numpy as np
 
 from ..colors import marker_color
 from ..config import Config
-from ..documents import ObjectsDocument, TracksDocument, json_schema
+from ..documents import ObjectsDocument, json_schema
 from ..errors import MessageError, VictimFusionError
 from ..geometry.grid import OccupancyGrid
 from ..messages import FeatureBatch, ObjectSnapshot, TrackSnapshot
@@ -199,6 +200,7 @@ class SceneSink(Sink):
         self._marker_topics_used: set[str] = set()
         self._last_tf: dict[str, tuple[float, tuple[float, ...]]] = {}
         self._config: Config | None = None
+        self._identity: Any = None
         self._world: WorldModel | None = None
         self.n_messages = 0
         self.n_cycles = 0
@@ -225,8 +227,8 @@ class SceneSink(Sink):
             "/map": ch.GridChannel("/map", context=ctx),
             "/tf": ch.FrameTransformsChannel("/tf", context=ctx),
             "/objects": fg.Channel("/objects", schema=json_schema(ObjectsDocument), context=ctx),
-            "/tracks": fg.Channel("/tracks", schema=json_schema(TracksDocument), context=ctx),
         }
+        self._identity = fg.messages.Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)
         for name in world.config.feature_types:
             topic = f"/markers/tracks/{_topic_name(name)}"
             self._channels[topic] = ch.SceneUpdateChannel(topic, context=ctx)
@@ -372,79 +374,73 @@ class SceneSink(Sink):
         tracks: Sequence[TrackSnapshot],
         objects: Sequence[ObjectSnapshot],
     ) -> None:
-        """One fusion cycle: the markers of tracks and objects, and the two JSON tables."""
+        """One fusion cycle: the markers of tracks and objects, and the objects table."""
         assert self._config is not None
         cfg = self._config
         t = stamp_ns(stamp)
+        ts = self._timestamp(stamp)
+        grey = (0.5, 0.5, 0.5)
         by_topic: dict[str, list[Any]] = {}
         for track in tracks:
             type_cfg = cfg.feature_types.get(track.feature_type)
-            base = type_cfg.color if type_cfg is not None else (0.5, 0.5, 0.5)
             label = track.id if track.text is None else f"{track.id} {track.text!r}"
-            topic = f"/markers/tracks/{_topic_name(track.feature_type)}"
-            by_topic.setdefault(topic, []).append(
+            by_topic.setdefault(f"/markers/tracks/{_topic_name(track.feature_type)}", []).append(
                 self._entity(
-                    stamp,
+                    ts,
                     track.id,
                     track.position,
                     track.radius,
-                    base,
+                    type_cfg.color if type_cfg is not None else grey,
                     track.probability,
                     label,
-                    {"type": track.feature_type},
+                    (("type", track.feature_type),),
                 )
             )
         for obj in objects:
             type_cfg = cfg.object_types.get(obj.type)
-            base = type_cfg.color if type_cfg is not None else (0.5, 0.5, 0.5)
-            topic = f"/markers/objects/{_topic_name(obj.type)}"
-            by_topic.setdefault(topic, []).append(
+            by_topic.setdefault(f"/markers/objects/{_topic_name(obj.type)}", []).append(
                 self._entity(
-                    stamp,
+                    ts,
                     obj.id,
                     obj.position,
                     obj.radius,
-                    base,
+                    type_cfg.color if type_cfg is not None else grey,
                     obj.probability,
                     f"{obj.id} {obj.type} {obj.probability:.2f}",
-                    {"type": obj.type, "tracks": ", ".join(obj.tracks)},
+                    (("type", obj.type), ("tracks", ", ".join(obj.tracks))),
                 )
             )
         m = self._fg.messages
-        delete_all = [
-            m.SceneEntityDeletion(
-                timestamp=self._timestamp(stamp), type=m.SceneEntityDeletionType.All
-            )
-        ]
+        delete_all = [m.SceneEntityDeletion(timestamp=ts, type=m.SceneEntityDeletionType.All)]
         for topic in sorted(self._marker_topics_used | set(by_topic)):
-            if topic not in self._channels:  # a type the config does not know (cannot happen)
+            if topic not in self._channels:  # a type the config does not know
                 self._channels[topic] = self._fg.channels.SceneUpdateChannel(
                     topic, context=self.context
                 )
             update = m.SceneUpdate(deletions=delete_all, entities=by_topic.get(topic, []))
             self._log(topic, update, t)
         self._marker_topics_used = set(by_topic)
-        self._log("/tracks", {"stamp": stamp, "tracks": [x.to_dict() for x in tracks]}, t)
-        self._log("/objects", {"stamp": stamp, "objects": [o.to_dict() for o in objects]}, t)
+        table = {"stamp": stamp, "objects": [o.to_dict() for o in objects]}
+        self._log("/objects", json.dumps(table, separators=(",", ":")).encode("utf-8"), t)
         self.n_cycles += 1
 
     def _entity(
         self,
-        stamp: float | None,
+        timestamp: Any,
         entity_id: str,
         position: Sequence[float],
         radius: float,
         base: Sequence[float],
         probability: float,
         label: str,
-        metadata: Mapping[str, str],
+        metadata: Sequence[tuple[str, str]],
     ) -> Any:
         """A sphere of ``radius`` in the eq. 5.1/5.2 colour with its label above it (5.5.4)."""
         m = self._fg.messages
         r, g, b = marker_color(base, probability)  # eq. 5.1/5.2
-        x, y, z = (float(c) for c in position)
-        d = max(2.0 * float(radius), 0.02)
-        identity = m.Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)
+        x, y, z = position
+        d = max(2.0 * radius, 0.02)
+        identity = self._identity
         sphere = m.SpherePrimitive(
             pose=m.Pose(position=m.Vector3(x=x, y=y, z=z), orientation=identity),
             size=m.Vector3(x=d, y=d, z=d),
@@ -458,11 +454,10 @@ class SceneSink(Sink):
             color=m.Color(r=r, g=g, b=b, a=1.0),
             text=label,
         )
-        meta = [m.KeyValuePair(key="id", value=entity_id)]
+        meta = [m.KeyValuePair(key=k, value=v) for k, v in metadata]
         meta.append(m.KeyValuePair(key="probability", value=f"{probability:.4f}"))
-        meta.extend(m.KeyValuePair(key=k, value=v) for k, v in metadata.items())
         return m.SceneEntity(
-            timestamp=self._timestamp(stamp),
+            timestamp=timestamp,
             frame_id=self.map_frame,
             id=entity_id,
             metadata=meta,
