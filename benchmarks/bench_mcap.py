@@ -5,7 +5,9 @@
    markers of every track and object (one SceneUpdate per type, eq. 5.1/5.2
    colours, labels) and the /tracks and /objects JSON tables. Baseline in the
    same run: ResultFiles writing tracks.json + objects.json of the same
-   state (the sink every run already has). Mean and worst of the cycles.
+   state (the sink every run already has). Mean and worst of the cycles,
+   once with every probability changed (every entity rebuilt) and once with
+   the same state again (entities reused).
 2. **Share of ``victimfusion run``** (moving-robot, the default scenario):
    the wall-clock time spent inside the MCAP sink (a timing wrapper around
    it) as a share of the world-model loop and of the whole command
@@ -25,6 +27,7 @@ import random
 import statistics
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from victimfusion.config import load_config
@@ -95,10 +98,11 @@ class _Frozen(WorldModel):
 
 
 def per_cycle(sizes: list[int], cycles: int, folder: Path) -> None:
-    print("1. MCAP sink per fusion cycle (markers + tables), baseline: ResultFiles.write")
+    print("1. MCAP sink per fusion cycle (markers + objects table), baseline: ResultFiles.write")
+    print("   'all changed': every probability changed; 'unchanged': the same state again")
     print(
-        f"{'objects':>8} {'tracks':>7} {'MCAP mean':>10} {'worst':>8} {'KiB/cycle':>10}"
-        f" {'files mean':>11} {'worst':>8}"
+        f"{'objects':>8} {'tracks':>7} {'all changed':>12} {'worst':>8} {'unchanged':>10}"
+        f" {'worst':>8} {'KiB/cycle':>10} {'files mean':>11} {'worst':>8}"
     )
     for n in sizes:
         tracks, objects = _state(n)
@@ -106,13 +110,20 @@ def per_cycle(sizes: list[int], cycles: int, folder: Path) -> None:
         path = folder / f"cycle-{n}.mcap"
         sink = McapWriter(path)
         sink.start(world)
-        times = []
+        times, same = [], []
         for k in range(cycles):
+            # every track and object changed (its probability): every entity is rebuilt
+            tracks = [replace(t, probability=0.3 + (k % 7) * 0.1) for t in tracks]
+            objects = [replace(o, probability=0.3 + (k % 7) * 0.1) for o in objects]
             t0 = time.perf_counter()
             sink.publish_cycle(float(k), tracks, objects)
             times.append(time.perf_counter() - t0)
+        for k in range(cycles):  # nothing changed since the last cycle
+            t0 = time.perf_counter()
+            sink.publish_cycle(float(cycles + k), tracks, objects)
+            same.append(time.perf_counter() - t0)
         sink.close()
-        size = path.stat().st_size / cycles / 1024
+        size = path.stat().st_size / (2 * cycles) / 1024
         files = ResultFiles(folder / f"files-{n}")
         frozen = _Frozen(tracks, objects)
         files.start(frozen)
@@ -122,8 +133,9 @@ def per_cycle(sizes: list[int], cycles: int, folder: Path) -> None:
             files.write(frozen)
             base.append(time.perf_counter() - t0)
         print(
-            f"{n:>8} {len(tracks):>7} {statistics.mean(times) * 1e3:>8.2f}ms"
-            f" {max(times) * 1e3:>6.2f}ms {size:>10.1f}"
+            f"{n:>8} {len(tracks):>7} {statistics.mean(times) * 1e3:>10.2f}ms"
+            f" {max(times) * 1e3:>6.2f}ms {statistics.mean(same) * 1e3:>8.2f}ms"
+            f" {max(same) * 1e3:>6.2f}ms {size:>10.1f}"
             f" {statistics.mean(base) * 1e3:>9.2f}ms {max(base) * 1e3:>6.2f}ms"
         )
 

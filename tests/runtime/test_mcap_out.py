@@ -180,14 +180,23 @@ def test_an_object_that_goes_away_leaves_its_topic_empty(tmp_path):
     sink = McapWriter(tmp_path / "gone.mcap", image_format="png")
     sink.start(world)
     victim = ObjectSnapshot("object/1", "victim", (1.0, 0.0, 0.3), 0.2, 0.9, {}, ("face/1",))
+    surer = ObjectSnapshot("object/1", "victim", (1.0, 0.0, 0.3), 0.2, 0.95, {}, ("face/1",))
     sink.publish_cycle(1.0, [], [victim])
+    sink.publish_cycle(1.5, [], [victim])  # unchanged: the same entity again
+    sink.publish_cycle(1.8, [], [surer])  # brighter (eq. 5.1/5.2): a new entity
     sink.publish_cycle(2.0, [], [])
     sink.publish_images({"cam": np.zeros((8, 8), np.uint8)}, 2.5)
     sink.close()
     messages, _ = read_mcap(tmp_path / "gone.mcap")
-    (_, first), (_, second) = messages["/markers/objects/victim"]
-    assert [e.id for e in first.entities] == ["object/1"]
-    assert not second.entities and [d.type for d in second.deletions] == [1]
+    updates = [u for _, u in messages["/markers/objects/victim"]]
+    assert [[e.id for e in u.entities] for u in updates] == [["object/1"]] * 3 + [[]]
+    assert [d.type for d in updates[3].deletions] == [1]  # gone: every entity deleted
+    stamps = [
+        u.entities[0].timestamp.seconds + u.entities[0].timestamp.nanos * 1e-9 for u in updates[:3]
+    ]
+    assert stamps == pytest.approx([1.0, 1.0, 1.8])
+    colors = [u.entities[0].spheres[0].color.r for u in updates[:3]]
+    assert colors[0] == colors[1] < colors[2]
     assert messages["/objects"][-1][1] == {"stamp": 2.0, "objects": []}
     assert messages["/annotated/cam"][0][1].format == "png"
 

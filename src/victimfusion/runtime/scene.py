@@ -201,6 +201,7 @@ class SceneSink(Sink):
         self._last_tf: dict[str, tuple[float, tuple[float, ...]]] = {}
         self._config: Config | None = None
         self._identity: Any = None
+        self._entities: dict[str, tuple[tuple[Any, ...], Any]] = {}
         self._world: WorldModel | None = None
         self.n_messages = 0
         self.n_cycles = 0
@@ -374,42 +375,64 @@ class SceneSink(Sink):
         tracks: Sequence[TrackSnapshot],
         objects: Sequence[ObjectSnapshot],
     ) -> None:
-        """One fusion cycle: the markers of tracks and objects, and the objects table."""
+        """One fusion cycle: the markers of tracks and objects, and the objects table.
+
+        A track or object whose marker did not change since the last cycle
+        keeps its entity (built once), so a cycle costs what changed; every
+        type's topic still gets the whole set (a deletion of all, then its
+        entities), so a viewer that seeks in the file sees the full state.
+        """
         assert self._config is not None
         cfg = self._config
         t = stamp_ns(stamp)
         ts = self._timestamp(stamp)
         grey = (0.5, 0.5, 0.5)
         by_topic: dict[str, list[Any]] = {}
+        cache = self._entities
+        fresh: dict[str, tuple[tuple[Any, ...], Any]] = {}
+        specs = []
         for track in tracks:
             type_cfg = cfg.feature_types.get(track.feature_type)
             label = track.id if track.text is None else f"{track.id} {track.text!r}"
-            by_topic.setdefault(f"/markers/tracks/{_topic_name(track.feature_type)}", []).append(
-                self._entity(
-                    ts,
+            specs.append(
+                (
+                    f"/markers/tracks/{_topic_name(track.feature_type)}",
                     track.id,
-                    track.position,
-                    track.radius,
-                    type_cfg.color if type_cfg is not None else grey,
-                    track.probability,
-                    label,
-                    (("type", track.feature_type),),
+                    (
+                        tuple(track.position),
+                        track.radius,
+                        type_cfg.color if type_cfg is not None else grey,
+                        track.probability,
+                        label,
+                        (("type", track.feature_type),),
+                    ),
                 )
             )
         for obj in objects:
             type_cfg = cfg.object_types.get(obj.type)
-            by_topic.setdefault(f"/markers/objects/{_topic_name(obj.type)}", []).append(
-                self._entity(
-                    ts,
-                    obj.id,
-                    obj.position,
-                    obj.radius,
-                    type_cfg.color if type_cfg is not None else grey,
-                    obj.probability,
-                    f"{obj.id} {obj.type} {obj.probability:.2f}",
-                    (("type", obj.type), ("tracks", ", ".join(obj.tracks))),
+            specs.append(
+                (
+                    f"/markers/objects/{_topic_name(obj.type)}",
+                    f"\x00{obj.id}",  # object and track ids never share a cache entry
+                    (
+                        tuple(obj.position),
+                        obj.radius,
+                        type_cfg.color if type_cfg is not None else grey,
+                        obj.probability,
+                        f"{obj.id} {obj.type} {obj.probability:.2f}",
+                        (("type", obj.type), ("tracks", ", ".join(obj.tracks))),
+                    ),
                 )
             )
+        for topic, key, spec in specs:
+            cached = cache.get(key)
+            if cached is not None and cached[0] == spec:
+                entity = cached[1]  # unchanged since it was built: reuse it (and its stamp)
+            else:
+                entity = self._entity(ts, key.lstrip("\x00"), *spec)
+            fresh[key] = (spec, entity)
+            by_topic.setdefault(topic, []).append(entity)
+        self._entities = fresh  # only what is shown now: bounded by the live tracks/objects
         m = self._fg.messages
         delete_all = [m.SceneEntityDeletion(timestamp=ts, type=m.SceneEntityDeletionType.All)]
         for topic in sorted(self._marker_topics_used | set(by_topic)):
