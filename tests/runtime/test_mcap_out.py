@@ -233,3 +233,23 @@ def test_the_core_and_the_cli_import_neither_foxglove_nor_mcap():
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip() == "[]"
+
+
+def test_a_map_without_a_stamp_waits_for_the_streams_clock(tmp_path):
+    """A recording stamped in epoch seconds: nothing may be logged at time 0."""
+    from tests.helpers import batch
+
+    epoch = 1_760_000_000.0
+    stream = [
+        Input("map", data={"map": _grid()}),
+        *(
+            Input(f"#{k}", message=batch(epoch + k, "face", [((2.0, 0.0, 0.3), 0.1)]))
+            for k in range(5)
+        ),
+    ]
+    run(stream, WorldModel(load_config()), [McapWriter(tmp_path / "epoch.mcap")])
+    messages, _ = read_mcap(tmp_path / "epoch.mcap")
+    ((log_time, grid),) = messages["/map"]
+    assert log_time == stamp_ns(epoch)
+    assert grid.timestamp.seconds == int(epoch)
+    assert min(t for msgs in messages.values() for t, _ in msgs) == stamp_ns(epoch)

@@ -26,7 +26,8 @@ as a label. RViz's marker namespaces become one topic per type, which the 3D
 panel toggles one by one. Every fusion cycle replaces a topic's entities
 (a deletion of all, then the new ones), so a track or object that went away
 disappears. Messages are logged at the stream's stamp (``log_time``), so the
-file plays back on the stream's clock; nothing is kept but the last state.
+file plays back on the stream's clock (a map that comes without a stamp is
+logged at the stream's current stamp); nothing is kept but the last state.
 
 foxglove-sdk is an optional extra: :func:`require_foxglove` raises
 :class:`VizUnavailable` naming ``pip install 'victimfusion[viz]'``.
@@ -203,6 +204,8 @@ class SceneSink(Sink):
         self._identity: Any = None
         self._entities: dict[str, tuple[tuple[Any, ...], Any]] = {}
         self._world: WorldModel | None = None
+        self._stream_stamp: float | None = None
+        self._pending_map: OccupancyGrid | None = None
         self.n_messages = 0
         self.n_cycles = 0
 
@@ -237,21 +240,31 @@ class SceneSink(Sink):
             topic = f"/markers/objects/{_topic_name(name)}"
             self._channels[topic] = ch.SceneUpdateChannel(topic, context=ctx)
         self.open(ctx)
+        self._stream_stamp = world.stamp
         if self.grid is not None:
             self.publish_map(self.grid, world.stamp)
 
     def data(self, item: Input) -> None:
         data = item.data
         stamp = data.get("stamp")
+        stamp = float(stamp) if isinstance(stamp, (int, float)) else None
+        sensor = batch_sensor(item)
+        if stamp is None and sensor is not None:
+            stamp = sensor[2]
+        if stamp is None and data.get("tf"):
+            stamps = [e[0] for e in data["tf"] if isinstance(e, tuple) and len(e) == 4]
+            stamp = max(stamps) if stamps else None
+        self._advance(stamp)
         if "map" in data and isinstance(data["map"], OccupancyGrid):
             self.grid = data["map"]
             self.publish_map(self.grid, stamp)
         if data.get("tf"):
             self.publish_tf(data["tf"])
         if data.get("annotated"):
-            self.publish_images(data["annotated"], stamp, batch_sensor(item))
+            self.publish_images(data["annotated"], stamp, sensor)
 
     def update(self, item: Input | None, update: Update) -> None:
+        self._advance(update.stamp)
         sensor = batch_sensor(item)
         if sensor is not None:
             _, frame, stamp, pose = sensor
@@ -260,8 +273,22 @@ class SceneSink(Sink):
             self.publish_cycle(update.stamp, self._world.tracks(), update.objects or ())
 
     def finish(self, world: WorldModel, stats: RunStats) -> None:
-        if self.context is not None:
-            self.close()
+        if self.context is None:
+            return
+        if self._pending_map is not None:  # the stream never had a stamp
+            grid, self._pending_map = self._pending_map, None
+            self._publish_map(grid, 0.0)
+        self.close()
+
+    def _advance(self, stamp: float | None) -> None:
+        """The stream reached ``stamp``: publish a map that waited for the stream's clock."""
+        if stamp is None:
+            return
+        if self._stream_stamp is None or stamp > self._stream_stamp:
+            self._stream_stamp = stamp
+        if self._pending_map is not None:
+            grid, self._pending_map = self._pending_map, None
+            self._publish_map(grid, self._stream_stamp)
 
     # ------------------------------------------------------------ messages
     def _log(self, topic: str, message: Any, log_time: int) -> None:
@@ -270,7 +297,19 @@ class SceneSink(Sink):
         self.published(topic, message, log_time)
 
     def publish_map(self, grid: OccupancyGrid, stamp: float | None) -> None:
-        """The grid as ``foxglove.Grid`` (int8 cells, 0-100, -1 unknown; row 0 lowest y)."""
+        """The grid as ``foxglove.Grid`` (int8 cells, 0-100, -1 unknown; row 0 lowest y).
+
+        Without a stamp the map is logged at the stream's latest stamp; before
+        the stream has one, it waits for the first (a map at time 0 would
+        stretch the timeline of a recording stamped in epoch seconds).
+        """
+        stamp = stamp if stamp is not None else self._stream_stamp
+        if stamp is None:
+            self._pending_map = grid
+            return
+        self._publish_map(grid, stamp)
+
+    def _publish_map(self, grid: OccupancyGrid, stamp: float) -> None:
         m = self._fg.messages
         x, y, yaw = grid.origin
         pose = m.Pose(
@@ -350,6 +389,8 @@ class SceneSink(Sink):
         m = self._fg.messages
         if stamp is None and sensor is not None:
             stamp = sensor[2]
+        if stamp is None:
+            stamp = self._stream_stamp
         for detector, image in annotated.items():
             try:
                 data = encode_image(image, self.image_format)
