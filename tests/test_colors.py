@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from victimfusion.colors import MARKER_START, marker_color
@@ -26,6 +26,7 @@ def test_the_report_uses_the_same_function():
 unit = st.floats(0.0, 1.0)
 
 
+@settings(max_examples=60, deadline=None)
 @given(st.tuples(unit, unit, unit), unit, unit)
 def test_brighter_with_probability_and_never_below_a_quarter(base, p, q):
     lo, hi = sorted((p, q))

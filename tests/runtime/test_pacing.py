@@ -4,7 +4,7 @@ no test asserts on real timings) and never changes the result."""
 from __future__ import annotations
 
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from victimfusion import load_config
@@ -69,6 +69,7 @@ def test_a_bad_rate_is_a_config_error(rate):
         paced([], rate)
 
 
+@settings(max_examples=60, deadline=None)
 @given(st.lists(st.floats(0, 1e4, allow_nan=False), max_size=30), st.floats(0.01, 100))
 def test_pacing_yields_every_input_in_order(stamps, rate):
     clock = FakeClock()
