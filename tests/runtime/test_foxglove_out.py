@@ -99,7 +99,9 @@ def test_a_client_lists_the_channels_subscribes_and_receives_the_objects_of_a_ru
         # the server listens once the loop started its sinks: connect, wait for the subscription
         clients.append(Client(server.url, ["/objects", "/markers/objects/victim"]))
         assert clients[0].subscribed.wait(20)
-        time.sleep(0.3)  # let the server register the subscription
+        deadline = time.monotonic() + 20  # the server has registered both subscriptions
+        while server.n_subscriptions < 2 and time.monotonic() < deadline:
+            time.sleep(0.01)
         with JsonlSource(None) as src:
             yield from src
 
@@ -122,7 +124,7 @@ def test_a_client_lists_the_channels_subscribes_and_receives_the_objects_of_a_ru
     assert json.loads(client.channels["/objects"]["schema"])["title"] == "victimfusion.Objects"
     assert client.channels["/markers/objects/victim"]["schemaName"] == "foxglove.SceneUpdate"
     received = _objects(client)
-    assert len(received) >= world.n_fusions - 1  # every cycle after the subscription
+    assert len(received) == world.n_fusions  # every cycle: subscribed before the first
     assert received[-1] == world.objects_document()
     assert client.received["/markers/objects/victim"]
     assert server.n_subscriptions >= 2
