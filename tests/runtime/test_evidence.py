@@ -28,9 +28,9 @@ def _frame(k: int) -> np.ndarray:
     return image
 
 
-def _inputs(image_after_batch: bool = False, offset: float = 0.0):
+def _inputs(image_after_batch: bool = False, offset: float = 0.0, path=(0.0, 1.0, 2.0, 1.0, 0.0)):
     """A robot driving to 1 m from a victim (face + heat) and back: sensor x = 0, 1, 2, 1, 0."""
-    for k, x in enumerate((0.0, 1.0, 2.0, 1.0, 0.0)):
+    for k, x in enumerate(path):
         stamp = float(k)
         for feature_type, detector in (("face", "kinect_face"), ("heat", "thermal_heat")):
             message = batch(stamp, feature_type, [(VICTIM, 0.15)], sensor_position=(x, 0.0, 0.5))
@@ -82,6 +82,14 @@ def test_the_strip_shows_each_tracks_nearest_view(tmp_path, image_after_batch):
     for tile in (strip[20 : 20 + 240, :320], strip[20 : 20 + 240, 320:]):
         assert tile[195:235, 5:55].mean() == pytest.approx(100, abs=6)
         assert np.abs(tile[:150, 200:].astype(int) - _frame(2)[:150, 200:].astype(int)).mean() < 8
+
+
+def test_the_frame_that_created_the_track_counts(tmp_path):
+    # driving away: the nearest view is the very first frame, whose feature created the tracks
+    world, sink = _run(tmp_path, _inputs(path=(2.0, 1.5, 1.0, 0.5, 0.0)))
+    (entry,) = json.loads((tmp_path / "evidence" / "index.json").read_text())["objects"]
+    assert {f["stamp"] for f in entry["frames"]} == {0.0}
+    assert {f["track"] for f in entry["frames"]} == {"face/1", "heat/1"}
 
 
 def test_features_that_were_not_drawn_on_the_frame_give_no_evidence(tmp_path):

@@ -14,7 +14,8 @@ It only does something when annotated images arrive (``Input.data``
 such as ``victimfusion replay`` send them). A frame is matched to the
 FeatureBatch of the same detector and stamp (before or after it in the
 stream); the batch's track assignment (:class:`~victimfusion.world.Update`
-``batch.assigned``) says which track each drawn feature went to. A feature
+``batch.assigned`` and ``batch.created``) says which track each drawn feature
+went to. A feature
 dict may carry its pixel centre as ``"u"``/``"v"``; the strip then rings it.
 
 Memory stays bounded: one pending frame per detector, and per track one
@@ -172,17 +173,24 @@ class EvidenceStrips(Sink):
             tracker_type = message.get("feature_type")
         else:
             tracker_type = getattr(message, "feature_type", None)
-        for number in update.batch.deleted:
+        result = update.batch
+        deleted = set(result.deleted)
+        for number in deleted:
             self._best.pop(f"{tracker_type}/{number}", None)
         sensor = batch_sensor(item)
-        if sensor is None or not update.batch.assigned:
+        if sensor is None or not (result.assigned or result.created):
             return
         detector, _, stamp, pose = sensor
         features = _feature_dicts(message)
+        # feature index -> track number: the assigned ones, and the ones that created a
+        # track (the tracker numbers those in the order of the features left over)
+        numbers = dict(result.assigned)
+        left_over = [i for i in range(len(features)) if i not in result.assigned]
+        numbers.update(zip(left_over, result.created, strict=False))
         pairs = []
-        for index, number in update.batch.assigned.items():
+        for index, number in sorted(numbers.items()):
             position = _position_of(features[index]) if index < len(features) else None
-            if position is not None:
+            if position is not None and number not in deleted:
                 pairs.append((position, f"{tracker_type}/{number}"))
         if not pairs:
             return
