@@ -253,3 +253,29 @@ def test_a_map_without_a_stamp_waits_for_the_streams_clock(tmp_path):
     assert log_time == stamp_ns(epoch)
     assert grid.timestamp.seconds == int(epoch)
     assert min(t for msgs in messages.values() for t, _ in msgs) == stamp_ns(epoch)
+
+
+def test_each_sensors_field_of_view_is_drawn_in_its_own_frame(example_run):
+    import math
+
+    messages = example_run[4]["/markers/sensors"]
+    _, update = messages[-1]
+    entities = {e.id: e for e in update.entities}
+    # the example: the kinect detectors see 4 m, kinect_qr 3 m, the thermal camera 6 m
+    by_frame = {}
+    for name, entity in entities.items():
+        assert entity.frame_id == name.split(":")[0] and entity.frame_locked  # moved by /tf
+        by_frame.setdefault(entity.frame_id, []).append(entity)
+    assert sorted(by_frame) == ["kinect", "thermal"] and len(by_frame["kinect"]) == 2
+    far_ranges = {}
+    for entity in by_frame["kinect"]:
+        points = {(p.x, p.y, p.z) for p in entity.lines[0].points}
+        assert (0.0, 0.0, 0.0) in points
+        far = max(p[0] for p in points)
+        far_ranges[far] = entity.id
+        corner = (far, far * math.tan(math.radians(29.0)), far * math.tan(math.radians(22.5)))
+        assert any(all(abs(a - b) < 1e-9 for a, b in zip(p, corner, strict=True)) for p in points)
+    assert sorted(far_ranges) == [3.0, 4.0]
+    assert far_ranges[3.0] == "kinect: kinect_qr"
+    # sent when a detector first appears, not with every batch
+    assert len(messages) == len({d for e in entities for d in e.split(": ")[1].split(", ")})

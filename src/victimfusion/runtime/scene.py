@@ -13,6 +13,8 @@ The channels (topics):
   one topic per feature type.
 * ``/markers/objects/<type>`` (``foxglove.SceneUpdate``): each fusion cycle,
   one topic per object type.
+* ``/markers/sensors`` (``foxglove.SceneUpdate``): each sensor's fields of
+  view in its own frame (moved by ``/tf``), when a detector first appears.
 * ``/annotated/<detector>`` (``foxglove.CompressedImage``, JPEG or PNG):
   each ``data["annotated"]``.
 * ``/objects`` (JSON with the ``victimfusion.Objects`` JSON schema,
@@ -56,6 +58,7 @@ __all__ = [
     "MARKER_ALPHA",
     "SceneSink",
     "VizUnavailable",
+    "batch_fov",
     "batch_sensor",
     "encode_image",
     "require_foxglove",
@@ -158,6 +161,37 @@ def batch_sensor(item: Input | None) -> tuple[str, str, float, tuple[float, ...]
     return str(message.get("detector", "")), frame, stamp, (*position, *orientation)
 
 
+def batch_fov(item: Input | None) -> tuple[Any, ...] | None:
+    """The field of view of an input's FeatureBatch as a hashable tuple, else None.
+
+    ``("frustum", h_fov_deg, v_fov_deg, min_range, max_range)`` or ``("sphere", radius)``.
+    """
+    if item is None or item.message is None:
+        return None
+    message = item.message
+    if isinstance(message, FeatureBatch):
+        fov: Any = message.sensor.fov
+        fov = None if fov is None else fov.model_dump()
+    elif isinstance(message, Mapping):
+        fov = (message.get("sensor") or {}).get("fov")
+    else:
+        return None
+    if not isinstance(fov, Mapping):
+        return None
+    try:
+        if fov.get("kind", "frustum") == "sphere":
+            return ("sphere", float(fov["radius"]))
+        return (
+            "frustum",
+            float(fov["h_fov_deg"]),
+            float(fov["v_fov_deg"]),
+            float(fov.get("min_range", 0.0)),
+            float(fov["max_range"]),
+        )
+    except (KeyError, TypeError, ValueError):
+        return None
+
+
 def _topic_name(name: str) -> str:
     """A type or detector name as one topic level (``/`` would add a level)."""
     return name.replace("/", "_") or "_"
@@ -206,6 +240,8 @@ class SceneSink(Sink):
         self._world: WorldModel | None = None
         self._stream_stamp: float | None = None
         self._pending_map: OccupancyGrid | None = None
+        # (frame, field of view) -> the detectors that look with it
+        self._sensors: dict[tuple[str, tuple[Any, ...]], set[str]] = {}
         self.n_messages = 0
         self.n_cycles = 0
 
@@ -231,6 +267,7 @@ class SceneSink(Sink):
             "/map": ch.GridChannel("/map", context=ctx),
             "/tf": ch.FrameTransformsChannel("/tf", context=ctx),
             "/objects": fg.Channel("/objects", schema=json_schema(ObjectsDocument), context=ctx),
+            "/markers/sensors": ch.SceneUpdateChannel("/markers/sensors", context=ctx),
         }
         self._identity = fg.messages.Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)
         for name in world.config.feature_types:
@@ -269,6 +306,11 @@ class SceneSink(Sink):
         if sensor is not None:
             _, frame, stamp, pose = sensor
             self.publish_tf([(stamp, self.map_frame, frame, (pose[:3], pose[3:]))])
+            fov = batch_fov(item)
+            detectors = self._sensors.setdefault((frame, fov), set()) if fov else None
+            if detectors is not None and sensor[0] not in detectors:
+                detectors.add(sensor[0])
+                self.publish_sensors(stamp)
         if update.fused and self._config is not None and self._world is not None:
             self.publish_cycle(update.stamp, self._world.tracks(), update.objects or ())
 
@@ -361,6 +403,85 @@ class SceneSink(Sink):
             last_stamp = stamp if last_stamp is None else max(last_stamp, stamp)
         if out:
             self._log("/tf", m.FrameTransforms(transforms=out), stamp_ns(last_stamp))
+
+    def publish_sensors(self, stamp: float | None) -> None:
+        """Every sensor's field of view on ``/markers/sensors``, in the sensor's own frame.
+
+        One entity per sensor frame and field of view, named after the frame
+        and the detectors that look with it (``kinect: kinect_face, ...``). A
+        frustum is drawn as lines from the sensor to the corners of its near
+        and far planes (x forward, full angles centred on the x axis), a
+        sphere view as a faint sphere. The entities are frame-locked, so the
+        tf of the sensor frame moves them: they are sent again only when a
+        detector or field of view appears.
+        """
+        m = self._fg.messages
+        ts = self._timestamp(stamp)
+        entities = []
+        for (frame, fov), detectors in sorted(self._sensors.items()):
+            name = f"{frame}: {', '.join(sorted(detectors))}"
+            color = m.Color(r=0.55, g=0.75, b=1.0, a=0.8)
+            lines, spheres = [], []
+            if fov[0] == "sphere":
+                d = 2.0 * fov[1]
+                spheres.append(
+                    m.SpherePrimitive(
+                        pose=m.Pose(position=m.Vector3(), orientation=self._identity),
+                        size=m.Vector3(x=d, y=d, z=d),
+                        color=m.Color(r=0.55, g=0.75, b=1.0, a=0.08),
+                    )
+                )
+            else:
+                _, h_deg, v_deg, near, far = fov
+                ty = math.tan(math.radians(min(h_deg, 170.0)) / 2.0)
+                tz = math.tan(math.radians(min(v_deg, 170.0)) / 2.0)
+                points = []
+                for r in (near, far) if near > 0 else (far,):
+                    corners = [
+                        (r, r * ty * a, r * tz * b) for a, b in ((1, 1), (-1, 1), (-1, -1), (1, -1))
+                    ]
+                    for i in range(4):  # the plane's rectangle
+                        points += [corners[i], corners[(i + 1) % 4]]
+                    if r == far:
+                        for c in corners:  # the edges from the sensor
+                            points += [(0.0, 0.0, 0.0), c]
+                lines.append(
+                    m.LinePrimitive(
+                        type=m.LinePrimitiveLineType.LineList,
+                        pose=m.Pose(position=m.Vector3(), orientation=self._identity),
+                        thickness=1.5,
+                        scale_invariant=True,
+                        points=[m.Point3(x=x, y=y, z=z) for x, y, z in points],
+                        color=color,
+                    )
+                )
+            entities.append(
+                m.SceneEntity(
+                    timestamp=ts,
+                    frame_id=frame,
+                    id=name,
+                    frame_locked=True,
+                    metadata=[m.KeyValuePair(key="fov", value=" ".join(map(str, fov)))],
+                    lines=lines,
+                    spheres=spheres,
+                    texts=[
+                        m.TextPrimitive(
+                            pose=m.Pose(position=m.Vector3(z=0.15), orientation=self._identity),
+                            billboard=True,
+                            font_size=11.0,
+                            scale_invariant=True,
+                            color=color,
+                            text=name,
+                        )
+                    ],
+                )
+            )
+        deletions = [m.SceneEntityDeletion(timestamp=ts, type=m.SceneEntityDeletionType.All)]
+        self._log(
+            "/markers/sensors",
+            m.SceneUpdate(deletions=deletions, entities=entities),
+            stamp_ns(stamp),
+        )
 
     def tf_snapshot(self) -> Any:
         """The last transform of every frame as one ``foxglove.FrameTransforms`` (None if none)."""
