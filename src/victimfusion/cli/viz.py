@@ -44,6 +44,7 @@ __all__ = [
     "VizOptions",
     "finish_scene",
     "scene_sinks",
+    "written_files",
 ]
 
 #: The MCAP file of a run folder.

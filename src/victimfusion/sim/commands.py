@@ -13,7 +13,7 @@ chapter 6 and writes a run folder::
     evaluation.md      the same as tables shaped like Tables 6.1-6.14
     report.html        one self-contained page: map, tracks, objects, tables
     map.yaml, map.pgm  the scenario's world as a map_server map
-    run.mcap           the run for Foxglove: map, tf, track/object markers, tables
+    run.mcap           the run for Foxglove: map, tf, track/object markers, objects
                        (thesis 5.5.4; needs the viz extra, --no-mcap skips it)
     config.yaml        the world model's config with that map, so that
                        `victimfusion track features.jsonl --config config.yaml`
@@ -316,7 +316,6 @@ def register(app: typer.Typer) -> None:
     """Add ``run`` and ``evaluate`` to the ``victimfusion`` command line."""
     # imported here: victimfusion.cli imports this module while it registers its commands
     from ..cli import viz
-    from ..runtime.foxglove_out import ServerError
     out = Console(soft_wrap=True)
     err = Console(stderr=True, soft_wrap=True)
 
@@ -405,9 +404,7 @@ def register(app: typer.Typer) -> None:
                 run = run_scenario(
                     sc, cfg, seed, match_distance, progress=progress, sinks=sinks, rate=rate
                 )
-            except ServerError as exc:
-                raise fail(str(exc)) from None
-            except VictimFusionError as exc:
+            except VictimFusionError as exc:  # also the live view's ServerError (port taken)
                 raise fail(str(exc)) from None
             except OSError as exc:
                 raise fail(f"{target}: cannot write the run: {exc}") from None
