@@ -81,3 +81,16 @@ def test_without_the_viz_extra_run_still_works_and_says_so(tmp_path, monkeypatch
         result = _run("--out", str(tmp_path / "r2"), *args)
         assert result.exit_code == 2, args
         assert "pip install 'victimfusion[viz]'" in result.output
+
+
+def test_a_taken_port_exits_2_naming_the_option(tmp_path):
+    import socket
+
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        result = _run("--out", str(tmp_path / "run"), "--foxglove", "--foxglove-port", str(port))
+    assert result.exit_code == 2
+    assert f"127.0.0.1:{port}" in result.output and "--foxglove-port" in result.output
+    assert not (tmp_path / "run" / "run.mcap.part").exists()  # the MCAP was never opened
