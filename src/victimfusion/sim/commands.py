@@ -13,6 +13,8 @@ chapter 6 and writes a run folder::
     evaluation.md      the same as tables shaped like Tables 6.1-6.14
     report.html        one self-contained page: map, tracks, objects, tables
     map.yaml, map.pgm  the scenario's world as a map_server map
+    run.mcap           the run for Foxglove: map, tf, track/object markers, objects
+                       (thesis 5.5.4; needs the viz extra, --no-mcap skips it)
     config.yaml        the world model's config with that map, so that
                        `victimfusion track features.jsonl --config config.yaml`
                        gives the same tracks and objects
@@ -22,9 +24,10 @@ chapter 6 and writes a run folder::
 
 from __future__ import annotations
 
+import itertools
 import json
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -50,6 +53,7 @@ from ..runtime import (
     read_messages,
     run,
 )
+from ..runtime.pacing import paced
 from ..world import Update, WorldModel
 from .scenario import BUILTIN_SCENARIOS, Scenario, load_scenario
 from .simulator import SimResult, make_caster, simulate
@@ -80,12 +84,21 @@ def run_scenario(
     match_distance: float = 0.5,
     outlier_distance: float = 0.3,
     progress: Callable[[str, float, float], None] | None = None,
+    sinks: Sequence[Sink] = (),
+    rate: float | None = None,
 ) -> RunOutput:
-    """Simulate ``scenario``, run the world model over the stream and evaluate (no I/O).
+    """Simulate ``scenario``, run the world model over the stream and evaluate.
 
     The world model gets ``OcclusionTest(GridRayCaster(grid, floor, ceiling))``
     of the scenario's map. ``progress(phase, done, total)`` is called with
     phase ``simulation`` (simulated seconds) and ``world model`` (messages).
+
+    Args:
+        sinks: More sinks of the loop (an MCAP writer, a Foxglove server, ...);
+            the stream starts with the scenario's map as ``data["map"]``.
+        rate: Feed the loop at ``rate`` x stream time (1.0 = real time, for a
+            live view); None is as fast as possible. Only the wall-clock time
+            changes, never the result.
     """
     config = config if config is not None else load_config()
     t0 = time.perf_counter()
@@ -98,8 +111,14 @@ def run_scenario(
     t1 = time.perf_counter()
     wm = WorldModel(config, occlusion=OcclusionTest(make_caster(scenario, sim.grid)))
     problems: list[str] = []
-    sinks = [] if progress is None else [_Progress(progress, len(sim.messages))]
-    run(simulator_inputs(sim), wm, sinks, report=problems.append)
+    loop_sinks = [] if progress is None else [_Progress(progress, len(sim.messages))]
+    loop_sinks.extend(sinks)
+    source: Iterable[Input] = itertools.chain(
+        [Input(f"{scenario.name} map", data={"map": sim.grid})], simulator_inputs(sim)
+    )
+    if rate is not None:
+        source = paced(source, rate)
+    run(source, wm, loop_sinks, report=problems.append)
     if problems:  # the simulator made a message the world model rejects: a bug, not input
         raise VictimFusionError(f"simulated stream rejected: {problems[0]}")
     tracks, objects = wm.tracks_document(), wm.objects_document()
@@ -294,6 +313,8 @@ def _result_table(run_objects: list[dict[str, Any]], evaluation: dict[str, Any])
 
 def register(app: typer.Typer) -> None:
     """Add ``run`` and ``evaluate`` to the ``victimfusion`` command line."""
+    # imported here: victimfusion.cli imports this module while it registers its commands
+    from ..cli import viz
     out = Console(soft_wrap=True)
     err = Console(stderr=True, soft_wrap=True)
 
@@ -335,10 +356,26 @@ def register(app: typer.Typer) -> None:
             help="Metres within which tracks/objects match.",
         ),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="No table, only errors."),
+        mcap: Path | None = viz.MCAP_OPTION,
+        no_mcap: bool = viz.NO_MCAP_OPTION,
+        foxglove: bool = viz.FOXGLOVE_OPTION,
+        foxglove_host: str = viz.FOXGLOVE_HOST_OPTION,
+        foxglove_port: int = viz.FOXGLOVE_PORT_OPTION,
+        foxglove_keep: bool = viz.FOXGLOVE_KEEP_OPTION,
+        rate: float | None = viz.RATE_OPTION,
     ) -> None:
-        """Simulate a scenario (thesis 5.6), run the world model and evaluate it (chapter 6)."""
+        """Simulate a scenario (thesis 5.6), run the world model and evaluate it (chapter 6).
+
+        The run folder gets run.mcap for Foxglove (thesis 5.5.4) unless --no-mcap;
+        --foxglove shows the run live, --rate 1 at real speed.
+        """
         sc = scenario_or_exit(scenario)
         cfg = config_or_exit(config)
+        target = out_dir or _default_out(sc)
+        options = viz.VizOptions(
+            mcap, no_mcap, foxglove, foxglove_host, foxglove_port, foxglove_keep
+        )
+        sinks = viz.scene_sinks(options, target, note=lambda line: err.print(line, markup=False))
         with Progress(
             TextColumn("[bold]{task.description}"),
             BarColumn(),
@@ -363,14 +400,18 @@ def register(app: typer.Typer) -> None:
                 )
 
             try:
-                run = run_scenario(sc, cfg, seed, match_distance, progress=progress)
-            except VictimFusionError as exc:
+                run = run_scenario(
+                    sc, cfg, seed, match_distance, progress=progress, sinks=sinks, rate=rate
+                )
+            except VictimFusionError as exc:  # also the live view's ServerError (port taken)
                 raise fail(str(exc)) from None
-        target = out_dir or _default_out(sc)
+            except OSError as exc:
+                raise fail(f"{target}: cannot write the run: {exc}") from None
         try:
             files = write_run(run, target)
         except (OSError, VictimFusionError) as exc:
             raise fail(f"{target}: cannot write the run: {exc}") from None
+        written = sorted(p.name for p in (*files.values(), *viz.written_files(sinks)))
         if not quiet:
             out.print(_result_table(run.objects["objects"], run.evaluation))
             duration = run.sim.ground_truth["duration"]
@@ -379,9 +420,10 @@ def register(app: typer.Typer) -> None:
                 f"{len(run.sim.messages)} batches, {duration:.1f} s simulated in "
                 f"{run.sim_seconds + run.world_seconds:.2f} s ({speed:.0f}x real time); "
                 f"{len(run.tracks['tracks'])} tracks, {len(run.objects['objects'])} objects "
-                f"-> {target}/ ({', '.join(sorted(p.name for p in files.values()))})",
+                f"-> {target}/ ({', '.join(written)})",
                 highlight=False,
             )
+        viz.finish_scene(sinks, note=lambda line: err.print(line, markup=False))
 
     @app.command("evaluate")
     def evaluate_command(
