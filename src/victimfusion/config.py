@@ -157,6 +157,100 @@ class MapConfig(_Config):
     unknown_occludes: bool = False
 
 
+Topic = Annotated[str, Field(pattern=r"^/[A-Za-z0-9_~/{}\-]*$")]
+
+
+def _topic_lists(data: Any, keys: tuple[str, ...]) -> Any:
+    """One topic name or a list of candidates (the first one the recording has is used)."""
+    if not isinstance(data, Mapping):
+        return data
+    data = dict(data)
+    for key in keys:
+        value = data.get(key)
+        if key in data and value is None:
+            data[key] = []
+        elif isinstance(value, str):
+            data[key] = [value]
+    return data
+
+
+class CameraConfig(_Config):
+    """One camera (a sensor head) of a recording: its topics and frame (``victimfusion replay``).
+
+    Every image topic is a list of candidate names; the first one the
+    recording holds is used, so one default serves the RealSense ROS 2
+    wrapper and the ROS 1 Kinect drivers alike. Images of one camera are
+    registered to each other (same size) and paired by stamp within
+    ``slop_s`` (as ``message_filters.ApproximateTimeSynchronizer``).
+    """
+
+    color: list[Topic] = Field(default_factory=list)
+    depth: list[Topic] = Field(default_factory=list)
+    thermal: list[Topic] = Field(default_factory=list)
+    camera_info: list[Topic] = Field(default_factory=list)
+    # A ROS camera-calibration YAML used when the recording has no CameraInfo.
+    camera_file: str | None = None
+    # The camera's tf frame; None: the images' header.frame_id.
+    frame: str | None = Field(default=None, min_length=1)
+    # Whether that frame is an optical frame (z forward, REP-103); None: when its
+    # name contains "optical" (camera_color_optical_frame, camera_rgb_optical_frame).
+    optical: bool | None = None
+    slop_s: float = Field(default=0.05, ge=0.0, le=10.0)
+    # The detectors run on this camera's frames; None: every configured detector
+    # whose images the camera has.
+    detectors: list[str] | None = None
+
+    @model_validator(mode="before")
+    @classmethod
+    def _lists(cls, data: Any) -> Any:
+        return _topic_lists(data, ("color", "depth", "thermal", "camera_info"))
+
+    @model_validator(mode="after")
+    def _has_an_image(self) -> CameraConfig:
+        if not (self.color or self.depth or self.thermal):
+            raise ValueError("a camera needs at least one image topic: color, depth or thermal")
+        return self
+
+    def topics(self) -> dict[str, list[str]]:
+        """The candidate topics by input: ``color``, ``depth``, ``thermal``, ``camera_info``."""
+        return {
+            "color": list(self.color),
+            "depth": list(self.depth),
+            "thermal": list(self.thermal),
+            "camera_info": list(self.camera_info),
+        }
+
+
+class SensorsConfig(_Config):
+    """Which topics of a recording feed the detectors (``victimfusion replay``, 5.3, 5.4).
+
+    ``cameras`` maps a camera's name (written to ``FeatureBatch.sensor.frame``)
+    to its topics. A frame's camera pose is looked up in tf at the image stamp
+    (``map_frame`` -> the camera frame); a frame whose transform is not known
+    yet waits up to ``tf_wait_s`` of stream time and is then dropped and
+    counted, never extrapolated.
+    """
+
+    cameras: dict[str, CameraConfig | None] = Field(default_factory=dict)
+    map_frame: str = Field(default="map", min_length=1)
+    tf_topics: list[Topic] = Field(default_factory=lambda: ["/tf"])
+    tf_static_topics: list[Topic] = Field(default_factory=lambda: ["/tf_static"])
+    map_topics: list[Topic] = Field(default_factory=lambda: ["/map"])
+    tf_wait_s: float = Field(default=0.5, ge=0.0, le=60.0)
+    # How long moving transforms are kept (tf2's default is 10 s).
+    tf_cache_s: float = Field(default=10.0, gt=0.0)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _lists(cls, data: Any) -> Any:
+        return _topic_lists(data, ("tf_topics", "tf_static_topics", "map_topics"))
+
+    @property
+    def active_cameras(self) -> dict[str, CameraConfig]:
+        """The cameras not removed by a merge (``rgbd: null``)."""
+        return {k: v for k, v in self.cameras.items() if v is not None}
+
+
 class Config(_Config):
     """The whole configuration of a world model."""
 
@@ -166,6 +260,8 @@ class Config(_Config):
     map: MapConfig = MapConfig()
     # Detector instances by name (4.2, Table 5.1); validated by victimfusion.detectors.
     detectors: dict[str, dict[str, Any]] = Field(default_factory=dict)
+    # Topics of a recording -> the detectors' inputs (victimfusion replay).
+    sensors: SensorsConfig = SensorsConfig()
     source: str = Field(default="<built-in default>", exclude=True)
 
     @model_validator(mode="after")
@@ -331,4 +427,10 @@ def load_config(path: str | Path | None = None) -> Config:
     map_file = map_section.get("file") if isinstance(map_section, dict) else None
     if isinstance(map_file, str) and not Path(map_file).is_absolute():
         merged["map"] = {**merged["map"], "file": str((path.parent / map_file).resolve())}
+    sensors = merged.get("sensors") if isinstance(merged, dict) else None
+    cameras = sensors.get("cameras") if isinstance(sensors, dict) else None
+    for name, cam in (cameras.items() if isinstance(cameras, dict) else ()):
+        file = cam.get("camera_file") if isinstance(cam, dict) else None
+        if isinstance(file, str) and not Path(file).is_absolute():
+            cameras[name] = {**cam, "camera_file": str((path.parent / file).resolve())}
     return config_from_mapping(merged, str(path))

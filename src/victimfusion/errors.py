@@ -36,3 +36,12 @@ class DetectorError(VictimFusionError, ValueError):
 
 class ScenarioError(VictimFusionError, ValueError):
     """A simulator scenario (thesis 5.6) is invalid: the message names the file, key and value."""
+
+
+class RecordingError(VictimFusionError, ValueError):
+    """A recorded run (ROS bag, MCAP) or one of its messages cannot be read or used.
+
+    For the whole recording (missing, not a bag, no readable topic) the
+    replay stops; for one message (an image encoding that is not accepted, an
+    uncalibrated CameraInfo) it is reported with its topic and stamp and skipped.
+    """

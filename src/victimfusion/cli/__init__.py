@@ -13,6 +13,7 @@ import typer
 
 from .config_cmd import config_app
 from .detect import detect
+from .replay import replay
 from .track import track
 
 app = typer.Typer(
@@ -24,6 +25,7 @@ app = typer.Typer(
 )
 app.add_typer(config_app, name="config")
 app.command()(track)
+app.command()(replay)
 app.command()(detect)
 
 

@@ -11,19 +11,6 @@ import typer
 from .common import err, fail, load_config_or_exit
 
 
-def _with_type_colours(cfg) -> dict:
-    """The config's detectors, drawing in their feature type's colour unless they set one."""
-    out = {}
-    for name, settings in cfg.detectors.items():
-        settings = dict(settings)
-        ft = cfg.feature_types.get(settings.get("feature_type", settings.get("type")))
-        if ft is not None and "annotation_color_bgr" not in settings:
-            r, g, b = ft.color
-            settings["annotation_color_bgr"] = [round(255 * b), round(255 * g), round(255 * r)]
-        out[name] = settings
-    return out
-
-
 def detect(
     config: Path | None = typer.Option(None, "--config", "-c", help="YAML config file."),
     detector: list[str] = typer.Option(
@@ -70,6 +57,7 @@ def detect(
 
     from ..detectors.run import (
         build_detectors,
+        detector_colours,
         load_frames,
         run_detectors,
         select_detectors,
@@ -81,7 +69,7 @@ def detect(
 
     cfg = load_config_or_exit(config)
     try:
-        detectors = build_detectors(_with_type_colours(cfg), source=cfg.source)
+        detectors = build_detectors(detector_colours(cfg), source=cfg.source)
         if detector:
             detectors = select_detectors(detectors, detector)
         # --map, else the config's map (with its floor and ceiling), else none

@@ -212,3 +212,67 @@ detectors:
     default_distance_m: 2.0        # without a map or when the cast fails; null drops the feature
     max_range_m: 8.0
     frame_rate: 30.0
+
+# Which topics of a recorded run feed the detectors (`victimfusion replay`).
+# Each camera lists candidate topics per input; the first one the recording
+# holds is used (`victimfusion replay --list RUN` shows the choice). Images of
+# one camera must be registered to each other (same size); they are paired by
+# stamp within slop_s, like message_filters.ApproximateTimeSynchronizer. The
+# camera's pose is looked up in tf at the image stamp, from map_frame to the
+# images' header.frame_id (or `frame`); an optical frame (z forward) is
+# recognised by "optical" in its name (or set `optical`). A frame whose
+# transform is not known yet waits up to tf_wait_s of stream time, then it is
+# dropped and counted: poses are never extrapolated. Each detector runs on the
+# frames of every camera that has the images it needs (or only on the cameras
+# whose `detectors` list names it). The map for ray casting and occlusion is
+# the recording's latest OccupancyGrid on map_topics, unless map.file is set.
+sensors:
+  map_frame: map
+  tf_topics: [/tf]
+  tf_static_topics: [/tf_static]
+  map_topics: [/map]
+  tf_wait_s: 0.5
+  tf_cache_s: 10.0
+  cameras:
+    rgbd:
+      # RealSense ROS 2 wrapper first, then the ROS 1 openni/freenect Kinect
+      # drivers (the thesis' robot), plain and under a `kinect` namespace.
+      color:
+        - /camera/color/image_raw
+        - /camera/color/image_raw/compressed
+        - /camera/rgb/image_color
+        - /camera/rgb/image_rect_color
+        - /camera/rgb/image_raw
+        - /camera/rgb/image_color/compressed
+        - /kinect/rgb/image_color
+        - /kinect/rgb/image_raw
+      depth:
+        - /camera/aligned_depth_to_color/image_raw
+        - /camera/aligned_depth_to_color/image_raw/compressedDepth
+        - /camera/depth_registered/image_raw
+        - /camera/depth_registered/image
+        - /camera/depth_registered/hw_registered/image_rect_raw
+        - /camera/depth_registered/image_raw/compressedDepth
+        - /kinect/depth_registered/image_raw
+        - /kinect/depth_registered/image
+      camera_info:
+        - /camera/color/camera_info
+        - /camera/rgb/camera_info
+        - /kinect/rgb/camera_info
+      # A ROS camera-calibration YAML for recordings without CameraInfo.
+      camera_file: null
+      frame: null
+      optical: null
+      slop_s: 0.05
+      detectors: null
+    thermal:
+      # 16-bit thermal images, value = degrees C * 10 + 1000 (eq. 4.4).
+      thermal:
+        - /thermal/image_raw
+        - /thermal/image_raw/compressed
+      camera_info: [/thermal/camera_info]
+      camera_file: null
+      frame: null
+      optical: null
+      slop_s: 0.05
+      detectors: null

@@ -38,6 +38,7 @@ __all__ = [
     "DEFAULT_THERMAL_H_FOV_DEG",
     "build_detector",
     "build_detectors",
+    "detector_colours",
     "detector_settings",
     "load_frame",
     "load_frames",
@@ -175,6 +176,20 @@ def validate_detectors(
             raise ConfigError(f"{source}: detectors: the name {settings.name!r} is used twice")
         seen.add(settings.name)
         out.append(settings)
+    return out
+
+
+def detector_colours(config: Any) -> dict[str, dict[str, Any]]:
+    """A config's ``detectors`` section, each drawing in its feature type's colour (5.5.4)
+    unless it sets ``annotation_color_bgr`` itself."""
+    out = {}
+    for name, settings in config.detectors.items():
+        settings = dict(settings)
+        ft = config.feature_types.get(settings.get("feature_type", settings.get("type")))
+        if ft is not None and "annotation_color_bgr" not in settings:
+            r, g, b = ft.color
+            settings["annotation_color_bgr"] = [round(255 * b), round(255 * g), round(255 * r)]
+        out[name] = settings
     return out
 
 

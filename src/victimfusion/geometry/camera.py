@@ -137,6 +137,51 @@ class PinholeCamera:
         return cls._from_mapping(doc, str(path))
 
     @classmethod
+    def from_camera_info(
+        cls,
+        k: object,
+        width: int,
+        height: int,
+        p: object = None,
+        name: str = "camera",
+        where: str = "CameraInfo",
+    ) -> PinholeCamera:
+        """The camera of a ``sensor_msgs/CameraInfo`` message (its ``k``, ``p``, size).
+
+        As :meth:`from_yaml`: with a projection matrix P, its intrinsics are
+        used (those of the rectified image, as ROS ``image_geometry`` does).
+
+        Args:
+            k: The row-major 3x3 K (9 numbers).
+            width: ``width`` of the message.
+            height: ``height`` of the message.
+            p: The row-major 3x4 P (12 numbers), or None; all zeros is ignored.
+            name: The camera's name (its frame id).
+            where: Where the message came from, for errors (``run.bag@12.3s /camera_info``).
+
+        Raises:
+            GeometryError: naming ``where``: an uncalibrated camera (K all zeros),
+                a bad size or value.
+        """
+        k_list = [float(x) for x in np.asarray(k, dtype=float).reshape(-1)]
+        if len(k_list) == 9 and not any(k_list):
+            raise GeometryError(
+                f"{where}: the camera is not calibrated (K is all zeros); calibrate it or "
+                "give a calibration file (camera_file in the sensors config)"
+            )
+        doc: dict[str, Any] = {
+            "image_width": width,
+            "image_height": height,
+            "camera_name": name,
+            "camera_matrix": {"rows": 3, "cols": 3, "data": k_list},
+        }
+        if p is not None:
+            p_list = [float(x) for x in np.asarray(p, dtype=float).reshape(-1)]
+            if any(p_list):
+                doc["projection_matrix"] = {"rows": 3, "cols": 4, "data": p_list}
+        return cls._from_mapping(doc, where)
+
+    @classmethod
     def _from_mapping(cls, doc: dict[str, Any], where: str) -> PinholeCamera:
         for key in ("image_width", "image_height", "camera_matrix"):
             if key not in doc:

@@ -1,0 +1,234 @@
+"""``victimfusion replay``: a robot's recording (ROS 1/2 bag, MCAP) through detectors and world.
+
+Writes a run folder::
+
+    features.jsonl   every FeatureBatch the detectors sent (`victimfusion track` reads it)
+    tracks.json      feature tracks at the end of the recording
+    objects.json     objects at the end of the recording
+    manifest.json    stamp and SHA-256 of tracks.json and objects.json
+    config.yaml      the config used (standing alone), with the recording's last map
+    map.yaml, .pgm   the recording's last OccupancyGrid (when it has one)
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import typer
+import yaml
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from ..errors import VictimFusionError
+from ..output import default_run_dir
+from ..runtime import Input, JsonlWriter, ResultFiles, RunStats, Sink, atomic_write_text, run
+from ..world import Update, WorldModel
+from .common import err, fail, load_config_or_exit, objects_table, out, say
+
+__all__ = ["replay"]
+
+
+class _ProgressSink(Sink):
+    """Stream time, frames per second and objects found, on a rich progress bar."""
+
+    def __init__(self, progress: Progress, name: str) -> None:
+        self.progress = progress
+        self.task = progress.add_task(name, total=None, fps=0.0, objects=0, stream="0.0 s")
+        self.frames = 0
+        self.objects = 0
+        self._t0 = time.perf_counter()
+
+    def data(self, item: Input) -> None:
+        done_total = item.data.get("progress")
+        if done_total is None:
+            return
+        done, total, unit = done_total
+        self.frames += 1
+        fps = self.frames / max(time.perf_counter() - self._t0, 1e-9)
+        self.progress.update(
+            self.task, completed=done, total=total or None, fps=fps, objects=self.objects,
+            stream=f"{done:.1f}/{total:.1f} {unit}" if total else f"{done:.1f} {unit}",
+        )
+
+    def update(self, item: Input | None, update: Update) -> None:
+        if update.objects is not None:
+            self.objects = len(update.objects)
+            self.progress.update(self.task, objects=self.objects)
+
+
+def _write_map(grid, out_dir: Path) -> None:
+    """The recording's last map as ``map.yaml`` + ``map.pgm``, each written then renamed."""
+    with tempfile.TemporaryDirectory(dir=out_dir, prefix=".map-") as tmp:
+        grid.save(Path(tmp) / "map.yaml")
+        for name in ("map.pgm", "map.yaml"):  # the image first: the YAML names it
+            os.replace(Path(tmp) / name, out_dir / name)
+
+
+def _config_document(cfg, has_map: bool) -> str:
+    data = cfg.model_dump(mode="json")
+    data["inherit"] = False
+    if has_map and cfg.map.file is None:
+        data["map"] = {**data["map"], "file": "map.yaml", "kind": "grid"}
+    note = (
+        "# The config of this replay, standing alone. Its map is the recording's last\n"
+        "# OccupancyGrid (the replay used each map as it arrived), so\n"
+        "# `victimfusion track features.jsonl --config config.yaml` re-tracks the features.\n"
+    )
+    return note + yaml.safe_dump(data, sort_keys=False)
+
+
+def _topics_table(rec, source_plan) -> Table:
+    feeds = source_plan.feeds()
+    table = Table(title=f"Topics of {rec.path}", title_justify="left")
+    for col in ("topic", "type", "messages", "rate", "feeds"):
+        table.add_column(col, justify="right" if col in ("messages", "rate") else "left")
+    for t in rec.topics():
+        rate = f"{t.rate_hz:.1f} Hz" if t.rate_hz is not None else "-"
+        table.add_row(t.name, t.msgtype, str(t.count), rate, feeds.get(t.name, "-"))
+    return table
+
+
+def _list(rec, cfg) -> None:
+    from ..runtime.detect_stage import detectors_for
+    from ..runtime.recording import plan_topics
+
+    plan = plan_topics(cfg, rec.topics())
+    out.print(_topics_table(rec, plan))
+    out.print(f"{rec.duration:.1f} s of recording", highlight=False)
+    for name, cam in plan.cameras.items():
+        if not cam.images:
+            out.print(f"camera {name}: none of its topics is in the recording", highlight=False)
+            continue
+        inputs = ", ".join(f"{k} {v}" for k, v in cam.images.items())
+        info = cam.camera_info or (
+            f"calibration {cam.config.camera_file}" if cam.config.camera_file else "NONE"
+        )
+        try:
+            names = [d.name for d in detectors_for(cfg, cam.images, cam.config.detectors)]
+        except VictimFusionError as exc:
+            raise fail(str(exc)) from None
+        out.print(
+            f"camera {name}: {inputs}; camera info {info}; detectors: "
+            f"{', '.join(names) or '(none)'}",
+            highlight=False, markup=False,
+        )
+    for problem in plan.problems:
+        out.print(f"note: {problem}", highlight=False, markup=False)
+
+
+def replay(
+    recording: Path = typer.Argument(
+        ..., help="A ROS 1 .bag, a ROS 2 bag folder (sqlite3 or MCAP) or an .mcap file."
+    ),
+    out_dir: Path | None = typer.Option(
+        None, "--out", "-o", help="Output folder (default: a new folder under runs/)."
+    ),
+    config: Path | None = typer.Option(None, "--config", "-c", help="YAML config file."),
+    rate: float | None = typer.Option(
+        None, "--rate", min=0.001, max=1000.0,
+        help="Play at this multiple of the recording's speed (1.0: as recorded); "
+        "default: as fast as possible.",
+    ),
+    list_topics: bool = typer.Option(
+        False, "--list", help="List the topics, their types, counts and rates, and what each "
+        "feeds; replay nothing.",
+    ),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="Print only errors."),
+) -> None:
+    """Replay a robot's recording: camera images, CameraInfo, tf and map through the detectors
+    and the world model; write features.jsonl, tracks.json and objects.json.
+
+    The config's `sensors:` section says which topics feed which detector input
+    (`victimfusion replay --list RECORDING` shows it). Messages that cannot be used
+    are reported with their topic and stamp and skipped.
+    """
+    from ..errors import RecordingError
+    from ..runtime.recording import Recording, RecordingSource
+
+    cfg = load_config_or_exit(config)
+    rec = Recording(recording)
+    try:
+        rec.__enter__()
+    except RecordingError as exc:
+        raise fail(str(exc)) from None
+    try:
+        if list_topics:
+            _list(rec, cfg)
+            return
+        try:
+            source = RecordingSource(rec, cfg, rate=rate)
+            world = (
+                WorldModel.from_config(cfg) if cfg.map.file is not None
+                else WorldModel(cfg, occlusion=source.occlusion)
+            )
+        except VictimFusionError as exc:
+            raise fail(str(exc)) from None
+        for name, needs in source.unused_detectors.items():
+            say(f"note: detector {name} needs {' and '.join(needs)}: no camera of the "
+                "recording has them, it does not run")
+        out_dir = out_dir or default_run_dir("replay")
+        stats = _run(source, world, out_dir, quiet)
+        grid = source.grid
+        try:
+            if grid is not None:
+                _write_map(grid, out_dir)
+            atomic_write_text(out_dir / "config.yaml", _config_document(cfg, grid is not None))
+        except (OSError, VictimFusionError) as exc:
+            raise fail(f"{out_dir}: cannot write output: {exc}") from None
+    finally:
+        rec.__exit__(None, None, None)
+    _summary(source, world, stats, out_dir, quiet)
+
+
+def _run(source, world, out_dir: Path, quiet: bool) -> RunStats:
+    sinks: list[Sink] = [JsonlWriter(out_dir / "features.jsonl"), ResultFiles(out_dir)]
+    with Progress(
+        TextColumn("[bold]replaying[/] {task.description}"),
+        BarColumn(),
+        TextColumn("{task.fields[stream]}"),
+        TextColumn("{task.fields[fps]:.1f} frames/s"),
+        TextColumn("{task.fields[objects]} objects"),
+        TimeElapsedColumn(),
+        console=err,
+        transient=True,
+        disable=quiet or not err.is_terminal,
+    ) as progress:
+        sinks.append(_ProgressSink(progress, source.recording.name))
+        try:
+            return run(source, world, sinks, report=say)
+        except OSError as exc:
+            raise fail(f"{out_dir}: cannot write output: {exc.strerror}") from None
+
+
+def _summary(source, world: WorldModel, stats: RunStats, out_dir: Path, quiet: bool) -> None:
+    counts = source.counts
+    frames = {name: s.counts["frames"] for name, s in source.streams.items()}
+    dropped = {
+        k: v for k, v in sorted(counts.items())
+        if k not in ("messages", "maps") and v
+    }
+    if sum(frames.values()) == 0:
+        why = ", ".join(f"{k} {v}" for k, v in dropped.items()) or "no camera image decoded"
+        raise fail(
+            f"{source.recording.path}: no camera frame could be made from the recording "
+            f"({why}); nothing was detected"
+        )
+    if quiet:
+        return
+    objects = world.objects()
+    out.print(objects_table(objects, title=f"Objects after {source.recording.name}"))
+    made = ", ".join(f"{n} {name}" for name, n in frames.items())
+    out.print(
+        f"{made} frames -> {stats.accepted} feature batches; {len(world.tracks())} tracks, "
+        f"{len(objects)} objects -> {out_dir}/features.jsonl, tracks.json, objects.json",
+        highlight=False, markup=False,
+    )
+    if dropped:
+        out.print(
+            "not used: " + ", ".join(f"{k} {v}" for k, v in dropped.items()),
+            highlight=False, markup=False,
+        )
+
