@@ -226,6 +226,17 @@ def _quat_yaw(yaw: float) -> tuple[float, float, float, float]:
 OPTICAL_IN_BODY = (-0.5, 0.5, -0.5, 0.5)
 
 
+def ros1_store():
+    """rosbags' ROS 1 Noetic types, with tf2_msgs/TFMessage (which the store lacks)."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.ROS1_NOETIC)
+    store.register(get_types_from_msg(
+        "geometry_msgs/TransformStamped[] transforms", "tf2_msgs/msg/TFMessage"
+    ))
+    return store
+
+
 class _Messages:
     """Builds the messages of one store (ROS 1 or ROS 2 types)."""
 
@@ -331,13 +342,7 @@ def write_recording(
 
     path = Path(path)
     ros1 = storage == "ros1"
-    store = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)
-    if ros1:  # tf2_msgs is not in rosbags' Noetic store
-        from rosbags.typesys import get_types_from_msg
-
-        store.register(get_types_from_msg(
-            "geometry_msgs/TransformStamped[] transforms", "tf2_msgs/msg/TFMessage"
-        ))
+    store = ros1_store() if ros1 else get_typestore(Stores.ROS2_HUMBLE)
     msgs = _Messages(store, ros1)
     color_enc, depth_enc, thermal_enc = STANDARD_ENCODINGS[storage]
     if ros1:

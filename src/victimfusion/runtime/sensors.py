@@ -130,6 +130,10 @@ class ApproximateSync:
             ):
                 break
             groups.append({k: q.popleft() for k, q in queues.items()})
+        if final:  # nothing more comes: what is left can never pair
+            for kind, queue in queues.items():
+                self.unpaired[kind] += len(queue)
+                queue.clear()
         return groups
 
     def _improve(self, spread: float) -> bool:

@@ -1,0 +1,128 @@
+"""``victimfusion replay`` as a user runs it (a subprocess), and what the core must not import."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+SRC = Path(__file__).resolve().parents[2] / "src"
+
+
+def _cli(*args, cwd=None):
+    env = {**os.environ, "PYTHONPATH": str(SRC)}
+    return subprocess.run([sys.executable, "-m", "victimfusion", *map(str, args)],
+                          capture_output=True, text=True, env=env, cwd=cwd, timeout=300)
+
+
+def test_replay_of_a_plain_mcap_file_writes_a_run_folder_that_track_reads_again(bags, tmp_path):
+    folder, truth = bags["mcap"]
+    plain = tmp_path / "robot.mcap"  # the MCAP file alone, without the bag's metadata.yaml
+    shutil.copy(next(folder.glob("*.mcap")), plain)
+    out = tmp_path / "run"
+    result = _cli("replay", plain, "--out", out)
+    assert result.returncode == 0, result.stderr
+    for name in ("features.jsonl", "tracks.json", "objects.json", "manifest.json",
+                 "config.yaml", "map.yaml", "map.pgm"):
+        assert (out / name).is_file(), name
+    assert not list(out.glob("*.part")) and not list(out.glob(".*"))
+    objects = json.loads((out / "objects.json").read_text())["objects"]
+    assert any(o["type"] == "victim" and sum((a - b) ** 2 for a, b in
+               zip(o["position"], truth.face, strict=True)) < 0.01 for o in objects)
+    assert "victim" in result.stdout and "40 rgbd, 40 thermal frames" in result.stdout
+    # the replay's features, tracked again with the config it wrote, give the same objects
+    again = tmp_path / "again"
+    result = _cli("track", out / "features.jsonl", "--config", out / "config.yaml",
+                  "--out", again)
+    assert result.returncode == 0, result.stderr
+    assert json.loads((again / "objects.json").read_text()) == json.loads(
+        (out / "objects.json").read_text())
+
+
+def test_list_names_each_topic_with_what_it_feeds(bags):
+    result = _cli("replay", "--list", bags["ros1"][0])
+    assert result.returncode == 0, result.stderr
+    lines = {line.split("│")[1].strip(): line for line in result.stdout.splitlines()
+             if line.startswith("│")}
+    assert "rgbd.color" in lines["/camera/rgb/image_color"]
+    assert "rgbd.depth" in lines["/camera/depth_registered/image_raw"]
+    assert "10.0 Hz" in lines["/thermal/image_raw"] or "9.8 Hz" in lines["/thermal/image_raw"]
+    assert "tf (static)" in lines["/tf_static"] and "map" in lines["/map"]
+    assert "camera thermal: thermal /thermal/image_raw" in result.stdout
+    assert "detectors: thermal_heat" in result.stdout
+
+
+def test_unreadable_recordings_exit_2_with_a_clear_error(tmp_path):
+    missing = _cli("replay", tmp_path / "nope.bag")
+    assert missing.returncode == 2 and "no such recording" in missing.stderr
+    junk = tmp_path / "notes.bag"
+    junk.write_text('{"stamp": 1.0}\n')
+    result = _cli("replay", junk)
+    assert result.returncode == 2 and "not a recording" in result.stderr
+    broken = tmp_path / "broken.bag"
+    broken.write_bytes(b"#ROSBAG V2.0\n" + b"\x00" * 64)
+    result = _cli("replay", broken)
+    assert result.returncode == 2 and "broken.bag" in result.stderr
+    assert "Traceback" not in result.stderr + junk.read_text()
+
+
+def test_a_recording_without_the_configured_topics_exits_2_naming_its_image_topics(
+        bags, tmp_path):
+    config = tmp_path / "c.yaml"
+    config.write_text("sensors:\n  cameras:\n    rgbd:\n      color: /front/image\n"
+                      "      depth: null\n    thermal: null\n")
+    result = _cli("replay", bags["ros1"][0], "--config", config)
+    assert result.returncode == 2
+    assert "none of the configured camera topics" in result.stderr
+    assert "/camera/rgb/image_color" in result.stderr
+
+
+def test_track_given_a_bag_says_to_use_replay(bags):
+    for path in (bags["ros1"][0], bags["sqlite3"][0], next(bags["mcap"][0].glob("*.mcap"))):
+        result = _cli("track", path)
+        assert result.returncode == 2
+        assert "victimfusion replay" in result.stderr
+
+
+def test_the_core_does_not_import_rosbags():
+    code = ("import sys, victimfusion, victimfusion.world, victimfusion.runtime, "
+            "victimfusion.cli; print('rosbags' in sys.modules)")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            env={**os.environ, "PYTHONPATH": str(SRC)}, timeout=120)
+    assert result.stdout.strip() == "False", result.stderr
+
+
+def test_without_rosbags_the_error_says_what_to_install(tmp_path):
+    bag = tmp_path / "x.bag"
+    bag.write_bytes(b"#ROSBAG V2.0\n")
+    code = ("import sys; sys.modules['rosbags'] = None\n"
+            "from victimfusion.runtime.recording import Recording\n"
+            "from victimfusion.errors import RecordingError\n"
+            "try:\n    Recording(sys.argv[1]).__enter__()\n"
+            "except RecordingError as e:\n    print(e)\n")
+    result = subprocess.run([sys.executable, "-c", code, str(bag)], capture_output=True,
+                            text=True, env={**os.environ, "PYTHONPATH": str(SRC)}, timeout=120)
+    assert "pip install 'victimfusion[ros]'" in result.stdout, result.stderr
+
+
+@pytest.mark.parametrize(("yaml_text", "expected"), [
+    ("sensors:\n  cameras:\n    rgbd:\n      colour: /x\n",
+     "sensors.cameras.rgbd.colour: unknown key"),
+    ("sensors:\n  cameras:\n    rgbd:\n      color: camera/x\n", "sensors.cameras.rgbd.color.0"),
+    ("sensors:\n  tf_wait_s: -1\n", "sensors.tf_wait_s = -1"),
+    ("sensors:\n  cameras:\n    extra: {slop_s: 0.1}\n", "a camera needs at least one image topic"),
+])
+def test_sensors_config_errors_name_the_key(tmp_path, yaml_text, expected):
+    from victimfusion.config import load_config
+    from victimfusion.errors import ConfigError
+
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml_text)
+    with pytest.raises(ConfigError) as err:
+        load_config(path)
+    assert expected in str(err.value) and str(path) in str(err.value)
