@@ -146,3 +146,38 @@ def test_rate_plays_at_the_recordings_speed(bags, tmp_path):
     # an instant CPU: the waits add up to the stream's length at twice its speed
     assert sum(sleeps) == pytest.approx((max(stamps) - min(stamps)) / 2.0, abs=1e-6)
     assert len(stamps) == 2 * bagdata.RATE_HZ * (bagdata.DRIVE_S + bagdata.STAND_S)
+
+
+def test_annotated_images_and_their_features_go_to_the_sinks(tmp_path):
+    from victimfusion.runtime.recording import Recording, RecordingSource
+
+    path = tmp_path / "short.bag"
+    write_recording(path, "ros1", duration_s=0.5)
+    config = config_with(tmp_path, {"sensors": {"cameras": {
+        "rgbd": {"detectors": ["kinect_qr"]}, "thermal": {"detectors": ["thermal_heat"]}}}})
+    with Recording(path) as rec:
+        items = list(RecordingSource(rec, config, annotate=True))
+    shown = [i.data for i in items if "annotated" in i.data]
+    assert len(shown) == 10  # 5 RGB-D and 5 thermal frames, each with its detector's image
+    qr = [d for d in shown if "kinect_qr" in d["annotated"]]
+    image = qr[0]["annotated"]["kinect_qr"]
+    assert image.dtype.name == "uint8" and image.shape == (480, 640, 3)
+    (feature,) = qr[0]["features"]["kinect_qr"]
+    assert feature["text"] == bagdata.QR_TEXT
+    heat = [d for d in shown if "thermal_heat" in d["annotated"]]
+    assert heat[0]["annotated"]["thermal_heat"].shape == (120, 160, 3)  # false colour
+    assert isinstance(qr[0]["stamp"], float)
+    tf = [t for i in items for t in i.data.get("tf", ())]
+    assert {(p, c) for _, p, c, _ in tf} >= {("map", "base_link"), ("base_link", "camera_link")}
+    (grid,) = [i.data["map"] for i in items if "map" in i.data]
+    assert grid.width == 120
+
+
+def test_the_recordings_map_hides_what_is_behind_the_wall(replays):
+    result = replays["ros1"]
+    sensor = result.batches[0].sensor  # the camera in front of the wall at y = 1.5
+    behind = [[sensor.position[0], 2.5, sensor.position[2]]]
+    before = [[sensor.position[0], 1.2, sensor.position[2]]]
+    occlusion = result.source.occlusion
+    assert occlusion(sensor, before).tolist() == [True]
+    assert occlusion(sensor, behind).tolist() == [False]

@@ -136,6 +136,11 @@ def replay(
         False, "--list", help="List the topics, their types, counts and rates, and what each "
         "feeds; replay nothing.",
     ),
+    checkpoint: float | None = typer.Option(
+        None, "--checkpoint", min=0.0, max=1e9,
+        help="Also write tracks.json/objects.json every N seconds of stream time (an "
+        "interrupted replay keeps the last ones).",
+    ),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print only errors."),
 ) -> None:
     """Replay a robot's recording: camera images, CameraInfo, tf and map through the detectors
@@ -170,7 +175,7 @@ def replay(
             say(f"note: detector {name} needs {' and '.join(needs)}: no camera of the "
                 "recording has them, it does not run")
         out_dir = out_dir or default_run_dir("replay")
-        stats = _run(source, world, out_dir, quiet)
+        stats = _run(source, world, out_dir, quiet, checkpoint)
         grid = source.grid
         try:
             if grid is not None:
@@ -183,8 +188,11 @@ def replay(
     _summary(source, world, stats, out_dir, quiet)
 
 
-def _run(source, world, out_dir: Path, quiet: bool) -> RunStats:
-    sinks: list[Sink] = [JsonlWriter(out_dir / "features.jsonl"), ResultFiles(out_dir)]
+def _run(source, world, out_dir: Path, quiet: bool, checkpoint: float | None) -> RunStats:
+    sinks: list[Sink] = [
+        JsonlWriter(out_dir / "features.jsonl"),
+        ResultFiles(out_dir, checkpoint_every=checkpoint),
+    ]
     with Progress(
         TextColumn("[bold]replaying[/] {task.description}"),
         BarColumn(),
