@@ -40,6 +40,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from tests.runtime.bagdata import write_recording  # noqa: E402
+
 from victimfusion.config import load_config  # noqa: E402
 from victimfusion.runtime import run  # noqa: E402
 from victimfusion.runtime.recording import Recording, RecordingSource  # noqa: E402

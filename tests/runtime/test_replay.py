@@ -102,7 +102,7 @@ def test_bad_encodings_are_counted_and_reported_not_crashes(tmp_path):
     assert result.source.counts["bad_encoding"] == n_bad == 5
     assert len(result.reports) == 3  # the first three; the others are counted
     first = result.reports[0]
-    assert "/camera/rgb/image_color" in first and "'yuv422'" in first
+    assert first.count("/camera/rgb/image_color") == 1 and "'yuv422'" in first
     assert "accepted: rgb8, bgr8, mono8" in first
     assert f"@{truth.t0 + 0.25:.3f}s" in first  # the stamp of the third frame
     assert "counted, not reported" in result.reports[2]

@@ -559,6 +559,7 @@ class RecordingSource:
                     yield item
                 continue
             t0 = time.perf_counter()
+            where = self._where(now, topic)
             try:
                 stamp = stamp_seconds(msg.header, log_ns) if hasattr(msg, "header") else now
                 where = self._where(stamp, topic)
@@ -594,8 +595,9 @@ class RecordingSource:
                     yield Input(where, data={"map": grid})
             except VictimFusionError as exc:
                 self.decode_seconds += time.perf_counter() - t0
-                reason = "bad_encoding" if "encoding" in str(exc) else "bad_message"
-                item = self._problem(f"{reason}:{topic}", self._where(now, topic), str(exc))
+                text = str(exc).removeprefix(f"{where}: ")
+                reason = "bad_encoding" if text.startswith("encoding ") else "bad_message"
+                item = self._problem(f"{reason}:{topic}", where, text)
                 if item is not None:
                     yield item
                 continue
