@@ -331,11 +331,17 @@ class TopicPlan:
 def plan_topics(config: Config, topics: list[TopicInfo]) -> TopicPlan:
     """For every configured camera, the first candidate topic of each input the recording has.
 
-    A candidate of the wrong message type is passed over with a note in ``problems``.
+    A candidate of the wrong message type, or without messages, is passed over with a
+    note in ``problems``.
     """
-    types = {t.name: t.msgtype for t in topics}
-    sensors = config.sensors
     problems: list[str] = []
+    types = {}
+    for t in topics:
+        if t.count > 0:
+            types[t.name] = t.msgtype
+        else:
+            problems.append(f"{t.name} has no messages; it is not used")
+    sensors = config.sensors
 
     def pick(candidates: list[str], what: str, accepted: tuple[str, ...]) -> str | None:
         for topic in candidates:
@@ -459,7 +465,6 @@ class RecordingSource:
             self._caster = load_map(m.file, kind=m.kind, floor=m.floor, ceiling=m.ceiling)
         self.streams: dict[str, CameraStream] = {}
         detectors = {}
-        self.unused_detectors: dict[str, list[str]] = {}
         for name, cam in self.plan.active.items():
             fixed = None
             if cam.config.camera_file is not None:
@@ -501,6 +506,7 @@ class RecordingSource:
             self._routes[topic] = ("map", "", "")
         self.decode_seconds = 0.0
         self.stamp: float | None = None
+        self._pace_origin: tuple[float, float] | None = None
 
     # ------------------------------------------------------------------ helpers
     def _where(self, stamp: float, topic: str) -> str:
@@ -544,7 +550,7 @@ class RecordingSource:
 
     # ------------------------------------------------------------------ reading
     def __iter__(self) -> Iterator[Input]:
-        self._pace_origin: tuple[float, float] | None = None
+        self._pace_origin = None
         start = self.recording.start or 0.0
         total = self.recording.duration
         tf_pending: list[tuple[float, str, str, Any]] = []
