@@ -126,3 +126,27 @@ def test_sensors_config_errors_name_the_key(tmp_path, yaml_text, expected):
     with pytest.raises(ConfigError) as err:
         load_config(path)
     assert expected in str(err.value) and str(path) in str(err.value)
+
+
+def test_a_damaged_recording_stops_with_exit_2_and_keeps_what_was_read(bags, tmp_path):
+    import struct
+
+    folder = tmp_path / "damaged"
+    shutil.copytree(bags["mcap"][0], folder)
+    mcap = next(folder.glob("*.mcap"))
+    data = bytearray(mcap.read_bytes())
+    chunks, pos = [], 8  # MCAP records: opcode (1 byte), length (uint64), content
+    while pos < len(data) - 9 and data[pos] != 0x0F:
+        length = struct.unpack("<Q", data[pos + 1 : pos + 9])[0]
+        if data[pos] == 0x06:
+            chunks.append(pos)
+        pos += 9 + length
+    third = chunks[2]
+    data[third + 9 : third + 39] = b"\xff" * 30  # the third chunk's header: its checksum fails
+    mcap.write_bytes(bytes(data))
+    out = tmp_path / "run"
+    result = _cli("replay", folder, "--out", out)
+    assert result.returncode == 2
+    assert "the recording is damaged after" in result.stderr and "Traceback" not in result.stderr
+    assert json.loads((out / "tracks.json").read_text())["tracks"]  # read up to there
+    assert (out / "features.jsonl").is_file()

@@ -209,6 +209,8 @@ def _run(source, world, out_dir: Path, quiet: bool, checkpoint: float | None) ->
             return run(source, world, sinks, report=say)
         except OSError as exc:
             raise fail(f"{out_dir}: cannot write output: {exc.strerror}") from None
+        except VictimFusionError as exc:  # a damaged recording: what was read is written
+            raise fail(f"{exc}; the results up to there are in {out_dir}") from None
 
 
 def _summary(source, world: WorldModel, stats: RunStats, out_dir: Path, quiet: bool) -> None:

@@ -265,12 +265,28 @@ class Recording:
 
     def messages(self, topics: set[str]) -> Iterator[tuple[str, str, int, Any]]:
         """``(topic, msgtype, log_time_ns, message)`` in log-time order; ``message`` is a
-        :class:`RecordingError` for one that cannot be deserialised."""
+        :class:`RecordingError` for one that cannot be deserialised.
+
+        Raises:
+            RecordingError: the file is damaged (reading cannot go on).
+        """
         reader = self.reader
         connections = [c for c in reader.connections if c.topic in topics]
         if not connections:
             return
-        for conn, log_ns, raw in reader.messages(connections=connections):
+        messages = reader.messages(connections=connections)
+        n = 0
+        while True:
+            try:
+                conn, log_ns, raw = next(messages)
+            except StopIteration:
+                return
+            except Exception as exc:  # a damaged file: rosbags' reader errors, struct, zstd, ...
+                raise RecordingError(
+                    f"{self.path}: the recording is damaged after {n} messages: "
+                    f"{exc or type(exc).__name__}"
+                ) from None
+            n += 1
             try:
                 msg = reader.deserialize(raw, conn.msgtype)
             except Exception as exc:
