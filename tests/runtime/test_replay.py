@@ -181,3 +181,27 @@ def test_the_recordings_map_hides_what_is_behind_the_wall(replays):
     occlusion = result.source.occlusion
     assert occlusion(sensor, before).tolist() == [True]
     assert occlusion(sensor, behind).tolist() == [False]
+
+
+def test_a_map_named_in_the_config_wins_over_the_recordings(tmp_path):
+    import numpy as np
+
+    from victimfusion.geometry.grid import OccupancyGrid
+
+    path = tmp_path / "short.bag"
+    write_recording(path, "ros1", duration_s=0.5)
+    empty = tmp_path / "empty.yaml"  # the same area without the wall
+    OccupancyGrid(np.zeros((80, 120), np.int8), 0.05, (-3.0, -1.0, 0.0)).save(empty)
+    cameras = {"rgbd": {"detectors": []}, "thermal": {"detectors": ["thermal_heat"]}}
+    with_recordings = replay(path, config_with(tmp_path, {"sensors": {"cameras": cameras}}))
+    with_config = replay(path, config_with(tmp_path, {
+        "sensors": {"cameras": cameras}, "map": {"file": str(empty)}}))
+    (y_recording,) = {round(f.position[1], 2) for _, f in _features(with_recordings.batches,
+                                                                   "heat")}
+    ys = {round(f.position[1], 2) for _, f in _features(with_config.batches, "heat")}
+    assert y_recording == bagdata.WALL_Y  # the ray stops at the recording's wall
+    # no wall in the config's map: the heat detector's default_distance_m (2 m) along the ray
+    assert all(y > bagdata.WALL_Y + 0.3 for y in ys) and ys
+    sensor = with_config.batches[0].sensor
+    assert with_config.source.occlusion(sensor, [[sensor.position[0], 2.5, 0.7]]).tolist() == [
+        True]

@@ -165,10 +165,7 @@ def replay(
             return
         try:
             source = RecordingSource(rec, cfg, rate=rate)
-            world = (
-                WorldModel.from_config(cfg) if cfg.map.file is not None
-                else WorldModel(cfg, occlusion=source.occlusion)
-            )
+            world = WorldModel(cfg, occlusion=source.occlusion)
         except VictimFusionError as exc:
             raise fail(str(exc)) from None
         for name, needs in source.unused_detectors.items():

@@ -440,7 +440,8 @@ class RecordingSource:
     Attributes:
         plan: Which topic feeds what.
         occlusion: Pass it to the world model (``WorldModel(config,
-            occlusion=source.occlusion)``) unless the config names a map.
+            occlusion=source.occlusion)``): the occlusion test through the
+            config's map, or else the recording's latest one.
         counts: What was read, made and dropped (``frames``, ``no_transform``, ...).
         grid: The latest map (an OccupancyGrid) or None.
     """
@@ -475,10 +476,11 @@ class RecordingSource:
         self.grid: OccupancyGrid | None = None
         self._caster: Any = None
         if config.map.file is not None:  # the config's map wins over the recording's
-            from ..geometry.visibility import load_map
+            from ..geometry.visibility import OcclusionTest, load_map
 
             m = config.map
             self._caster = load_map(m.file, kind=m.kind, floor=m.floor, ceiling=m.ceiling)
+            self.occlusion.test = OcclusionTest(self._caster, unknown_occludes=m.unknown_occludes)
         self.streams: dict[str, CameraStream] = {}
         detectors = {}
         for name, cam in self.plan.active.items():
