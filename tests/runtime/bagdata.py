@@ -324,6 +324,7 @@ def write_recording(
     bad_encoding_every: int | None = None,
     tf_delay_s: float = 0.0,
     duration_s: float | None = None,
+    log_offset_s: float = 0.0,
 ) -> Truth:
     """Write one synthetic recording.
 
@@ -334,6 +335,8 @@ def write_recording(
             (a raw colour topic; for mcap the jpeg format becomes ``bmp``).
         tf_delay_s: /tf starts this late (the frames before have no pose).
         duration_s: Shorter than the full drive + stand.
+        log_offset_s: The log times are the header stamps plus this (a recorder
+            whose clock differs from the robot's, or sim time).
 
     Returns:
         Where things are and what was written.
@@ -380,7 +383,7 @@ def write_recording(
     events: list[tuple[int, str, object]] = []  # (log ns, key, message)
 
     def at(stamp: float, key: str, message: object, offset_ns: int = 0) -> None:
-        events.append((round(stamp * 1e9) + offset_ns, key, message))
+        events.append((round((stamp + log_offset_s) * 1e9) + offset_ns, key, message))
 
     yaw90 = _quat_yaw(math.pi / 2)
     at(T0, "tf_static", msgs.tf([

@@ -205,3 +205,17 @@ def test_a_map_named_in_the_config_wins_over_the_recordings(tmp_path):
     sensor = with_config.batches[0].sensor
     assert with_config.source.occlusion(sensor, [[sensor.position[0], 2.5, 0.7]]).tolist() == [
         True]
+
+
+@pytest.mark.parametrize("offset", [-1000.0, 1000.0])
+def test_header_stamps_in_another_time_base_than_the_log(tmp_path, offset):
+    path = tmp_path / "clock.bag"
+    truth = write_recording(path, "ros1", duration_s=1.0, log_offset_s=offset)
+    config = config_with(tmp_path, {"sensors": {"cameras": {
+        "rgbd": {"detectors": ["kinect_hole"]}, "thermal": {"detectors": ["thermal_heat"]}}}})
+    result = replay(path, config)
+    streams = result.source.streams
+    assert streams["rgbd"].counts["frames"] == streams["thermal"].counts["frames"] == truth.frames
+    assert result.reports == []
+    holes = [f for _, f in _features(result.batches, "hole")]
+    assert holes and all(_distance(f.position, truth.hole) < 0.1 for f in holes)

@@ -569,24 +569,28 @@ class RecordingSource:
     # ------------------------------------------------------------------ reading
     def __iter__(self) -> Iterator[Input]:
         self._pace_origin = None
-        start = self.recording.start or 0.0
         total = self.recording.duration
         tf_pending: list[tuple[float, str, str, Any]] = []
+        # "now" is the stream time: the newest image or tf stamp seen so far, so that
+        # stamps in another time base than the log's (sim time, a recorder with
+        # another clock) wait and drop as they should.
+        now: float | None = None
+        start: float | None = None
         for topic, msgtype, log_ns, msg in self.recording.messages(set(self._routes)):
-            now = log_ns * 1e-9
-            self.stamp = now
             route, cam, kind = self._routes[topic]
             self.counts["messages"] += 1
+            logged = self._where(log_ns * 1e-9, topic)
             if isinstance(msg, RecordingError):
-                item = self._problem(f"bad_message:{topic}", self._where(now, topic), str(msg))
+                item = self._problem(f"bad_message:{topic}", logged, str(msg))
                 if item is not None:
                     yield item
                 continue
             t0 = time.perf_counter()
-            where = self._where(now, topic)
+            where = logged
             try:
-                stamp = stamp_seconds(msg.header, log_ns) if hasattr(msg, "header") else now
-                where = self._where(stamp, topic)
+                stamp = stamp_seconds(msg.header, log_ns) if hasattr(msg, "header") else None
+                if stamp is not None:
+                    where = self._where(stamp, topic)
                 if route == "image":
                     if msgtype.endswith("CompressedImage"):
                         array = decode_compressed(msg, kind, where)
@@ -599,6 +603,8 @@ class RecordingSource:
                     self.streams[cam].set_camera_info(camera_from_info(msg, where))
                 elif route in ("tf", "tf_static"):
                     for t_stamp, parent, child, transform in transforms_from_tf(msg, where, log_ns):
+                        if route == "tf":
+                            now = t_stamp if now is None else max(now, t_stamp)
                         try:
                             if route == "tf_static":
                                 self.tf.set_static(parent, child, transform)
@@ -626,14 +632,20 @@ class RecordingSource:
                     yield item
                 continue
             self.decode_seconds += time.perf_counter() - t0
+            if route == "image":
+                now = stamp if now is None else max(now, stamp)
+                start = stamp if start is None else min(start, stamp)
+            if now is None:
+                continue
+            self.stamp = now
             for stream in self.streams.values():
-                yield from self._frames(stream.poll(now), tf_pending, start, total)
+                yield from self._frames(stream.poll(now), tf_pending, start or now, total)
             if len(tf_pending) >= 100:  # no frame for a while: the sinks get the tf anyway
-                yield Input(self._where(now, topic), data={"tf": list(tf_pending)})
+                yield Input(logged, data={"tf": list(tf_pending)})
                 tf_pending.clear()
         for stream in self.streams.values():
             yield from self._frames(stream.poll(self.stamp or 0.0, final=True), tf_pending,
-                                    start, total)
+                                    start or 0.0, total)
         if tf_pending:
             yield Input(f"{self.recording.name}@end", data={"tf": list(tf_pending)})
         for stream in self.streams.values():
