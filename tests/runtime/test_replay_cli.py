@@ -14,6 +14,15 @@ import pytest
 SRC = Path(__file__).resolve().parents[2] / "src"
 
 
+def _invoke(*args):
+    """The command in this process (for the quick error paths)."""
+    from typer.testing import CliRunner
+
+    from victimfusion.cli import app
+
+    return CliRunner().invoke(app, [str(a) for a in args])
+
+
 def _cli(*args, cwd=None):
     env = {**os.environ, "PYTHONPATH": str(SRC)}
     return subprocess.run([sys.executable, "-m", "victimfusion", *map(str, args)],
@@ -58,17 +67,17 @@ def test_list_names_each_topic_with_what_it_feeds(bags):
 
 
 def test_unreadable_recordings_exit_2_with_a_clear_error(tmp_path):
-    missing = _cli("replay", tmp_path / "nope.bag")
-    assert missing.returncode == 2 and "no such recording" in missing.stderr
+    missing = _invoke("replay", tmp_path / "nope.bag")
+    assert missing.exit_code == 2 and "no such recording" in missing.stderr
     junk = tmp_path / "notes.bag"
     junk.write_text('{"stamp": 1.0}\n')
-    result = _cli("replay", junk)
-    assert result.returncode == 2 and "not a recording" in result.stderr
+    result = _invoke("replay", junk)
+    assert result.exit_code == 2 and "not a recording" in result.stderr
     broken = tmp_path / "broken.bag"
     broken.write_bytes(b"#ROSBAG V2.0\n" + b"\x00" * 64)
-    result = _cli("replay", broken)
-    assert result.returncode == 2 and "broken.bag" in result.stderr
-    assert "Traceback" not in result.stderr + junk.read_text()
+    result = _invoke("replay", broken)
+    assert result.exit_code == 2 and "broken.bag" in result.stderr
+    assert result.exception is None or isinstance(result.exception, SystemExit)
 
 
 def test_a_recording_without_the_configured_topics_exits_2_naming_its_image_topics(
@@ -76,16 +85,16 @@ def test_a_recording_without_the_configured_topics_exits_2_naming_its_image_topi
     config = tmp_path / "c.yaml"
     config.write_text("sensors:\n  cameras:\n    rgbd:\n      color: /front/image\n"
                       "      depth: null\n    thermal: null\n")
-    result = _cli("replay", bags["ros1"][0], "--config", config)
-    assert result.returncode == 2
+    result = _invoke("replay", bags["ros1"][0], "--config", config)
+    assert result.exit_code == 2
     assert "none of the configured camera topics" in result.stderr
     assert "/camera/rgb/image_color" in result.stderr
 
 
 def test_track_given_a_bag_says_to_use_replay(bags):
     for path in (bags["ros1"][0], bags["sqlite3"][0], next(bags["mcap"][0].glob("*.mcap"))):
-        result = _cli("track", path)
-        assert result.returncode == 2
+        result = _invoke("track", path)
+        assert result.exit_code == 2
         assert "victimfusion replay" in result.stderr
 
 
