@@ -1,6 +1,6 @@
 """Write small synthetic robot recordings to try ``victimfusion replay`` on.
 
-    python scripts/make_example_bag.py [OUT_DIR]     (default: example-recordings/)
+    python scripts/make_example_bag.py [OUT_DIR]     (default: runs/example-recordings/)
 
 writes ``OUT_DIR/robot.bag`` (ROS 1), ``OUT_DIR/robot_sqlite3/`` (ROS 2, sqlite3
 storage), ``OUT_DIR/robot_mcap/`` (ROS 2, MCAP storage) and ``OUT_DIR/robot.mcap``
@@ -28,7 +28,7 @@ from tests.runtime.bagdata import write_recording  # noqa: E402
 
 
 def main(argv: list[str]) -> None:
-    out = Path(argv[0]) if argv else Path("example-recordings")
+    out = Path(argv[0]) if argv else Path("runs/example-recordings")
     out.mkdir(parents=True, exist_ok=True)
     targets = {"ros1": out / "robot.bag", "sqlite3": out / "robot_sqlite3",
                "mcap": out / "robot_mcap"}
