@@ -1,15 +1,29 @@
-"""Hole detection in the depth image (thesis 4.2.3, Figure 4.10).
+"""Hole detection in the depth image (thesis 4.2.3, Figure 4.10), robust to missing depth.
 
 1. The gradient of the depth image (metres) with the Sobel operator, as
    metres of depth change per full-resolution pixel.
-2. A threshold makes a binary image of strong gradients (depth steps).
-   Pixels without a depth reading count as strong.
-3. Areas of low gradient completely surrounded by strong gradient (not
-   touching the image border) are candidates: holes or extrusions.
-4. A candidate is a hole only if it is deeper than the pixels around it
-   (the median depth of a ring outside the step) by a minimum.
+2. A threshold makes a binary image of strong gradients (depth steps). A
+   pixel without a reading, or next to one, is *unknown*: neither a step nor
+   a smooth surface (a real depth camera has hundreds of such dropouts per
+   frame, at edges, on dark and shiny surfaces; calling them steps makes a
+   hole of every dropout-enclosed patch).
+3. The connected areas of valid, low gradient that do not touch the image
+   border are candidates: holes or extrusions.
+4. A candidate is a hole only if its border is a closed rim of *valid* depth
+   steps down into it: at least ``min_rim_fraction`` of the pixels around it
+   are steps whose near side (the shallowest reading within
+   ``surround_width_px``) is at least ``min_depth_difference_m`` shallower
+   than the area's mean depth. Borders of unknown pixels count against it,
+   so an area enclosed by dropouts is never a hole, and neither is an
+   extrusion (its surroundings are deeper).
 5. Its size in metres (at the depth of the surrounding surface, where the
    opening is) must be inside a configured range.
+
+Every step works on the whole image at once: one labelling
+(``cv2.connectedComponentsWithStats``), the border pixels of all areas from
+one dilation of the label image, and per-area sums with ``np.bincount``;
+there is no loop over areas, so a frame with 250 dropout areas costs what a
+clean one does.
 
 The feature is placed at the centre of the opening (``hole_position:
 opening``, the surface around the hole: where the wall and a heat source
@@ -20,7 +34,6 @@ behind it meet the occupancy map) or at the depth of what is seen through it
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass, replace
 from typing import Literal
 
@@ -34,18 +47,35 @@ from .frame import Frame
 
 __all__ = ["HoleCandidate", "HoleDetector", "HoleSettings", "depth_gradient", "find_holes"]
 
+_SQUARE3 = np.ones((3, 3), np.uint8)
+_SQUARE5 = np.ones((5, 5), np.uint8)
 
-def depth_gradient(depth_m: np.ndarray) -> np.ndarray:
-    """Magnitude of the Sobel gradient of a depth image, in metres per pixel (4.2.3).
 
-    NaN (no reading) pixels are replaced by 0 first, so every edge of a
-    region without readings has a strong gradient.
+def depth_gradient(depth_m: np.ndarray, pixel_scale: float = 1.0) -> np.ndarray:
+    """Magnitude of the Sobel gradient of a depth image in metres per pixel (4.2.3).
+
+    Pixels whose 3x3 neighbourhood holds a pixel without a reading get NaN: no
+    reading is *unknown*, neither a depth step nor a smooth surface.
+
+    Args:
+        depth_m: Depth in metres, NaN = no reading.
+        pixel_scale: Size of this image relative to the full-resolution one;
+            the gradient is returned per full-resolution pixel.
+
+    Returns:
+        float32 metres per full-resolution pixel, NaN where unknown.
     """
-    filled = np.nan_to_num(depth_m.astype(np.float32, copy=False), nan=0.0)
+    depth = depth_m.astype(np.float32, copy=False)
+    valid = np.isfinite(depth)
+    filled = np.where(valid, depth, np.float32(0.0))
     # The 3x3 Sobel kernel sums to 8 times the central difference per pixel.
-    gx = cv2.Sobel(filled, cv2.CV_32F, 1, 0, ksize=3, scale=1.0 / 8.0)
-    gy = cv2.Sobel(filled, cv2.CV_32F, 0, 1, ksize=3, scale=1.0 / 8.0)
-    return cv2.magnitude(gx, gy)
+    scale = pixel_scale / 8.0
+    gx = cv2.Sobel(filled, cv2.CV_32F, 1, 0, ksize=3, scale=scale)
+    gy = cv2.Sobel(filled, cv2.CV_32F, 0, 1, ksize=3, scale=scale)
+    gradient = cv2.magnitude(gx, gy)
+    known = cv2.erode(valid.view(np.uint8), _SQUARE3, borderType=cv2.BORDER_REPLICATE)
+    gradient[known == 0] = np.nan
+    return gradient
 
 
 @dataclass(frozen=True)
@@ -54,21 +84,23 @@ class HoleCandidate:
 
     Attributes:
         blob: Its area in the searched image's pixels.
-        inside_m: Median depth of the area (what is seen through the hole).
-        surround_m: Median depth of the ring around it (the surface with the opening).
+        inside_m: Mean depth of the area (what is seen through the hole).
+        surround_m: Mean depth of the near side of its rim (the surface with the opening).
         size_m: Larger side of the opening in metres.
+        rim_fraction: Share of the ring around it that is a valid surface nearer
+            than it by the minimum depth difference.
+        step_fraction: Share of its valid border pixels that are a jump of the
+            minimum depth difference (a step, not a slope).
+        contrast: Its depth below the ring's mean in the ring's standard deviations.
     """
 
     blob: Blob
     inside_m: float
     surround_m: float
     size_m: float
-
-
-def _median(values: np.ndarray) -> float:
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        return float(np.nanmedian(values)) if values.size else math.nan
+    rim_fraction: float = 1.0
+    step_fraction: float = 1.0
+    contrast: float = math.inf
 
 
 def find_holes(
@@ -80,10 +112,14 @@ def find_holes(
     hole_size_min_m: float,
     hole_size_max_m: float,
     min_area_px: float = 20,
-    surround_width_px: int = 4,
+    surround_width_px: int = 6,
     pixel_scale: float = 1.0,
+    min_rim_fraction: float = 0.6,
+    speck_max_px: float = 30,
+    min_step_fraction: float = 0.8,
+    min_contrast: float = 5.0,
 ) -> list[HoleCandidate]:
-    """The holes of a depth image, in its own pixels (4.2.3).
+    """The holes of a depth image, in its own pixels (4.2.3), vectorised over all areas.
 
     Args:
         depth_m: Depth in metres, NaN = no reading.
@@ -91,51 +127,126 @@ def find_holes(
         fy: Focal length along v.
         gradient_threshold_m_per_px: Depth steps are gradients above this, in
             metres per full-resolution pixel.
-        min_depth_difference_m: A hole is at least this much deeper than its surroundings.
+        min_depth_difference_m: A hole is at least this much deeper than its rim.
         hole_size_min_m: Smallest size (larger side of its box) in metres.
         hole_size_max_m: Largest size in metres.
         min_area_px: Smaller candidates (in this image's pixels) are ignored.
-        surround_width_px: Width of the ring whose depth is the surroundings'.
+        surround_width_px: Width of the ring whose depth is the surroundings',
+            starting 3 pixels out (past the 2-pixel Sobel band of the step), in
+            this image's pixels.
         pixel_scale: Size of this image relative to the full-resolution one
             (a downscaled pixel spans ``1/pixel_scale`` full pixels).
+        min_rim_fraction: Share of an area's border pixels that must be valid
+            steps down into it ("completely surrounded", allowing for the
+            shadow band a real camera leaves along one side of a hole), and of
+            the ring around it that must be nearer by ``min_depth_difference_m``.
+        speck_max_px: Areas of non-low pixels (dropouts, noisy readings) up to
+            this many pixels are specks: neutral, neither for nor against a rim.
+        min_step_fraction: Share of the valid border pixels that must be a
+            jump of ``min_depth_difference_m`` to a neighbour (a step, not a
+            slope); pixels next to missing readings are not counted.
+        min_contrast: The area's depth below the mean of the ring around it, in
+            standard deviations of the ring's depth, must be at least this.
+
+    Returns:
+        The holes, in order of their labels (top to bottom).
     """
-    valid = np.isfinite(depth_m)
-    gradient = depth_gradient(depth_m) * pixel_scale  # m per full-resolution pixel
-    strong = (gradient > gradient_threshold_m_per_px) | ~valid
-    low = (~strong).astype(np.uint8)
+    depth = depth_m.astype(np.float32, copy=False)
+    h, w = depth.shape
+    gradient = depth_gradient(depth, pixel_scale)
+    known = np.isfinite(gradient)  # the pixel and its 8 neighbours have readings
+    with np.errstate(invalid="ignore"):
+        step = gradient > gradient_threshold_m_per_px  # NaN compares False
+    low = (known & ~step).view(np.uint8)
     n, labels, stats, centroids = cv2.connectedComponentsWithStats(low, connectivity=4)
-    h, w = depth_m.shape
-    margin = surround_width_px + 3
-    ring_kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * margin + 1, 2 * margin + 1))
+    if n <= 1:
+        return []
+    x, y = stats[:, cv2.CC_STAT_LEFT], stats[:, cv2.CC_STAT_TOP]
+    bw, bh = stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT]
+    area = stats[:, cv2.CC_STAT_AREA]
+    keep = (area >= min_area_px) & (x > 0) & (y > 0) & (x + bw < w) & (y + bh < h)
+    keep[0] = False  # label 0: the non-low pixels
+    if not keep.any():
+        return []
+    # Specks, small areas of non-low pixels (a few dropouts, a noisy reading)
+    # inside a surface, say nothing about a rim: neutral. Long bands of steps,
+    # shadow bands, dark surfaces and out-of-range areas are not specks.
+    _, specks = cv2.connectedComponents(1 - low, connectivity=8)
+    small = np.bincount(specks.ravel()) <= max(1.0, speck_max_px)
+    small[0] = False
+    # Label image with only the candidates (others 0), for the dilations.
+    lut = np.where(keep, np.arange(n), 0).astype(np.float32)
+    cand = np.take(lut, labels)
+    # Mean depth of each candidate (all its pixels are valid readings).
+    inside_px = cand > 0
+    inside_sum = np.bincount(cand[inside_px].astype(np.intp), weights=depth[inside_px],
+                             minlength=n)
+    inside = inside_sum / np.maximum(area, 1)
+
+    # The border, non-low pixels next to an area: of those whose readings are all
+    # valid, how many are a real discontinuity (a 4-neighbour at least
+    # min_depth_difference_m away)? A steep slope (a floor at a grazing angle, a
+    # ceiling far away) has a strong gradient too, but no jump between neighbours.
+    near3 = cv2.dilate(cand, _SQUARE3)
+    rows, cols = np.nonzero((near3 > 0) & (low == 0) & known)
+    not_speck = ~small[specks[rows, cols]]
+    rows, cols = rows[not_speck], cols[not_speck]
+    blab = near3[rows, cols].astype(np.intp)
+    padded = np.pad(depth, 1, constant_values=np.nan)
+    centre = padded[rows + 1, cols + 1]
+    jump = np.zeros(len(rows), dtype=np.float32)
+    for dr, dc in ((0, 1), (2, 1), (1, 0), (1, 2)):
+        jump = np.fmax(jump, np.abs(padded[rows + dr, cols + dc] - centre))
+    n_known = np.bincount(blab, minlength=n)
+    n_jump = np.bincount(blab, weights=jump >= min_depth_difference_m, minlength=n)
+    # The rim: a ring 3 .. 2 + surround_width_px pixels out, past the 2-pixel Sobel
+    # band of a step and the dropouts a real camera leaves along it. How much of it
+    # is a valid surface at least min_depth_difference_m nearer than the area (a
+    # step down into it, not up onto an extrusion, nor a border of no readings)?
+    width = max(1, int(surround_width_px))
+    outer = cv2.dilate(cand, np.ones((2 * width + 5, 2 * width + 5), np.uint8))
+    inner = cv2.dilate(cand, _SQUARE5)
+    rows, cols = np.nonzero((outer > 0) & (inner == 0))
+    not_speck = ~small[specks[rows, cols]]
+    rows, cols = rows[not_speck], cols[not_speck]
+    lab = outer[rows, cols].astype(np.intp)
+    ring_depth = depth[rows, cols]
+    with np.errstate(invalid="ignore"):
+        down = inside[lab] - ring_depth >= min_depth_difference_m  # NaN: False
+    n_ring = np.bincount(lab, minlength=n)
+    n_down = np.bincount(lab, weights=down, minlength=n)
+    near_sum = np.bincount(lab, weights=np.where(down, ring_depth, 0.0), minlength=n)
+    # How clearly the area stands out: its depth below the ring's mean in units of
+    # the ring's spread (a flat wall around a hole: large; a slope, or a frame of
+    # near and far things such as a table's legs in front of a floor: small).
+    finite = np.isfinite(ring_depth)
+    ring_lab, ring_valid = lab[finite], ring_depth[finite].astype(np.float64)
+    n_valid = np.bincount(ring_lab, minlength=n)
+    ring_sum = np.bincount(ring_lab, weights=ring_valid, minlength=n)
+    ring_sq = np.bincount(ring_lab, weights=ring_valid * ring_valid, minlength=n)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rim_fraction = n_down / n_ring
+        step_fraction = np.where(n_known > 0, n_jump / n_known, 1.0)
+        ring_mean = ring_sum / n_valid
+        ring_std = np.sqrt(np.maximum(ring_sq / n_valid - ring_mean * ring_mean, 0.0))
+        contrast = (inside - ring_mean) / np.maximum(ring_std, 1e-3)
+        surround = near_sum / n_down
+    # The opening spans the area plus the one-pixel Sobel band on each side.
+    width_px, height_px = bw + 2.0, bh + 2.0
+    size_m = np.maximum(width_px / fx, height_px / fy) * surround
+    with np.errstate(invalid="ignore"):
+        ok = keep & (n_ring > 0) & (rim_fraction >= min_rim_fraction)
+        ok &= (step_fraction >= min_step_fraction) & (contrast >= min_contrast)
+        ok &= (size_m >= hole_size_min_m) & (size_m <= hole_size_max_m)
     holes = []
-    for i in range(1, n):
-        x, y, bw, bh, area = stats[i]
-        if area < min_area_px:
-            continue
-        if x == 0 or y == 0 or x + bw == w or y + bh == h:
-            continue  # touches the border: not completely enclosed
-        x0, y0 = max(x - margin, 0), max(y - margin, 0)
-        x1, y1 = min(x + bw + margin, w), min(y + bh + margin, h)
-        region = labels[y0:y1, x0:x1] == i
-        depth_roi = depth_m[y0:y1, x0:x1]
-        ring = cv2.dilate(region.astype(np.uint8), ring_kernel).astype(bool)
-        ring &= ~region & ~strong[y0:y1, x0:x1]
-        inside = _median(depth_roi[region])
-        surround = _median(depth_roi[ring])
-        if not (math.isfinite(inside) and math.isfinite(surround)):
-            continue
-        if inside - surround < min_depth_difference_m:
-            continue  # an extrusion, or a flat patch
-        # The opening spans the area plus the one-pixel Sobel band on each side.
-        width_px, height_px = bw + 2.0, bh + 2.0
-        size_m = max(width_px / fx, height_px / fy) * surround
-        if not hole_size_min_m <= size_m <= hole_size_max_m:
-            continue
+    for i in np.flatnonzero(ok):
         blob = Blob(
             u=float(centroids[i, 0]), v=float(centroids[i, 1]),
-            width_px=width_px, height_px=height_px, area_px=float(area),
+            width_px=float(width_px[i]), height_px=float(height_px[i]), area_px=float(area[i]),
         )
-        holes.append(HoleCandidate(blob, inside, surround, size_m))
+        holes.append(HoleCandidate(blob, float(inside[i]), float(surround[i]), float(size_m[i]),
+                                   float(rim_fraction[i]), float(step_fraction[i]),
+                                   float(contrast[i])))
     return holes
 
 
@@ -149,8 +260,12 @@ class HoleSettings(DetectorSettings):
         hole_size_min_m: Smallest hole (larger side) in metres.
         hole_size_max_m: Largest hole in metres.
         min_area_px: Candidates with fewer full-resolution pixels are ignored.
-        surround_width_px: Width of the ring around a candidate whose depth is
-            compared, full-resolution pixels.
+        surround_width_px: The surface around a hole is the shallowest reading
+            within this many full-resolution pixels of its rim (the Sobel band
+            of a step is 2 pixels wide).
+        min_rim_fraction: Share of a candidate's border that must be valid
+            depth steps down into it (1.0: completely surrounded, as the
+            thesis; a real camera's shadow band hides about one side).
         hole_position: ``opening`` (at the depth of the surrounding surface) or
             ``inside`` (at the depth seen through the hole).
     """
@@ -163,6 +278,7 @@ class HoleSettings(DetectorSettings):
     hole_size_max_m: float = Field(default=0.8, gt=0.0)
     min_area_px: int = Field(default=30, ge=1)
     surround_width_px: int = Field(default=6, ge=1, le=50)
+    min_rim_fraction: float = Field(default=0.6, gt=0.0, le=1.0)
     hole_position: Literal["opening", "inside"] = "opening"
     annotation_color_bgr: tuple[int, int, int] = (255, 0, 0)  # blue, Figure 4.10(d)
 
@@ -199,6 +315,7 @@ class HoleDetector(Detector):
             min_area_px=self.min_area_scaled(s.min_area_px, su, sv),
             surround_width_px=max(1, round(s.surround_width_px * su)),
             pixel_scale=su,
+            min_rim_fraction=s.min_rim_fraction,
         )
         blobs = []
         for hole in holes:
