@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from victimfusion.geometry.camera import PinholeCamera
+from victimfusion.sim.depth_noise import KINECT, STEREO, noisy_depth_mm
 
 
 @pytest.fixture
@@ -35,3 +36,24 @@ def _box_on_wall(
 def box_on_wall():
     """``box_on_wall(camera, wall_m, box_m, center_px, half_px)`` → a 16UC1 depth image."""
     return _box_on_wall
+
+
+#: The depth cameras every depth-using detector test runs on: ideal depth, and
+#: Kinect-like and stereo-like depth with dropouts, shadows, speckle and
+#: quantisation (victimfusion.sim.depth_noise).
+DEPTH_KINDS = ("clean", "kinect", "stereo")
+
+
+def noisy(depth: np.ndarray, camera: PinholeCamera, kind: str, seed: int = 0,
+          color: np.ndarray | None = None) -> np.ndarray:
+    """``depth`` (16UC1) as the ``kind`` camera measures it (``clean``: unchanged)."""
+    if kind == "clean":
+        return depth
+    model = {"kinect": KINECT, "stereo": STEREO}[kind]
+    return noisy_depth_mm(depth, camera.fx, seed, model, color)
+
+
+@pytest.fixture(params=DEPTH_KINDS)
+def depth_kind(request) -> str:
+    """Each test that uses it runs on clean, Kinect-like and stereo-like depth."""
+    return request.param

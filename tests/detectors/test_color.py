@@ -8,6 +8,8 @@ import pytest
 
 from victimfusion.detectors import Frame, build_detector, hsv_mask
 
+from .conftest import noisy
+
 
 def _hsv_bgr(hue_deg: float, s: float = 1.0, v: float = 1.0) -> tuple[int, int, int]:
     """The BGR colour of an HSV triple (hue in degrees)."""
@@ -49,13 +51,16 @@ def test_green_only(patches):
     assert (round(blob.u), round(blob.v)) == (140, 330)
 
 
-def test_colour_feature_is_placed_with_depth(patches, kinect):
+def test_colour_feature_is_placed_with_depth(patches, kinect, depth_kind):
     det = build_detector({"type": "color", "name": "green", "hue_min_deg": 100, "hue_max_deg": 140})
-    (feature,) = det.detect(patches).features
+    depth = noisy(patches.depth, kinect, depth_kind, color=patches.color)
+    frame = Frame(stamp=0.0, camera=kinect, color=patches.color, depth=depth)
+    (feature,) = det.detect(frame).features
     # eq. 4.2 at 2 m; identity pose: optical z → map x, optical x → −y, optical y → −z.
     u, v = 139.5, 329.5
     expected = (2.0, -(u - kinect.cx) / kinect.fx * 2.0, -(v - kinect.cy) / kinect.fy * 2.0)
-    assert feature.position == pytest.approx(expected, abs=1e-6)
+    tol = 1e-6 if depth_kind == "clean" else 0.01  # the median of quantised, noisy readings
+    assert feature.position == pytest.approx(expected, abs=tol)
     # 80x60 px at 2 m: half the larger side.
     assert feature.radius == pytest.approx(0.5 * 80 / kinect.fx * 2.0, rel=0.02)
 

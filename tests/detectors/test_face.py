@@ -9,6 +9,9 @@ import skimage.data
 
 from victimfusion.detectors import Frame, build_detectors
 from victimfusion.geometry.camera import PinholeCamera
+from victimfusion.sim.depth_noise import KINECT
+
+from .conftest import noisy
 
 CAMERA = PinholeCamera.from_fov(512, 512, 58.0, name="kinect")
 
@@ -18,8 +21,9 @@ def astronaut() -> np.ndarray:
     return cv2.cvtColor(skimage.data.astronaut(), cv2.COLOR_RGB2BGR)
 
 
-def _frame(image: np.ndarray, depth_m: float) -> Frame:
+def _frame(image: np.ndarray, depth_m: float, kind: str = "clean") -> Frame:
     depth = np.full(image.shape[:2], round(depth_m * 1000), np.uint16)
+    depth = noisy(depth, CAMERA, kind, color=image)
     return Frame(stamp=0.0, camera=CAMERA, color=image, depth=depth)
 
 
@@ -49,14 +53,20 @@ def _face_px(astronaut) -> float:
 
 @pytest.mark.parametrize(("height_m", "instance"), [(0.22, "face_person"), (0.10, "face_doll")])
 def test_face_height_from_depth_picks_the_matching_instance(astronaut, detectors, height_m,
-                                                            instance):
+                                                            instance, depth_kind):
     # The depth that makes the detected face height_m tall: metres = px · depth / fy.
     depth_m = height_m * CAMERA.fy / _face_px(astronaut)
-    frame = _frame(astronaut, depth_m)
+    frame = _frame(astronaut, depth_m, depth_kind)  # noisy: her dark hair has no depth
     found = {d.name: d.detect(frame).features for d in detectors}
+    if depth_kind == "kinect" and depth_m < KINECT.min_range_m:
+        # A doll's face this near (0.46 m) is inside a Kinect's blind zone: no
+        # depth, so no height and no feature (never a guess).
+        assert not any(found.values())
+        return
     assert {name for name, feats in found.items() if feats} == {instance}
     (feature,) = found[instance]
-    assert feature.position[0] == pytest.approx(depth_m, abs=1e-3)  # ahead, mm-rounded depth
+    tol = 1e-3 if depth_kind == "clean" else 0.01  # mm-rounded, or quantised depth
+    assert feature.position[0] == pytest.approx(depth_m, abs=tol)  # ahead
     assert feature.radius == pytest.approx(height_m / 2.0, rel=0.05)
 
 

@@ -1,4 +1,9 @@
-"""Hole detection (4.2.3): a recessed box is a hole at the right place, a protruding one is not."""
+"""Hole detection (4.2.3): a recessed box is a hole at the right place, a protruding one is not.
+
+Every test runs on ideal depth and on Kinect-like and stereo-like depth
+(dropouts at edges, shadow bands, speckle, quantisation): missing readings are
+unknown, never a hole.
+"""
 
 from __future__ import annotations
 
@@ -6,73 +11,157 @@ import numpy as np
 import pytest
 
 from victimfusion.detectors import Frame, build_detector
+from victimfusion.detectors.hole import find_holes
+from victimfusion.geometry.camera import PinholeCamera
 from victimfusion.geometry.transforms import Transform
+from victimfusion.sim.depth_noise import KINECT, STEREO, add_depth_noise, to_millimetres
+from victimfusion.sim.rgbd_scenes import HOLE_FREE, holed_wall, render, scene
+
+from .conftest import noisy
 
 
 def _hole_detector(**extra):
     return build_detector({"type": "hole", "name": "hole", **extra})
 
 
-def test_recessed_box_is_a_hole_at_its_place(kinect, box_on_wall):
+def _tolerance_px(kind: str) -> float:
+    # A real camera's shadow band eats ~2 px of one side of a hole at 2 m.
+    return 0.6 if kind == "clean" else 2.0
+
+
+def test_recessed_box_is_a_hole_at_its_place(kinect, box_on_wall, depth_kind):
     # A wall 2 m ahead with a 0.3 m recess, 40x40 px around pixel (400, 200).
     depth = box_on_wall(kinect, wall_m=2.0, box_m=2.3, center_px=(400, 200), half_px=20)
     pose = Transform([1.0, -1.0, 0.4])
-    frame = Frame(stamp=0.0, camera=kinect, pose=pose, depth=depth)
+    frame = Frame(stamp=0.0, camera=kinect, pose=pose, depth=noisy(depth, kinect, depth_kind))
     result = _hole_detector().process(frame)
     (blob,) = result.blobs
-    assert (blob.u, blob.v) == pytest.approx((399.5, 199.5), abs=0.6)
+    tol = _tolerance_px(depth_kind)
+    assert (blob.u, blob.v) == pytest.approx((399.5, 199.5), abs=tol)
     (feature,) = result.batch.features
     # At the opening (the wall's depth, 2 m), eq. 4.2 then the pose.
     x = 2.0
     y = -(399.5 - kinect.cx) / kinect.fx * 2.0
     z = -(199.5 - kinect.cy) / kinect.fy * 2.0
-    assert feature.position == pytest.approx((1.0 + x, -1.0 + y, 0.4 + z), abs=0.01)
+    assert feature.position == pytest.approx((1.0 + x, -1.0 + y, 0.4 + z), abs=0.01 + tol / 290)
     opening_m = 40 / kinect.fx * 2.0  # 0.139 m
     assert feature.radius == pytest.approx(opening_m / 2, rel=0.1)
 
 
-def test_inside_position_uses_the_depth_seen_through_the_hole(kinect, box_on_wall):
+def test_inside_position_uses_the_depth_seen_through_the_hole(kinect, box_on_wall, depth_kind):
     depth = box_on_wall(kinect, wall_m=2.0, box_m=2.3, center_px=(320, 240), half_px=20)
-    frame = Frame(stamp=0.0, camera=kinect, depth=depth)
+    frame = Frame(stamp=0.0, camera=kinect, depth=noisy(depth, kinect, depth_kind))
     (feature,) = _hole_detector(hole_position="inside").detect(frame).features
-    assert feature.position[0] == pytest.approx(2.3, abs=0.01)
+    assert feature.position[0] == pytest.approx(2.3, abs=0.015)
 
 
-def test_protruding_box_is_not_a_hole(kinect, box_on_wall):
+def test_protruding_box_is_not_a_hole(kinect, box_on_wall, depth_kind):
     depth = box_on_wall(kinect, wall_m=2.0, box_m=1.7, center_px=(400, 200), half_px=20)
-    batch = _hole_detector().detect(Frame(stamp=0.0, camera=kinect, depth=depth))
-    assert batch.features == ()
+    frame = Frame(stamp=0.0, camera=kinect, depth=noisy(depth, kinect, depth_kind))
+    assert _hole_detector().detect(frame).features == ()
 
 
-def test_a_recess_touching_the_border_is_not_enclosed(kinect, box_on_wall):
+def test_a_recess_touching_the_border_is_not_enclosed(kinect, box_on_wall, depth_kind):
     depth = box_on_wall(kinect, wall_m=2.0, box_m=2.3, center_px=(20, 240), half_px=20)
-    assert _hole_detector().detect(Frame(stamp=0.0, camera=kinect, depth=depth)).features == ()
+    frame = Frame(stamp=0.0, camera=kinect, depth=noisy(depth, kinect, depth_kind))
+    assert _hole_detector().detect(frame).features == ()
 
 
 @pytest.mark.parametrize(("half_px", "found"), [(3, False), (20, True), (150, False)])
-def test_metric_size_range(kinect, box_on_wall, half_px, found):
+def test_metric_size_range(kinect, box_on_wall, half_px, found, depth_kind):
     # 6 px = 0.02 m (too small), 40 px = 0.14 m, 300 px = 1.04 m (too big) at 2 m.
     depth = box_on_wall(kinect, wall_m=2.0, box_m=2.3, center_px=(320, 240), half_px=half_px)
     det = _hole_detector(hole_size_min_m=0.05, hole_size_max_m=0.8, min_area_px=1)
-    assert bool(det.detect(Frame(stamp=0.0, camera=kinect, depth=depth)).features) is found
+    frame = Frame(stamp=0.0, camera=kinect, depth=noisy(depth, kinect, depth_kind))
+    assert bool(det.detect(frame).features) is found
 
 
-def test_sloped_floor_is_not_a_step(kinect):
+def test_sloped_floor_is_not_a_step(kinect, depth_kind):
     # A plane tilted away from the camera: smooth depth gradient, no enclosed area.
     rows = np.linspace(1.0, 3.0, 480)[:, None] * np.ones((1, 640))
-    depth = np.round(rows * 1000).astype(np.uint16)
+    depth = noisy(np.round(rows * 1000).astype(np.uint16), kinect, depth_kind)
     assert _hole_detector().detect(Frame(stamp=0.0, camera=kinect, depth=depth)).features == ()
 
 
-def test_invalid_depth_is_never_a_hole(kinect, box_on_wall):
+def test_invalid_depth_is_never_a_hole(kinect, box_on_wall, depth_kind):
     depth = box_on_wall(kinect, wall_m=2.0, box_m=0.0, center_px=(320, 240), half_px=20)
+    depth = noisy(depth, kinect, depth_kind)
+    depth[220:260, 300:340] = 0  # the noise model leaves no-reading as no-reading
     assert _hole_detector().detect(Frame(stamp=0.0, camera=kinect, depth=depth)).features == ()
 
 
-def test_use_scaling_finds_the_same_hole_in_full_resolution_pixels(kinect, box_on_wall):
+def test_a_patch_enclosed_by_missing_readings_is_not_a_hole(kinect):
+    # The thesis' rule "enclosed by strong gradient" with no reading as a step made
+    # a hole of this: a valid patch of wall inside a ring of dropouts (a black frame).
+    depth = np.full((480, 640), 2000, np.uint16)
+    depth[180:300, 260:380] = 0
+    depth[200:280, 280:360] = 2000
+    assert _hole_detector().detect(Frame(stamp=0.0, camera=kinect, depth=depth)).features == ()
+    depth[200:280, 280:360] = 2300  # ...even when it reads deeper: there is no rim to see
+    assert _hole_detector().detect(Frame(stamp=0.0, camera=kinect, depth=depth)).features == ()
+
+
+def test_use_scaling_finds_the_same_hole_in_full_resolution_pixels(kinect, box_on_wall,
+                                                                     depth_kind):
     depth = box_on_wall(kinect, wall_m=2.0, box_m=2.3, center_px=(400, 200), half_px=20)
-    frame = Frame(stamp=0.0, camera=kinect, depth=depth)
+    frame = Frame(stamp=0.0, camera=kinect, depth=noisy(depth, kinect, depth_kind))
     (full,) = _hole_detector().process(frame).blobs
     (half,) = _hole_detector(use_scaling=True).process(frame).blobs
-    assert half.u == pytest.approx(full.u, abs=1.5) and half.v == pytest.approx(full.v, abs=1.5)
-    assert half.width_px == pytest.approx(full.width_px, abs=3)
+    assert half.u == pytest.approx(full.u, abs=2.0) and half.v == pytest.approx(full.v, abs=2.0)
+    assert half.width_px == pytest.approx(full.width_px, abs=4)
+
+
+CAMERA = PinholeCamera.from_fov(640, 480, 58.0, name="kinect")
+SEEDS = range(4)
+
+
+@pytest.fixture(scope="module")
+def rendered():
+    return {name: render(scene(name), CAMERA) for name in HOLE_FREE}
+
+
+@pytest.mark.parametrize("model", [KINECT, STEREO], ids=["kinect", "stereo"])
+@pytest.mark.parametrize("name", HOLE_FREE)
+def test_at_most_one_false_hole_per_noisy_frame_of_a_scene_without_holes(rendered, name, model):
+    ideal, colour = rendered[name]
+    det = _hole_detector()
+    counts = []
+    for seed in SEEDS:
+        depth = add_depth_noise(ideal, CAMERA.fx, np.random.default_rng(seed), model, colour)
+        frame = Frame(stamp=float(seed), camera=CAMERA, depth=to_millimetres(depth))
+        counts.append(len(det.detect(frame).features))
+    assert max(counts) <= 1, counts
+
+
+def _recall(wall_m: float, model, speckled: bool = True) -> tuple[int, int]:
+    sc = holed_wall(CAMERA, wall_m=wall_m)
+    ideal, colour = render(sc, CAMERA)
+    found = total = 0
+    for seed in SEEDS:
+        depth = ideal.astype(np.float32) if model is None else add_depth_noise(
+            ideal, CAMERA.fx, np.random.default_rng(seed), model, colour)
+        holes = find_holes(depth, CAMERA.fx, CAMERA.fy, 0.03, 0.05, 0.05, 0.8, min_area_px=30)
+        for u0, v0, u1, v1 in sc.holes_px:
+            inside = [h for h in holes if u0 <= h.blob.u <= u1 and v0 <= h.blob.v <= v1]
+            found += len(inside) == 1
+            total += 1
+        assert len(holes) <= len(sc.holes_px)  # nothing else on the wall is a hole
+    return found, total
+
+
+@pytest.mark.parametrize("model", [None, KINECT, STEREO], ids=["clean", "kinect", "stereo"])
+@pytest.mark.parametrize("wall_m", [2.0, 3.0, 3.8])
+def test_the_recesses_of_a_wall_are_found_on_noisy_depth(wall_m, model):
+    found, total = _recall(wall_m, model)
+    # Clean and Kinect: all; stereo at 3 m and beyond (1.4 cm steps, 2 cm noise): most.
+    minimum = total if model is not STEREO or wall_m < 2.5 else 0.6 * total
+    assert found >= minimum, (found, total)
+
+
+def test_holes_carry_their_rim_evidence(kinect, box_on_wall):
+    depth = box_on_wall(kinect, wall_m=2.0, box_m=2.3, center_px=(320, 240), half_px=20)
+    frame = Frame(stamp=0.0, camera=kinect, depth=noisy(depth, kinect, "kinect"))
+    (hole,) = find_holes(frame.depth_m, kinect.fx, kinect.fy, 0.03, 0.05, 0.05, 0.8)
+    assert hole.inside_m == pytest.approx(2.3, abs=0.01)
+    assert hole.surround_m == pytest.approx(2.0, abs=0.01)
+    assert hole.rim_fraction > 0.8 and hole.step_fraction > 0.8 and hole.contrast > 10

@@ -8,6 +8,8 @@ import pytest
 from victimfusion.detectors import CameraMotionGate, Frame, build_detector
 from victimfusion.geometry.transforms import Transform
 
+from .conftest import noisy
+
 
 def _depth(patch_u: int | None) -> np.ndarray:
     """A wall at 3 m with a person-sized patch at 1.5 m whose left edge is at ``patch_u``."""
@@ -17,25 +19,30 @@ def _depth(patch_u: int | None) -> np.ndarray:
     return depth
 
 
-def _frame(kinect, stamp, patch_u, x=0.0):
-    return Frame(stamp=stamp, camera=kinect, pose=Transform([x, 0.0, 0.5]), depth=_depth(patch_u))
+def _frame(kinect, stamp, patch_u, x=0.0, kind="clean", seed=0):
+    depth = noisy(_depth(patch_u), kinect, kind, seed)
+    return Frame(stamp=stamp, camera=kinect, pose=Transform([x, 0.0, 0.5]), depth=depth)
 
 
-def test_moved_patch_is_motion_at_old_and_new_place(kinect):
+def test_moved_patch_is_motion_at_old_and_new_place(kinect, depth_kind):
     det = build_detector({"type": "motion", "name": "motion"})
-    assert det.detect(_frame(kinect, 0.0, 200)) is None  # no reference yet
-    result = det.process(_frame(kinect, 0.1, 300))
+    assert det.detect(_frame(kinect, 0.0, 200, kind=depth_kind, seed=1)) is None  # no reference
+    result = det.process(_frame(kinect, 0.1, 300, kind=depth_kind, seed=2))
     us = sorted(b.u for b in result.blobs)
-    assert us == pytest.approx([229.5, 329.5])  # where it was (now wall) and where it is now
-    assert all(b.v == pytest.approx(249.5) for b in result.blobs)
+    # Where it was (now wall) and where it is now; a real camera's shadow band
+    # beside the patch (~14 px at 1.5 m against 3 m) and its dropouts shift the areas.
+    tol = 1e-6 if depth_kind == "clean" else 8.0
+    assert us == pytest.approx([229.5, 329.5], abs=tol)
+    assert all(b.v == pytest.approx(249.5, abs=tol) for b in result.blobs)
     distances = sorted(round(f.position[0], 2) for f in result.batch.features)
-    assert distances == [1.5, 3.0]
+    assert distances == pytest.approx([1.5, 3.0], abs=0.02)
 
 
-def test_still_scene_gives_an_empty_batch(kinect):
+def test_still_scene_gives_an_empty_batch(kinect, depth_kind):
     det = build_detector({"type": "motion", "name": "motion"})
-    det.detect(_frame(kinect, 0.0, 200))
-    batch = det.detect(_frame(kinect, 0.1, 200))
+    det.detect(_frame(kinect, 0.0, 200, kind=depth_kind, seed=1))
+    # Another frame of the same scene: other dropouts and noise, no motion.
+    batch = det.detect(_frame(kinect, 0.1, 200, kind=depth_kind, seed=2))
     assert batch is not None and batch.features == ()
 
 

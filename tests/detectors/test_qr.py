@@ -10,6 +10,8 @@ import segno
 from victimfusion.detectors import Frame, build_detector
 from victimfusion.geometry.camera import PinholeCamera
 
+from .conftest import DEPTH_KINDS, noisy
+
 
 def _code(text: str, scale: int, angle_deg: float = 0.0) -> np.ndarray:
     """A grey uint8 image of a QR code with its quiet zone, optionally rotated."""
@@ -48,15 +50,20 @@ def sheet() -> tuple[Frame, dict[str, tuple[float, float]]]:
     return Frame(stamp=1.0, camera=camera, color=canvas, depth=depth), centres
 
 
-def test_all_codes_are_read_with_their_text_and_place(sheet):
+@pytest.mark.parametrize("depth_kind", DEPTH_KINDS)
+def test_all_codes_are_read_with_their_text_and_place(sheet, depth_kind):
     frame, centres = sheet
+    # A real camera has few readings on the black modules: the median of the rest places them.
+    frame = Frame(stamp=1.0, camera=frame.camera, color=frame.color,
+                  depth=noisy(frame.depth, frame.camera, depth_kind, color=frame.color))
     result = build_detector({"type": "qr", "name": "qr"}).process(frame)
     found = {b.text: (b.u, b.v) for b in result.blobs}
     assert set(found) == set(CODES)
     for text, (u, v) in centres.items():
         assert found[text] == pytest.approx((u, v), abs=4), text
     assert {f.text for f in result.batch.features} == set(CODES)
-    assert all(f.position[0] == pytest.approx(1.5, abs=1e-3) for f in result.batch.features)
+    tol = 1e-3 if depth_kind == "clean" else 0.01
+    assert all(f.position[0] == pytest.approx(1.5, abs=tol) for f in result.batch.features)
 
 
 def test_small_rotated_code_has_its_rotation_and_size(sheet):

@@ -189,7 +189,7 @@ def shadow_mask(
     # Smallest emitter column among the pixels strictly to the right.
     right_min = np.minimum.accumulate(emitter_u[:, ::-1], axis=1)[:, ::-1]
     right_min = np.concatenate([right_min[:, 1:], np.full((h, 1), np.inf)], axis=1)
-    hidden = np.isfinite(img) & (emitter_u > right_min + 0.5)
+    hidden = np.isfinite(img) & (emitter_u > right_min)
     return hidden if side == "left" else hidden[:, ::-1]
 
 
