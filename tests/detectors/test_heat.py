@@ -83,3 +83,48 @@ def test_thermal_image_must_be_16_bit(thermal_camera):
 
     with pytest.raises(DetectorError, match=r"thermal image: dtype uint8 with shape \(120, 160\)"):
         Frame(stamp=0.0, camera=thermal_camera, thermal=np.zeros((120, 160), np.uint8))
+
+
+class _OneRayAtATime:
+    """A map that only answers single casts (any RayCaster of the protocol)."""
+
+    def __init__(self, caster: GridRayCaster) -> None:
+        self._caster = caster
+
+    def cast(self, start, direction, max_range):
+        return self._caster.cast(start, direction, max_range)
+
+
+def _room_with_gaps() -> GridRayCaster:
+    """A wall at x = 3 m with a gap into unexplored space and a low box in front."""
+    data = np.zeros((200, 200), np.int8)
+    data[:, 160] = 100
+    data[90:100, 160] = -1  # a stretch of the wall never mapped
+    data[90:100, 161:] = -1
+    data[115:120, 130:134] = 100  # a box at x = 1.5..1.7 m, y = 0.75..1.0 m
+    return GridRayCaster(OccupancyGrid(data, 0.05, (-5.0, -5.0, 0.0)), floor=0.0, ceiling=2.5)
+
+
+@pytest.mark.parametrize("default_distance_m", [2.0, None])
+@pytest.mark.parametrize("pose", [POSE, Transform([0.0, 0.0, 0.5], [0, 0, 0.2588, 0.9659]),
+                                  Transform([0.0, 0.0, 3.0])],  # above the ceiling: casts fail
+                         ids=["ahead", "turned", "above-ceiling"])
+def test_batched_cast_places_every_blob_as_single_casts_do(thermal_camera, pose,
+                                                           default_distance_m):
+    blobs = [(35.0, u, v, 4) for u, v in ((15, 20), (60, 60), (80, 95), (110, 40), (145, 100),
+                                          (40, 100), (125, 15))]
+    image = _thermal(blobs, blur=False)
+    caster = _room_with_gaps()
+    det = build_detector({"type": "heat", "name": "heat", "default_distance_m": default_distance_m})
+    batched = det.process(Frame(stamp=0.0, camera=thermal_camera, pose=pose, thermal=image,
+                                raycaster=caster))
+    det.reset()
+    single = det.process(Frame(stamp=0.0, camera=thermal_camera, pose=pose, thermal=image,
+                               raycaster=_OneRayAtATime(caster)))
+    above_ceiling = pose.position[2] > 2.5
+    least = 7 if default_distance_m else (0 if above_ceiling else 1)
+    assert len(batched.blobs) == len(single.blobs) >= least
+    assert batched.blobs == single.blobs
+    for a, b in zip(batched.batch.features, single.batch.features, strict=True):
+        assert a.position == pytest.approx(b.position, abs=1e-12)
+        assert a.radius == pytest.approx(b.radius, abs=1e-12)

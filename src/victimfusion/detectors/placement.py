@@ -150,26 +150,51 @@ def place_with_rays(
         return []
     start = np.asarray(optical_to_map.position, dtype=float)
     rays = camera.pixel_to_ray([b.u for b in blobs], [b.v for b in blobs])  # eq. 4.6
+    norms = np.linalg.norm(rays, axis=1)
+    directions = optical_to_map.apply_vector(rays / norms[:, None])  # eq. 4.7
+    if directions.ndim == 1:
+        directions = directions.reshape(1, 3)
+    distances = _cast_all(raycaster, start, directions, max_range_m)
     out: list[Feature | None] = []
-    for blob, ray in zip(blobs, rays, strict=True):
-        norm = float(np.linalg.norm(ray))
-        direction = optical_to_map.apply_vector(ray / norm)  # eq. 4.7
-        distance: float | None = None
-        if raycaster is not None:
-            try:
-                hit = raycaster.cast(start, direction, max_range_m)
-            except GeometryError:
-                hit = None  # e.g. a camera above the map's ceiling: the cast failed
-            if hit is not None and _hit_kind_ok(hit):
-                distance = float(hit.distance)
-        if distance is None:
-            distance = default_distance_m
+    for blob, direction, norm, hit in zip(blobs, directions, norms, distances, strict=True):
+        distance = hit if hit is not None else default_distance_m
         if distance is None or not (math.isfinite(distance) and distance > 0.0):
             out.append(None)
             continue
         point = start + direction * distance  # eq. 4.8
-        z = distance / norm  # distance along the optical axis (the ray has z = 1)
+        z = distance / float(norm)  # distance along the optical axis (the ray has z = 1)
         out.append(_feature(point, blob, camera, z))
+    return out
+
+
+def _cast_all(
+    raycaster: RayCaster | None, start: np.ndarray, directions: np.ndarray, max_range_m: float
+) -> list[float | None]:
+    """The hit distance of each ray, None where it failed (no map, unknown, border, ...).
+
+    A map with ``cast_many`` (the geometry package's casters: one batched,
+    numba-compiled walk for all rays of a frame) is asked once; any other
+    :class:`RayCaster` once per ray. Both give the same distances.
+    """
+    n = len(directions)
+    if raycaster is None:
+        return [None] * n
+    cast_many = getattr(raycaster, "cast_many", None)
+    if cast_many is not None:
+        try:
+            hits = cast_many(start, directions, max_range_m)
+        except GeometryError:
+            return [None] * n  # e.g. a camera above the map's ceiling: every cast fails
+        kinds = np.asarray(hits.kinds)
+        ok = np.isin(kinds.astype(str), list(HIT_KINDS))
+        return [float(d) if k else None for d, k in zip(hits.distances, ok, strict=True)]
+    out: list[float | None] = []
+    for direction in directions:
+        try:
+            hit = raycaster.cast(start, direction, max_range_m)
+        except GeometryError:
+            hit = None
+        out.append(float(hit.distance) if hit is not None and _hit_kind_ok(hit) else None)
     return out
 
 
