@@ -1,7 +1,12 @@
 """Face detection with a Haar cascade, filtered by the face's height in metres (thesis 4.2.2).
 
 OpenCV's ``CascadeClassifier`` [VJ01, LM02] runs a search window over the
-grey, histogram-equalised colour image at several scales. Each face's height
+grey colour image at several scales. The OpenCV tutorial the thesis follows
+equalises the histogram first (``equalize_histogram: true``); measured on the
+same faces (``benchmarks/bench_face.py``) that finds fewer small and dark
+faces, more false ones, and makes the cascade slower on low-texture scenes
+(equalising amplifies their noise into texture the cascade must reject), so
+it is off by default. Each face's height
 in metres follows from its height in pixels and its distance from the depth
 image (metres = pixels · depth / f_y); faces outside the instance's height
 range are discarded. Two instances with different ranges tell persons from
@@ -64,7 +69,10 @@ class FaceSettings(DetectorSettings, PlacementSettings):
         min_neighbors: Overlapping detections a face needs (higher: fewer false faces).
         min_size_px: Smallest face searched for, in full-resolution pixels.
         max_size_px: Largest face searched for, or None for any.
-        equalize_histogram: Equalise the grey image first (the OpenCV tutorial's step).
+        equalize_histogram: Equalise the grey image first (the OpenCV tutorial's
+            step, the thesis' behaviour). Off by default: it lost on recall,
+            false faces and time in ``benchmarks/bench_face.py``; it helps only
+            faces of very low contrast.
         face_height_min_m: Faces shorter than this (in metres) are discarded; None: no limit.
         face_height_max_m: Faces taller than this are discarded; None: no limit.
     """
@@ -76,7 +84,7 @@ class FaceSettings(DetectorSettings, PlacementSettings):
     min_neighbors: int = Field(default=4, ge=0)
     min_size_px: int = Field(default=24, ge=1)
     max_size_px: int | None = Field(default=None, ge=1)
-    equalize_histogram: bool = True
+    equalize_histogram: bool = False
     face_height_min_m: float | None = Field(default=0.12, gt=0.0)
     face_height_max_m: float | None = Field(default=0.40, gt=0.0)
     annotation_color_bgr: tuple[int, int, int] = (0, 255, 0)  # green, Figure 4.9

@@ -49,6 +49,8 @@ __all__ = ["HoleCandidate", "HoleDetector", "HoleSettings", "depth_gradient", "f
 
 _SQUARE3 = np.ones((3, 3), np.uint8)
 _SQUARE5 = np.ones((5, 5), np.uint8)
+_SPECK_DR = np.array([[-3, 3, 0, 0]])
+_SPECK_DC = np.array([[0, 0, -3, 3]])
 
 
 def depth_gradient(depth_m: np.ndarray, pixel_scale: float = 1.0) -> np.ndarray:
@@ -115,7 +117,6 @@ def find_holes(
     surround_width_px: int = 6,
     pixel_scale: float = 1.0,
     min_rim_fraction: float = 0.6,
-    speck_max_px: float = 30,
     min_step_fraction: float = 0.8,
     min_contrast: float = 5.0,
 ) -> list[HoleCandidate]:
@@ -136,15 +137,15 @@ def find_holes(
             this image's pixels.
         pixel_scale: Size of this image relative to the full-resolution one
             (a downscaled pixel spans ``1/pixel_scale`` full pixels).
-        min_rim_fraction: Share of an area's border pixels that must be valid
-            steps down into it ("completely surrounded", allowing for the
-            shadow band a real camera leaves along one side of a hole), and of
-            the ring around it that must be nearer by ``min_depth_difference_m``.
-        speck_max_px: Areas of non-low pixels (dropouts, noisy readings) up to
-            this many pixels are specks: neutral, neither for nor against a rim.
+        min_rim_fraction: Share of the ring around an area that must be a
+            valid surface nearer than it by ``min_depth_difference_m``
+            ("completely surrounded", allowing for the shadow band a real
+            camera leaves along one side of a hole); missing readings count
+            against it.
         min_step_fraction: Share of the valid border pixels that must be a
             jump of ``min_depth_difference_m`` to a neighbour (a step, not a
-            slope); pixels next to missing readings are not counted.
+            slope); pixels next to missing readings are not counted, and the
+            test is skipped when fewer than a quarter of the border is left.
         min_contrast: The area's depth below the mean of the ring around it, in
             standard deviations of the ring's depth, must be at least this.
 
@@ -168,12 +169,6 @@ def find_holes(
     keep[0] = False  # label 0: the non-low pixels
     if not keep.any():
         return []
-    # Specks, small areas of non-low pixels (a few dropouts, a noisy reading)
-    # inside a surface, say nothing about a rim: neutral. Long bands of steps,
-    # shadow bands, dark surfaces and out-of-range areas are not specks.
-    _, specks = cv2.connectedComponents(1 - low, connectivity=8)
-    small = np.bincount(specks.ravel()) <= max(1.0, speck_max_px)
-    small[0] = False
     # Label image with only the candidates (others 0), for the dilations.
     lut = np.where(keep, np.arange(n), 0).astype(np.float32)
     cand = np.take(lut, labels)
@@ -183,41 +178,47 @@ def find_holes(
                              minlength=n)
     inside = inside_sum / np.maximum(area, 1)
 
-    # The border, non-low pixels next to an area: of those whose readings are all
+    # Everything judged lies around a candidate: one extraction of those pixels.
+    width = max(1, int(surround_width_px))
+    outer = cv2.dilate(cand, np.ones((2 * width + 5, 2 * width + 5), np.uint8))
+    rows, cols = np.nonzero((outer > 0) & (cand == 0))
+    lab_outer = outer[rows, cols].astype(np.intp)
+    near_depth = depth[rows, cols]
+
+    # (1) The border, non-low pixels next to an area: of those whose readings are all
     # valid, how many are a real discontinuity (a 4-neighbour at least
     # min_depth_difference_m away)? A steep slope (a floor at a grazing angle, a
     # ceiling far away) has a strong gradient too, but no jump between neighbours.
-    near3 = cv2.dilate(cand, _SQUARE3)
-    rows, cols = np.nonzero((near3 > 0) & (low == 0) & known)
-    not_speck = ~small[specks[rows, cols]]
-    rows, cols = rows[not_speck], cols[not_speck]
-    blab = near3[rows, cols].astype(np.intp)
-    padded = np.pad(depth, 1, constant_values=np.nan)
-    centre = padded[rows + 1, cols + 1]
-    jump = np.zeros(len(rows), dtype=np.float32)
-    for dr, dc in ((0, 1), (2, 1), (1, 0), (1, 2)):
-        jump = np.fmax(jump, np.abs(padded[rows + dr, cols + dc] - centre))
+    near3 = cv2.dilate(cand, _SQUARE3)[rows, cols]
+    b = (near3 > 0) & known[rows, cols] & (low[rows, cols] == 0)
+    br, bc, blab = rows[b], cols[b], near3[b].astype(np.intp)
+    # A speck of noisy gradient inside an area (the area on all four sides, 3 px
+    # away) is no part of its border.
+    ry = np.clip(br[:, None] + _SPECK_DR, 0, h - 1)
+    cx = np.clip(bc[:, None] + _SPECK_DC, 0, w - 1)
+    inside_speck = (labels[ry, cx] == blab[:, None]).all(axis=1)
+    br, bc, blab = br[~inside_speck], bc[~inside_speck], blab[~inside_speck]
+    centre = depth[br, bc]
+    jump = np.zeros(len(br), dtype=np.float32)
+    for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1)):  # all valid: these pixels are known
+        jump = np.maximum(jump, np.abs(depth[np.clip(br + dr, 0, h - 1),
+                                             np.clip(bc + dc, 0, w - 1)] - centre))
     n_known = np.bincount(blab, minlength=n)
     n_jump = np.bincount(blab, weights=jump >= min_depth_difference_m, minlength=n)
-    # The rim: a ring 3 .. 2 + surround_width_px pixels out, past the 2-pixel Sobel
-    # band of a step and the dropouts a real camera leaves along it. How much of it
-    # is a valid surface at least min_depth_difference_m nearer than the area (a
-    # step down into it, not up onto an extrusion, nor a border of no readings)?
-    width = max(1, int(surround_width_px))
-    outer = cv2.dilate(cand, np.ones((2 * width + 5, 2 * width + 5), np.uint8))
-    inner = cv2.dilate(cand, _SQUARE5)
-    rows, cols = np.nonzero((outer > 0) & (inner == 0))
-    not_speck = ~small[specks[rows, cols]]
-    rows, cols = rows[not_speck], cols[not_speck]
-    lab = outer[rows, cols].astype(np.intp)
-    ring_depth = depth[rows, cols]
+
+    # (2) The rim: a ring 3 .. 2 + surround_width_px pixels out, past the 2-pixel
+    # Sobel band of a step and the dropouts a real camera leaves along it. How much
+    # of it is a valid surface at least min_depth_difference_m nearer than the area
+    # (a step down into it, not up onto an extrusion, nor a border of no readings)?
+    r = cv2.dilate(cand, _SQUARE5)[rows, cols] == 0
+    lab, ring_depth = lab_outer[r], near_depth[r]
     with np.errstate(invalid="ignore"):
         down = inside[lab] - ring_depth >= min_depth_difference_m  # NaN: False
     n_ring = np.bincount(lab, minlength=n)
     n_down = np.bincount(lab, weights=down, minlength=n)
     near_sum = np.bincount(lab, weights=np.where(down, ring_depth, 0.0), minlength=n)
-    # How clearly the area stands out: its depth below the ring's mean in units of
-    # the ring's spread (a flat wall around a hole: large; a slope, or a frame of
+    # (3) How clearly the area stands out: its depth below the ring's mean in units
+    # of the ring's spread (a flat wall around a hole: large; a slope, or a frame of
     # near and far things such as a table's legs in front of a floor: small).
     finite = np.isfinite(ring_depth)
     ring_lab, ring_valid = lab[finite], ring_depth[finite].astype(np.float64)
@@ -226,7 +227,10 @@ def find_holes(
     ring_sq = np.bincount(ring_lab, weights=ring_valid * ring_valid, minlength=n)
     with np.errstate(invalid="ignore", divide="ignore"):
         rim_fraction = n_down / n_ring
-        step_fraction = np.where(n_known > 0, n_jump / n_known, 1.0)
+        # Judged only where enough of the border has readings: along a rim of
+        # dropouts, a few stray valid pixels say nothing.
+        enough = n_known >= 0.5 * (bw + bh)  # a quarter of the box's perimeter
+        step_fraction = np.where(enough, n_jump / n_known, 1.0)
         ring_mean = ring_sum / n_valid
         ring_std = np.sqrt(np.maximum(ring_sq / n_valid - ring_mean * ring_mean, 0.0))
         contrast = (inside - ring_mean) / np.maximum(ring_std, 1e-3)

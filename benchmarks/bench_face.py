@@ -1,0 +1,219 @@
+"""Face detector settings compared on the same images: recall, false faces, ms per frame.
+
+Faces are the 100 face crops of ``skimage.data.lfw_subset()`` (Labeled Faces in
+the Wild, 25x25 px) and the astronaut's face, pasted at known places onto a
+640x480 textured background (brick), at face heights of 20-200 px and, at
+80 px, rotated in the image plane (10-30°), turned out of the plane
+(foreshortened to cos 40°/60° of their width: a crude stand-in for a head
+turned away), darker, brighter, with low contrast, and half covered (lower
+half: a mask or rubble; left half). A face counts as found when a detection's
+centre lies in its box and the detection is 0.5-2x its height. False faces are
+the detections in face-free scenes (the coffee cup, rocket, coins, brick,
+grass, gravel, a microscope slide, the Hubble deep field, a page of text, the
+horse, the moon, the clock, the cat, the 100 non-face crops of the LFW subset
+tiled, and the four rendered RGB-D scenes), each resized to 640x480. The ms
+per frame are the detector's (grey conversion, optional histogram
+equalisation, the cascade) on those 640x480 frames, one core: median and
+worst.
+
+The DNN alternative (OpenCV's YuNet, ``cv2.FaceDetectorYN``) needs its ONNX
+model, which no package of the package index this project uses ships; it is
+not compared here.
+
+Run:  python3 benchmarks/bench_face.py [--faces N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import cv2
+import numpy as np
+import skimage.data
+
+from victimfusion.detectors import build_detector
+from victimfusion.geometry.camera import PinholeCamera
+from victimfusion.sim.rgbd_scenes import HOLE_FREE, render, scene
+
+W, H = 640, 480
+
+#: Settings compared: name -> (use_scaling, scale_factor, equalize_histogram, min_size_px).
+CONFIGS = {
+    "thesis (full, 1.1, eq)": (False, 1.1, True, 24),
+    "full, 1.2, eq": (False, 1.2, True, 24),
+    "full, 1.2, no eq": (False, 1.2, False, 24),
+    "half, 1.2, eq (old default)": (True, 1.2, True, 24),
+    "half, 1.2, no eq": (True, 1.2, False, 24),
+}
+
+
+def _bgr(image: np.ndarray) -> np.ndarray:
+    if image.ndim == 2:
+        image = np.repeat(image[:, :, None], 3, axis=2)
+    if image.shape[2] == 4:
+        image = image[:, :, :3]
+    if image.dtype != np.uint8:
+        image = image.astype(np.float64)
+        image = (255 * (image - image.min()) / max(np.ptp(image), 1e-9)).astype(np.uint8)
+    return cv2.cvtColor(np.ascontiguousarray(image), cv2.COLOR_RGB2BGR)
+
+
+def faces(n: int) -> list[np.ndarray]:
+    """Grey face crops: the first ``n`` LFW faces and the astronaut's face."""
+    lfw = skimage.data.lfw_subset()[:n]
+    crops = [(255 * f).astype(np.uint8) for f in lfw]
+    grey = cv2.cvtColor(skimage.data.astronaut(), cv2.COLOR_RGB2GRAY)
+    crops.append(grey[62:162, 170:270])  # her face, about as tight as the LFW crops
+    return crops
+
+
+def background() -> np.ndarray:
+    return cv2.resize(skimage.data.brick(), (W, H), interpolation=cv2.INTER_AREA)
+
+
+def _transform(face: np.ndarray, size: int, condition: str) -> np.ndarray:
+    f = cv2.resize(face, (size, size), interpolation=cv2.INTER_CUBIC if size > 25
+                   else cv2.INTER_AREA).astype(np.float32)
+    if condition.startswith("rotated"):
+        angle = float(condition.split()[1].rstrip("°"))
+        m = cv2.getRotationMatrix2D((size / 2 - 0.5, size / 2 - 0.5), angle, 1.0)
+        f = cv2.warpAffine(f, m, (size, size), borderMode=cv2.BORDER_REFLECT)
+    elif condition.startswith("turned"):
+        angle = float(condition.split()[1].rstrip("°"))
+        narrow = max(4, round(size * np.cos(np.radians(angle))))
+        squeezed = cv2.resize(f, (narrow, size), interpolation=cv2.INTER_AREA)
+        f = np.full_like(f, float(np.median(f)))
+        f[:, (size - narrow) // 2:(size - narrow) // 2 + narrow] = squeezed
+    elif condition == "dark":
+        f = 255.0 * (f / 255.0) ** 2.5
+    elif condition == "bright":
+        f = 255.0 * (f / 255.0) ** 0.4
+    elif condition == "low contrast":
+        f = 128.0 + 0.3 * (f - 128.0)
+    elif condition == "lower half covered":
+        f[size // 2:] = 90.0
+    elif condition == "left half covered":
+        f[:, : size // 2] = 90.0
+    return np.clip(f, 0, 255).astype(np.uint8)
+
+
+def canvases(crops: list[np.ndarray], size: int, condition: str):
+    """640x480 BGR images with the faces in a grid, and each image's face boxes."""
+    cell = int(size * 1.8) + 8
+    cols, rows = max(1, W // cell), max(1, H // cell)
+    per = cols * rows
+    bg = background()
+    for start in range(0, len(crops), per):
+        img = bg.copy()
+        boxes = []
+        for k, face in enumerate(crops[start:start + per]):
+            r, c = divmod(k, cols)
+            x = c * cell + (cell - size) // 2
+            y = r * cell + (cell - size) // 2
+            if x + size > W or y + size > H:
+                continue
+            img[y:y + size, x:x + size] = _transform(face, size, condition)
+            boxes.append((x, y, size))
+        yield cv2.cvtColor(img, cv2.COLOR_GRAY2BGR), boxes
+
+
+def face_free_scenes() -> list[tuple[str, np.ndarray]]:
+    d = skimage.data
+    out = []
+    for name in ("coffee", "rocket", "coins", "brick", "grass", "gravel", "immunohistochemistry",
+                 "hubble_deep_field", "page", "text", "horse", "moon", "clock", "chelsea"):
+        out.append((name, cv2.resize(_bgr(getattr(d, name)()), (W, H))))
+    tiles = (255 * d.lfw_subset()[100:]).astype(np.uint8)  # the non-face crops
+    grid = np.vstack([np.hstack([cv2.resize(t, (64, 64)) for t in tiles[i:i + 10]])
+                      for i in range(0, 100, 10)])
+    out.append(("lfw non-faces", cv2.resize(_bgr(grid), (W, H))))
+    camera = PinholeCamera.from_fov(W, H, 58.0)
+    for name in HOLE_FREE:
+        out.append((name, render(scene(name), camera)[1]))
+    return out
+
+
+def _found(detections, boxes) -> int:
+    hit = 0
+    used = set()
+    for x, y, s in boxes:
+        for j, b in enumerate(detections):
+            if j in used:
+                continue
+            if x <= b.u <= x + s and y <= b.v <= y + s and 0.5 * s <= b.height_px <= 2.0 * s:
+                used.add(j)
+                hit += 1
+                break
+    return hit
+
+
+def _detector(use_scaling: bool, scale_factor: float, equalize: bool, min_size: int):
+    return build_detector({"type": "face", "name": "face", "use_scaling": use_scaling,
+                           "scale_factor": scale_factor, "equalize_histogram": equalize,
+                           "min_size_px": min_size, "face_height_min_m": None,
+                           "face_height_max_m": None})
+
+
+def find(det, bgr: np.ndarray):
+    small, su, sv = det.downscale(bgr)
+    return det.upscale_blobs(det.find_faces_px(small, su), su, sv)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--faces", type=int, default=100, help="LFW faces used (max 100)")
+    args = parser.parse_args()
+    cv2.setNumThreads(1)
+    crops = faces(args.faces)
+    sizes = (20, 30, 45, 70, 100, 150, 200)
+    conditions = ("rotated 10°", "rotated 20°", "rotated 30°", "turned 40°", "turned 60°",
+                  "dark", "bright", "low contrast", "lower half covered", "left half covered")
+    scenes = face_free_scenes()
+    print(f"OpenCV {cv2.__version__}, one thread; {len(crops)} faces "
+          f"({len(crops) - 1} LFW + the astronaut), {len(scenes)} face-free 640x480 scenes")
+    header = (f"{'setting':28} " + " ".join(f"{s:>5}" for s in sizes) + " | "
+              + " ".join(f"{c.split()[0][:4] + c.split()[-1][:3]:>7}" for c in conditions)
+              + " | false  ms med  ms max")
+    print("recall (%) by face height in px, then at 80 px by condition; false faces in all "
+          "face-free scenes; ms per 640x480 frame")
+    print(header)
+    for name, cfg in CONFIGS.items():
+        det = _detector(*cfg)
+        recall = []
+        for size in sizes:
+            hit = total = 0
+            for img, boxes in canvases(crops, size, "upright"):
+                hit += _found(find(det, img), boxes)
+                total += len(boxes)
+            recall.append(100.0 * hit / total)
+        cond = []
+        for c in conditions:
+            hit = total = 0
+            for img, boxes in canvases(crops, 80, c):
+                hit += _found(find(det, img), boxes)
+                total += len(boxes)
+            cond.append(100.0 * hit / total)
+        false = 0
+        times = []
+        for _, img in scenes:
+            find(det, img)  # warm-up
+            t0 = time.thread_time()  # CPU time: other load on the machine does not count
+            false += len(find(det, img))
+            times.append((time.thread_time() - t0) * 1000.0)
+        print(f"{name:28} " + " ".join(f"{r:5.0f}" for r in recall) + " | "
+              + " ".join(f"{r:7.0f}" for r in cond)
+              + f" | {false:5d} {statistics.median(times):7.1f} {max(times):7.1f}")
+    eq_ms = []
+    grey = [cv2.cvtColor(img, cv2.COLOR_BGR2GRAY) for _, img in scenes]
+    for g in grey:
+        t0 = time.thread_time()
+        for _ in range(20):
+            cv2.equalizeHist(g)
+        eq_ms.append((time.thread_time() - t0) * 50.0)
+    print(f"equalizeHist alone: {statistics.median(eq_ms):.2f} ms per 640x480 grey frame")
+
+
+if __name__ == "__main__":
+    main()
