@@ -166,6 +166,7 @@ detectors:
     scale_factor: 1.2              # 1.1 finds a few more faces at ~1.5x the cost
     min_neighbors: 4
     min_size_px: 24
+    equalize_histogram: false      # the tutorial's equalizeHist: fewer faces, more false ones, slower (bench_face.py)
     face_height_min_m: 0.15        # an adult's face as the cascade frames it
     face_height_max_m: 0.35
     use_scaling: true              # half resolution: ~3.5x faster
@@ -175,6 +176,7 @@ detectors:
     type: face
     feature_type: face             # a doll's face is a victim's face too
     scale_factor: 1.2
+    equalize_histogram: false
     face_height_min_m: 0.06        # baby dolls (4.2.2)
     face_height_max_m: 0.15
     use_scaling: true
@@ -182,6 +184,11 @@ detectors:
     max_range_m: 2.5
   kinect_hole:
     type: hole                     # enclosed, deeper regions of the depth image (4.2.3)
+    # No reading is unknown, never a step: a hole needs a valid ring around it
+    # that is nearer (min_rim_fraction of it; a real camera's shadow band hides
+    # about one side), real jumps on its border (not a steep slope) and a clear
+    # contrast to the ring's spread. Full resolution: at half, small far holes
+    # are lost and stereo noise makes a few false ones.
     gradient_threshold_m_per_px: 0.03
     min_depth_difference_m: 0.05
     hole_size_min_m: 0.05

@@ -233,7 +233,9 @@ def find_holes(
         step_fraction = np.where(enough, n_jump / n_known, 1.0)
         ring_mean = ring_sum / n_valid
         ring_std = np.sqrt(np.maximum(ring_sq / n_valid - ring_mean * ring_mean, 0.0))
-        contrast = (inside - ring_mean) / np.maximum(ring_std, 1e-3)
+        # The spread is at least 0.5 % of the depth (a depth camera's noise and
+        # quantisation): a ring of a few equal readings is no certainty.
+        contrast = (inside - ring_mean) / np.maximum(ring_std, 0.005 * ring_mean)
         surround = near_sum / n_down
     # The opening spans the area plus the one-pixel Sobel band on each side.
     width_px, height_px = bw + 2.0, bh + 2.0
@@ -264,12 +266,20 @@ class HoleSettings(DetectorSettings):
         hole_size_min_m: Smallest hole (larger side) in metres.
         hole_size_max_m: Largest hole in metres.
         min_area_px: Candidates with fewer full-resolution pixels are ignored.
-        surround_width_px: The surface around a hole is the shallowest reading
-            within this many full-resolution pixels of its rim (the Sobel band
-            of a step is 2 pixels wide).
-        min_rim_fraction: Share of a candidate's border that must be valid
-            depth steps down into it (1.0: completely surrounded, as the
-            thesis; a real camera's shadow band hides about one side).
+        surround_width_px: Width of the ring around a candidate whose depth is
+            the surroundings', starting 3 pixels out (past the Sobel band of
+            the step), in full-resolution pixels.
+        min_rim_fraction: Share of that ring that must be a valid surface
+            nearer than the candidate by ``min_depth_difference_m`` (1.0:
+            completely surrounded, as the thesis; a real camera's shadow band
+            hides about one side).
+        min_step_fraction: Share of a candidate's valid border pixels that must
+            be a jump of ``min_depth_difference_m`` to a neighbour (a step, not a
+            steep slope such as a floor seen at a grazing angle).
+        min_contrast: A hole's depth below the mean of the ring around it, in
+            standard deviations of the ring's depth (at least 0.5 % of it).
+        max_range_m: Openings farther than this are not reported (beyond it a
+            depth camera's noise makes holes of plateaus).
         hole_position: ``opening`` (at the depth of the surrounding surface) or
             ``inside`` (at the depth seen through the hole).
     """
@@ -283,6 +293,8 @@ class HoleSettings(DetectorSettings):
     min_area_px: int = Field(default=30, ge=1)
     surround_width_px: int = Field(default=6, ge=1, le=50)
     min_rim_fraction: float = Field(default=0.6, gt=0.0, le=1.0)
+    min_step_fraction: float = Field(default=0.8, ge=0.0, le=1.0)
+    min_contrast: float = Field(default=5.0, ge=0.0)
     hole_position: Literal["opening", "inside"] = "opening"
     annotation_color_bgr: tuple[int, int, int] = (255, 0, 0)  # blue, Figure 4.10(d)
 
@@ -320,9 +332,13 @@ class HoleDetector(Detector):
             surround_width_px=max(1, round(s.surround_width_px * su)),
             pixel_scale=su,
             min_rim_fraction=s.min_rim_fraction,
+            min_step_fraction=s.min_step_fraction,
+            min_contrast=s.min_contrast,
         )
         blobs = []
         for hole in holes:
+            if not s.min_range_m <= hole.surround_m <= s.max_range_m:
+                continue  # an opening beyond the detector's range (its field of view, 4.3.2)
             depth = hole.surround_m if s.hole_position == "opening" else hole.inside_m
             blobs.append(replace(hole.blob, depth_m=depth))
         return self.upscale_blobs(blobs, su, sv)
