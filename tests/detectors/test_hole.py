@@ -115,44 +115,55 @@ CAMERA = PinholeCamera.from_fov(640, 480, 58.0, name="kinect")
 SEEDS = range(4)
 
 
-@pytest.fixture(scope="module")
-def rendered():
-    return {name: render(scene(name), CAMERA) for name in HOLE_FREE}
+_NOISY: dict = {}
 
 
+def _noisy_frames(name: str, model) -> list[Frame]:
+    """Frames of a rendered scene as ``model``'s camera measures it, one per seed (cached)."""
+    key = (name, model.name)
+    if key not in _NOISY:
+        sc = holed_wall(CAMERA, wall_m=float(name[5:])) if name.startswith("wall_") else scene(name)
+        ideal, colour = render(sc, CAMERA)
+        _NOISY[key] = [
+            Frame(stamp=float(seed), camera=CAMERA, depth=to_millimetres(add_depth_noise(
+                ideal, CAMERA.fx, np.random.default_rng(seed), model, colour)))
+            for seed in SEEDS
+        ]
+    return _NOISY[key]
+
+
+@pytest.mark.parametrize("use_scaling", [False, True], ids=["full", "half"])
 @pytest.mark.parametrize("model", [KINECT, STEREO], ids=["kinect", "stereo"])
 @pytest.mark.parametrize("name", HOLE_FREE)
-def test_at_most_one_false_hole_per_noisy_frame_of_a_scene_without_holes(rendered, name, model):
-    ideal, colour = rendered[name]
-    det = _hole_detector()
+def test_at_most_one_false_hole_per_noisy_frame_of_a_scene_without_holes(name, model,
+                                                                        use_scaling):
+    det = _hole_detector(use_scaling=use_scaling)
     counts = []
-    for seed in SEEDS:
-        depth = add_depth_noise(ideal, CAMERA.fx, np.random.default_rng(seed), model, colour)
-        frame = Frame(stamp=float(seed), camera=CAMERA, depth=to_millimetres(depth))
+    for frame in _noisy_frames(name, model):
+        det.reset()
         counts.append(len(det.detect(frame).features))
     assert max(counts) <= 1, counts
 
 
-def _recall(wall_m: float, model, speckled: bool = True) -> tuple[int, int]:
-    sc = holed_wall(CAMERA, wall_m=wall_m)
-    ideal, colour = render(sc, CAMERA)
-    found = total = 0
-    for seed in SEEDS:
-        depth = ideal.astype(np.float32) if model is None else add_depth_noise(
-            ideal, CAMERA.fx, np.random.default_rng(seed), model, colour)
-        holes = find_holes(depth, CAMERA.fx, CAMERA.fy, 0.03, 0.05, 0.05, 0.8, min_area_px=30)
-        for u0, v0, u1, v1 in sc.holes_px:
-            inside = [h for h in holes if u0 <= h.blob.u <= u1 and v0 <= h.blob.v <= v1]
-            found += len(inside) == 1
-            total += 1
-        assert len(holes) <= len(sc.holes_px)  # nothing else on the wall is a hole
-    return found, total
-
-
+@pytest.mark.parametrize("use_scaling", [False, True], ids=["full", "half"])
 @pytest.mark.parametrize("model", [None, KINECT, STEREO], ids=["clean", "kinect", "stereo"])
 @pytest.mark.parametrize("wall_m", [2.0, 3.0, 3.8])
-def test_the_recesses_of_a_wall_are_found_on_noisy_depth(wall_m, model):
-    found, total = _recall(wall_m, model)
+def test_the_recesses_of_a_wall_are_found_on_noisy_depth(wall_m, model, use_scaling):
+    sc = holed_wall(CAMERA, wall_m=wall_m)
+    if model is None:
+        ideal = render(sc, CAMERA)[0]
+        frames = [Frame(stamp=0.0, camera=CAMERA, depth=to_millimetres(ideal))]
+    else:
+        frames = _noisy_frames(f"wall_{wall_m}", model)
+    det = _hole_detector(use_scaling=use_scaling)
+    found = total = 0
+    for frame in frames:
+        det.reset()
+        blobs = det.process(frame).blobs
+        for u0, v0, u1, v1 in sc.holes_px:
+            found += len([b for b in blobs if u0 <= b.u <= u1 and v0 <= b.v <= v1]) == 1
+            total += 1
+        assert len(blobs) <= len(sc.holes_px)  # nothing else on the wall is a hole
     # Clean and Kinect: all; stereo at 3 m and beyond (1.4 cm steps, 2 cm noise): most.
     minimum = total if model is not STEREO or wall_m < 2.5 else 0.6 * total
     assert found >= minimum, (found, total)

@@ -187,8 +187,8 @@ detectors:
     # No reading is unknown, never a step: a hole needs a valid ring around it
     # that is nearer (min_rim_fraction of it; a real camera's shadow band hides
     # about one side), real jumps on its border (not a steep slope) and a clear
-    # contrast to the ring's spread. Full resolution: at half, small far holes
-    # are lost and stereo noise makes a few false ones.
+    # contrast to the ring's spread.
+    use_scaling: true              # half resolution, each pixel the mean of its valid readings: ~3 ms instead of ~8
     gradient_threshold_m_per_px: 0.03
     min_depth_difference_m: 0.05
     hole_size_min_m: 0.05

@@ -45,7 +45,14 @@ from .base import Detector, DetectorSettings, register_detector
 from .blobs import Blob
 from .frame import Frame
 
-__all__ = ["HoleCandidate", "HoleDetector", "HoleSettings", "depth_gradient", "find_holes"]
+__all__ = [
+    "HoleCandidate",
+    "HoleDetector",
+    "HoleSettings",
+    "depth_gradient",
+    "downscale_depth",
+    "find_holes",
+]
 
 _SQUARE3 = np.ones((3, 3), np.uint8)
 _SQUARE5 = np.ones((5, 5), np.uint8)
@@ -67,17 +74,41 @@ def depth_gradient(depth_m: np.ndarray, pixel_scale: float = 1.0) -> np.ndarray:
     Returns:
         float32 metres per full-resolution pixel, NaN where unknown.
     """
-    depth = depth_m.astype(np.float32, copy=False)
+    gradient, known = _gradient_known(depth_m.astype(np.float32, copy=False), pixel_scale)
+    gradient[~known] = np.nan
+    return gradient
+
+
+def _gradient_known(depth: np.ndarray, pixel_scale: float) -> tuple[np.ndarray, np.ndarray]:
+    """The Sobel gradient magnitude (m per full-resolution pixel; meaningless where not
+    known) and whether each pixel and its 8 neighbours have readings."""
     valid = np.isfinite(depth)
     filled = np.where(valid, depth, np.float32(0.0))
     # The 3x3 Sobel kernel sums to 8 times the central difference per pixel.
     scale = pixel_scale / 8.0
     gx = cv2.Sobel(filled, cv2.CV_32F, 1, 0, ksize=3, scale=scale)
     gy = cv2.Sobel(filled, cv2.CV_32F, 0, 1, ksize=3, scale=scale)
-    gradient = cv2.magnitude(gx, gy)
     known = cv2.erode(valid.view(np.uint8), _SQUARE3, borderType=cv2.BORDER_REPLICATE)
-    gradient[known == 0] = np.nan
-    return gradient
+    return cv2.magnitude(gx, gy), known.view(bool)
+
+
+def downscale_depth(depth_m: np.ndarray, width: int, height: int) -> np.ndarray:
+    """A depth image resized to ``width`` x ``height`` by the mean of the valid readings.
+
+    Each small pixel is the mean of the readings it covers (INTER_AREA over the
+    valid ones); it has no reading when fewer than half of them do. Averaging
+    lowers a real camera's noise and fills single dropouts, which nearest-pixel
+    resizing (``use_scaling`` of the other depth detectors) keeps.
+    """
+    depth = depth_m.astype(np.float32, copy=False)
+    valid = np.isfinite(depth)
+    filled = np.where(valid, depth, np.float32(0.0))
+    total = cv2.resize(filled, (width, height), interpolation=cv2.INTER_AREA)
+    share = cv2.resize(valid.astype(np.float32), (width, height), interpolation=cv2.INTER_AREA)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out = total / share
+    out[share < 0.5] = np.nan
+    return out
 
 
 @dataclass(frozen=True)
@@ -154,10 +185,8 @@ def find_holes(
     """
     depth = depth_m.astype(np.float32, copy=False)
     h, w = depth.shape
-    gradient = depth_gradient(depth, pixel_scale)
-    known = np.isfinite(gradient)  # the pixel and its 8 neighbours have readings
-    with np.errstate(invalid="ignore"):
-        step = gradient > gradient_threshold_m_per_px  # NaN compares False
+    gradient, known = _gradient_known(depth, pixel_scale)  # known: no missing neighbour
+    step = gradient > gradient_threshold_m_per_px
     low = (known & ~step).view(np.uint8)
     n, labels, stats, centroids = cv2.connectedComponentsWithStats(low, connectivity=4)
     if n <= 1:
@@ -170,7 +199,8 @@ def find_holes(
     if not keep.any():
         return []
     # Label image with only the candidates (others 0), for the dilations.
-    lut = np.where(keep, np.arange(n), 0).astype(np.float32)
+    # uint16 when the labels fit (half the memory to dilate), else float32 (exact to 2^24).
+    lut = np.where(keep, np.arange(n), 0).astype(np.uint16 if n < 65536 else np.float32)
     cand = np.take(lut, labels)
     # Mean depth of each candidate (all its pixels are valid readings).
     inside_px = cand > 0
@@ -319,7 +349,11 @@ class HoleDetector(Detector):
     def find_blobs(self, frame: Frame) -> list[Blob]:
         s: HoleSettings = self.settings  # type: ignore[assignment]
         assert frame.depth_m is not None
-        small, su, sv = self.downscale(frame.depth_m, cv2.INTER_NEAREST)
+        small, su, sv = frame.depth_m, 1.0, 1.0
+        if self.scale != 1.0:
+            h, w = frame.depth_m.shape
+            ws, hs = max(1, round(w * self.scale)), max(1, round(h * self.scale))
+            small, su, sv = downscale_depth(frame.depth_m, ws, hs), ws / w, hs / h
         holes = find_holes(
             small,
             frame.camera.fx * su,
