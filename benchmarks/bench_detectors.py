@@ -227,8 +227,9 @@ def schedule(frames: dict[str, list[Frame]], before: bool) -> list[float]:
         dets = build_detectors(specs)
         if before:
             for i, det in enumerate(dets):
-                if det.type_name == "hole":
-                    dets[i] = BaselineHoleDetector(det.settings)
+                if det.type_name == "hole":  # as the config had it: full resolution
+                    dets[i] = BaselineHoleDetector(det.settings.model_copy(
+                        update={"use_scaling": False}))
                 elif det.type_name == "face":
                     dets[i] = type(det)(det.settings.model_copy(
                         update={"equalize_histogram": True}))

@@ -9,6 +9,8 @@ Two ways, as the thesis' package ``image_to_world_position`` (5.2):
 * :func:`place_with_rays` (``TransformationWithRaycasting``, 4.1.2): the ray
   through the blob's centre (eq. 4.6) is turned into ``map`` (eq. 4.7) and cast
   through the occupancy map; the hit distance places the feature (eq. 4.8).
+  All blobs of a frame go to the map in one batched cast (``cast_many``, the
+  numba-compiled walk of the 2D grid) when it offers one.
   Without a map, or where the cast fails (unexplored cell, border of the map),
   a configured default distance can be used instead.
 
@@ -50,6 +52,9 @@ class RayCaster(Protocol):
     ``cast`` returns None when nothing was hit, or an object with ``distance``
     (metres from ``start`` along the unit ``direction``) and optionally
     ``kind`` (a string or an enum whose name is one of :data:`HIT_KINDS`).
+    A map that also has ``cast_many(starts, directions, max_range)`` returning
+    :class:`~victimfusion.geometry.raycast.RayHits` (the geometry package's
+    casters) gets all rays of a frame in one call.
     """
 
     def cast(self, start: np.ndarray, direction: np.ndarray, max_range: float) -> Any: ...
