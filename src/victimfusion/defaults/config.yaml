@@ -170,7 +170,7 @@ detectors:
     face_height_min_m: 0.15        # an adult's face as the cascade frames it
     face_height_max_m: 0.35
     use_scaling: true              # half resolution: ~3.5x faster
-    frame_rate: 3.0                # the slowest detector (~50 ms a run): 3 times a second
+    frame_rate: 3.0                # the slowest detector (~25-30 ms a run at half size): 3 times a second
     max_range_m: 4.0
   kinect_face_doll:
     type: face

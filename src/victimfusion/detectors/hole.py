@@ -9,21 +9,33 @@
    hole of every dropout-enclosed patch).
 3. The connected areas of valid, low gradient that do not touch the image
    border are candidates: holes or extrusions.
-4. A candidate is a hole only if its border is a closed rim of *valid* depth
-   steps down into it: at least ``min_rim_fraction`` of the pixels around it
-   are steps whose near side (the shallowest reading within
-   ``surround_width_px``) is at least ``min_depth_difference_m`` shallower
-   than the area's mean depth. Borders of unknown pixels count against it,
-   so an area enclosed by dropouts is never a hole, and neither is an
-   extrusion (its surroundings are deeper).
+4. A candidate is a hole only if it is deeper than a closed rim of *valid*
+   readings (the thesis: "completely surrounded", "higher depth values"):
+
+   a. the ring 3 .. 2 + ``surround_width_px`` pixels around it (past the
+      Sobel band of the step and the dropouts a camera leaves along it) is,
+      over at least ``min_rim_fraction`` of its pixels, a valid surface at
+      least ``min_depth_difference_m`` nearer than the candidate's mean
+      depth. Missing readings count against it, so an area enclosed by
+      dropouts is never a hole, and neither is an extrusion (its
+      surroundings are deeper);
+   b. at least ``min_step_fraction`` of its valid border pixels are a jump of
+      ``min_depth_difference_m`` to a neighbour: a step, not a steep slope
+      (a floor seen at a grazing angle under a table has a strong gradient,
+      but no jump);
+   c. its depth lies ``min_contrast`` standard deviations of the ring's
+      depth below the ring's mean (a flat wall around a hole: far more; a
+      frame of near and far things: less).
 5. Its size in metres (at the depth of the surrounding surface, where the
    opening is) must be inside a configured range.
 
 Every step works on the whole image at once: one labelling
-(``cv2.connectedComponentsWithStats``), the border pixels of all areas from
-one dilation of the label image, and per-area sums with ``np.bincount``;
-there is no loop over areas, so a frame with 250 dropout areas costs what a
-clean one does.
+(``cv2.connectedComponentsWithStats``), the pixels around all candidates
+from one dilation of the label image, and per-area sums with
+``np.bincount``; there is no loop over areas, so a frame with 250 dropout
+areas costs what a clean one does. With ``use_scaling`` the detector
+searches an image downscaled by the mean of the valid readings
+(:func:`downscale_depth`).
 
 The feature is placed at the centre of the opening (``hole_position:
 opening``, the surface around the hole: where the wall and a heat source
