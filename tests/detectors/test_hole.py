@@ -7,11 +7,12 @@ unknown, never a hole.
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pytest
 
 from victimfusion.detectors import Frame, build_detector
-from victimfusion.detectors.hole import find_holes
+from victimfusion.detectors.hole import downscale_depth, find_holes
 from victimfusion.geometry.camera import PinholeCamera
 from victimfusion.geometry.transforms import Transform
 from victimfusion.sim.depth_noise import KINECT, STEREO, add_depth_noise, to_millimetres
@@ -176,3 +177,18 @@ def test_holes_carry_their_rim_evidence(kinect, box_on_wall):
     assert hole.inside_m == pytest.approx(2.3, abs=0.01)
     assert hole.surround_m == pytest.approx(2.0, abs=0.01)
     assert hole.rim_fraction > 0.8 and hole.step_fraction > 0.8 and hole.contrast > 10
+
+
+def test_noisy_frames_have_the_dropouts_of_a_real_camera():
+    # The real frames had 190-250 enclosed dropout areas; ours have more.
+    for frame in _noisy_frames("office", KINECT):
+        n, _ = cv2.connectedComponents((frame.depth == 0).view(np.uint8), connectivity=8)
+        assert n - 1 >= 250
+
+
+def test_downscaling_averages_the_valid_readings():
+    depth = np.array([[1.0, 3.0, 2.0, np.nan],
+                      [np.nan, 2.0, np.nan, np.nan]], np.float32)
+    small = downscale_depth(depth, 2, 1)
+    assert small[0, 0] == pytest.approx(2.0)  # mean of 1, 3, 2: the missing one ignored
+    assert np.isnan(small[0, 1])  # 1 reading of 4: no reading
