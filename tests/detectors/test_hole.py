@@ -10,6 +10,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from victimfusion.detectors import Frame, build_detector
 from victimfusion.detectors.hole import downscale_depth, find_holes
@@ -192,3 +194,19 @@ def test_downscaling_averages_the_valid_readings():
     small = downscale_depth(depth, 2, 1)
     assert small[0, 0] == pytest.approx(2.0)  # mean of 1, 3, 2: the missing one ignored
     assert np.isnan(small[0, 1])  # 1 reading of 4: no reading
+
+
+@settings(max_examples=20, deadline=None)
+@given(z0=st.floats(1.0, 3.5), tilt_u=st.floats(-0.002, 0.002), tilt_v=st.floats(-0.004, 0.004),
+       n_dropouts=st.integers(0, 400), seed=st.integers(0, 2**16))
+def test_dropouts_on_a_plane_never_make_a_hole(z0, tilt_u, tilt_v, n_dropouts, seed):
+    # Whatever the pattern of missing readings, a plane has no hole: no reading is unknown.
+    rng = np.random.default_rng(seed)
+    vv, uu = np.mgrid[0:240, 0:320]
+    depth = (z0 + tilt_u * uu + tilt_v * vv).astype(np.float32)
+    mask = np.zeros(depth.shape, np.uint8)
+    for u, v, r in zip(rng.integers(0, 320, n_dropouts), rng.integers(0, 240, n_dropouts),
+                       rng.integers(0, 12, n_dropouts), strict=True):
+        cv2.circle(mask, (int(u), int(v)), int(r), 1, -1)
+    depth[mask > 0] = np.nan
+    assert find_holes(depth, 288.0, 288.0, 0.03, 0.05, 0.05, 0.8, min_area_px=8) == []
