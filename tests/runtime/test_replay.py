@@ -129,6 +129,7 @@ def test_frames_without_a_transform_are_dropped_and_counted_never_extrapolated(t
 
 
 def test_rate_plays_at_the_recordings_speed(bags, tmp_path):
+    from victimfusion.runtime.pacing import paced
     from victimfusion.runtime.recording import Recording, RecordingSource
 
     wall = [0.0]
@@ -141,7 +142,7 @@ def test_rate_plays_at_the_recordings_speed(bags, tmp_path):
     config = config_with(tmp_path, {"sensors": {"cameras": {
         "rgbd": {"detectors": []}, "thermal": {"detectors": []}}}})
     with Recording(bags["ros1"][0]) as rec:
-        source = RecordingSource(rec, config, rate=2.0, clock=lambda: wall[0], sleep=sleep)
+        source = paced(RecordingSource(rec, config), 2.0, clock=lambda: wall[0], sleep=sleep)
         stamps = [item.data["progress"][0] for item in source if "progress" in item.data]
     # an instant CPU: the waits add up to the stream's length at twice its speed
     assert sum(sleeps) == pytest.approx((max(stamps) - min(stamps)) / 2.0, abs=1e-6)

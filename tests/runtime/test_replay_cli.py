@@ -53,6 +53,28 @@ def test_replay_of_a_plain_mcap_file_writes_a_run_folder_that_track_reads_again(
         (out / "objects.json").read_text())
 
 
+def test_replay_writes_an_mcap_with_the_detectors_images_and_evidence(bags, tmp_path):
+    from tests.runtime.mcap_read import read_mcap
+
+    out = tmp_path / "run"
+    result = _cli("replay", bags["sqlite3"][0], "--out", out, "--rate", "1000")
+    assert result.returncode == 0, result.stderr
+    assert "run.mcap" in result.stdout and "evidence" in result.stdout
+    messages, channels = read_mcap(out / "run.mcap")
+    assert {"/map", "/tf", "/objects"} <= set(channels)
+    images = [t for t in channels if t.startswith("/annotated/")]
+    assert any("face" in t for t in images) and any("heat" in t for t in images), images
+    (_, last), *_ = reversed(messages["/objects"])
+    assert last["objects"] == json.loads((out / "objects.json").read_text())["objects"]
+    index = json.loads((out / "evidence" / "index.json").read_text())
+    strips = {o["id"]: o for o in index["objects"]}
+    victim = next(o for o in last["objects"] if o["type"] == "victim")
+    # the victim's strip shows its face and its heat, each from the detector that saw it
+    assert {f["detector"] for f in strips[victim["id"]]["frames"]} >= {
+        "kinect_face_person", "thermal_heat"}
+    assert (out / "evidence" / strips[victim["id"]]["file"]).is_file()
+
+
 def test_list_names_each_topic_with_what_it_feeds(bags):
     result = _cli("replay", "--list", bags["ros1"][0])
     assert result.returncode == 0, result.stderr

@@ -6,6 +6,8 @@ Writes a run folder::
     tracks.json      feature tracks at the end of the recording
     objects.json     objects at the end of the recording
     manifest.json    stamp and SHA-256 of tracks.json and objects.json
+    run.mcap         map, tf, tracks, objects and annotated images for Foxglove (viz extra)
+    evidence/        the best view of each object (object-N.jpg, index.json)
     config.yaml      the config used (standing alone), with the recording's last map
     map.yaml, .pgm   the recording's last OccupancyGrid (when it has one)
 """
@@ -25,7 +27,9 @@ from rich.table import Table
 from ..errors import VictimFusionError
 from ..output import default_run_dir
 from ..runtime import Input, JsonlWriter, ResultFiles, RunStats, Sink, atomic_write_text, run
+from ..runtime.pacing import paced
 from ..world import Update, WorldModel
+from . import viz
 from .common import err, fail, load_config_or_exit, objects_table, out, say
 
 __all__ = ["replay"]
@@ -141,6 +145,12 @@ def replay(
         help="Also write tracks.json/objects.json every N seconds of stream time (an "
         "interrupted replay keeps the last ones).",
     ),
+    mcap: Path | None = viz.MCAP_OPTION,
+    no_mcap: bool = viz.NO_MCAP_OPTION,
+    foxglove: bool = viz.FOXGLOVE_OPTION,
+    foxglove_host: str = viz.FOXGLOVE_HOST_OPTION,
+    foxglove_port: int = viz.FOXGLOVE_PORT_OPTION,
+    foxglove_keep: bool = viz.FOXGLOVE_KEEP_OPTION,
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print only errors."),
 ) -> None:
     """Replay a robot's recording: camera images, CameraInfo, tf and map through the detectors
@@ -148,7 +158,9 @@ def replay(
 
     The config's `sensors:` section says which topics feed which detector input
     (`victimfusion replay --list RECORDING` shows it). Messages that cannot be used
-    are reported with their topic and stamp and skipped.
+    are reported with their topic and stamp and skipped. The run folder also gets
+    run.mcap (map, tf, tracks, objects, the detectors' annotated images; open it in
+    Foxglove) and evidence/ (the best view of each object); --foxglove serves it live.
     """
     from ..errors import RecordingError
     from ..runtime.recording import Recording, RecordingSource
@@ -163,16 +175,20 @@ def replay(
         if list_topics:
             _list(rec, cfg)
             return
+        out_dir = out_dir or default_run_dir("replay")
+        options = viz.VizOptions(
+            mcap, no_mcap, foxglove, foxglove_host, foxglove_port, foxglove_keep
+        )
+        scene = viz.scene_sinks(options, out_dir)  # exits 2 on contradicting options
         try:
-            source = RecordingSource(rec, cfg, rate=rate)
+            source = RecordingSource(rec, cfg, annotate=bool(scene))
             world = WorldModel(cfg, occlusion=source.occlusion)
         except VictimFusionError as exc:
             raise fail(str(exc)) from None
         for name, needs in source.unused_detectors.items():
             say(f"note: detector {name} needs {' and '.join(needs)}: no camera of the "
                 "recording has them, it does not run")
-        out_dir = out_dir or default_run_dir("replay")
-        stats = _run(source, world, out_dir, quiet, checkpoint)
+        stats = _run(source, world, out_dir, quiet, checkpoint, scene, rate)
         grid = source.grid
         try:
             if grid is not None:
@@ -182,14 +198,18 @@ def replay(
             raise fail(f"{out_dir}: cannot write output: {exc}") from None
     finally:
         rec.__exit__(None, None, None)
-    _summary(source, world, stats, out_dir, quiet)
+    _summary(source, world, stats, out_dir, quiet, viz.written_files(scene))
+    viz.finish_scene(scene)
 
 
-def _run(source, world, out_dir: Path, quiet: bool, checkpoint: float | None) -> RunStats:
+def _run(source, world, out_dir: Path, quiet: bool, checkpoint: float | None,
+         scene: list[Sink], rate: float | None) -> RunStats:
     sinks: list[Sink] = [
         JsonlWriter(out_dir / "features.jsonl"),
         ResultFiles(out_dir, checkpoint_every=checkpoint),
+        *scene,
     ]
+    inputs = source if rate is None else paced(source, rate)
     with Progress(
         TextColumn("[bold]replaying[/] {task.description}"),
         BarColumn(),
@@ -203,14 +223,15 @@ def _run(source, world, out_dir: Path, quiet: bool, checkpoint: float | None) ->
     ) as progress:
         sinks.append(_ProgressSink(progress, source.recording.name))
         try:
-            return run(source, world, sinks, report=say)
+            return run(inputs, world, sinks, report=say)
         except OSError as exc:
             raise fail(f"{out_dir}: cannot write output: {exc.strerror}") from None
         except VictimFusionError as exc:  # a damaged recording: what was read is written
             raise fail(f"{exc}; the results up to there are in {out_dir}") from None
 
 
-def _summary(source, world: WorldModel, stats: RunStats, out_dir: Path, quiet: bool) -> None:
+def _summary(source, world: WorldModel, stats: RunStats, out_dir: Path, quiet: bool,
+             scene_files: list[Path]) -> None:
     counts = source.counts
     frames = {name: s.counts["frames"] for name, s in source.streams.items()}
     dropped = {
@@ -230,7 +251,8 @@ def _summary(source, world: WorldModel, stats: RunStats, out_dir: Path, quiet: b
     made = ", ".join(f"{n} {name}" for name, n in frames.items())
     out.print(
         f"{made} frames -> {stats.accepted} feature batches; {len(world.tracks())} tracks, "
-        f"{len(objects)} objects -> {out_dir}/features.jsonl, tracks.json, objects.json",
+        f"{len(objects)} objects -> {out_dir}/features.jsonl, tracks.json, objects.json"
+        + "".join(f", {p.name}" for p in scene_files),
         highlight=False, markup=False,
     )
     if dropped:

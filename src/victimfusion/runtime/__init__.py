@@ -2,11 +2,14 @@
 
 * :func:`run` — the loop, with the skip-bad-input-and-report policy.
 * Sources yield :class:`Input`: :class:`JsonlSource` (JSON lines), the
-  simulator (:func:`victimfusion.sim.source.simulator_inputs`), recordings
-  (:mod:`victimfusion.runtime.recording`, needs ``victimfusion[ros]``).
+  simulator (:func:`victimfusion.sim.commands.simulator_inputs`), recordings
+  (:class:`victimfusion.runtime.recording.RecordingSource`, needs
+  ``victimfusion[ros]``); :func:`victimfusion.runtime.pacing.paced` plays any
+  of them at a multiple of real time.
 * Sinks get :class:`~victimfusion.world.Update` events: :class:`ResultFiles`
   (tracks.json, objects.json, manifest.json, atomically), :class:`JsonlWriter`
-  (features.jsonl), the MCAP writer and the Foxglove server.
+  (features.jsonl), the MCAP writer (:mod:`.mcap_out`), the live Foxglove
+  server (:mod:`.foxglove_out`), the evidence strips (:mod:`.evidence`).
 """
 
 from .files import ResultFiles, atomic_write_bytes, atomic_write_json, atomic_write_text

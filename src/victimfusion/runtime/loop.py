@@ -35,9 +35,11 @@ class Input:
             FeatureBatch or a Verification), or None for data-only input.
         error: Why this piece could not become a message (it is reported
             and skipped); None when it is fine.
-        data: Anything else the sinks may show (``pose``: the robot's
-            Transform, ``image``: an annotated BGR frame with ``detector``,
-            ``map``: an OccupancyGrid, ...). The world model never sees it.
+        data: What only the sinks see: ``map`` (an OccupancyGrid), ``tf``
+            (a list of ``(stamp, parent, child, Transform)``), ``annotated``
+            (detector name -> annotated BGR image) with ``stamp`` and
+            ``features`` (detector name -> the feature dicts drawn),
+            ``progress`` (``(done, total or None, unit)``).
     """
 
     where: str

@@ -28,7 +28,6 @@ is imported here only, when a recording is opened.
 
 from __future__ import annotations
 
-import math
 import tempfile
 import time
 from collections import Counter
@@ -428,9 +427,9 @@ class RecordingSource:
         recording: An open :class:`Recording`.
         config: The config: its ``sensors``, ``detectors`` and ``map`` sections.
         annotate: Add the annotated detector images to the data (for image sinks).
-        rate: Play at this multiple of the recording's speed (1.0: as recorded);
-            None: as fast as possible.
-        clock, sleep: The wall clock and sleep used with ``rate``.
+
+    To play at the recording's speed, wrap it: ``paced(source, rate=1.0)``
+    (:mod:`victimfusion.runtime.pacing`); each frame's data carries its ``stamp``.
 
     Raises:
         RecordingError: no configured camera topic is in the recording (naming
@@ -451,15 +450,9 @@ class RecordingSource:
         recording: Recording,
         config: Config,
         annotate: bool = False,
-        rate: float | None = None,
-        clock: Callable[[], float] = time.monotonic,
-        sleep: Callable[[float], None] = time.sleep,
     ) -> None:
-        if rate is not None and not (math.isfinite(rate) and rate > 0):
-            raise ValueError(f"rate must be > 0, got {rate!r}")
         self.recording = recording
         self.config = config
-        self.rate, self._clock, self._sleep = rate, clock, sleep
         self.plan = plan_topics(config, recording.topics())
         if not self.plan.active:
             images = [t.name for t in recording.topics() if t.msgtype in IMAGE_TYPES]
@@ -524,7 +517,6 @@ class RecordingSource:
             self._routes[topic] = ("map", "", "")
         self.decode_seconds = 0.0
         self.stamp: float | None = None
-        self._pace_origin: tuple[float, float] | None = None
 
     # ------------------------------------------------------------------ helpers
     def _where(self, stamp: float, topic: str) -> str:
@@ -554,21 +546,8 @@ class RecordingSource:
         self._caster = GridRayCaster(grid, floor=floor, ceiling=ceiling)
         self.occlusion.test = OcclusionTest(self._caster, unknown_occludes=m.unknown_occludes)
 
-    def _pace(self, stamp: float) -> None:
-        if self.rate is None:
-            return
-        now = self._clock()
-        if self._pace_origin is None:
-            self._pace_origin = (now, stamp)
-            return
-        wall0, stamp0 = self._pace_origin
-        wait = wall0 + (stamp - stamp0) / self.rate - now
-        if wait > 0:
-            self._sleep(wait)
-
     # ------------------------------------------------------------------ reading
     def __iter__(self) -> Iterator[Input]:
-        self._pace_origin = None
         total = self.recording.duration
         tf_pending: list[tuple[float, str, str, Any]] = []
         # "now" is the stream time: the newest image or tf stamp seen so far, so that
@@ -662,8 +641,10 @@ class RecordingSource:
                     yield item
                 continue
             frame = made.frame
-            self._pace(frame.stamp)
-            data: dict[str, Any] = {"progress": (max(frame.stamp - start, 0.0), total, "s")}
+            data: dict[str, Any] = {
+                "stamp": float(frame.stamp),
+                "progress": (max(frame.stamp - start, 0.0), total, "s"),
+            }
             if tf_pending:
                 data["tf"] = list(tf_pending)
                 tf_pending.clear()
