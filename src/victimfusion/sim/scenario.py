@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
@@ -27,6 +27,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from ..errors import ScenarioError
 from ..messages import TYPE_NAME_PATTERN
 from ..validation import describe_validation_error
+from .arena import ArenaSpec
 
 __all__ = [
     "BUILTIN_SCENARIOS",
@@ -198,11 +199,31 @@ class SensorSpec(_Spec):
     p_seen_by: dict[str, float] = Field(default_factory=dict)
     p_unseen_by: dict[str, float] = Field(default_factory=dict)
     detectors: tuple[str, ...] = Field(min_length=1)
+    # The sensor-level run (``--sensor-level``) renders images for this sensor:
+    images: Literal["rgbd", "thermal"] | None = None
+    camera_info: str | None = None
+    resolution: tuple[int, int] | None = None
+    pitch_deg: float = Field(default=0.0, ge=-90.0, le=90.0)
+    depth_noise: dict[str, Any] = Field(default_factory=lambda: {"model": "basic"})
+
+    @property
+    def image_kind(self) -> str:
+        """``thermal`` or ``rgbd``: the images the sensor-level run renders for this sensor.
+
+        Default: ``thermal`` when the sensor's only detector is ``heat``.
+        """
+        if self.images is not None:
+            return self.images
+        return "thermal" if set(self.detectors) == {"heat"} else "rgbd"
 
     @model_validator(mode="after")
     def _ranges(self) -> SensorSpec:
         if self.min_range >= self.view_distance:
             raise ValueError("min_range must be below view_distance")
+        if self.resolution is not None and not all(1 <= n <= 8192 for n in self.resolution):
+            raise ValueError(f"resolution = {list(self.resolution)}: width and height in 1..8192")
+        if not isinstance(self.depth_noise.get("model", "basic"), str):
+            raise ValueError("depth_noise.model must be a name (basic, ideal or module:function)")
         for name, table in (("p_seen_by", self.p_seen_by), ("p_unseen_by", self.p_unseen_by)):
             for key, p in table.items():
                 if not 0.0 < p < 1.0:
@@ -310,6 +331,8 @@ class Scenario(_Spec):
     objects: tuple[ObjectSpec, ...] = ()
     robots: tuple[RobotSpec, ...] = Field(min_length=1)
     false_features: FalseFeaturesSpec = FalseFeaturesSpec()
+    #: The 3D arena of the sensor-level run (``victimfusion run --sensor-level``).
+    arena: ArenaSpec | None = None
     #: Where the scenario came from (file path or built-in name), for messages.
     source: str = Field(default="<scenario>", exclude=True)
     #: Directory relative paths (``map.file``) are resolved against.

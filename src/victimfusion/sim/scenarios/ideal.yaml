@@ -88,3 +88,28 @@ robots:
         p_seen: 0.7
         p_unseen: 0.4
         detectors: [heat]
+
+# The 3D arena of the sensor-level run (`victimfusion run ideal --sensor-level`):
+# the same scene rendered for the Kinect (colour + depth) and the thermal camera,
+# so the real detectors find (or miss) the features. The box wall at x = 1.35
+# has the hole with the baby doll and the heating pad in the recess behind it,
+# and the QR sheet with a big and a small code beside it.
+arena:
+  walls_from_map: 1.2
+  walls:
+    # Its front (the left of start -> end) faces the robot.
+    - start: [1.35, -1.0]
+      end: [1.35, 1.0]
+      height: 1.0
+      texture: wood
+      openings:
+        - {name: Hole 1, at: 1.25, z: 0.35, width: 0.26, recess_m: 0.35, heat_c: 40.0}
+  victims:
+    - {name: Person 1, kind: doll, position: [1.64, 0.25, 0.36], yaw_deg: 180, hole: Hole 1}
+  qr_sheets:
+    - name: QR Code Sheet 1
+      position: [1.345, -0.35, 0.40]
+      yaw_deg: 180
+      codes:
+        - {text: "ideal-big", size_m: 0.09, offset: [0.0, 0.07], feature: qr_big}
+        - {text: "ideal-small", size_m: 0.045, offset: [0.0, -0.07], feature: qr_small}
