@@ -371,6 +371,10 @@ def _upright(centre: np.ndarray, normal: np.ndarray, width: float, height: float
     return corner, a, b
 
 
+#: The box behind an opening is this much wider and higher than the opening.
+_RECESS_SCALE = 1.8
+
+
 def _same_segment(p: tuple[Vec2, Vec2], q: tuple[Vec2, Vec2], tol: float = 0.01) -> bool:
     (a, b), (c, d) = p, q
     return (math.dist(a, c) < tol and math.dist(b, d) < tol) or (
@@ -570,26 +574,24 @@ class Arena:
         ow, oh = op.size
         where = f"arena.walls.{w}.openings.{o}"
         back = -normal
-        if op.recess_m is not None:  # a box behind the opening
+        if op.recess_m is not None:  # a box behind the opening, wider than it (a box in the wall)
             depth = op.recess_m
-            dark = wood_grain((64, 64), seed=7 + opening_id)
-            dark = (dark * 0.6).astype(np.uint8)
-            c, a, b = _upright(p + back * depth, normal, ow * 1.02, oh * 1.02)
+            dark = (wood_grain((64, 64), seed=7 + opening_id) * 0.6).astype(np.uint8)
+            bw, bh = ow * _RECESS_SCALE, oh * _RECESS_SCALE
+            c, a, b = _upright(p + back * depth, normal, bw, bh)
             self.static.append(Surface(c, a, b, texture=dark, temperature_c=self.spec.ambient_c,
                                        part="recess"))
             right = a / np.linalg.norm(a)
-            for sign in (-1.0, 1.0):  # side walls of the recess
-                mid = p + back * depth / 2 + right * sign * ow * 0.51
+            for sign in (-1.0, 1.0):  # the box's sides
+                edge = p + right * sign * bw / 2 + _UP * bh / 2
                 self.static.append(
-                    Surface(mid + back * depth / 2 + _UP * oh * 0.51, -back * depth,
-                            -_UP * oh * 1.02, texture=dark, temperature_c=self.spec.ambient_c,
-                            part="recess")
+                    Surface(edge + back * 0.001, back * depth, -_UP * bh, texture=dark,
+                            temperature_c=self.spec.ambient_c, part="recess")
                 )
-                mid = p + back * depth / 2 + _UP * sign * oh * 0.51
+                edge = p + _UP * sign * bh / 2 - right * bw / 2
                 self.static.append(
-                    Surface(mid + back * depth / 2 - right * ow * 0.51, -back * depth,
-                            right * ow * 1.02, texture=dark, temperature_c=self.spec.ambient_c,
-                            part="recess")
+                    Surface(edge + back * 0.001, back * depth, right * bw, texture=dark,
+                            temperature_c=self.spec.ambient_c, part="recess")
                 )
         if op.name is None:
             return
@@ -598,8 +600,8 @@ class Arena:
         if op.heat_c is not None:
             depth = op.recess_m if op.recess_m is not None else 0.1
             heat_at = p + back * (depth - 0.01)
-            c, a, b = _upright(heat_at, normal, ow * 0.8, oh * 0.8)
-            # the heating pad; registered under the opening's thing below
+            # The heating pad at the back, a little larger than the opening (seen around a doll).
+            c, a, b = _upright(heat_at, normal, ow * 1.2, oh * 1.2)
         otype = op.type or ("heated_hole" if op.heat_c is not None else "hole")
         thing = self._thing(op.name, "opening", otype, p)
         self.opening_owner[opening_id] = thing.index
@@ -610,7 +612,7 @@ class Arena:
                         owner=thing.index, part="heating pad")
             )
             self._feature(thing, "heat", op.features.get("heat"), where, heat_at, normal,
-                          max(ow, oh) * 0.4)
+                          max(ow, oh) / 2)
 
     def _add_box(self, box: BoxSpec) -> None:
         lo, hi = np.array(box.min, float), np.array(box.max, float)
@@ -689,6 +691,9 @@ class Arena:
                     )
                 )
             thing_of_hole.object_type = None  # now part of the victim, not an object itself
+            thing.position = tuple(  # type: ignore[assignment]
+                float(c) for c in np.mean([f.position for f in thing.features], axis=0)
+            )
             thing_of_hole.features = []
             for k, owner in self.opening_owner.items():
                 if owner == thing_of_hole.index:

@@ -335,8 +335,22 @@ def register(app: typer.Typer) -> None:
             help="Metres within which tracks/objects match.",
         ),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="No table, only errors."),
+        sensor_level: bool = typer.Option(
+            False,
+            "--sensor-level",
+            help="Render the scenario's 3D arena (colour, depth, thermal) and run the real "
+            "detectors on the frames instead of simulating features.",
+        ),
+        write_bag: Path | None = typer.Option(
+            None,
+            "--write-bag",
+            help="With --sensor-level: also write the rendered stream as a ROS 2 bag "
+            "(Image, CameraInfo, tf) to this folder (needs victimfusion[ros]).",
+        ),
     ) -> None:
         """Simulate a scenario (thesis 5.6), run the world model and evaluate it (chapter 6)."""
+        if write_bag is not None and not sensor_level:
+            raise fail("--write-bag needs --sensor-level (only rendered frames make a bag)")
         sc = scenario_or_exit(scenario)
         cfg = config_or_exit(config)
         with Progress(
@@ -363,7 +377,14 @@ def register(app: typer.Typer) -> None:
                 )
 
             try:
-                run = run_scenario(sc, cfg, seed, match_distance, progress=progress)
+                if sensor_level:
+                    from .sensor_run import run_sensor_scenario
+
+                    run = run_sensor_scenario(
+                        sc, cfg, seed, match_distance, progress=progress, bag_dir=write_bag
+                    )
+                else:
+                    run = run_scenario(sc, cfg, seed, match_distance, progress=progress)
             except VictimFusionError as exc:
                 raise fail(str(exc)) from None
         target = out_dir or _default_out(sc)

@@ -20,6 +20,7 @@ model plugs in without changing the renderer.
 from __future__ import annotations
 
 import importlib
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -156,13 +157,20 @@ def depth_image(
     rng: np.random.Generator,
     noise: DepthNoise = basic_depth_noise,
     params: dict[str, Any] | None = None,
+    max_incidence_deg: float = 78.0,
 ) -> np.ndarray:
-    """The ``16UC1`` depth image (uint16 mm, 0 = no reading, eq. 4.1) of ``hits``."""
+    """The ``16UC1`` depth image (uint16 mm, 0 = no reading, eq. 4.1) of ``hits``.
+
+    Surfaces marked ``depth_valid: false`` and surfaces seen at more than
+    ``max_incidence_deg`` from their normal (the projected pattern is too
+    stretched to match) give no reading, before ``noise`` is applied.
+    """
     depth = hits.depth_m.astype(np.float32)
     hit = hits.surface >= 0
     invalid = np.zeros(depth.shape, bool)
     invalid[hit] = ~hits.scene.depth_valid[hits.surface[hit]]
-    depth[invalid] = np.nan  # dark and specular surfaces give no reading
+    invalid |= hit & (hits.cos < math.cos(math.radians(max_incidence_deg)))
+    depth[invalid] = np.nan  # dark, specular and grazing surfaces give no reading
     noisy = np.asarray(noise(depth, rng, **(params or {})), dtype=np.float32)
     if noisy.shape != depth.shape:
         raise ScenarioError(

@@ -1,0 +1,116 @@
+"""``victimfusion run SCENARIO --sensor-level``: render, detect, track, fuse, evaluate (no I/O).
+
+The sensor-level twin of :func:`victimfusion.sim.commands.run_scenario`: the
+stream comes from :class:`~victimfusion.sim.sensor_level.SensorLevelSim`
+(rendered frames through the real detectors) and goes through the one
+runtime loop (:func:`victimfusion.runtime.run`) into a world model with the
+occlusion test of the run's map; the evaluation is the same chapter-6
+evaluation, with the ground truth of the arena. The result is a
+:class:`~victimfusion.sim.commands.RunOutput`, so ``write_run`` writes the
+same run folder (features.jsonl, tracks.json, objects.json, ground_truth.json,
+evaluation.json/.md, report.html, map.yaml, config.yaml).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+from ..config import Config, load_config
+from ..errors import VictimFusionError
+from ..evaluation import evaluate_run
+from ..geometry.visibility import OcclusionTest
+from ..runtime import Input, Sink, run
+from ..world import Update, WorldModel
+from .commands import RunOutput
+from .scenario import Scenario
+from .sensor_level import SensorLevelSim
+
+__all__ = ["run_sensor_scenario"]
+
+
+class _Progress(Sink):
+    def __init__(self, progress: Callable[[str, float, float], None]) -> None:
+        self.progress = progress
+        self.n = 0
+
+    def data(self, item: Input) -> None:
+        done = item.data.get("progress")
+        if done is not None:
+            self.n += 1
+            if self.n % 10 == 0:
+                self.progress("simulation", done[0], done[1] or 0.0)
+
+    def update(self, item: Input | None, update: Update) -> None:
+        return None
+
+
+def run_sensor_scenario(
+    scenario: Scenario,
+    config: Config | None = None,
+    seed: int | None = None,
+    match_distance: float = 0.5,
+    outlier_distance: float = 0.3,
+    progress: Callable[[str, float, float], None] | None = None,
+    bag_dir: Path | None = None,
+    backend: str | None = None,
+) -> RunOutput:
+    """Render ``scenario``'s arena, run the detectors, the world model and the evaluation.
+
+    Args:
+        scenario: A scenario with an ``arena:`` section.
+        config: The config (its detectors, feature and object types); None: default.
+        seed: The noise seed; None: the scenario's.
+        match_distance: Metres within which tracks/objects match the ground truth.
+        outlier_distance: Features farther than this from every true feature are
+            outliers of the noise table.
+        progress: ``progress(phase, done, total)``, phase ``simulation`` (simulated seconds).
+        bag_dir: Also write the rendered stream as a ROS 2 bag there (needs
+            ``victimfusion[ros]``).
+        backend: ``numpy`` or ``numba`` ray casting; None: numba if installed.
+
+    Returns:
+        A RunOutput; ``sim_seconds`` is the rendering and detector time,
+        ``world_seconds`` the rest of the loop (tracking, fusion).
+
+    Raises:
+        ScenarioError: no arena or a bad arena; VictimFusionError: the stream
+            was rejected (a bug), the bag cannot be written.
+    """
+    config = config if config is not None else load_config()
+    writer = None
+    if bag_dir is not None:
+        from .bag import RenderedBagWriter
+
+        writer = RenderedBagWriter(bag_dir)
+    sim = SensorLevelSim(scenario, config, seed=seed, backend=backend,
+                         on_frame=None if writer is None else writer.write)
+    world = WorldModel(config, occlusion=OcclusionTest(sim.caster))
+    problems: list[str] = []
+    sinks = [] if progress is None else [_Progress(progress)]
+    t0 = time.perf_counter()
+    try:
+        run(sim.inputs(), world, sinks, report=problems.append)
+    finally:
+        if writer is not None:
+            writer.close()
+    elapsed = time.perf_counter() - t0
+    rejected = [p for p in problems if ": skipped:" in p]
+    if rejected:
+        raise VictimFusionError(f"rendered stream rejected: {rejected[0]}")
+    tracks, objects = world.tracks_document(), world.objects_document()
+    result = sim.result()
+    evaluation = evaluate_run(
+        result.messages, result.ground_truth, tracks, objects, config, match_distance,
+        outlier_distance,
+    )
+    evaluation["sensor_level"] = {
+        "frames_rendered": sim.n_rendered,
+        "render_seconds": round(sim.render_seconds, 3),
+        "detector_seconds": round(sim.detect_seconds, 3),
+        "backend": sim.backend,
+    }
+    sim_seconds = sim.render_seconds + sim.detect_seconds
+    return RunOutput(result, tracks, objects, evaluation, config, sim_seconds,
+                     max(elapsed - sim_seconds, 0.0))
