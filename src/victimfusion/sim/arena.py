@@ -148,7 +148,7 @@ class BoxSpec(_Spec):
 
 
 class RampSpec(_Spec):
-    """A ramp ``width`` wide rising by ``rise`` from ``start`` (its low edge's centre) to ``end``."""
+    """A ramp ``width`` wide rising by ``rise`` from ``start`` (low edge's centre) to ``end``."""
 
     start: Vec2
     end: Vec2
@@ -303,7 +303,9 @@ class ArenaSpec(_Spec):
                     openings[op.name] = f"walls.{w}.openings.{o}"
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
-            raise ValueError(f"names of victims, openings, QR sheets and decoys must be unique: {dup}")
+            raise ValueError(
+                f"names of victims, openings, QR sheets and decoys must be unique: {dup}"
+            )
         used: dict[str, str] = {}
         for i, v in enumerate(self.victims):
             if v.hole is None:

@@ -97,7 +97,7 @@ def sensor_camera(sensor: SensorSpec, base_dir: str | Path, source: str) -> Pinh
 
 
 def sensor_pose(sensor: SensorSpec, pose: tuple[float, float, float]) -> Transform:
-    """The camera body frame in ``map`` for the robot pose (x, y, yaw): mount, height, yaw, pitch."""
+    """The camera body frame in ``map`` at robot pose (x, y, yaw): mount, height, yaw, pitch."""
     x, y, yaw = pose
     mx, my = sensor.mount
     c, s = math.cos(yaw), math.sin(yaw)

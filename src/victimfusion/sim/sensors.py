@@ -119,7 +119,8 @@ def depth_noise_function(name: str, where: str = "depth_noise.model") -> DepthNo
             raise ScenarioError(f"{where} = {name!r}: not a function")
         return function
     raise ScenarioError(
-        f"{where} = {name!r}: unknown; accepted: {', '.join(DEPTH_NOISE)} or package.module:function"
+        f"{where} = {name!r}: unknown; accepted: {', '.join(DEPTH_NOISE)} or "
+        "package.module:function"
     )
 
 
