@@ -184,3 +184,81 @@ robots:
         p_seen: 0.7
         p_unseen: 0.4
         detectors: [heat]
+
+# The 3D arena of the sensor-level run (`victimfusion run moving-robot --sensor-level`):
+# the objects above as things the detectors must find in rendered frames. The
+# outer walls and wall B are the map's walls extruded to 1.2 m; wall A and the
+# east and north walls are given here with their holes (boxes behind the
+# wall, a heating pad at the back of the heated ones). Victims are baby dolls
+# (4.2.2), warm from their heating pads; "Person 3" sits in a hole whose pad
+# has switched itself off (6.3). The false faces, the warm patch on wall A
+# and the dark places are decoys.
+arena:
+  walls_from_map: 1.2
+  walls:
+    # Wall A (front facing west).
+    - start: [4.0, 0.0]
+      end: [4.0, 3.6]
+      openings:
+        - {name: Hole 1, at: 0.5, z: 0.35, width: 0.26}
+        - {name: Heated Hole 1, at: 1.2, z: 0.35, width: 0.26, heat_c: 40.0}
+        # Seen from the east room, a hole through the wall (Table 6.15: grazing angles).
+        - {name: Hole 4, at: 1.8, z: 0.30, width: 0.26, recess_m: null}
+    # East wall (front facing west).
+    - start: [8.0, 0.0]
+      end: [8.0, 6.0]
+      openings:
+        - {name: Hole P2, at: 1.0, z: 0.40, width: 0.26, heat_c: 40.0}
+        - {name: Hole P3, at: 2.8, z: 0.40, width: 0.26}
+        - {name: Hole 2, at: 4.5, z: 0.30, width: 0.26}
+    # North wall (front facing south).
+    - start: [8.0, 6.0]
+      end: [0.0, 6.0]
+      openings:
+        - {name: Hole 3, at: 2.5, z: 0.30, width: 0.26}
+  victims:
+    - {name: Person 1, kind: doll, position: [3.7, 2.2, 0.25], yaw_deg: 180, body_c: 38.0,
+       skin_c: 34.0}
+    - {name: Person 2, kind: doll, position: [8.25, 1.0, 0.41], yaw_deg: 180, hole: Hole P2}
+    - {name: Person 3, kind: doll, position: [8.25, 2.8, 0.41], yaw_deg: 180, hole: Hole P3}
+    - {name: Face 1, type: face, kind: doll, position: [5.5, 0.06, 0.30], yaw_deg: 90}
+  qr_sheets:
+    - name: QR Code Sheet 1
+      position: [3.99, 2.9, 0.5]
+      yaw_deg: 180
+      codes: [{size_m: 0.09, offset: [0.0, 0.07], feature: qr_big},
+              {size_m: 0.045, offset: [0.0, -0.07], feature: qr_small}]
+    - name: QR Code Sheet 2
+      position: [1.5, 3.99, 0.6]
+      yaw_deg: -90
+      codes: [{size_m: 0.09, offset: [0.0, 0.07], feature: qr_big},
+              {size_m: 0.045, offset: [0.0, -0.07], feature: qr_small}]
+    - name: QR Code Sheet 3
+      position: [5.0, 5.99, 0.6]
+      yaw_deg: -90
+      codes: [{size_m: 0.09, offset: [0.0, 0.07], feature: qr_big},
+              {size_m: 0.045, offset: [0.0, -0.07], feature: qr_small}]
+    - name: QR Code Sheet 4
+      position: [7.99, 5.0, 0.6]
+      yaw_deg: 180
+      codes: [{size_m: 0.09, offset: [0.0, 0.07], feature: qr_big},
+              {size_m: 0.045, offset: [0.0, -0.07], feature: qr_small}]
+    - name: QR Code Sheet 5
+      position: [6.0, 0.01, 0.6]
+      yaw_deg: 90
+      codes: [{size_m: 0.09, offset: [0.0, 0.07], feature: qr_big},
+              {size_m: 0.045, offset: [0.0, -0.07], feature: qr_small}]
+  decoys:
+    # Figure 6.4(a): a face on a poster (the thesis: an eye chart).
+    - {name: eye chart, kind: poster, position: [0.01, 3.0, 0.9], yaw_deg: 0}
+    # Figure 6.4(b): faces in the wood grain.
+    - {name: wood grain 1, kind: wood_face, position: [4.01, 2.6, 0.5], yaw_deg: 0}
+    - {name: wood grain 2, kind: wood_face, position: [7.99, 3.6, 0.7], yaw_deg: 180}
+    - {name: wood grain 3, kind: wood_face, position: [3.99, 0.2, 0.6], yaw_deg: 180}
+    # Warm on wall A (Figure 4.5(a)'s projected heat) and a radiator in the east room.
+    - {name: heat on wall, kind: warm_reflection, position: [3.99, 3.2, 0.6], yaw_deg: 180}
+    - {name: radiator, kind: radiator, position: [7.0, 0.01, 0.35], yaw_deg: 90}
+    # Dark places the hole detector may take for holes.
+    - {name: dark corner, kind: dark_corner, position: [0.01, 2.0, 0.2], yaw_deg: 0}
+    - {name: shadow 1, kind: dark_corner, position: [4.4, 5.99, 0.2], yaw_deg: -90}
+    - {name: shadow 2, kind: dark_corner, position: [7.99, 2.0, 0.15], yaw_deg: 180}
