@@ -9,11 +9,12 @@
    the robot's path of ``ideal`` (17 surfaces) and ``moving-robot`` (71
    surfaces). Baseline: numpy testing every pixel against every surface;
    then numpy over each surface's projected bounding box; then numba.
-   Mean and worst frame time.
+   Mean and worst frame, in CPU time of the process (the machine is shared,
+   so wall time would measure the other users' load).
 2. The wall time of ``run --sensor-level`` (rendering, the real detectors,
    tracking, fusion, evaluation) for ``ideal`` and ``moving-robot``.
 3. Detection rates (eq. 6.1/6.3) measured on the rendered frames beside the
-   thesis' Tables 6.1 and 6.10, with the default config (faces searched at
+   thesis' Tables 6.1, 6.5 and 6.10, with the default config (faces searched at
    half resolution) and with the face detectors at full resolution.
 """
 
@@ -43,6 +44,9 @@ from victimfusion.sim.sensors import color_image, depth_image, thermal_image  # 
 THESIS = {
     "ideal": ("Table 6.1", {"face": (1.0, None), "heat": (1.0, None), "hole": (1.0, None),
                             "qr_big": (0.614, None), "qr_small": (0.8509, None)}),
+    "long-distance": ("Table 6.5", {"face": (0.2724, None), "heat": (1.0, None),
+                                    "hole": (0.9982, 0.0), "qr_big": (0.104, None),
+                                    "qr_side": (0.0, None), "qr_small": (0.0, None)}),
     "moving-robot": ("Table 6.10", {"face": (0.6164, 0.755), "heat": (0.6367, 0.6446),
                                     "hole": (0.5896, 0.113), "qr_big": (0.6854, 1.0),
                                     "qr_small": (0.0, None)}),
@@ -70,19 +74,20 @@ def frame_times(sim: SensorLevelSim, n: int, backend: str, cull: bool) -> dict[s
         render(scene, camera, optical, layer, backend, cull)  # warm up (numba compiles)
         for t in stamps:
             optical = sensor_pose(sensor, path.pose(float(t))).compose(OPTICAL_TO_BODY)
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             hits = render(sim.scene(float(t)), camera, optical, layer, backend, cull)
             if kind == "rgbd":
                 color_image(hits, rng)
                 depth_image(hits, rng, noise, params)
             else:
                 thermal_image(hits, rng, sim.scenario.arena.ambient_c)
-            out[kind].append(time.perf_counter() - t0)
+            out[kind].append(time.process_time() - t0)
     return out
 
 
 def render_speed(names: list[str], n: int) -> None:
-    print("## Frames rendered per second (one core)\n")
+    print(f"## Frames rendered per second (one core, CPU time; load average "
+          f"{os.getloadavg()[0]:.1f})\n")
     print("| scenario | surfaces | ray casting | RGB-D fps (mean) | worst frame | "
           "thermal fps (mean) | worst frame |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
@@ -122,17 +127,18 @@ def runs(names: list[str]) -> None:
     for name in names:
         sc = load_scenario(name)
         for label, config in configs:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             result = run_sensor_scenario(sc, config)
-            wall = time.perf_counter() - t0
+            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
             ev = result.evaluation
             info = ev["sensor_level"]
             print(f"### {name}, {label}\n")
             print(f"{result.sim.ground_truth['duration']:.1f} s simulated, "
-                  f"{info['frames_rendered']} frames ({info['backend']}): wall time {wall:.1f} s "
-                  f"= rendering {info['render_seconds']:.1f} s + detectors "
-                  f"{info['detector_seconds']:.1f} s + tracking/fusion/evaluation "
-                  f"{wall - info['render_seconds'] - info['detector_seconds']:.1f} s\n")
+                  f"{info['frames_rendered']} frames ({info['backend']}): wall time {wall:.1f} s, "
+                  f"CPU time {cpu:.1f} s; wall time of rendering {info['render_seconds']:.1f} s, "
+                  f"of the detectors {info['detector_seconds']:.1f} s, of tracking, fusion and "
+                  f"evaluation {wall - info['render_seconds'] - info['detector_seconds']:.1f} s "
+                  f"(load average {os.getloadavg()[0]:.1f})\n")
             table, thesis = THESIS.get(name, ("", {}))
             print(f"| detector | P | N | TP | FP | TN | FN | P_TP | P_TN | {table} P_TP | "
                   f"{table} P_TN |")
@@ -157,10 +163,14 @@ def runs(names: list[str]) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer frames, ideal only")
+    parser.add_argument("--scenario", action="append", help="only these scenarios")
+    parser.add_argument("--no-speed", action="store_true", help="skip the frames/s table")
     args = parser.parse_args()
     pin_one_core()
-    names = ["ideal"] if args.quick else ["ideal", "moving-robot"]
-    render_speed(names, 5 if args.quick else 30)
+    names = args.scenario or (["ideal"] if args.quick else ["ideal", "long-distance",
+                                                            "moving-robot"])
+    if not args.no_speed:
+        render_speed([n for n in names if n != "long-distance"], 5 if args.quick else 30)
     runs(names)
 
 

@@ -196,7 +196,7 @@ def test_arena_errors_name_the_file_and_the_key():
 
 def test_a_scenario_without_an_arena_cannot_run_at_sensor_level():
     with pytest.raises(ScenarioError, match="no arena"):
-        SensorLevelSim(load_scenario("long-distance"))
+        SensorLevelSim(load_scenario("ideal").model_copy(update={"arena": None}))
 
 
 def test_moving_parts_move():
@@ -249,8 +249,14 @@ def test_run_sensor_level_end_to_end_with_a_bag(tmp_path):
 
 
 def test_run_sensor_level_of_a_scenario_without_arena_fails_cleanly(tmp_path):
+    import yaml
+
+    data = _mini_data()
+    del data["arena"]
+    no_arena = tmp_path / "no-arena.yaml"
+    no_arena.write_text(yaml.safe_dump(data))
     proc = subprocess.run(
-        [*CMD, "run", "long-distance", "--sensor-level", "--out", str(tmp_path / "o")],
+        [*CMD, "run", str(no_arena), "--sensor-level", "--out", str(tmp_path / "o")],
         capture_output=True, text=True, timeout=120,
     )
     assert proc.returncode == 2

@@ -119,3 +119,30 @@ robots:
         p_seen: 0.7
         p_unseen: 0.4
         detectors: [heat]
+
+# The 3D arena of the sensor-level run (`victimfusion run long-distance --sensor-level`):
+# the five objects at 2.5-3.5 m. The holes are in the front wall of a box at
+# x = 3.5; the second QR sheet stands perpendicular to the view.
+arena:
+  walls_from_map: 1.2
+  walls:
+    - start: [3.5, -1.6]
+      end: [3.5, 0.6]
+      height: 0.8
+      openings:
+        - {name: Hole 1, at: 1.0, z: 0.35, width: 0.26}
+        - {name: Heated Hole 1, at: 1.7, z: 0.35, width: 0.26, heat_c: 40.0}
+  victims:
+    - {name: Person 1, kind: doll, position: [3.0, 0.9, 0.25], yaw_deg: 180, body_c: 38.0,
+       skin_c: 34.0}
+  qr_sheets:
+    - name: QR Code Sheet 1
+      position: [3.49, -1.3, 0.5]
+      yaw_deg: 180
+      codes: [{size_m: 0.09, offset: [0.0, 0.07], feature: qr_big},
+              {size_m: 0.045, offset: [0.0, -0.07], feature: qr_small}]
+    - name: QR Code Sheet 2
+      position: [2.6, -1.25, 0.5]
+      yaw_deg: 90
+      codes: [{size_m: 0.09, offset: [0.0, 0.07], feature: qr_side},
+              {size_m: 0.045, offset: [0.0, -0.07], feature: qr_small}]
