@@ -266,3 +266,23 @@ def test_run_sensor_level_of_a_scenario_without_arena_fails_cleanly(tmp_path):
 def test_celsius_of_the_heated_hole_is_in_the_thermal_image(mini):
     thermal = mini.render_frame(0.0, 0, 1).frame.thermal
     assert thermal.max() >= celsius_to_raw(39.0)  # the 40 °C pad, slightly blurred
+
+
+def test_camera_info_yaml_and_a_plugged_in_depth_noise(tmp_path):
+    calib = tmp_path / "kinect.yaml"
+    calib.write_text(
+        "image_width: 320\nimage_height: 240\ncamera_name: kinect\n"
+        "camera_matrix: {rows: 3, cols: 3, data: [290, 0, 159.5, 0, 290, 119.5, 0, 0, 1]}\n"
+    )
+    data = _mini_data()
+    kinect = data["robots"][0]["sensors"][0]
+    kinect["camera_info"] = str(calib)
+    kinect["depth_noise"] = {"model": "victimfusion.sim.sensors:ideal_depth"}
+    sim = SensorLevelSim(scenario_from_mapping(data, source="mini.yaml"))
+    frame = sim.render_frame(0.0, 0, 0).frame
+    assert frame.color.shape == (240, 320, 3) and frame.camera.fx == 290
+    # The person's face plane is 1.3 m ahead of the camera: exact millimetres, no noise.
+    assert frame.depth[100:140, 150:170].min() == 1300
+    data["robots"][0]["sensors"][0]["depth_noise"] = {"model": "nowhere:noise"}
+    with pytest.raises(ScenarioError, match=r"robots\.0\.sensors\.0\.depth_noise\.model"):
+        SensorLevelSim(scenario_from_mapping(data, source="mini.yaml"))
