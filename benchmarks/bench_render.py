@@ -15,7 +15,8 @@
    tracking, fusion, evaluation) for ``ideal`` and ``moving-robot``.
 3. Detection rates (eq. 6.1/6.3) measured on the rendered frames beside the
    thesis' Tables 6.1, 6.5 and 6.10, with the default config (faces searched at
-   half resolution) and with the face detectors at full resolution.
+   half resolution, scale factor 1.2, 4 neighbours) and with the face
+   detectors as the OpenCV tutorial the thesis cites (full resolution, 1.1, 2).
 """
 
 from __future__ import annotations
@@ -110,20 +111,23 @@ def render_speed(names: list[str], n: int) -> None:
     print()
 
 
-def full_res_faces():
-    """The default config with the face detectors at full resolution."""
-    base = load_config()
-    detectors = {
-        name: ({**det, "use_scaling": False} if det.get("type") == "face" else det)
-        for name, det in base.detectors.items()
-    }
-    return config_from_mapping({"detectors": detectors}, source="<full-resolution faces>")
+def tutorial_faces():
+    """The default config with the face detectors as in the OpenCV tutorial the thesis cites.
+
+    Full resolution, ``scaleFactor`` 1.1 and 2 neighbours (4.2.2, footnote 4).
+    """
+    data = load_config().model_dump(mode="json")
+    for det in data["detectors"].values():
+        if det.get("type") == "face":
+            det.update(use_scaling=False, scale_factor=1.1, min_neighbors=2)
+    return config_from_mapping(data, source="<tutorial face settings>")
 
 
 def runs(names: list[str]) -> None:
     print("## run --sensor-level: wall time and detection rates\n")
     configs = [("default config (faces at half resolution)", load_config()),
-               ("face detectors at full resolution", full_res_faces())]
+               ("face detectors as the OpenCV tutorial (full resolution, scale factor 1.1, "
+                "2 neighbours)", tutorial_faces())]
     for name in names:
         sc = load_scenario(name)
         for label, config in configs:

@@ -286,3 +286,24 @@ def test_camera_info_yaml_and_a_plugged_in_depth_noise(tmp_path):
     data["robots"][0]["sensors"][0]["depth_noise"] = {"model": "nowhere:noise"}
     with pytest.raises(ScenarioError, match=r"robots\.0\.sensors\.0\.depth_noise\.model"):
         SensorLevelSim(scenario_from_mapping(data, source="mini.yaml"))
+
+
+def test_boxes_leave_out_their_open_sides_and_ramps_rise():
+    from victimfusion.sim.arena import Arena, ArenaSpec
+
+    spec = ArenaSpec.model_validate({
+        "boxes": [{"min": [1, 1, 0], "max": [2, 2, 1], "open": ["top", "-x"]}],
+        "ramps": [{"start": [3, 0], "end": [5, 0], "width": 1.0, "rise": 0.5}],
+    })
+    arena = Arena(spec, (0, -2, 6, 3))
+    parts = [s.part for s in arena.surfaces(0.0)]
+    assert sorted(p for p in parts if p.startswith("box")) == [
+        "box +x", "box +y", "box -y", "box bottom"]
+    (ramp,) = [s for s in arena.surfaces(0.0) if s.part == "ramp"]
+    z = sorted(c[2] for c in ramp.corners())
+    assert z == pytest.approx([0.0, 0.0, 0.5, 0.5])
+    # A camera 1 m above the ramp's middle, looking straight down, sees it at 0.75 m.
+    down = Transform(np.array([4.0, 0.0, 1.0]),
+                     np.array([0.0, math.sin(math.pi / 4), 0.0, math.cos(math.pi / 4)]))
+    hits = render(PackedScene.pack(arena.surfaces(0.0)), CAMERA, down.compose(OPTICAL_TO_BODY))
+    assert hits.depth_m[24, 32] == pytest.approx(1.0 - 0.25, abs=0.02)
