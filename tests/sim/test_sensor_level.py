@@ -307,3 +307,16 @@ def test_boxes_leave_out_their_open_sides_and_ramps_rise():
                      np.array([0.0, math.sin(math.pi / 4), 0.0, math.cos(math.pi / 4)]))
     hits = render(PackedScene.pack(arena.surfaces(0.0)), CAMERA, down.compose(OPTICAL_TO_BODY))
     assert hits.depth_m[24, 32] == pytest.approx(1.0 - 0.25, abs=0.02)
+
+
+def test_a_face_on_a_poster_is_a_persistent_false_face():
+    data = _mini_data()
+    data["arena"]["decoys"].append({"name": "Poster", "kind": "poster", "size": [1.3, 1.3],
+                                    "position": [1.79, 0.75, 0.7], "yaw_deg": 180})
+    sim = SensorLevelSim(scenario_from_mapping(data, source="mini.yaml"))
+    kinect = sim.render_frame(0.0, 0, 0)
+    labels = [sim._label(kinect, "face", b, None)
+              for d in run_detections(sim.detectors["kinect"], kinect.frame)
+              if d.batch.feature_type == "face" for b in d.blobs]
+    assert {"source": "persistent", "id": "Poster/face/0", "feature": "face"} in labels
+    assert {"source": "object", "id": "Person 1/face/0", "feature": "face"} in labels

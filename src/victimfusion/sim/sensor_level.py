@@ -16,6 +16,9 @@ FeatureBatch (with ``tf`` and ``progress`` data on the first of a tick).
 Detectors run per frame through :func:`~victimfusion.detectors.run.run_detections`
 (they apply their own ``frame_rate`` and camera-motion gate), one set of
 detector instances per sensor, restricted to the sensor's ``detectors``.
+The rendering (:meth:`SensorLevelSim.render_frame`) and the detection are
+separate steps, so a shared detector stage of the runtime (the one a bag
+replay uses) can take the frames instead of ``run_detections``.
 
 Ground truth per frame (for eq. 6.1-6.4): a true feature is *visible* when
 its centre projects into the image, lies within the sensor's range, faces
