@@ -335,9 +335,15 @@ def render(
     rot = optical_to_map.as_matrix()[:3, :3]
     origin = np.asarray(optical_to_map.position, dtype=float)
     if backend == "numba":
-        from . import _render_numba
-
+        try:
+            from . import _render_numba
+        except ImportError as exc:
+            raise GeometryError(
+                f"backend 'numba' needs numba: pip install victimfusion[fast] ({exc})"
+            ) from None
         rays = _render_numba.rotate(_camera_rays(camera), rot)
+    elif backend != "numpy":
+        raise GeometryError(f"backend {backend!r} is not known; accepted: numpy, numba")
     else:
         rays = _camera_rays(camera) @ rot.T  # optical -> map directions, (h, w, 3)
     chosen = np.flatnonzero(scene.layers & layer)
