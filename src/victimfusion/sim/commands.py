@@ -363,12 +363,27 @@ def register(app: typer.Typer) -> None:
         foxglove_port: int = viz.FOXGLOVE_PORT_OPTION,
         foxglove_keep: bool = viz.FOXGLOVE_KEEP_OPTION,
         rate: float | None = viz.RATE_OPTION,
+        sensor_level: bool = typer.Option(
+            False,
+            "--sensor-level",
+            help="Render the scenario's 3D arena (colour, depth, thermal) and run the real "
+            "detectors on the frames instead of simulating features.",
+        ),
+        write_bag: Path | None = typer.Option(
+            None,
+            "--write-bag",
+            help="With --sensor-level: also write the rendered stream as a ROS 2 bag "
+            "(Image, CameraInfo, tf) to this folder (needs victimfusion[ros]).",
+        ),
     ) -> None:
         """Simulate a scenario (thesis 5.6), run the world model and evaluate it (chapter 6).
 
         The run folder gets run.mcap for Foxglove (thesis 5.5.4) unless --no-mcap;
-        --foxglove shows the run live, --rate 1 at real speed.
+        --foxglove shows the run live, --rate 1 at real speed. --sensor-level renders
+        the arena and runs the real detectors on the frames.
         """
+        if write_bag is not None and not sensor_level:
+            raise fail("--write-bag needs --sensor-level (only rendered frames make a bag)")
         sc = scenario_or_exit(scenario)
         cfg = config_or_exit(config)
         target = out_dir or _default_out(sc)
@@ -400,9 +415,17 @@ def register(app: typer.Typer) -> None:
                 )
 
             try:
-                run = run_scenario(
-                    sc, cfg, seed, match_distance, progress=progress, sinks=sinks, rate=rate
-                )
+                if sensor_level:
+                    from .sensor_run import run_sensor_scenario
+
+                    run = run_sensor_scenario(
+                        sc, cfg, seed, match_distance, progress=progress, bag_dir=write_bag,
+                        sinks=sinks, rate=rate,
+                    )
+                else:
+                    run = run_scenario(
+                        sc, cfg, seed, match_distance, progress=progress, sinks=sinks, rate=rate
+                    )
             except VictimFusionError as exc:  # also the live view's ServerError (port taken)
                 raise fail(str(exc)) from None
             except OSError as exc:
