@@ -14,8 +14,10 @@ def write(tmp_path, text, name="robot.yaml"):
     return path
 
 
-def test_default_reproduces_the_thesis():
-    cfg = load_config()
+def test_thesis_profile_reproduces_the_thesis():
+    cfg = load_config(profile="thesis")
+    assert cfg.profile == "thesis" and cfg.classify.method == "thesis"
+    assert all(ft.merge is None for ft in cfg.feature_types.values())
     assert list(cfg.feature_types) == [
         "face",
         "heat",
@@ -52,6 +54,33 @@ def test_default_reproduces_the_thesis():
     assert list(cfg.object_types) == list(table_4_1)
     for obj, row in table_4_1.items():
         assert [cfg.weight(obj, ft) for ft in cfg.feature_types] == row
+
+
+def test_the_default_profile_is_the_thesis_with_the_improvements(tmp_path):
+    thesis, default = load_config(profile="thesis"), load_config()
+    assert default.profile == "default"
+    assert list(default.feature_types) == list(thesis.feature_types)
+    # Lone motion is a `motion` object, not a victim.
+    assert "motion" in default.object_types and "motion" not in thesis.object_types
+    # Table 4.1's rows stay as they are in both profiles.
+    for name, obj in thesis.object_types.items():
+        assert default.object_types[name].weights == obj.weights
+    # A file picks its profile; the argument overrides the file; the run folder's
+    # stand-alone config keeps its label.
+    path = write(tmp_path, "profile: thesis\nfusion: {penalty_no_feature: 0.4}\n")
+    cfg = load_config(path)
+    assert cfg.profile == "thesis" and "motion" not in cfg.object_types
+    assert cfg.fusion.penalty_no_feature == 0.4
+    assert load_config(path, profile="default").profile == "default"
+    alone = write(tmp_path, yaml.safe_dump({**thesis.model_dump(mode="json"), "inherit": False}))
+    assert load_config(alone) == thesis.model_copy(update={"source": str(alone)})
+
+
+def test_an_unknown_profile_is_a_named_error(tmp_path):
+    with pytest.raises(ConfigError, match=r"profile = \"fancy\": unknown profile; known: thesis"):
+        load_config(write(tmp_path, "profile: fancy\n"))
+    with pytest.raises(ConfigError, match="unknown profile"):
+        load_config(profile="fancy")
 
 
 def test_a_user_file_changes_only_what_it_names(tmp_path):

@@ -37,6 +37,19 @@ class _Config(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
 
+class MergeConfig(_Config):
+    """Track merging: two tracks of one type that keep agreeing become the older one.
+
+    Two tracks agree while the eq. 4.9 score of their centres,
+    ``d / (radius_a + radius_b)``, stays below ``max_score`` (they overlap
+    within their own uncertainty); after ``min_duration`` stream seconds of
+    agreement the younger is merged into the older.
+    """
+
+    max_score: float = Field(default=1.0, gt=0.0)
+    min_duration: float = Field(default=2.0, ge=0.0)
+
+
 class FeatureTypeConfig(_Config):
     """How one feature type is tracked (4.3) and fused (4.4)."""
 
@@ -56,6 +69,13 @@ class FeatureTypeConfig(_Config):
     verification: bool = False
     fusion_weight: float = Field(default=1.0, gt=0.0)
     color: Color = (1.0, 1.0, 1.0)
+    # Classification with contrary evidence (classify.method: evidence): the
+    # chance that one look of a sensor of this type at a place where the
+    # feature is detects it, and that it detects it where the feature is not.
+    detection_rate: float = Field(default=0.6, gt=0.0, lt=1.0)
+    false_alarm_rate: float = Field(default=0.05, gt=0.0, lt=1.0)
+    # Same-type tracks that agree for a while become one (None: never, as in the thesis).
+    merge: MergeConfig | None = None
 
     @model_validator(mode="before")
     @classmethod
@@ -105,6 +125,19 @@ class ObjectTypeConfig(_Config):
 
     weights: dict[str, float]
     color: Color = (1.0, 1.0, 1.0)
+    # Classification with contrary evidence (classify.method: evidence): the
+    # chance that an object of this type carries each feature type (pi_o,X);
+    # a feature type left out takes 0.9 when its Table 4.1 weight is positive,
+    # else 0.05. ``prior``: the relative prior of the type.
+    presence: dict[str, Annotated[float, Field(gt=0.0, lt=1.0)]] = Field(default_factory=dict)
+    prior: float = Field(default=1.0, gt=0.0)
+
+    def presence_of(self, feature_type: str) -> float:
+        """pi_o,X: the configured presence, or 0.9 / 0.05 from the Table 4.1 weight's sign."""
+        p = self.presence.get(feature_type)
+        if p is not None:
+            return p
+        return 0.9 if self.weights.get(feature_type, 0.0) > 0.0 else 0.05
 
     @model_validator(mode="after")
     def _has_positive_weight(self) -> ObjectTypeConfig:
@@ -124,6 +157,22 @@ class FusionConfig(_Config):
     position_method: ObjectPositionMethod = "inverse_radius"
     probability_method: ObjectProbabilityMethod = "combination"
     interval: float | None = Field(default=1.0, ge=0.0)
+
+
+class ClassifyConfig(_Config):
+    """How objects are classified (4.5 and beyond).
+
+    ``thesis``: eq. 4.29/4.30 with the Table 4.1 weights. ``evidence``: a
+    naive-Bayes score of each object type from detected *and* missing
+    evidence (how often a sensor of each feature type could see the object's
+    place, and how often it detected the type there); see
+    :mod:`victimfusion.classify`.
+    """
+
+    method: Literal["thesis", "evidence"] = "thesis"
+    # Metres within which a feature of another type counts as "seen at" a
+    # track's place; None = fusion.penalty_no_feature (what can fuse with it).
+    evidence_distance: float | None = Field(default=None, gt=0.0)
 
 
 class MapConfig(_Config):
@@ -147,7 +196,10 @@ class Config(_Config):
 
     feature_types: dict[str, FeatureTypeConfig]
     object_types: dict[str, ObjectTypeConfig]
+    # The bundled profile this config started from (defaults/ + profile overlay).
+    profile: str = "default"
     fusion: FusionConfig = FusionConfig()
+    classify: ClassifyConfig = ClassifyConfig()
     map: MapConfig = MapConfig()
     # Detector instances by name (4.2, Table 5.1); validated by victimfusion.detectors.
     detectors: dict[str, dict[str, Any]] = Field(default_factory=dict)
@@ -199,9 +251,36 @@ class Config(_Config):
 # ---------------------------------------------------------------------------- loading
 
 
-def default_config_text() -> str:
-    """The text of the built-in default config file."""
-    return resources.files("victimfusion").joinpath("defaults/config.yaml").read_text("utf-8")
+#: The bundled profiles: each is ``defaults/config.yaml`` (the thesis' rules,
+#: chapter 4) with the overlays named here merged onto it, in order.
+PROFILES: dict[str, tuple[str, ...]] = {
+    "thesis": (),
+    "default": ("profile-default.yaml",),
+}
+DEFAULT_PROFILE = "default"
+
+
+def default_config_text(name: str = "config.yaml") -> str:
+    """The text of a bundled config file (``config.yaml`` or a profile overlay)."""
+    return resources.files("victimfusion").joinpath(f"defaults/{name}").read_text("utf-8")
+
+
+def profile_mapping(profile: str, source: str = "<built-in default>") -> dict[str, Any]:
+    """The bundled config of ``profile``: the thesis base with the profile's overlays.
+
+    Raises:
+        ConfigError: ``profile`` is not one of :data:`PROFILES`.
+    """
+    if profile not in PROFILES:
+        raise ConfigError(
+            f"{source}: profile = {json.dumps(profile)}: unknown profile; "
+            f"known: {', '.join(PROFILES)}"
+        )
+    data = yaml.safe_load(default_config_text())
+    for overlay in PROFILES[profile]:
+        data = _merge(data, yaml.safe_load(default_config_text(overlay)))
+    data["profile"] = profile
+    return data
 
 
 def _merge(base: Any, override: Any) -> Any:
@@ -275,6 +354,18 @@ def _drop_references_to_removed_types(default: dict, user: dict, merged: dict) -
         own = mine.get("weights") if isinstance(mine, dict) else None
         own = own if isinstance(own, dict) else {}
         obj["weights"] = {k: v for k, v in obj["weights"].items() if k not in removed or k in own}
+    if isinstance(objects, dict):
+        # A default object type whose evidence is gone (the `motion` object type
+        # without the motion feature type) goes too.
+        for name in list(objects):
+            obj = objects[name]
+            weights = obj.get("weights") if isinstance(obj, dict) else None
+            if (
+                name not in user_objects
+                and isinstance(weights, dict)
+                and not any(isinstance(w, int | float) and w > 0 for w in weights.values())
+            ):
+                del objects[name]
     user_detectors = user.get("detectors")
     user_detectors = user_detectors if isinstance(user_detectors, dict) else {}
     detectors = merged.get("detectors")
@@ -286,25 +377,40 @@ def _drop_references_to_removed_types(default: dict, user: dict, merged: dict) -
                 del detectors[name]
 
 
-def load_config(path: str | Path | None = None) -> Config:
-    """Load the config: the built-in default, or ``path`` merged onto it.
+def load_config(path: str | Path | None = None, profile: str | None = None) -> Config:
+    """Load the config: a bundled profile, or ``path`` merged onto one.
+
+    The profile is ``profile`` if given, else the file's ``profile:`` key,
+    else ``default`` (the improved rules); ``thesis`` is the thesis' rules.
 
     Args:
-        path: a YAML file, or None for the built-in default.
+        path: a YAML file, or None for the bundled profile alone.
+        profile: a name from :data:`PROFILES`, overriding the file's.
 
     Raises:
-        ConfigError: the file is missing, unreadable, not YAML, or invalid.
+        ConfigError: the file is missing, unreadable, not YAML, or invalid,
+            or the profile is unknown.
     """
-    default = yaml.safe_load(default_config_text())
     if path is None:
-        return config_from_mapping(default, "<built-in default>")
+        name = profile or DEFAULT_PROFILE
+        return config_from_mapping(profile_mapping(name), f"<built-in profile {name}>")
     path = Path(path)
     user = _read_yaml(path)
     if user is None:
         user = {}
     if not isinstance(user, dict):
         raise ConfigError(f"{path}: the config must be a YAML mapping, got {type(user).__name__}")
+    chosen = profile or user.get("profile", DEFAULT_PROFILE)
+    if not isinstance(chosen, str):
+        raise ConfigError(f"{path}: profile = {json.dumps(chosen)}: must be a profile name")
     inherit = user.pop("inherit", True)
+    if inherit is True:
+        user["profile"] = chosen
+        default = profile_mapping(chosen, str(path))
+    else:
+        default = {}
+        if profile is not None:
+            user["profile"] = profile
     if not isinstance(inherit, bool):
         raise ConfigError(f"{path}: inherit = {json.dumps(inherit)}: must be true or false")
     merged = _merge(default, user) if inherit else user

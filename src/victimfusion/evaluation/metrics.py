@@ -29,6 +29,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from ..config import Config
+from .victims import victim_counts
 
 __all__ = [
     "detection_rates",
@@ -449,10 +450,16 @@ def evaluate_run(
     objects = list(objects_document.get("objects", []))
     track_rows, track_pairs = match_tracks(tracks, ground_truth, match_distance)
     object_rows, errors = match_objects(objects, ground_truth, config, match_distance)
+    min_detections = 3
+    if config is not None and config.feature_types:
+        min_detections = min(t.min_features for t in config.feature_types.values())
+    victims = victim_counts(objects, ground_truth, errors, match_distance, min_detections)
     found = [e["distance"] for e in errors if e["distance"] is not None]
     return {
         "scenario": ground_truth.get("scenario"),
         "seed": ground_truth.get("seed"),
+        "profile": None if config is None else config.profile,
+        "victims": victims,
         "duration": ground_truth.get("duration"),
         "match_distance": match_distance,
         "outlier_distance": outlier_distance,

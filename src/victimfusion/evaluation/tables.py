@@ -40,9 +40,38 @@ def fmt_metres(value: float | None) -> str:
     return f"{value:.5g} m"
 
 
+def victim_table(evaluation: Mapping[str, Any]) -> Table | None:
+    """What a rescue team counts first: false, missed and duplicate victims (None without)."""
+    v = evaluation.get("victims")
+    if not v:
+        return None
+    def ids(key: str) -> str:
+        return f" ({', '.join(v[key])})" if v[key] else ""
+
+    missed = ", ".join(
+        f"{m['name']}" + ("" if m["detectable"] else " (never detectable)") for m in v["missed"]
+    )
+    return Table(
+        "Victims",
+        ("false victims", "missed victims", "of them detectable", "duplicates", "found", "true"),
+        (
+            (
+                str(v["false_victims"]) + ids("false_victim_ids"),
+                str(v["missed_victims"]) + (f" ({missed})" if missed else ""),
+                str(v["missed_detectable_victims"]),
+                str(v["duplicate_victims"]) + ids("duplicate_victim_ids"),
+                str(v["found_victims"]),
+                str(v["true_victims"]),
+            ),
+        ),
+    )
+
+
 def tables(evaluation: Mapping[str, Any]) -> list[Table]:
-    """The evaluation's tables in the order of the thesis (6.1, 6.2, 6.7, 6.3, 6.4)."""
-    out = [
+    """The evaluation's tables: the victims first, then the thesis' (6.1, 6.2, 6.7, 6.3, 6.4)."""
+    first = victim_table(evaluation)
+    out = [] if first is None else [first]
+    out += [
         Table(
             "Detection Rates",
             ("Detector", "P", "N", "TP", "FP", "TN", "FN", "P_TP", "P_TN"),
@@ -120,6 +149,15 @@ def _md_row(cells: Sequence[str]) -> str:
 def to_markdown(evaluation: Mapping[str, Any]) -> str:
     """``evaluation.md``: a heading and the tables of :func:`tables`."""
     lines = [f"# Evaluation of `{evaluation.get('scenario')}` (seed {evaluation.get('seed')})", ""]
+    v = evaluation.get("victims")
+    if v:
+        lines += [
+            f"**{v['false_victims']} false victims, {v['missed_detectable_victims']} missed "
+            f"detectable victims** ({v['missed_victims']} missed in all, "
+            f"{v['duplicate_victims']} duplicates; {v['found_victims']} of "
+            f"{v['true_victims']} victims found). Profile `{evaluation.get('profile')}`.",
+            "",
+        ]
     frames = evaluation.get("frames") or {}
     if frames:
         cycles = ", ".join(f"{s}: {n} cycles" for s, n in frames.items())

@@ -36,6 +36,22 @@ def marker_color(base: Sequence[float], probability: float) -> tuple[float, floa
     return tuple(min(max(c * factor, 0.0), 1.0) for c in base)  # type: ignore[return-value]
 
 
+#: How the report's map names each object's verdict (evaluation.victims).
+VERDICT_LABELS = {
+    "correct": "correct",
+    "wrong_type": "wrong type",
+    "false": "false",
+    "false_victim": "FALSE VICTIM",
+    "duplicate_victim": "duplicate victim",
+}
+VERDICT_COLORS = {
+    "correct": "#006400",
+    "wrong_type": "#b36b00",
+    "false": "#8b0000",
+    "false_victim": "#d00000",
+    "duplicate_victim": "#d00000",
+}
+
 #: The map image is reduced to at most this many pixels a side, keeping every
 #: occupied cell (block maximum): matplotlib would drop thin walls when it
 #: scales a large grid down to the figure by itself.
@@ -64,8 +80,14 @@ def render_map_svg(
     tracks: Sequence[Mapping[str, Any]],
     objects: Sequence[Mapping[str, Any]],
     config: Config,
+    victims: Mapping[str, Any] | None = None,
 ) -> str:
-    """The map with paths, ground truth, tracks (left) and objects (right) as inline SVG."""
+    """The map with paths, ground truth, tracks (left) and objects (right) as inline SVG.
+
+    With the evaluation's ``victims`` section, each object on the right is
+    labelled with its id and verdict (correct, false victim, wrong type, ...)
+    and each ground-truth object nothing matched is ringed as missed.
+    """
     import matplotlib
 
     matplotlib.use("Agg", force=True)
@@ -74,6 +96,8 @@ def render_map_svg(
     from matplotlib.patches import Circle
 
     plt.rcParams["svg.fonttype"] = "none"
+    verdicts = {o["id"]: o["verdict"] for o in (victims or {}).get("per_object", [])}
+    missed = list((victims or {}).get("missed_objects", []))
     image, extent = _map_image(grid)
     aspect = (extent[3] - extent[2]) / max(extent[1] - extent[0], 1e-9)
     width = 13.0
@@ -125,6 +149,30 @@ def render_map_svg(
             x, y = item["position"][:2]
             r = max(float(item["radius"]), 0.04)
             ax.add_patch(Circle((x, y), r, fc=(*color, 0.55), ec=color, lw=1.2))
+            if kind == "object" and item["id"] in verdicts:
+                v = verdicts[item["id"]]
+                ax.annotate(
+                    f"{item['id'].rpartition('/')[2]} {VERDICT_LABELS.get(v, v)}",
+                    (x, y),
+                    textcoords="offset points",
+                    xytext=(4, -9),
+                    fontsize=6.5,
+                    color=VERDICT_COLORS.get(v, "#222222"),
+                    fontweight="bold",
+                )
+        if kind == "object":
+            for m in missed:
+                x, y = m["position"][:2]
+                ax.add_patch(Circle((x, y), 0.2, fc="none", ec="#d00000", lw=1.4, ls="--"))
+                ax.annotate(
+                    "missed",
+                    (x, y),
+                    textcoords="offset points",
+                    xytext=(4, -9),
+                    fontsize=6.5,
+                    color="#d00000",
+                    fontweight="bold",
+                )
         ax.set_title(title)
         ax.set_xlim(extent[0], extent[1])
         ax.set_ylim(extent[2], extent[3])
@@ -204,19 +252,25 @@ def render_report(
     """``report.html``: one self-contained page (inline SVG figure, HTML tables)."""
     tracks = list(tracks_document.get("tracks", []))
     objects = list(objects_document.get("objects", []))
-    svg = render_map_svg(grid, ground_truth, tracks, objects, config)
+    victims = evaluation.get("victims")
+    svg = render_map_svg(grid, ground_truth, tracks, objects, config, victims)
     rows = {r["type"]: r for r in evaluation["objects"]}
     correct = sum(r["correct"] for r in rows.values())
-    victims = rows.get("victim", {})
     duration = evaluation.get("duration") or 0.0
     mean_err = evaluation.get("mean_position_error")
-    cards = [
+    cards = []
+    if victims:
+        cards += [
+            ("false victims", str(victims["false_victims"])),
+            (
+                "missed victims (detectable)",
+                f"{victims['missed_victims']} ({victims['missed_detectable_victims']})",
+            ),
+            ("duplicate victims", str(victims["duplicate_victims"])),
+            ("victims found", f"{victims['found_victims']} / {victims['true_victims']}"),
+        ]
+    cards += [
         ("objects found correctly", f"{correct} / {len(ground_truth['objects'])}"),
-        (
-            "victims found",
-            f"{victims.get('correct', 0)} / "
-            f"{sum(1 for o in ground_truth['objects'] if o['type'] == 'victim')}",
-        ),
         ("false objects", str(sum(r["false"] for r in rows.values()))),
         ("wrong type", str(sum(r["wrong_type"] for r in rows.values()))),
         ("mean position error", "-" if mean_err is None else f"{mean_err:.3f} m"),
@@ -240,7 +294,9 @@ def render_report(
         svg,
         '<figcaption class="note">Circles: feature tracks (left) and objects (right), radius '
         "to scale, colour of the type darkened by eq. 5.1/5.2 (factor = 0.25 + 0.75 · "
-        "probability). ×: ground truth. Blue: robot path and start.</figcaption></figure>",
+        "probability), labelled with their id and verdict; dashed red ring: a ground-truth "
+        "object nothing matched. ×: ground truth. Blue: robot path and start."
+        "</figcaption></figure>",
     ]
     for table in tables(evaluation):
         parts.append(_html_table(table.title, table.header, table.rows))

@@ -35,7 +35,7 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from ..config import Config, load_config
+from ..config import PROFILES, Config, load_config
 from ..errors import MessageError, VictimFusionError
 from ..evaluation import evaluate_run, to_markdown
 from ..geometry.grid import OccupancyGrid
@@ -248,6 +248,22 @@ def _default_out(scenario: Scenario) -> Path:
     return default_run_dir(scenario.name)
 
 
+def _victim_line(evaluation: dict[str, Any]) -> str:
+    """The rescue team's count first: false victims and missed victims."""
+    v = evaluation["victims"]
+    missed = ", ".join(
+        m["name"] + ("" if m["detectable"] else " never detectable") for m in v["missed"]
+    )
+    false = ", ".join(v["false_victim_ids"])
+    return (
+        f"[bold]{v['false_victims']} false victims[/]{f' ({false})' if false else ''}, "
+        f"[bold]{v['missed_detectable_victims']} missed detectable victims[/]"
+        f" ({v['missed_victims']} missed{': ' + missed if missed else ''}), "
+        f"{v['duplicate_victims']} duplicates; {v['found_victims']}/{v['true_victims']} found "
+        f"(profile {evaluation.get('profile')})"
+    )
+
+
 def _result_table(run_objects: list[dict[str, Any]], evaluation: dict[str, Any]) -> Table:
     table = Table(title="Objects found vs ground truth", title_justify="left")
     for col in ("ground truth", "true type", "found", "found type", "error [m]"):
@@ -266,8 +282,11 @@ def _result_table(run_objects: list[dict[str, Any]], evaluation: dict[str, Any])
             f"[{style}]{e['found_type']}[/]",
             f"{e['distance']:.3f}",
         )
+    false_victims = set(evaluation["victims"]["false_victim_ids"])
     for o in run_objects:
-        if o["id"] not in found_ids:
+        if o["id"] in false_victims:
+            table.add_row("[bold red]FALSE VICTIM[/]", "", o["id"], o["type"], "")
+        elif o["id"] not in found_ids:
             table.add_row("[red]none (false)[/]", "", o["id"], o["type"], "")
     return table
 
@@ -287,9 +306,9 @@ def register(app: typer.Typer) -> None:
         except VictimFusionError as exc:
             raise fail(f"ScenarioError: {exc}") from None
 
-    def config_or_exit(path: Path | None) -> Config:
+    def config_or_exit(path: Path | None, profile: str | None = None) -> Config:
         try:
-            return load_config(path)
+            return load_config(path, profile=profile)
         except VictimFusionError as exc:
             raise fail(str(exc)) from None
 
@@ -301,6 +320,11 @@ def register(app: typer.Typer) -> None:
             help=f"A built-in scenario ({', '.join(BUILTIN_SCENARIOS)}) or a scenario YAML file.",
         ),
         config: Path | None = typer.Option(None, "--config", "-c", help="YAML config file."),
+        profile: str | None = typer.Option(
+            None,
+            "--profile",
+            help=f"Bundled profile ({', '.join(PROFILES)}); default: the config's, else default.",
+        ),
         out_dir: Path | None = typer.Option(
             None, "--out", "-o", help="Output folder (default: runs/<scenario>-<time>)."
         ),
@@ -318,7 +342,7 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Simulate a scenario (thesis 5.6), run the world model and evaluate it (chapter 6)."""
         sc = scenario_or_exit(scenario)
-        cfg = config_or_exit(config)
+        cfg = config_or_exit(config, profile)
         with Progress(
             TextColumn("[bold]{task.description}"),
             BarColumn(),
@@ -352,6 +376,7 @@ def register(app: typer.Typer) -> None:
         except (OSError, VictimFusionError) as exc:
             raise fail(f"{target}: cannot write the run: {exc}") from None
         if not quiet:
+            out.print(_victim_line(run.evaluation), highlight=False)
             out.print(_result_table(run.objects["objects"], run.evaluation))
             duration = run.sim.ground_truth["duration"]
             speed = duration / max(run.sim_seconds + run.world_seconds, 1e-9)
