@@ -13,10 +13,16 @@ only p / 3 for ``victim``, whose evidence (face, heat, motion) is mostly
 missing. (Summing only over the object's own types would make a lone heat
 track tie between heat source, heated hole and victim.) The best score names
 the object; ties go to the object type listed first in the config.
+
+:func:`classify_evidence` is the ``evidence`` method (beyond 4.5, the default
+profile): a naive-Bayes posterior over object types from how often each
+feature type's sensors looked at the object's place and how often they
+detected the type there, so missing evidence counts against a type.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 from .config import Config
@@ -46,3 +52,89 @@ def classify(config: Config, tracks: list[tuple[str, float]]) -> tuple[str, dict
     scores = object_type_scores(config, best_probabilities(tracks))
     best = max(scores, key=lambda name: scores[name])  # first listed wins a tie
     return best, scores
+
+
+# ---------------------------------------------------------------------------- contrary evidence
+
+
+def evidence_object_types(config: Config) -> list[str]:
+    """The object types the evidence method chooses from: all but the operator's.
+
+    An object type whose positive weights are all verification types
+    (``verified_victim``, ``false_victim``) is reached only by verification.
+    """
+    verification = {n for n, t in config.feature_types.items() if t.verification}
+    out = []
+    for name, obj in config.object_types.items():
+        positive = {f for f, w in obj.weights.items() if w > 0.0}
+        if positive and positive <= verification:
+            continue
+        out.append(name)
+    return out
+
+
+def feature_log_likelihood(
+    looks: int, seen: int, presence: float, detection_rate: float, false_alarm_rate: float
+) -> float:
+    """log P(seen of looks | object type) for one feature type, eq. (E1) of the README.
+
+    The feature is at the object's place with probability ``presence``
+    (pi_o,X); where it is, each look detects it with ``detection_rate`` (d_X),
+    where it is not, with ``false_alarm_rate`` (f_X); looks are independent
+    given presence:
+
+        P(k of n | o) = pi * d^k (1-d)^(n-k) + (1-pi) * f^k (1-f)^(n-k)
+
+    (the binomial coefficient is the same for every object type and is left
+    out). Without looks the term is 0: no evidence either way.
+    """
+    if looks <= 0:
+        return 0.0
+    k, n = seen, looks
+    present = k * math.log(detection_rate) + (n - k) * math.log1p(-detection_rate)
+    absent = k * math.log(false_alarm_rate) + (n - k) * math.log1p(-false_alarm_rate)
+    return _logaddexp(math.log(presence) + present, math.log1p(-presence) + absent)
+
+
+def classify_evidence(
+    config: Config, evidence: Mapping[str, tuple[int, int]]
+) -> tuple[str, dict[str, float]]:
+    """The object type with the highest posterior from detected and missing evidence.
+
+    ``evidence`` maps each feature type to (looks, sightings) at the object's
+    place (:func:`victimfusion.evidence.object_evidence`). The log posterior
+    of object type o is (eq. (E2) of the README)
+
+        log P(o | data) = log prior_o + sum_X log P(k_X of n_X | o) - log Z
+
+    over the non-verification feature types X, and the scores are the
+    posteriors (they sum to 1). Ties go to the object type listed first.
+
+    Returns:
+        (best object type, posterior per object type; 0 for the operator's types).
+    """
+    names = evidence_object_types(config)
+    logp: dict[str, float] = {}
+    for name in names:
+        obj = config.object_types[name]
+        total = math.log(obj.prior)
+        for ftype, (looks, seen) in evidence.items():
+            ft = config.feature_types.get(ftype)
+            if ft is None or ft.verification:
+                continue
+            total += feature_log_likelihood(
+                looks, seen, obj.presence_of(ftype), ft.detection_rate, ft.false_alarm_rate
+            )
+        logp[name] = total
+    top = max(logp.values())
+    norm = sum(math.exp(v - top) for v in logp.values())
+    scores = {n: 0.0 for n in config.object_types}
+    for name, v in logp.items():
+        scores[name] = math.exp(v - top) / norm
+    best = max(names, key=lambda n: logp[n])  # first listed wins a tie
+    return best, scores
+
+
+def _logaddexp(a: float, b: float) -> float:
+    m = max(a, b)
+    return m + math.log(math.exp(a - m) + math.exp(b - m))

@@ -128,16 +128,18 @@ class ObjectTypeConfig(_Config):
     # Classification with contrary evidence (classify.method: evidence): the
     # chance that an object of this type carries each feature type (pi_o,X);
     # a feature type left out takes 0.9 when its Table 4.1 weight is positive,
-    # else 0.05. ``prior``: the relative prior of the type.
+    # 0.3 when it is 0 and 0.05 when it is negative. ``prior``: the relative
+    # prior of the type.
     presence: dict[str, Annotated[float, Field(gt=0.0, lt=1.0)]] = Field(default_factory=dict)
     prior: float = Field(default=1.0, gt=0.0)
 
     def presence_of(self, feature_type: str) -> float:
-        """pi_o,X: the configured presence, or 0.9 / 0.05 from the Table 4.1 weight's sign."""
+        """pi_o,X: the configured presence, or 0.9 / 0.3 / 0.05 by the Table 4.1 weight's sign."""
         p = self.presence.get(feature_type)
         if p is not None:
             return p
-        return 0.9 if self.weights.get(feature_type, 0.0) > 0.0 else 0.05
+        w = self.weights.get(feature_type, 0.0)
+        return 0.9 if w > 0.0 else 0.3 if w == 0.0 else 0.05
 
     @model_validator(mode="after")
     def _has_positive_weight(self) -> ObjectTypeConfig:

@@ -17,9 +17,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from .classify import classify
+from .classify import classify, classify_evidence
 from .config import Config, load_config
 from .errors import MessageError
+from .evidence import EvidenceCounter, object_evidence
 from .fusion.hypothesis import FusionRules, FusionTrack, Hypothesis
 from .fusion.objects import (
     OBJECT_POSITION_METHODS,
@@ -76,6 +77,7 @@ class WorldModel:
         self._last_fusion_stamp: float | None = None
         self.stamp: float | None = None
         self.n_handled = 0
+        self._evidence = evidence_counter(self.config)
 
     # ------------------------------------------------------------------ input
     def handle(self, message: Message | Mapping[str, Any]) -> Handled:
@@ -123,7 +125,19 @@ class WorldModel:
                         f"features.{i}.text = null: feature type {batch.feature_type!r} "
                         "matches tracks by text, so every feature needs its decoded text"
                     )
-        return Handled("batch", batch=tracker.handle(batch, self.occlusion))
+        result = tracker.handle(batch, self.occlusion)
+        self._count_evidence(batch, tracker, result)
+        return Handled("batch", batch=result)
+
+    def _count_evidence(
+        self, batch: FeatureBatch, tracker: FeatureTracker, result: BatchResult
+    ) -> None:
+        """Looks and sightings for classification with contrary evidence (evidence.py)."""
+        if self._evidence is None:
+            return
+        for kept, absorbed in result.merged:
+            self._evidence.merge(tracker.track_id(kept), tracker.track_id(absorbed))
+        self._evidence.observe(batch, self.trackers, self.occlusion)
 
     def _handle_verification(self, msg: Verification) -> Handled:
         v = msg.verification
@@ -226,10 +240,7 @@ class WorldModel:
         probability = OBJECT_PROBABILITY_METHODS[cfg.probability_method](
             [t.probability for t in h.tracks]
         )
-        names = self._rules.type_names
-        object_type, scores = classify(
-            self.config, [(names[t.type_index], t.probability) for t in h.tracks]
-        )
+        object_type, scores = self._classify(h)
         return ObjectSnapshot(
             id="",
             type=object_type,
@@ -239,6 +250,17 @@ class WorldModel:
             scores=scores,
             tracks=tuple(t.id for t in h.tracks),
         )
+
+    def _classify(self, h: Hypothesis) -> tuple[str, dict[str, float]]:
+        """Eq. 4.29/4.30, or contrary evidence (classify.method: evidence) without verification."""
+        names = self._rules.type_names
+        types = [names[t.type_index] for t in h.tracks]
+        verified = any(self.trackers[n].config.verification for n in types)
+        if self._evidence is not None and not verified:
+            evidence = object_evidence([t.id for t in h.tracks], self.trackers, self._evidence)
+            return classify_evidence(self.config, evidence)
+        pairs = zip(types, h.tracks, strict=True)
+        return classify(self.config, [(n, t.probability) for n, t in pairs])
 
     def _assign_ids(self, objects: list[ObjectSnapshot]) -> list[ObjectSnapshot]:
         """Keep object ids stable across fusion cycles.
@@ -269,6 +291,14 @@ class WorldModel:
             out.append(_with_id(obj, ids[i]))
         out.sort(key=lambda o: int(o.id.rpartition("/")[2]))
         return out
+
+
+def evidence_counter(config: Config) -> EvidenceCounter | None:
+    """The looks/sightings counter of ``classify.method: evidence`` (None for ``thesis``)."""
+    if config.classify.method != "evidence":
+        return None
+    distance = config.classify.evidence_distance
+    return EvidenceCounter(config.fusion.penalty_no_feature if distance is None else distance)
 
 
 def occlusion_from_config(config: Config) -> OcclusionTest:

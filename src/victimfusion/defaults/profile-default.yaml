@@ -1,13 +1,47 @@
 # The default profile: the thesis' rules (config.yaml) with the improvements
 # below merged onto them. `profile: thesis` in a config file (or
-# `load_config(profile="thesis")`) leaves them out and reproduces the thesis
-# and its tables (chapter 6). Every key here is documented in config.yaml or
-# in README.md, "Configuration".
+# `load_config(profile="thesis")`, `victimfusion run --profile thesis`)
+# leaves them out and reproduces the thesis and its tables (chapter 6). The
+# equations E1/E2 are explained in README.md, "What the world model does".
+
+# Classification with contrary evidence (eq. E1/E2): each object type's
+# posterior from how often each feature type's sensors looked at the object's
+# place and how often they saw the type there. `method: thesis` is eq.
+# 4.29/4.30 with the Table 4.1 weights (still used when the operator has
+# verified an object).
+classify:
+  method: evidence
+
+# Track merging (tracking/merge.py): two tracks of one type whose centres stay
+# within their radii (eq. 4.9 score below max_score) for min_duration stream
+# seconds become the older one, so one face never makes two victims.
+feature_types:
+  face: {merge: {max_score: 1.0, min_duration: 2.0}}
+  heat: {merge: {max_score: 1.0, min_duration: 2.0}}
+  hole: {merge: {max_score: 1.0, min_duration: 2.0}}
+  motion: {merge: {max_score: 1.0, min_duration: 2.0}}
+  qr: {merge: {max_score: 1.0, min_duration: 2.0}}
 
 object_types:
+  # pi_o,X (eq. E1): the chance that an object of each type carries each
+  # feature type where a sensor of that type could see it. A victim shows its
+  # face and warmth; it may lie in a hole or move. The operator's types are
+  # reached only by verification and take no part. `prior`: a type that needs
+  # two kinds of evidence (a heated hole, a victim) starts at half the prior
+  # of the others, so a hole no thermal camera has looked at is a hole, and a
+  # face no thermal camera has looked at is a face (as eq. 4.29 has it).
+  face:         {presence: {face: 0.9,  heat: 0.05, hole: 0.05, motion: 0.2,  qr: 0.05}}
+  heat_source:  {presence: {face: 0.05, heat: 0.9,  hole: 0.05, motion: 0.2,  qr: 0.05}}
+  heated_hole:  {presence: {face: 0.05, heat: 0.9,  hole: 0.9,  motion: 0.1,  qr: 0.05},
+                 prior: 0.5}
+  hole:         {presence: {face: 0.05, heat: 0.05, hole: 0.9,  motion: 0.1,  qr: 0.05}}
+  victim:       {presence: {face: 0.8,  heat: 0.9,  hole: 0.3,  motion: 0.3,  qr: 0.05},
+                 prior: 0.5}
+  qr_code:      {presence: {face: 0.05, heat: 0.05, hole: 0.05, motion: 0.05, qr: 0.9}}
   # Lone motion is not a victim by itself (a curtain, a fan): a motion track
-  # without a face or heat is a `motion` object. Motion with heat or a face
-  # still scores highest as a victim (eq. 4.29).
+  # without a face or heat is a `motion` object. With eq. 4.29 (method
+  # thesis) motion with heat or a face still scores highest as a victim.
   motion:
     weights: {face: -2.0, heat: -2.0, hole: -2.0, motion: 1.0, qr: 0.0, verified_victim: -5.0, false_victim: -5.0}
+    presence: {face: 0.05, heat: 0.05, hole: 0.05, motion: 0.9, qr: 0.05}
     color: [0.0, 0.8, 0.2]

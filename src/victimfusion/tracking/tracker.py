@@ -23,6 +23,13 @@ The life cycle of a feature track, in one place:
 5. **Delete.** A track whose probability falls below ``deletion_threshold``
    is deleted. Verification tracks (4.6) never decay: they are deleted only
    by id, on the operator's request.
+6. **Merge** (optional, ``merge``; not in the thesis). Two tracks of the type
+   whose centres stay within their radii (eq. 4.9 score ``d / (r_a + r_b)``
+   below ``merge.max_score``) for ``merge.min_duration`` stream seconds become
+   one: the younger is merged into the older (features and probability
+   combined, see :func:`~victimfusion.tracking.merge.merge_rows`), so feature
+   noise that once beat the new-track gate does not leave two tracks of one
+   thing (two victims from one face).
 
 With ``greedy``, ties between equal scores are broken by feature order in the
 batch, then by track age; ``global`` breaks ties as scipy's linear assignment
@@ -44,6 +51,7 @@ from ..config import FeatureTypeConfig
 from ..errors import VictimFusionError
 from ..geometry.fov import points_in_view
 from ..messages import Feature, FeatureBatch, SensorView, TrackSnapshot
+from .merge import TrackMerger
 from .position import POSITION_METHODS
 from .probability import PROBABILITY_METHODS, logit
 from .table import TrackTable
@@ -69,6 +77,7 @@ class BatchResult:
     unseen: tuple[int, ...]  # track numbers updated as visible but unseen
     deleted: tuple[int, ...]  # track numbers deleted by this batch
     warnings: tuple[str, ...] = ()  # problems handled without losing anything
+    merged: tuple[tuple[int, int], ...] = ()  # (kept, absorbed) track numbers (merge)
 
 
 class FeatureTracker:
@@ -86,6 +95,11 @@ class FeatureTracker:
         self._next_number = 1
         self._update_position = POSITION_METHODS[config.position_method]
         self._observe = PROBABILITY_METHODS[config.probability_method]
+        self._merger = (
+            TrackMerger(config.merge, config.text_match)
+            if config.merge is not None and not config.verification
+            else None
+        )
 
     # ------------------------------------------------------------------ reading
     def __len__(self) -> int:
@@ -174,7 +188,13 @@ class FeatureTracker:
             if doomed.any():
                 deleted = tuple(int(n) for n in t.number[doomed])
                 t.keep(~doomed)
+        # 6. merge tracks that kept agreeing
+        merged: tuple[tuple[int, int], ...] = ()
+        if self._merger is not None:
+            changed = set(assigned.values()) | set(created)
+            merged = self._merger.update(t, changed, batch.stamp)
         return BatchResult(
+            merged=merged,
             assigned=assigned,
             created=created,
             unseen=unseen,

@@ -1,0 +1,144 @@
+"""Looked and seen: how often each feature type's sensors could see a track's place, and did.
+
+A track of one type knows how often its own sensor saw it (``n_features``)
+and should have (``n_visible``, 4.3.2). For classification with contrary
+evidence (:func:`victimfusion.classify.classify_evidence`) an object also
+needs the same counts for the types it has *no* track of: "the thermal camera
+looked at this face 200 times and never saw heat". :class:`EvidenceCounter`
+keeps them: for every batch of feature type X it takes the places of the
+tracks of the other types, tests them against the batch's field of view and
+occlusion exactly as the trackers do (4.3), and counts for each visible track
+one *look* of X and, when a feature of the batch lies within ``distance`` of
+it, one *sighting* of X.
+
+The counter is state of the world model, changed only in ``handle`` (it
+runs right after the batch's tracker).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from .errors import VictimFusionError
+from .geometry.fov import points_in_view
+from .messages import FeatureBatch
+from .tracking.tracker import FeatureTracker, OcclusionTest
+
+#: (looks, sightings) of one feature type at one place.
+Counts = tuple[int, int]
+
+
+class EvidenceCounter:
+    """Looks and sightings of every feature type at the place of every track.
+
+    Args:
+        distance: metres within which a feature counts as seen at a track's place.
+    """
+
+    def __init__(self, distance: float) -> None:
+        self.distance = float(distance)
+        # track id -> feature type -> [looks, sightings]
+        self._counts: dict[str, dict[str, list[int]]] = {}
+        self._batches = 0
+
+    def counts(self, track_id: str) -> dict[str, Counts]:
+        """The (looks, sightings) per other feature type at this track's place."""
+        return {k: (v[0], v[1]) for k, v in self._counts.get(track_id, {}).items()}
+
+    def observe(
+        self,
+        batch: FeatureBatch,
+        trackers: Mapping[str, FeatureTracker],
+        occlusion: OcclusionTest | None,
+    ) -> None:
+        """Count one look (and maybe a sighting) of ``batch.feature_type`` per visible track."""
+        if batch.sensor.fov is None:
+            return
+        ids: list[str] = []
+        places: list[np.ndarray] = []
+        for name, tracker in trackers.items():
+            if name == batch.feature_type or tracker.config.verification or not len(tracker):
+                continue
+            t = tracker.table
+            ids.extend(tracker.track_id(int(n)) for n in t.number.tolist())
+            places.append(t.position)
+        if not ids:
+            return
+        points = np.concatenate(places)
+        inside = np.flatnonzero(points_in_view(batch.sensor, points))
+        if occlusion is not None and len(inside):
+            try:
+                visible = np.asarray(occlusion(batch.sensor, points[inside]), dtype=bool)
+            except VictimFusionError:
+                return  # the map cannot answer: this batch counts as no look at all
+            inside = inside[visible]
+        if len(inside):
+            seen = np.zeros(len(inside), dtype=bool)
+            if batch.features:
+                feats = np.array([f.position for f in batch.features], dtype=float)
+                d = np.linalg.norm(points[inside][:, None, :] - feats[None, :, :], axis=2)
+                seen = (d <= self.distance).any(axis=1)
+            ftype = batch.feature_type
+            for k, hit in zip(inside.tolist(), seen.tolist(), strict=True):
+                c = self._counts.setdefault(ids[k], {}).setdefault(ftype, [0, 0])
+                c[0] += 1
+                c[1] += int(hit)
+        self._batches += 1
+        if self._batches % 256 == 0:
+            self._prune(trackers)
+
+    def _prune(self, trackers: Mapping[str, FeatureTracker]) -> None:
+        """Forget the counts of deleted tracks."""
+        live = {
+            tracker.track_id(int(n)) for tracker in trackers.values() for n in tracker.table.number
+        }
+        for key in [k for k in self._counts if k not in live]:
+            del self._counts[key]
+
+    def merge(self, kept: str, absorbed: str) -> None:
+        """Add the counts of an absorbed track to the track it was merged into."""
+        gone = self._counts.pop(absorbed, None)
+        if not gone:
+            return
+        mine = self._counts.setdefault(kept, {})
+        for ftype, (looks, seen) in gone.items():
+            c = mine.setdefault(ftype, [0, 0])
+            c[0] = max(c[0], looks)  # the same looks, seen from two nearby places
+            c[1] = max(c[1], seen)
+
+
+def object_evidence(
+    track_ids: Sequence[str],
+    trackers: Mapping[str, FeatureTracker],
+    counter: EvidenceCounter,
+) -> dict[str, Counts]:
+    """(looks, sightings) per feature type for one object made of ``track_ids``.
+
+    A type the object has a track of takes that track's own counts
+    (``n_visible``, ``n_features``; its most looked-at track). A type it has
+    no track of takes the counts at the place of the object's track that the
+    type's sensors looked at most.
+    """
+    own: dict[str, Counts] = {}
+    for tid in track_ids:
+        ftype, _, number = tid.rpartition("/")
+        tracker = trackers.get(ftype)
+        if tracker is None or tracker.config.verification:
+            continue
+        rows = np.flatnonzero(tracker.table.number == int(number))
+        if not len(rows):
+            continue
+        r = int(rows[0])
+        c = (int(tracker.table.n_visible[r]), int(tracker.table.n_features[r]))
+        if ftype not in own or c[0] > own[ftype][0]:
+            own[ftype] = c
+    out = dict(own)
+    for tid in track_ids:
+        for ftype, c in counter.counts(tid).items():
+            if ftype in own:
+                continue
+            if ftype not in out or c[0] > out[ftype][0]:
+                out[ftype] = c
+    return out
