@@ -14,8 +14,8 @@ the evaluation counts what a rescue team counts (``evaluation.victims``):
 tracks of the object (type, probability, features/visible, position) and the
 nearest ground truth, so every one can be told from its tracks.
 
-Run:  python3 benchmarks/bench_missions.py                 (moving-robot seeds 1-20,
-                                                             long-distance, ideal)
+Run:  python3 benchmarks/bench_missions.py --arenas 50     (moving-robot seeds 1-20,
+                                          long-distance, ideal, generated arenas 1-50)
       python3 benchmarks/bench_missions.py --seeds 1 2 --explain
 """
 
@@ -30,7 +30,8 @@ from dataclasses import dataclass, field
 from victimfusion.config import load_config
 from victimfusion.evaluation import evaluate_run
 from victimfusion.geometry.visibility import OcclusionTest
-from victimfusion.sim import load_scenario, simulate
+from victimfusion.sim import Scenario, load_scenario, simulate
+from victimfusion.sim.generate import generate_scenario
 from victimfusion.sim.simulator import make_caster
 from victimfusion.world import WorldModel
 
@@ -132,15 +133,28 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument(
         "--scenarios", nargs="+", default=["moving-robot", "long-distance", "ideal"]
     )
+    parser.add_argument(
+        "--arenas", type=int, default=0, help="also N generated arenas (seeds 1..N)"
+    )
     parser.add_argument("--explain", action="store_true", help="explain each false/missed victim")
     args = parser.parse_args(argv)
     configs = {p: load_config(profile=p) for p in PROFILES}
     rows: list[tuple[str, str, Tally]] = []
+    groups: list[tuple[str, list[tuple[Scenario, int | None]]]] = []
     for name in args.scenarios:
         scenario = load_scenario(name)
-        seeds: list[int | None] = list(args.seeds) if name == "moving-robot" else [None]
+        if name == "moving-robot":
+            label = f"{name} seeds {args.seeds[0]}-{args.seeds[-1]}"
+            groups.append((label, [(scenario, s) for s in args.seeds]))
+        else:
+            groups.append((name, [(scenario, None)]))
+    if args.arenas:
+        arenas = [(generate_scenario(s), None) for s in range(1, args.arenas + 1)]
+        groups.append((f"generated arenas 1-{args.arenas}", arenas))
+    for label, runs in groups:
         tallies = {p: Tally() for p in PROFILES}
-        for seed in seeds:
+        for scenario, seed in runs:
+            name = scenario.name
             results = run_one(scenario, seed, configs)
             for p, (ev, tracks, objects, seconds, truth) in results.items():
                 t = tallies[p]
@@ -162,7 +176,6 @@ def main(argv: Sequence[str] | None = None) -> None:
                 if args.explain:
                     for line in explain(ev, tracks, objects, truth):
                         t.notes.append(f"{name} seed {ev['seed']}: {line}")
-        label = f"{name} seeds {seeds[0]}-{seeds[-1]}" if len(seeds) > 1 else name
         for p in PROFILES:
             rows.append((label, p, tallies[p]))
 

@@ -59,7 +59,7 @@ def test_a_track_out_of_view_or_behind_a_wall_gets_no_look():
     wm = WorldModel(load_config())
     for i in range(5):
         wm.handle(batch(0.1 * i, "face", [(FACE, 0.1)]))
-    counter = EvidenceCounter(0.5)
+    counter = EvidenceCounter(1.5)
     away = batch(1.0, "heat", [], orientation=(0.0, 0.0, 1.0, 0.0))  # facing backwards
     counter.observe(parse_message(away), wm.trackers, None)
     assert counter.counts("face/1") == {}
@@ -69,7 +69,7 @@ def test_a_track_out_of_view_or_behind_a_wall_gets_no_look():
     counter.observe(hidden, wm.trackers, None)
     warm = parse_message(batch(1.1, "heat", [((2.3, 0.0, 0.4), 0.1)]))
     counter.observe(warm, wm.trackers, None)
-    far = parse_message(batch(1.2, "heat", [((2.6, 0.0, 0.4), 0.1)]))  # 0.6 m away
+    far = parse_message(batch(1.2, "heat", [((2.4, 0.0, 0.4), 0.1)]))  # 0.4 m / 0.2 m > 1.5
     counter.observe(far, wm.trackers, None)
     assert counter.counts("face/1") == {"heat": (3, 1)}
 

@@ -172,9 +172,10 @@ class ClassifyConfig(_Config):
     """
 
     method: Literal["thesis", "evidence"] = "thesis"
-    # Metres within which a feature of another type counts as "seen at" a
-    # track's place; None = fusion.penalty_no_feature (what can fuse with it).
-    evidence_distance: float | None = Field(default=None, gt=0.0)
+    # A feature of another type counts as "seen at" a track's place when the
+    # eq. 4.9 score d / (radius_track + radius_feature) is below this (1.5:
+    # the new-track gate of 4.3, "the same place" for the trackers).
+    evidence_score: float = Field(default=1.5, gt=0.0)
 
 
 class MapConfig(_Config):

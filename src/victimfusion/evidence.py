@@ -8,8 +8,9 @@ looked at this face 200 times and never saw heat". :class:`EvidenceCounter`
 keeps them: for every batch of feature type X it takes the places of the
 tracks of the other types, tests them against the batch's field of view and
 occlusion exactly as the trackers do (4.3), and counts for each visible track
-one *look* of X and, when a feature of the batch lies within ``distance`` of
-it, one *sighting* of X.
+one *look* of X and, when a feature of the batch lies at its place (the eq.
+4.9 score ``d / (radius_track + radius_feature)`` below ``score``, the
+trackers' "same place"), one *sighting* of X.
 
 The counter is state of the world model, changed only in ``handle`` (it
 runs right after the batch's tracker).
@@ -34,11 +35,11 @@ class EvidenceCounter:
     """Looks and sightings of every feature type at the place of every track.
 
     Args:
-        distance: metres within which a feature counts as seen at a track's place.
+        score: the eq. 4.9 score below which a feature counts as seen at a track's place.
     """
 
-    def __init__(self, distance: float) -> None:
-        self.distance = float(distance)
+    def __init__(self, score: float) -> None:
+        self.score = float(score)
         # track id -> feature type -> [looks, sightings]
         self._counts: dict[str, dict[str, list[int]]] = {}
         self._batches = 0
@@ -58,15 +59,18 @@ class EvidenceCounter:
             return
         ids: list[str] = []
         places: list[np.ndarray] = []
+        radii: list[np.ndarray] = []
         for name, tracker in trackers.items():
             if name == batch.feature_type or tracker.config.verification or not len(tracker):
                 continue
             t = tracker.table
             ids.extend(tracker.track_id(int(n)) for n in t.number.tolist())
             places.append(t.position)
+            radii.append(t.radius)
         if not ids:
             return
         points = np.concatenate(places)
+        radius = np.concatenate(radii)
         inside = np.flatnonzero(points_in_view(batch.sensor, points))
         if occlusion is not None and len(inside):
             try:
@@ -78,8 +82,10 @@ class EvidenceCounter:
             seen = np.zeros(len(inside), dtype=bool)
             if batch.features:
                 feats = np.array([f.position for f in batch.features], dtype=float)
+                f_radius = np.array([f.radius for f in batch.features], dtype=float)
                 d = np.linalg.norm(points[inside][:, None, :] - feats[None, :, :], axis=2)
-                seen = (d <= self.distance).any(axis=1)
+                score = d / (radius[inside][:, None] + f_radius[None, :])  # eq. 4.9
+                seen = (score < self.score).any(axis=1)
             ftype = batch.feature_type
             for k, hit in zip(inside.tolist(), seen.tolist(), strict=True):
                 c = self._counts.setdefault(ids[k], {}).setdefault(ftype, [0, 0])

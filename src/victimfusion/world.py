@@ -297,8 +297,7 @@ def evidence_counter(config: Config) -> EvidenceCounter | None:
     """The looks/sightings counter of ``classify.method: evidence`` (None for ``thesis``)."""
     if config.classify.method != "evidence":
         return None
-    distance = config.classify.evidence_distance
-    return EvidenceCounter(config.fusion.penalty_no_feature if distance is None else distance)
+    return EvidenceCounter(config.classify.evidence_score)
 
 
 def occlusion_from_config(config: Config) -> OcclusionTest:

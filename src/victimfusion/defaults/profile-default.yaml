@@ -16,11 +16,11 @@ classify:
 # within their radii (eq. 4.9 score below max_score) for min_duration stream
 # seconds become the older one, so one face never makes two victims.
 feature_types:
-  face: {merge: {max_score: 1.0, min_duration: 2.0}}
-  heat: {merge: {max_score: 1.0, min_duration: 2.0}}
-  hole: {merge: {max_score: 1.0, min_duration: 2.0}}
-  motion: {merge: {max_score: 1.0, min_duration: 2.0}}
-  qr: {merge: {max_score: 1.0, min_duration: 2.0}}
+  face: {merge: {max_score: 1.0, min_duration: 1.0}}
+  heat: {merge: {max_score: 1.0, min_duration: 1.0}}
+  hole: {merge: {max_score: 1.0, min_duration: 1.0}}
+  motion: {merge: {max_score: 1.0, min_duration: 1.0}}
+  qr: {merge: {max_score: 1.0, min_duration: 1.0}}
 
 object_types:
   # pi_o,X (eq. E1): the chance that an object of each type carries each
@@ -30,12 +30,12 @@ object_types:
   # two kinds of evidence (a heated hole, a victim) starts at half the prior
   # of the others, so a hole no thermal camera has looked at is a hole, and a
   # face no thermal camera has looked at is a face (as eq. 4.29 has it).
-  face:         {presence: {face: 0.9,  heat: 0.05, hole: 0.05, motion: 0.2,  qr: 0.05}}
-  heat_source:  {presence: {face: 0.05, heat: 0.9,  hole: 0.05, motion: 0.2,  qr: 0.05}}
-  heated_hole:  {presence: {face: 0.05, heat: 0.9,  hole: 0.9,  motion: 0.1,  qr: 0.05},
+  face:         {presence: {face: 0.9,  heat: 0.05, hole: 0.05, motion: 0.05, qr: 0.05}}
+  heat_source:  {presence: {face: 0.05, heat: 0.9,  hole: 0.05, motion: 0.05, qr: 0.05}}
+  heated_hole:  {presence: {face: 0.05, heat: 0.9,  hole: 0.9,  motion: 0.05, qr: 0.05},
                  prior: 0.5}
-  hole:         {presence: {face: 0.05, heat: 0.05, hole: 0.9,  motion: 0.1,  qr: 0.05}}
-  victim:       {presence: {face: 0.8,  heat: 0.9,  hole: 0.3,  motion: 0.3,  qr: 0.05},
+  hole:         {presence: {face: 0.05, heat: 0.05, hole: 0.9,  motion: 0.05, qr: 0.05}}
+  victim:       {presence: {face: 0.7,  heat: 0.9,  hole: 0.3,  motion: 0.5,  qr: 0.05},
                  prior: 0.5}
   qr_code:      {presence: {face: 0.05, heat: 0.05, hole: 0.05, motion: 0.05, qr: 0.9}}
   # Lone motion is not a victim by itself (a curtain, a fan): a motion track

@@ -388,6 +388,32 @@ def register(app: typer.Typer) -> None:
                 highlight=False,
             )
 
+    sim_app = typer.Typer(help="The simulator's own tools (thesis 5.6 and beyond).")
+    app.add_typer(sim_app, name="sim")
+
+    @sim_app.command("generate")
+    def generate_command(
+        seed: int = typer.Option(..., "--seed", min=0, max=2**31, help="The arena's seed."),
+        out_file: Path | None = typer.Option(
+            None, "--out", "-o", help="Scenario YAML to write (default: print it)."
+        ),
+    ) -> None:
+        """Generate a random arena (rooms, victims, holes, QR sheets, decoys) as a scenario."""
+        from .generate import generate_mapping
+
+        text = (
+            f"# victimfusion sim generate --seed {seed}\n"
+            + yaml.safe_dump(generate_mapping(seed), sort_keys=False, width=100)
+        )
+        if out_file is None:
+            typer.echo(text, nl=False)
+            return
+        try:
+            out_file.write_text(text, encoding="utf-8")
+        except OSError as exc:
+            raise fail(f"{out_file}: cannot write: {exc.strerror}") from None
+        err.print(f"{out_file}: arena {seed}; run it with `victimfusion run {out_file}`")
+
     @app.command("evaluate")
     def evaluate_command(
         run_dir: Path = typer.Option(..., "--run", help="The folder of a run."),

@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
@@ -51,6 +51,7 @@ BUILTIN_SCENARIOS: dict[str, str] = {
 Vec2 = tuple[float, float]
 Vec3 = tuple[float, float, float]
 Sigma3 = tuple[float, float, float]  # standard deviations per axis (x, y, z) in metres, each >= 0
+Rate = Annotated[float, Field(ge=0.0, le=1.0)]  # a factor on a detection probability
 
 
 class _Spec(BaseModel):
@@ -126,6 +127,13 @@ class ObjectFeatureSpec(_Spec):
     ``offset`` is the feature's place relative to the object (rotated by the
     object's ``yaw_deg``). ``sigma`` is the position noise per axis and
     ``radius_sigma`` the radius noise (Tables 6.2, 6.6, 6.11), in metres.
+
+    Harder, optional (not in the thesis' scenarios): ``angle_rates`` maps the
+    view angle in degrees (between the surface and the view direction, 90 =
+    frontal; Table 6.15) to a factor on ``probability``, used when the
+    object (or false feature) has a ``facing_deg``; ``range_rates`` maps the
+    distance from the sensor in metres to a factor. Both interpolate
+    linearly and hold their end values.
     """
 
     feature: str
@@ -135,6 +143,8 @@ class ObjectFeatureSpec(_Spec):
     radius_sigma: float = Field(default=0.0, ge=0.0)
     offset: Vec3 = (0.0, 0.0, 0.0)
     text: str | None = None
+    angle_rates: dict[float, Rate] = Field(default_factory=dict)
+    range_rates: dict[float, Rate] = Field(default_factory=dict)
 
     @model_validator(mode="after")
     def _sigmas(self) -> ObjectFeatureSpec:
@@ -161,6 +171,8 @@ class ObjectSpec(_Spec):
     type: str
     position: Vec3
     yaw_deg: float = 0.0
+    # The direction (map yaw, degrees) the object's surface faces, for angle_rates.
+    facing_deg: float | None = None
     probability: dict[str, float] = Field(default_factory=dict)
     texts: dict[str, str] = Field(default_factory=dict)
 
@@ -181,7 +193,9 @@ class SensorSpec(_Spec):
     The sensor ticks ``rate_hz`` times per second; each tick every detector
     (a config feature type) emits one FeatureBatch, empty ones included.
     ``p_seen``/``p_unseen`` (4.3.2) travel in its batches; ``p_seen_by`` and
-    ``p_unseen_by`` override them per detector.
+    ``p_unseen_by`` override them per detector. ``bias`` (metres, map
+    frame) is added to every feature the sensor's detectors report: a
+    calibration error that noise does not average away.
     """
 
     name: str = Field(min_length=1)
@@ -198,6 +212,7 @@ class SensorSpec(_Spec):
     p_seen_by: dict[str, float] = Field(default_factory=dict)
     p_unseen_by: dict[str, float] = Field(default_factory=dict)
     detectors: tuple[str, ...] = Field(min_length=1)
+    bias: Vec3 = (0.0, 0.0, 0.0)
 
     @model_validator(mode="after")
     def _ranges(self) -> SensorSpec:
@@ -282,6 +297,9 @@ class FalseFeatureSpec(_Spec):
     sigma: Sigma3 = (0.0, 0.0, 0.0)
     radius_sigma: float = Field(default=0.0, ge=0.0)
     text: str | None = None
+    facing_deg: float | None = None
+    angle_rates: dict[float, Rate] = Field(default_factory=dict)
+    range_rates: dict[float, Rate] = Field(default_factory=dict)
 
     @model_validator(mode="after")
     def _sigmas(self) -> FalseFeatureSpec:

@@ -38,7 +38,14 @@ from ..messages import FeatureBatch, FrustumFov, SensorView, message_to_dict
 from .scenario import Scenario, SensorSpec
 from .world import RobotPath, build_grid
 
-__all__ = ["SimResult", "TrueFeature", "make_caster", "simulate", "true_features"]
+__all__ = [
+    "SimResult",
+    "TrueFeature",
+    "detection_probability",
+    "make_caster",
+    "simulate",
+    "true_features",
+]
 
 #: Batches are validated as FeatureBatch before they are emitted.
 _VALIDATE = FeatureBatch.model_validate
@@ -58,6 +65,38 @@ class TrueFeature:
     radius_sigma: float
     text: str | None
     object_index: int | None  # None for a persistent false feature
+    facing_deg: float | None = None  # the surface's direction (map yaw), for angle_rates
+    angle_rates: tuple[tuple[float, float], ...] = ()  # (view angle deg, factor), sorted
+    range_rates: tuple[tuple[float, float], ...] = ()  # (distance m, factor), sorted
+
+
+def detection_probability(f: TrueFeature, sensor_position: np.ndarray) -> float:
+    """The feature's detection probability from this sensor position.
+
+    ``probability`` times the ``range_rates`` factor at the distance and, for a
+    surface with ``facing_deg``, the ``angle_rates`` factor at the view angle
+    (Table 6.15: the angle between the surface and the view direction, 90
+    degrees frontal; seen from behind the surface, 0).
+    """
+    p = f.probability
+    if not (f.angle_rates or f.range_rates) or p == 0.0:
+        return p
+    offset = sensor_position - np.asarray(f.position)
+    if f.range_rates:
+        xs, ys = zip(*f.range_rates, strict=True)
+        p *= float(np.interp(float(np.linalg.norm(offset)), xs, ys))
+    if f.angle_rates and f.facing_deg is not None:
+        yaw = math.radians(f.facing_deg)
+        flat = math.hypot(offset[0], offset[1])
+        cos = (offset[0] * math.cos(yaw) + offset[1] * math.sin(yaw)) / max(flat, 1e-9)
+        angle = 90.0 - math.degrees(math.acos(min(max(cos, -1.0), 1.0)))
+        xs, ys = zip(*f.angle_rates, strict=True)
+        p *= float(np.interp(angle, xs, ys)) if angle > 0.0 else 0.0
+    return p
+
+
+def _rates(rates: dict[float, float]) -> tuple[tuple[float, float], ...]:
+    return tuple(sorted((float(k), float(v)) for k, v in rates.items()))
 
 
 @dataclass
@@ -124,6 +163,9 @@ def true_features(
                     radius_sigma=f.radius_sigma,
                     text=text,
                     object_index=i,
+                    facing_deg=obj.facing_deg,
+                    angle_rates=_rates(f.angle_rates),
+                    range_rates=_rates(f.range_rates),
                 )
             )
     false: list[TrueFeature] = []
@@ -142,6 +184,9 @@ def true_features(
                 radius_sigma=p.radius_sigma,
                 text=text,
                 object_index=None,
+                facing_deg=p.facing_deg,
+                angle_rates=_rates(p.angle_rates),
+                range_rates=_rates(p.range_rates),
             )
         )
     return features, false
@@ -165,8 +210,12 @@ def _sensor_view(sensor: SensorSpec, pose: tuple[float, float, float]) -> Sensor
     )
 
 
-def _noisy(rng: np.random.Generator, f: TrueFeature) -> tuple[list[float], float]:
+def _noisy(
+    rng: np.random.Generator, f: TrueFeature, bias: np.ndarray | None = None
+) -> tuple[list[float], float]:
     pos = np.asarray(f.position) + rng.normal(0.0, 1.0, 3) * np.asarray(f.sigma)
+    if bias is not None:
+        pos = pos + bias
     radius = max(f.radius + rng.normal(0.0, 1.0) * f.radius_sigma, 0.2 * f.radius)
     return [float(c) for c in pos], float(radius)
 
@@ -252,12 +301,14 @@ def simulate(
             features: list[dict[str, Any]] = []
             labels: list[dict[str, Any]] = []
             seen_ids: list[str] = []
+            bias = np.asarray(sensor.bias, dtype=float)
+            sensor_pos = np.asarray(view.position, dtype=float)
             for i in np.flatnonzero(visible & (cand_type == det)).tolist():
                 f = candidates[i]
                 if i < n_object_features:
                     seen_ids.append(f.id)
-                if rng.random() < f.probability:
-                    pos, radius = _noisy(rng, f)
+                if rng.random() < detection_probability(f, sensor_pos):
+                    pos, radius = _noisy(rng, f, bias)
                     features.append({"position": pos, "radius": radius, "text": f.text})
                     labels.append(
                         {
@@ -270,6 +321,7 @@ def simulate(
                 if c.sensor is not None and c.sensor != sensor.name:
                     continue
                 for pos in _clutter_points(rng, c, sensor, view, caster):
+                    pos = [a + b for a, b in zip(pos, sensor.bias, strict=True)]
                     radius = max(c.radius + rng.normal() * c.radius_sigma, 0.2 * c.radius)
                     text = f"clutter/{n_clutter}" if det in text_types else None
                     features.append({"position": pos, "radius": float(radius), "text": text})
