@@ -226,6 +226,7 @@ def _register_subsystem_commands() -> None:
 
     register_detect(app)
     register_sim(app)
+    __import__("victimfusion.learn", fromlist=["register"]).register(app)
 
 
 _register_subsystem_commands()
