@@ -40,7 +40,7 @@ def test_a_warm_face_is_a_victim_in_both_profiles():
 def test_a_false_face_beside_a_cold_hole_is_a_victim_only_in_the_thesis_profile():
     # Hole 1 and the wood-grain face 0.3 m from it (moving-robot): Table 4.1 gives
     # face + hole -> victim; the thermal camera looking at it and never seeing heat
-    # makes it a hole (or a face) in the default profile.
+    # (and the pair gate of the fusion) make it no victim in the default profile.
     got = {}
     for profile in ("thesis", "default"):
         wm = WorldModel(load_config(profile=profile))
@@ -52,7 +52,8 @@ def test_a_false_face_beside_a_cold_hole_is_a_victim_only_in_the_thesis_profile(
             wm.handle(batch(t, "heat", []))
         got[profile] = [o.type for o in wm.objects()]
     assert got["thesis"] == ["victim"]
-    assert len(got["default"]) == 1 and got["default"][0] in ("hole", "face")
+    # default: the pair gate keeps them apart (0.3 m / 0.19 m > 1.5), a face and a hole
+    assert sorted(got["default"]) == ["face", "hole"]
 
 
 def test_a_track_out_of_view_or_behind_a_wall_gets_no_look():

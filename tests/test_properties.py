@@ -44,6 +44,7 @@ def fusion_scenes(draw):
         verification=verification,
         penalty_no_feature=draw(st.sampled_from([0.0, 0.1, 0.2, 0.3, 1 / 3, 0.5, 0.7, 1.0, 2.0])),
         penalty_new_object=draw(st.sampled_from([0.0, 0.1, 1 / 3, 1.0, 7.0, 100.0])),
+        max_pair_score=draw(st.sampled_from([None, None, 0.5, 1.0, 1.5, 3.0])),
     )
     n = draw(st.integers(1, 7))
     grid = draw(st.sampled_from([None, 0.1, 0.25, 1 / 3]))
@@ -116,7 +117,7 @@ def test_tracking_invariants(frames, assignment, probability_method):
         assert all(0 <= f < len(feats) for f in res.assigned)
         # every feature is either assigned or starts a track
         assert len(res.assigned) + len(res.created) == len(feats)
-        assert len(t) == n_before + len(res.created) - len(res.deleted)
+        assert len(t) == n_before + len(res.created) - len(res.deleted) - len(res.merged)
         p = t.table.probability
         assert np.all((p >= 0.0) & (p <= 1.0)) and not np.isnan(p).any()
         assert np.all(t.table.n_features <= t.table.n_visible)

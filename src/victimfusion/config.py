@@ -159,6 +159,9 @@ class FusionConfig(_Config):
     position_method: ObjectPositionMethod = "inverse_radius"
     probability_method: ObjectProbabilityMethod = "combination"
     interval: float | None = Field(default=1.0, ge=0.0)
+    # Pair gate (not in the thesis): tracks of two types share an object only
+    # while d / (r_a + r_b) <= this; None = the thesis' fixed distance alone.
+    max_pair_score: float | None = Field(default=None, gt=0.0)
 
 
 class ClassifyConfig(_Config):

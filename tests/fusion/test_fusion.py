@@ -16,7 +16,7 @@ from victimfusion.fusion.objects import (
 )
 from victimfusion.fusion.search import clusters, fuse
 
-CONFIG = load_config()
+CONFIG = load_config(profile="thesis")
 RULES = FusionRules.from_config(CONFIG)
 TYPES = {name: k for k, name in enumerate(RULES.type_names)}
 
@@ -203,3 +203,26 @@ def test_clusters_do_not_split_what_rounding_joins():
     # vanishes from the scores: the pair ties with the single tracks.
     rules = FusionRules(("heat",), (2,), (True,), (False,), (False,), 0.0, 1e6)
     assert both(_two_heat_tracks(rules, 0.0, 5e-11), rules) == [("heat/1",), ("heat/1", "heat/2")]
+
+
+def test_the_pair_gate_keeps_a_false_face_beside_a_heated_hole_apart():
+    # A heated hole (hole + heat blob) with a face in the wood grain 0.3 m away, and a
+    # victim whose face sits 0.2 m above its body heat. With one fixed distance (the
+    # thesis) the false face fuses with the heated hole's heat (face + heat + hole ->
+    # victim); with the default profile's gate (score d / (r_a + r_b) <= 1.5) it stays
+    # a face of its own, and the real victim keeps its heat.
+    ts = tracks(
+        ("face", (0.0, 0.3, 0.4), 0.07),
+        ("heat", (0.0, 0.0, 0.4), 0.1),
+        ("hole", (0.0, 0.0, 0.4), 0.12),
+        ("face", (3.0, 0.0, 0.6), 0.07),
+        ("heat", (3.0, 0.0, 0.4), 0.15),
+    )
+    thesis = both(ts)
+    gated = FusionRules.from_config(load_config())
+    assert gated.max_pair_score == 1.5
+    default = both(ts, gated)
+    by_first = {ids[0]: ids for ids in thesis}
+    assert any({"face/0", "heat/2"} <= set(ids) for ids in by_first.values())
+    assert ("face/0",) in default
+    assert any({"face/1", "heat/3"} == set(ids) for ids in default)

@@ -36,7 +36,8 @@ def test_two_tracks_of_one_face_merge_into_the_older_after_agreeing_long_enough(
     assert len(merged) == 1
     stamp, pairs = merged[0]
     assert pairs == ((1, 2),)
-    assert stamp >= 2.0  # they agreed for min_duration seconds first
+    # they agreed for min_duration seconds first (the second track exists from 0.1 s)
+    assert stamp >= 0.1 + t.config.merge.min_duration
     assert len(t) == 1 and int(t.table.number[0]) == 1
     # The older track took the younger's features: every feature counts once.
     assert int(t.table.n_features[0]) == 2 + 20

@@ -13,14 +13,26 @@ classify:
   method: evidence
 
 # Track merging (tracking/merge.py): two tracks of one type whose centres stay
-# within their radii (eq. 4.9 score below max_score) for min_duration stream
+# within 1.5 summed radii (eq. 4.9 score below max_score, the new-track gate:
+# each would take the other's features) for min_duration stream
 # seconds become the older one, so one face never makes two victims.
+# detection_rate (d_X of eq. E1): faces and holes are found in fewer frames
+# at an angle or a distance (Table 6.15, 6.2), so a face found in 20 % of the
+# frames still counts as there (E1 prefers "present" above about 15 %).
 feature_types:
-  face: {merge: {max_score: 1.0, min_duration: 1.0}}
-  heat: {merge: {max_score: 1.0, min_duration: 1.0}}
-  hole: {merge: {max_score: 1.0, min_duration: 1.0}}
-  motion: {merge: {max_score: 1.0, min_duration: 1.0}}
-  qr: {merge: {max_score: 1.0, min_duration: 1.0}}
+  face: {merge: {max_score: 1.5, min_duration: 1.0}, detection_rate: 0.4}
+  heat: {merge: {max_score: 1.5, min_duration: 1.0}}
+  hole: {merge: {max_score: 1.5, min_duration: 1.0}, detection_rate: 0.4}
+  motion: {merge: {max_score: 1.5, min_duration: 1.0}}
+  qr: {merge: {max_score: 1.5, min_duration: 1.0}}
+
+# Fusion with the tracks' extent: tracks of two types share an object only
+# while d / (r_a + r_b) <= max_pair_score (the eq. 4.9 score), besides
+# penalty_no_feature. A victim's face and body heat (0.2 m apart, radii 0.07
+# and 0.15: 0.9) fuse; a face in the wood grain 0.3 m from a heated hole's
+# heat blob (radii 0.07 and 0.1: 1.8) does not.
+fusion:
+  max_pair_score: 1.5
 
 object_types:
   # pi_o,X (eq. E1): the chance that an object of each type carries each

@@ -71,6 +71,9 @@ class FusionRules:
     verification: tuple[bool, ...]
     penalty_no_feature: float
     penalty_new_object: float
+    # Pair gate (not in the thesis): tracks of two types share an object only while
+    # d / (r_a + r_b) stays below this; None = no gate (the thesis' fixed distance).
+    max_pair_score: float | None = None
 
     @classmethod
     def from_config(cls, config: Config) -> FusionRules:
@@ -84,6 +87,7 @@ class FusionRules:
             verification=tuple(c.verification for c in ft),
             penalty_no_feature=config.fusion.penalty_no_feature,
             penalty_new_object=config.fusion.penalty_new_object,
+            max_pair_score=config.fusion.max_pair_score,
         )
 
     @cached_property
@@ -229,7 +233,25 @@ def may_add(rules: FusionRules, h: Hypothesis, slot: tuple[int, int], track: Fus
     # combinations, not permutations (Figure 4.19): increasing order within a type
     if j > 0 and track.key <= h.tracks[-1].key:
         return False
-    return can_fill(rules, h, slot)
+    return can_fill(rules, h, slot) and pair_allowed(rules, h, track)
+
+
+def pair_allowed(rules: FusionRules, h: Hypothesis, track: FusionTrack) -> bool:
+    """The pair gate: ``track`` lies within ``max_pair_score`` summed radii of every track
+    of another type in ``h`` (eq. 4.9's score, the trackers' measure of "the same place").
+
+    A track's radius is its own measure of extent and uncertainty (4.3.1), so
+    a face 0.3 m from the heat blob of a heated hole (score 1.8 with radii
+    0.07 and 0.1) stays apart while a victim's face and body heat (0.2 m,
+    radii 0.07 and 0.15: 0.9) fuse, where one fixed distance fuses both.
+    """
+    gate = rules.max_pair_score
+    if gate is None:
+        return True
+    p, r, k = track.position, track.radius, track.type_index
+    return all(
+        u.type_index == k or math.dist(u.position, p) <= gate * (u.radius + r) for u in h.tracks
+    )
 
 
 def must_leave_empty(h: Hypothesis, slot: tuple[int, int]) -> bool:

@@ -44,6 +44,7 @@ from .hypothesis import (
     can_fill,
     leave_empty,
     new_object,
+    pair_allowed,
     slot_types,
     type_allowed,
 )
@@ -181,7 +182,7 @@ class _ClusterSearch:
             near = np.flatnonzero(np.einsum("ij,ij->i", diff, diff) <= room * room * (1 + 1e-9))
             for i in (near + start).tolist():
                 t = candidates[i]
-                if t.key not in blocked:
+                if t.key not in blocked and pair_allowed(rules, h, t):
                     push(add_track(h, t))
         return chosen
 

@@ -29,8 +29,9 @@ def merge_rows(t: TrackTable, keep: int, gone: int) -> None:
     Position and radius are the feature-count weighted means (as the mean
     estimator of eq. 4.10/4.11 over both tracks' features); ``n_features``
     add up; ``n_visible`` is the larger (both tracks were in view of the same
-    frames); the probability is the larger (the stronger track's evidence,
-    eq. 4.19 in log-odds; adding log-odds would count the same frames twice);
+    frames), and at least ``n_features``; the probability is the larger (the
+    stronger track's evidence, eq. 4.19 in log-odds; adding log-odds would
+    count the same frames twice);
     the Kalman variance the smaller; the stamps span both.
     """
     na, nb = float(t.n_features[keep]), float(t.n_features[gone])
@@ -38,7 +39,7 @@ def merge_rows(t: TrackTable, keep: int, gone: int) -> None:
     t.position[keep] = (1.0 - w) * t.position[keep] + w * t.position[gone]
     t.radius[keep] = (1.0 - w) * t.radius[keep] + w * t.radius[gone]
     t.n_features[keep] += t.n_features[gone]
-    t.n_visible[keep] = max(t.n_visible[keep], t.n_visible[gone])
+    t.n_visible[keep] = max(t.n_visible[keep], t.n_visible[gone], t.n_features[keep])
     if t.log_odds[gone] > t.log_odds[keep]:
         t.log_odds[keep] = t.log_odds[gone]
         t.probability[keep] = t.probability[gone]
