@@ -43,6 +43,8 @@ class EvidenceCounter:
         # track id -> feature type -> [looks, sightings]
         self._counts: dict[str, dict[str, list[int]]] = {}
         self._batches = 0
+        self._view_key: tuple | None = None
+        self._view_cache: dict[tuple, bool] = {}
 
     def counts(self, track_id: str) -> dict[str, Counts]:
         """The (looks, sightings) per other feature type at this track's place."""
@@ -71,13 +73,9 @@ class EvidenceCounter:
             return
         points = np.concatenate(places)
         radius = np.concatenate(radii)
-        inside = np.flatnonzero(points_in_view(batch.sensor, points))
-        if occlusion is not None and len(inside):
-            try:
-                visible = np.asarray(occlusion(batch.sensor, points[inside]), dtype=bool)
-            except VictimFusionError:
-                return  # the map cannot answer: this batch counts as no look at all
-            inside = inside[visible]
+        inside = self._visible(batch, ids, points, occlusion)
+        if inside is None:
+            return  # the map cannot answer: this batch counts as no look at all
         if len(inside):
             seen = np.zeros(len(inside), dtype=bool)
             if batch.features:
@@ -94,6 +92,46 @@ class EvidenceCounter:
         self._batches += 1
         if self._batches % 256 == 0:
             self._prune(trackers)
+
+    def _visible(
+        self,
+        batch: FeatureBatch,
+        ids: list[str],
+        points: np.ndarray,
+        occlusion: OcclusionTest | None,
+    ) -> np.ndarray | None:
+        """Indices of ``points`` the batch's sensor could see (field of view, then occlusion).
+
+        The detectors of one sensor send one batch each from the same view
+        (one tick), so the answers are kept for the view and reused for the
+        tracks that have not moved since.
+        """
+        sensor = batch.sensor
+        key = (
+            batch.stamp,
+            sensor.frame,
+            sensor.position,
+            sensor.orientation,
+            sensor.fov,
+            id(occlusion),
+        )
+        if key != self._view_key:
+            self._view_key, self._view_cache = key, {}
+        cache = self._view_cache
+        places = [(tid, tuple(p)) for tid, p in zip(ids, points.tolist(), strict=True)]
+        todo = [i for i, place in enumerate(places) if place not in cache]
+        if todo:
+            sub = points[todo]
+            visible = points_in_view(sensor, sub)
+            idx = np.flatnonzero(visible)
+            if occlusion is not None and len(idx):
+                try:
+                    visible[idx] = np.asarray(occlusion(sensor, sub[idx]), dtype=bool)
+                except VictimFusionError:
+                    return None
+            for i, v in zip(todo, visible.tolist(), strict=True):
+                cache[places[i]] = v
+        return np.array([i for i, place in enumerate(places) if cache[place]], dtype=np.int64)
 
     def _prune(self, trackers: Mapping[str, FeatureTracker]) -> None:
         """Forget the counts of deleted tracks."""
