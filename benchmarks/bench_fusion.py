@@ -1,6 +1,6 @@
 """Object-fusion time: production ``fuse`` against the literal Algorithm 2 (``fuse_literal``).
 
-Scenes use the 7 feature types of the built-in default config (``load_config()``:
+Scenes use the 7 feature types of the thesis profile (``load_config(profile="thesis")``:
 face, heat, hole, motion, qr with 3 slots, verified_victim, false_victim; 9 slots).
 
 * **realistic**: scenes of 1-4 tracks of different types within 0.3 m (victims
@@ -66,7 +66,7 @@ RADIUS = {"face": 0.1, "heat": 0.2, "hole": 0.25, "motion": 0.2, "qr": 0.05,
 
 def make_scene(n_tracks: int, dense: bool, seed: int) -> list[FusionTrack]:
     """``n_tracks`` FusionTracks of the default config, keys in type order then age."""
-    config = load_config()
+    config = load_config(profile="thesis")
     rules = FusionRules.from_config(config)
     type_index = {name: k for k, name in enumerate(rules.type_names)}
     rng = np.random.default_rng(seed)
@@ -200,7 +200,7 @@ def main() -> None:
     if args.quick:
         args.sizes, args.literal_cap, args.production_cap, args.grow_limit = [10, 30], 2, 2, 1
 
-    rules = FusionRules.from_config(load_config())
+    rules = FusionRules.from_config(load_config(profile="thesis"))
     print(f"default config: {len(rules.type_names)} feature types "
           f"({', '.join(rules.type_names)}), {rules.total_slots} slots, "
           f"cluster reach {rules.penalty_no_feature * (rules.total_slots - 1):g} m")
