@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import pytest
+
 from tests.helpers import batch
 from victimfusion import WorldModel, load_config
-from victimfusion.evidence import EvidenceCounter, object_evidence
+from victimfusion.errors import VictimFusionError
+from victimfusion.evidence import EvidenceCounter
 from victimfusion.messages import parse_message
 
 FACE = (2.0, 0.0, 0.4)
@@ -25,7 +28,7 @@ def test_a_face_the_thermal_camera_never_saw_warm_is_no_victim_by_default():
     _look(wm, 30)
     (obj,) = wm.objects()
     assert obj.type == "face"
-    ev = object_evidence(list(obj.tracks), wm.trackers, wm._evidence)
+    ev = wm.object_evidence(list(obj.tracks))
     assert ev["heat"] == (90, 0) and ev["face"] == (30, 30)
 
 
@@ -77,4 +80,5 @@ def test_a_track_out_of_view_or_behind_a_wall_gets_no_look():
 
 def test_the_thesis_profile_counts_nothing():
     wm = WorldModel(load_config(profile="thesis"))
-    assert wm._evidence is None
+    with pytest.raises(VictimFusionError, match="only with classify.method: evidence"):
+        wm.object_evidence(["face/1"])

@@ -31,7 +31,6 @@ import yaml
 from .config import Config, config_from_mapping, load_config
 from .errors import VictimFusionError
 from .evaluation import match_objects
-from .evidence import object_evidence
 from .world import WorldModel
 
 __all__ = ["learn_rates", "register"]
@@ -69,12 +68,11 @@ def _run_evidence(run_dir: Path, base: Config) -> list[tuple[str, dict[str, tupl
     _, errors = match_objects(objects, truth, config)
     by_id = {o["id"]: o for o in objects}
     out = []
-    assert wm._evidence is not None
     for e in errors:
         if e["found"] is None:
             continue
         o = by_id[e["found"]]
-        out.append((e["type"], object_evidence(o["tracks"], wm.trackers, wm._evidence)))
+        out.append((e["type"], wm.object_evidence(o["tracks"])))
     return out
 
 

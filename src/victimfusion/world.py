@@ -19,7 +19,7 @@ from typing import Any
 
 from .classify import classify, classify_evidence
 from .config import Config, load_config
-from .errors import MessageError
+from .errors import MessageError, VictimFusionError
 from .evidence import EvidenceCounter, object_evidence
 from .fusion.hypothesis import FusionRules, FusionTrack, Hypothesis
 from .fusion.objects import (
@@ -250,6 +250,19 @@ class WorldModel:
             scores=scores,
             tracks=tuple(t.id for t in h.tracks),
         )
+
+    def object_evidence(self, track_ids: list[str]) -> dict[str, tuple[int, int]]:
+        """(looks, sightings) per feature type for an object of these tracks (evidence.py).
+
+        Raises:
+            VictimFusionError: the config's ``classify.method`` is not ``evidence``.
+        """
+        if self._evidence is None:
+            raise VictimFusionError(
+                "object evidence is counted only with classify.method: evidence "
+                f"(this config: {self.config.classify.method})"
+            )
+        return object_evidence(list(track_ids), self.trackers, self._evidence)
 
     def _classify(self, h: Hypothesis) -> tuple[str, dict[str, float]]:
         """Eq. 4.29/4.30, or contrary evidence (classify.method: evidence) without verification."""
