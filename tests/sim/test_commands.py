@@ -21,6 +21,7 @@ RUN_FILES = (
     "features.jsonl",
     "tracks.json",
     "objects.json",
+    "coverage.json",
     "evaluation.json",
     "evaluation.md",
     "ground_truth.json",

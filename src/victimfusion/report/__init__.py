@@ -23,7 +23,7 @@ from ..config import Config
 from ..evaluation.tables import tables
 from ..geometry.grid import OccupancyGrid
 
-__all__ = ["marker_color", "render_map_svg", "render_report"]
+__all__ = ["marker_color", "render_coverage_svg", "render_map_svg", "render_report"]
 
 #: "The variable start is set to 0.25" (5.5.4).
 MARKER_START = 0.25
@@ -240,6 +240,46 @@ def _html_table(title: str, header: Sequence[str], rows: Sequence[Sequence[str]]
     )
 
 
+def render_coverage_svg(grid: OccupancyGrid, coverage: Mapping[str, Any]) -> str:
+    """One panel per feature type: the looks per cell of ``coverage.json`` over the map."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    plt.rcParams["svg.fonttype"] = "none"
+    image, extent = _map_image(grid)
+    types = list(coverage.get("looks", {}))
+    if not types:
+        return ""
+    rows, cols = coverage["shape"]
+    x0, y0 = coverage["origin"]
+    res = coverage["resolution"]
+    cov_extent = (x0, x0 + cols * res, y0, y0 + rows * res)
+    n = len(types)
+    fig, axes = plt.subplots(1, n, figsize=(min(4.2 * n, 13.0), 3.4), squeeze=False)
+    for ax, ftype in zip(axes[0], types, strict=True):
+        looks = np.asarray(coverage["looks"][ftype], dtype=float)
+        ax.imshow(image, cmap="gray", vmin=0.0, vmax=1.0, origin="lower", extent=extent)
+        shown = np.ma.masked_where(looks <= 0, np.log10(np.maximum(looks, 1.0)) + 0.3)
+        im = ax.imshow(shown, cmap="viridis", origin="lower", extent=cov_extent, alpha=0.75)
+        ax.set_title(f"{ftype}: looks per cell", fontsize=9)
+        ax.set_xlim(extent[0], extent[1])
+        ax.set_ylim(extent[2], extent[3])
+        ax.set_aspect("equal")
+        ax.tick_params(labelsize=7)
+        bar = fig.colorbar(im, ax=ax, fraction=0.04)
+        bar.set_label("log10 looks", fontsize=7)
+        bar.ax.tick_params(labelsize=6)
+    fig.tight_layout()
+    buf = io.StringIO()
+    fig.savefig(buf, format="svg")
+    plt.close(fig)
+    svg = buf.getvalue()
+    start = svg.find("<svg")
+    return svg[start:] if start >= 0 else svg
+
+
 def render_report(
     grid: OccupancyGrid,
     ground_truth: Mapping[str, Any],
@@ -248,8 +288,14 @@ def render_report(
     evaluation: Mapping[str, Any],
     config: Config,
     title: str | None = None,
+    coverage: Mapping[str, Any] | None = None,
 ) -> str:
-    """``report.html``: one self-contained page (inline SVG figure, HTML tables)."""
+    """``report.html``: one self-contained page (inline SVG figures, HTML tables).
+
+    With ``coverage`` (``coverage.json``), a second figure shows where each
+    feature type's sensors looked, so "no victim here" can be told from
+    "never looked here".
+    """
     tracks = list(tracks_document.get("tracks", []))
     objects = list(objects_document.get("objects", []))
     victims = evaluation.get("victims")
@@ -298,6 +344,17 @@ def render_report(
         "object nothing matched. ×: ground truth. Blue: robot path and start."
         "</figcaption></figure>",
     ]
+    cov_svg = render_coverage_svg(grid, coverage) if coverage else ""
+    if cov_svg:
+        parts += [
+            '<h2>Coverage</h2><figure id="coverage">',
+            cov_svg,
+            '<figcaption class="note">Where each feature type\'s sensors could see the cell '
+            f"centre at {coverage['height']} m (field of view and walls, as the trackers' "
+            "unseen test), counted at most every "
+            f"{coverage['min_interval']} s per sensor; blank: never looked at.</figcaption>"
+            "</figure>",
+        ]
     for table in tables(evaluation):
         parts.append(_html_table(table.title, table.header, table.rows))
     found = [o for o in objects]

@@ -8,6 +8,7 @@ chapter 6 and writes a run folder::
     features.jsonl     the FeatureBatch stream (replayable with `victimfusion track`)
     tracks.json        feature tracks at the end of the run
     objects.json       objects at the end of the run
+    coverage.json      looks per 0.25 m cell and feature type (where each sensor type looked)
     ground_truth.json  objects, false features and per-feature labels of the simulator
     evaluation.json    detection rates, noise, position errors, track/object counts
     evaluation.md      the same as tables shaped like Tables 6.1-6.14
@@ -127,6 +128,7 @@ def write_run(run: RunOutput, out_dir: Path) -> dict[str, Path]:
             "features.jsonl",
             "tracks.json",
             "objects.json",
+            "coverage.json",
             "ground_truth.json",
             "evaluation.json",
             "evaluation.md",
@@ -140,6 +142,8 @@ def write_run(run: RunOutput, out_dir: Path) -> dict[str, Path]:
             fh.write(json.dumps(message, separators=(",", ":")) + "\n")
     write_json(files["tracks.json"], run.tracks)
     write_json(files["objects.json"], run.objects)
+    coverage = run_coverage(run)
+    write_json(files["coverage.json"], coverage)
     write_json(files["ground_truth.json"], run.sim.ground_truth)
     write_json(files["evaluation.json"], run.evaluation)
     files["evaluation.md"].write_text(to_markdown(run.evaluation), encoding="utf-8")
@@ -151,11 +155,29 @@ def write_run(run: RunOutput, out_dir: Path) -> dict[str, Path]:
     )
     files["report.html"].write_text(
         render_report(
-            run.sim.grid, run.sim.ground_truth, run.tracks, run.objects, run.evaluation, run.config
+            run.sim.grid,
+            run.sim.ground_truth,
+            run.tracks,
+            run.objects,
+            run.evaluation,
+            run.config,
+            coverage=coverage,
         ),
         encoding="utf-8",
     )
     return files
+
+
+def run_coverage(run: RunOutput) -> dict[str, Any]:
+    """``coverage.json`` of a run: the looks per cell over the scenario's map (coverage.py)."""
+    from ..coverage import coverage_map
+
+    grid = run.sim.grid
+    x, y, _ = grid.origin
+    rows, cols = grid.data.shape
+    bounds = (x, y, x + cols * grid.resolution, y + rows * grid.resolution)
+    occlusion = OcclusionTest(make_caster(run.sim.scenario, grid))
+    return coverage_map(run.sim.messages, bounds, occlusion)
 
 
 def evaluate_folder(
