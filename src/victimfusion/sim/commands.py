@@ -465,8 +465,12 @@ def register(app: typer.Typer) -> None:
 
             tracks = json.loads((run_dir / "tracks.json").read_text("utf-8"))
             objects = json.loads((run_dir / "objects.json").read_text("utf-8"))
+            coverage = None
+            if (run_dir / "coverage.json").is_file():
+                coverage = _read_document(run_dir / "coverage.json", ("looks", "shape"))
             (run_dir / "report.html").write_text(
-                render_report(grid, truth, tracks, objects, evaluation, cfg), encoding="utf-8"
+                render_report(grid, truth, tracks, objects, evaluation, cfg, coverage=coverage),
+                encoding="utf-8",
             )
         if not quiet:
             out.print(to_markdown(evaluation), markup=False, highlight=False)
