@@ -156,4 +156,6 @@ def test_the_report_marks_each_object_and_each_missed_object_with_its_id():
     page = render_report(grid, truth, {"tracks": []}, objects, ev, config)
     assert page.index("false victims") < page.index("objects found correctly")
     assert ">1 correct<" in page and ">7 FALSE VICTIM<" in page
-    assert page.count(">missed<") == 2  # Person 2, Person 3 (Hole 1 matched as wrong type)
+    # Person 2 and Person 3 are missed; Hole 1 is matched (by the false victim, as wrong type)
+    assert ">missed Person 2<" in page and ">missed Person 3<" in page
+    assert ">missed Hole 1<" not in page

@@ -165,7 +165,7 @@ def render_map_svg(
                 x, y = m["position"][:2]
                 ax.add_patch(Circle((x, y), 0.2, fc="none", ec="#d00000", lw=1.4, ls="--"))
                 ax.annotate(
-                    "missed",
+                    f"missed {m['name']}",
                     (x, y),
                     textcoords="offset points",
                     xytext=(4, -9),
