@@ -27,9 +27,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
-from .classify import classify
+from .classify import classify, classify_evidence
 from .config import Config, MapConfig, load_config
-from .errors import ConfigError, MessageError
+from .errors import ConfigError, MessageError, VictimFusionError
+from .evidence import EvidenceCounter, object_evidence
 from .fusion.hypothesis import FusionRules, FusionTrack, Hypothesis
 from .fusion.objects import (
     OBJECT_POSITION_METHODS,
@@ -116,6 +117,7 @@ class WorldModel:
         self.stamp: float | None = None
         self.n_handled = 0
         self.n_fusions = 0
+        self._evidence = evidence_counter(self.config)
 
     @classmethod
     def from_config(cls, config: Config | None = None) -> WorldModel:
@@ -194,7 +196,19 @@ class WorldModel:
                         f"features.{i}.text = null: feature type {batch.feature_type!r} "
                         "matches tracks by text, so every feature needs its decoded text"
                     )
-        return tracker.handle(batch, self.occlusion)
+        result = tracker.handle(batch, self.occlusion)
+        self._count_evidence(batch, tracker, result)
+        return result
+
+    def _count_evidence(
+        self, batch: FeatureBatch, tracker: FeatureTracker, result: BatchResult
+    ) -> None:
+        """Looks and sightings for classification with contrary evidence (evidence.py)."""
+        if self._evidence is None:
+            return
+        for kept, absorbed in result.merged:
+            self._evidence.merge(tracker.track_id(kept), tracker.track_id(absorbed))
+        self._evidence.observe(batch, self.trackers, self.occlusion)
 
     def _handle_verification(self, msg: Verification) -> tuple[str, str]:
         v = msg.verification
@@ -287,7 +301,10 @@ class WorldModel:
         cache: dict = {}
         objects = []
         for h in chosen:
-            sig = signature(h.tracks, ordered=True)
+            sig: tuple = signature(h.tracks, ordered=True)
+            if self._evidence is not None:  # the class depends on looks and sightings too
+                evidence = object_evidence([t.id for t in h.tracks], self.trackers, self._evidence)
+                sig = (sig, tuple(sorted((k, tuple(v)) for k, v in evidence.items())))
             obj = self._object_cache.get(sig)
             cache[sig] = obj = obj if obj is not None else self._make_object(h)
             objects.append(obj)
@@ -304,10 +321,7 @@ class WorldModel:
         probability = OBJECT_PROBABILITY_METHODS[cfg.probability_method](
             [t.probability for t in h.tracks]
         )
-        names = self._rules.type_names
-        object_type, scores = classify(
-            self.config, [(names[t.type_index], t.probability) for t in h.tracks]
-        )
+        object_type, scores = self._classify(h)
         return ObjectSnapshot(
             id="",
             type=object_type,
@@ -317,6 +331,30 @@ class WorldModel:
             scores=scores,
             tracks=tuple(t.id for t in h.tracks),
         )
+
+    def object_evidence(self, track_ids: list[str]) -> dict[str, tuple[int, int]]:
+        """(looks, sightings) per feature type for an object of these tracks (evidence.py).
+
+        Raises:
+            VictimFusionError: the config's ``classify.method`` is not ``evidence``.
+        """
+        if self._evidence is None:
+            raise VictimFusionError(
+                "object evidence is counted only with classify.method: evidence "
+                f"(this config: {self.config.classify.method})"
+            )
+        return object_evidence(list(track_ids), self.trackers, self._evidence)
+
+    def _classify(self, h: Hypothesis) -> tuple[str, dict[str, float]]:
+        """Eq. 4.29/4.30, or contrary evidence (classify.method: evidence) without verification."""
+        names = self._rules.type_names
+        types = [names[t.type_index] for t in h.tracks]
+        verified = any(self.trackers[n].config.verification for n in types)
+        if self._evidence is not None and not verified:
+            evidence = object_evidence([t.id for t in h.tracks], self.trackers, self._evidence)
+            return classify_evidence(self.config, evidence)
+        pairs = zip(types, h.tracks, strict=True)
+        return classify(self.config, [(n, t.probability) for n, t in pairs])
 
     def _assign_ids(self, objects: list[ObjectSnapshot]) -> list[ObjectSnapshot]:
         """Keep object ids stable across fusion cycles.
@@ -350,6 +388,13 @@ class WorldModel:
             out.append(replace(obj, id=ids[i]))
         out.sort(key=lambda o: int(o.id.rpartition("/")[2]))
         return out
+
+
+def evidence_counter(config: Config) -> EvidenceCounter | None:
+    """The looks/sightings counter of ``classify.method: evidence`` (None for ``thesis``)."""
+    if config.classify.method != "evidence":
+        return None
+    return EvidenceCounter(config.classify.evidence_score)
 
 
 def load_occlusion(map_config: MapConfig) -> MapOcclusionTest | None:

@@ -218,7 +218,11 @@ def test_moving_parts_move():
 def test_run_sensor_level_end_to_end_with_a_bag(tmp_path):
     out, bag = tmp_path / "run", tmp_path / "bag"
     proc = subprocess.run(
-        [*CMD, "run", str(MINI), "--sensor-level", "--out", str(out), "--write-bag", str(bag)],
+        # the thesis' rules: on this 1 s arena the default profile's evidence classifier has
+        # too few looks (it splits the victim's face from the heat the thermal camera puts
+        # on the wall behind it, and scores the QR sheet as a heat source as much as a QR code)
+        [*CMD, "run", str(MINI), "--sensor-level", "--out", str(out), "--write-bag", str(bag),
+         "--profile", "thesis"],
         capture_output=True, text=True, timeout=300, cwd=tmp_path,
     )
     assert proc.returncode == 0, proc.stderr

@@ -30,10 +30,12 @@ app.command()(detect)
 
 
 def _register_subsystem_commands() -> None:
-    """Commands that live beside their subsystem: run and evaluate (sim)."""
+    """Commands that live beside their subsystem: run, evaluate, sim generate (sim), learn."""
+    from ..learn import register as register_learn
     from ..sim.commands import register as register_sim
 
     register_sim(app)
+    register_learn(app)
 
 
 _register_subsystem_commands()

@@ -24,7 +24,23 @@ from ..config import Config
 from ..evaluation.tables import tables
 from ..geometry.grid import OccupancyGrid
 
-__all__ = ["MARKER_START", "marker_color", "render_map_svg", "render_report"]
+__all__ = ["MARKER_START", "marker_color", "render_coverage_svg", "render_map_svg", "render_report"]
+
+#: How the report's map names each object's verdict (evaluation.victims).
+VERDICT_LABELS = {
+    "correct": "correct",
+    "wrong_type": "wrong type",
+    "false": "false",
+    "false_victim": "FALSE VICTIM",
+    "duplicate_victim": "duplicate victim",
+}
+VERDICT_COLORS = {
+    "correct": "#006400",
+    "wrong_type": "#b36b00",
+    "false": "#8b0000",
+    "false_victim": "#d00000",
+    "duplicate_victim": "#d00000",
+}
 
 #: The map image is reduced to at most this many pixels a side, keeping every
 #: occupied cell (block maximum): matplotlib would drop thin walls when it
@@ -54,8 +70,14 @@ def render_map_svg(
     tracks: Sequence[Mapping[str, Any]],
     objects: Sequence[Mapping[str, Any]],
     config: Config,
+    victims: Mapping[str, Any] | None = None,
 ) -> str:
-    """The map with paths, ground truth, tracks (left) and objects (right) as inline SVG."""
+    """The map with paths, ground truth, tracks (left) and objects (right) as inline SVG.
+
+    With the evaluation's ``victims`` section, each object on the right is
+    labelled with its id and verdict (correct, false victim, wrong type, ...)
+    and each ground-truth object nothing matched is ringed as missed.
+    """
     import matplotlib
 
     matplotlib.use("Agg", force=True)
@@ -64,6 +86,8 @@ def render_map_svg(
     from matplotlib.patches import Circle
 
     plt.rcParams["svg.fonttype"] = "none"
+    verdicts = {o["id"]: o["verdict"] for o in (victims or {}).get("per_object", [])}
+    missed = list((victims or {}).get("missed_objects", []))
     image, extent = _map_image(grid)
     aspect = (extent[3] - extent[2]) / max(extent[1] - extent[0], 1e-9)
     width = 13.0
@@ -115,6 +139,30 @@ def render_map_svg(
             x, y = item["position"][:2]
             r = max(float(item["radius"]), 0.04)
             ax.add_patch(Circle((x, y), r, fc=(*color, 0.55), ec=color, lw=1.2))
+            if kind == "object" and item["id"] in verdicts:
+                v = verdicts[item["id"]]
+                ax.annotate(
+                    f"{item['id'].rpartition('/')[2]} {VERDICT_LABELS.get(v, v)}",
+                    (x, y),
+                    textcoords="offset points",
+                    xytext=(4, -9),
+                    fontsize=6.5,
+                    color=VERDICT_COLORS.get(v, "#222222"),
+                    fontweight="bold",
+                )
+        if kind == "object":
+            for m in missed:
+                x, y = m["position"][:2]
+                ax.add_patch(Circle((x, y), 0.2, fc="none", ec="#d00000", lw=1.4, ls="--"))
+                ax.annotate(
+                    f"missed {m['name']}",
+                    (x, y),
+                    textcoords="offset points",
+                    xytext=(4, -9),
+                    fontsize=6.5,
+                    color="#d00000",
+                    fontweight="bold",
+                )
         ax.set_title(title)
         ax.set_xlim(extent[0], extent[1])
         ax.set_ylim(extent[2], extent[3])
@@ -182,6 +230,46 @@ def _html_table(title: str, header: Sequence[str], rows: Sequence[Sequence[str]]
     )
 
 
+def render_coverage_svg(grid: OccupancyGrid, coverage: Mapping[str, Any]) -> str:
+    """One panel per feature type: the looks per cell of ``coverage.json`` over the map."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    plt.rcParams["svg.fonttype"] = "none"
+    image, extent = _map_image(grid)
+    types = list(coverage.get("looks", {}))
+    if not types:
+        return ""
+    rows, cols = coverage["shape"]
+    x0, y0 = coverage["origin"]
+    res = coverage["resolution"]
+    cov_extent = (x0, x0 + cols * res, y0, y0 + rows * res)
+    n = len(types)
+    fig, axes = plt.subplots(1, n, figsize=(min(4.2 * n, 13.0), 3.4), squeeze=False)
+    for ax, ftype in zip(axes[0], types, strict=True):
+        looks = np.asarray(coverage["looks"][ftype], dtype=float)
+        ax.imshow(image, cmap="gray", vmin=0.0, vmax=1.0, origin="lower", extent=extent)
+        shown = np.ma.masked_where(looks <= 0, np.log10(np.maximum(looks, 1.0)) + 0.3)
+        im = ax.imshow(shown, cmap="viridis", origin="lower", extent=cov_extent, alpha=0.75)
+        ax.set_title(f"{ftype}: looks per cell", fontsize=9)
+        ax.set_xlim(extent[0], extent[1])
+        ax.set_ylim(extent[2], extent[3])
+        ax.set_aspect("equal")
+        ax.tick_params(labelsize=7)
+        bar = fig.colorbar(im, ax=ax, fraction=0.04)
+        bar.set_label("log10 looks", fontsize=7)
+        bar.ax.tick_params(labelsize=6)
+    fig.tight_layout()
+    buf = io.StringIO()
+    fig.savefig(buf, format="svg")
+    plt.close(fig)
+    svg = buf.getvalue()
+    start = svg.find("<svg")
+    return svg[start:] if start >= 0 else svg
+
+
 def render_report(
     grid: OccupancyGrid,
     ground_truth: Mapping[str, Any],
@@ -190,23 +278,35 @@ def render_report(
     evaluation: Mapping[str, Any],
     config: Config,
     title: str | None = None,
+    coverage: Mapping[str, Any] | None = None,
 ) -> str:
-    """``report.html``: one self-contained page (inline SVG figure, HTML tables)."""
+    """``report.html``: one self-contained page (inline SVG figures, HTML tables).
+
+    With ``coverage`` (``coverage.json``), a second figure shows where each
+    feature type's sensors looked, so "no victim here" can be told from
+    "never looked here".
+    """
     tracks = list(tracks_document.get("tracks", []))
     objects = list(objects_document.get("objects", []))
-    svg = render_map_svg(grid, ground_truth, tracks, objects, config)
+    victims = evaluation.get("victims")
+    svg = render_map_svg(grid, ground_truth, tracks, objects, config, victims)
     rows = {r["type"]: r for r in evaluation["objects"]}
     correct = sum(r["correct"] for r in rows.values())
-    victims = rows.get("victim", {})
     duration = evaluation.get("duration") or 0.0
     mean_err = evaluation.get("mean_position_error")
-    cards = [
+    cards = []
+    if victims:
+        cards += [
+            ("false victims", str(victims["false_victims"])),
+            (
+                "missed victims (detectable)",
+                f"{victims['missed_victims']} ({victims['missed_detectable_victims']})",
+            ),
+            ("duplicate victims", str(victims["duplicate_victims"])),
+            ("victims found", f"{victims['found_victims']} / {victims['true_victims']}"),
+        ]
+    cards += [
         ("objects found correctly", f"{correct} / {len(ground_truth['objects'])}"),
-        (
-            "victims found",
-            f"{victims.get('correct', 0)} / "
-            f"{sum(1 for o in ground_truth['objects'] if o['type'] == 'victim')}",
-        ),
         ("false objects", str(sum(r["false"] for r in rows.values()))),
         ("wrong type", str(sum(r["wrong_type"] for r in rows.values()))),
         ("mean position error", "-" if mean_err is None else f"{mean_err:.3f} m"),
@@ -230,8 +330,21 @@ def render_report(
         svg,
         '<figcaption class="note">Circles: feature tracks (left) and objects (right), radius '
         "to scale, colour of the type darkened by eq. 5.1/5.2 (factor = 0.25 + 0.75 · "
-        "probability). ×: ground truth. Blue: robot path and start.</figcaption></figure>",
+        "probability), labelled with their id and verdict; dashed red ring: a ground-truth "
+        "object nothing matched. ×: ground truth. Blue: robot path and start."
+        "</figcaption></figure>",
     ]
+    cov_svg = render_coverage_svg(grid, coverage) if coverage else ""
+    if cov_svg:
+        parts += [
+            '<h2>Coverage</h2><figure id="coverage">',
+            cov_svg,
+            '<figcaption class="note">Where each feature type\'s sensors could see the cell '
+            f"centre at {coverage['height']} m (field of view and walls, as the trackers' "
+            "unseen test), counted at most every "
+            f"{coverage['min_interval']} s per sensor; blank: never looked at.</figcaption>"
+            "</figure>",
+        ]
     for table in tables(evaluation):
         parts.append(_html_table(table.title, table.header, table.rows))
     found = [o for o in objects]

@@ -8,6 +8,7 @@ chapter 6 and writes a run folder::
     features.jsonl     the FeatureBatch stream (replayable with `victimfusion track`)
     tracks.json        feature tracks at the end of the run
     objects.json       objects at the end of the run
+    coverage.json      looks per 0.25 m cell and feature type (where each sensor type looked)
     ground_truth.json  objects, false features and per-feature labels of the simulator
     evaluation.json    detection rates, noise, position errors, track/object counts
     evaluation.md      the same as tables shaped like Tables 6.1-6.14
@@ -38,7 +39,7 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from ..config import Config, load_config
+from ..config import PROFILES, Config, load_config
 from ..errors import VictimFusionError
 from ..evaluation import evaluate_run, to_markdown
 from ..geometry.grid import OccupancyGrid
@@ -173,6 +174,7 @@ def write_run(run: RunOutput, out_dir: Path) -> dict[str, Path]:
             "features.jsonl",
             "tracks.json",
             "objects.json",
+            "coverage.json",
             "ground_truth.json",
             "evaluation.json",
             "evaluation.md",
@@ -187,6 +189,8 @@ def write_run(run: RunOutput, out_dir: Path) -> dict[str, Path]:
     )
     atomic_write_json(files["tracks.json"], run.tracks)
     atomic_write_json(files["objects.json"], run.objects)
+    coverage = run_coverage(run)
+    atomic_write_json(files["coverage.json"], coverage)
     atomic_write_json(files["ground_truth.json"], run.sim.ground_truth)
     atomic_write_json(files["evaluation.json"], run.evaluation)
     atomic_write_text(files["evaluation.md"], to_markdown(run.evaluation))
@@ -199,10 +203,28 @@ def write_run(run: RunOutput, out_dir: Path) -> dict[str, Path]:
     atomic_write_text(
         files["report.html"],
         render_report(
-            run.sim.grid, run.sim.ground_truth, run.tracks, run.objects, run.evaluation, run.config
+            run.sim.grid,
+            run.sim.ground_truth,
+            run.tracks,
+            run.objects,
+            run.evaluation,
+            run.config,
+            coverage=coverage,
         ),
     )
     return files
+
+
+def run_coverage(run: RunOutput) -> dict[str, Any]:
+    """``coverage.json`` of a run: the looks per cell over the scenario's map (coverage.py)."""
+    from ..coverage import coverage_map
+
+    grid = run.sim.grid
+    x, y, _ = grid.origin
+    rows, cols = grid.data.shape
+    bounds = (x, y, x + cols * grid.resolution, y + rows * grid.resolution)
+    occlusion = OcclusionTest(make_caster(run.sim.scenario, grid))
+    return coverage_map(run.sim.messages, bounds, occlusion)
 
 
 def evaluate_folder(
@@ -287,6 +309,22 @@ def _default_out(scenario: Scenario) -> Path:
     return default_run_dir(scenario.name)
 
 
+def _victim_line(evaluation: dict[str, Any]) -> str:
+    """The rescue team's count first: false victims and missed victims."""
+    v = evaluation["victims"]
+    missed = ", ".join(
+        m["name"] + ("" if m["detectable"] else " never detectable") for m in v["missed"]
+    )
+    false = ", ".join(v["false_victim_ids"])
+    return (
+        f"[bold]{v['false_victims']} false victims[/]{f' ({false})' if false else ''}, "
+        f"[bold]{v['missed_detectable_victims']} missed detectable victims[/]"
+        f" ({v['missed_victims']} missed{': ' + missed if missed else ''}), "
+        f"{v['duplicate_victims']} duplicates; {v['found_victims']}/{v['true_victims']} found "
+        f"(profile {evaluation.get('profile')})"
+    )
+
+
 def _result_table(run_objects: list[dict[str, Any]], evaluation: dict[str, Any]) -> Table:
     table = Table(title="Objects found vs ground truth", title_justify="left")
     for col in ("ground truth", "true type", "found", "found type", "error [m]"):
@@ -305,8 +343,11 @@ def _result_table(run_objects: list[dict[str, Any]], evaluation: dict[str, Any])
             f"[{style}]{e['found_type']}[/]",
             f"{e['distance']:.3f}",
         )
+    false_victims = set(evaluation["victims"]["false_victim_ids"])
     for o in run_objects:
-        if o["id"] not in found_ids:
+        if o["id"] in false_victims:
+            table.add_row("[bold red]FALSE VICTIM[/]", "", o["id"], o["type"], "")
+        elif o["id"] not in found_ids:
             table.add_row("[red]none (false)[/]", "", o["id"], o["type"], "")
     return table
 
@@ -328,9 +369,9 @@ def register(app: typer.Typer) -> None:
         except VictimFusionError as exc:
             raise fail(f"ScenarioError: {exc}") from None
 
-    def config_or_exit(path: Path | None) -> Config:
+    def config_or_exit(path: Path | None, profile: str | None = None) -> Config:
         try:
-            return load_config(path)
+            return load_config(path, profile=profile)
         except VictimFusionError as exc:
             raise fail(str(exc)) from None
 
@@ -342,6 +383,11 @@ def register(app: typer.Typer) -> None:
             help=f"A built-in scenario ({', '.join(BUILTIN_SCENARIOS)}) or a scenario YAML file.",
         ),
         config: Path | None = typer.Option(None, "--config", "-c", help="YAML config file."),
+        profile: str | None = typer.Option(
+            None,
+            "--profile",
+            help=f"Bundled profile ({', '.join(PROFILES)}); default: the config's, else default.",
+        ),
         out_dir: Path | None = typer.Option(
             None, "--out", "-o", help="Output folder (default: runs/<scenario>-<time>)."
         ),
@@ -385,7 +431,7 @@ def register(app: typer.Typer) -> None:
         if write_bag is not None and not sensor_level:
             raise fail("--write-bag needs --sensor-level (only rendered frames make a bag)")
         sc = scenario_or_exit(scenario)
-        cfg = config_or_exit(config)
+        cfg = config_or_exit(config, profile)
         target = out_dir or _default_out(sc)
         options = viz.VizOptions(
             mcap, no_mcap, foxglove, foxglove_host, foxglove_port, foxglove_keep
@@ -436,6 +482,7 @@ def register(app: typer.Typer) -> None:
             raise fail(f"{target}: cannot write the run: {exc}") from None
         written = sorted(p.name for p in (*files.values(), *viz.written_files(sinks)))
         if not quiet:
+            out.print(_victim_line(run.evaluation), highlight=False)
             out.print(_result_table(run.objects["objects"], run.evaluation))
             duration = run.sim.ground_truth["duration"]
             speed = duration / max(run.sim_seconds + run.world_seconds, 1e-9)
@@ -447,6 +494,32 @@ def register(app: typer.Typer) -> None:
                 highlight=False,
             )
         viz.finish_scene(sinks, note=lambda line: err.print(line, markup=False))
+
+    sim_app = typer.Typer(help="The simulator's own tools (thesis 5.6 and beyond).")
+    app.add_typer(sim_app, name="sim")
+
+    @sim_app.command("generate")
+    def generate_command(
+        seed: int = typer.Option(..., "--seed", min=0, max=2**31, help="The arena's seed."),
+        out_file: Path | None = typer.Option(
+            None, "--out", "-o", help="Scenario YAML to write (default: print it)."
+        ),
+    ) -> None:
+        """Generate a random arena (rooms, victims, holes, QR sheets, decoys) as a scenario."""
+        from .generate import generate_mapping
+
+        text = (
+            f"# victimfusion sim generate --seed {seed}\n"
+            + yaml.safe_dump(generate_mapping(seed), sort_keys=False, width=100)
+        )
+        if out_file is None:
+            typer.echo(text, nl=False)
+            return
+        try:
+            out_file.write_text(text, encoding="utf-8")
+        except OSError as exc:
+            raise fail(f"{out_file}: cannot write: {exc.strerror}") from None
+        err.print(f"{out_file}: arena {seed}; run it with `victimfusion run {out_file}`")
 
     @app.command("evaluate")
     def evaluate_command(
@@ -477,8 +550,12 @@ def register(app: typer.Typer) -> None:
 
             tracks = json.loads((run_dir / "tracks.json").read_text("utf-8"))
             objects = json.loads((run_dir / "objects.json").read_text("utf-8"))
+            coverage = None
+            if (run_dir / "coverage.json").is_file():
+                coverage = _read_document(run_dir / "coverage.json", ("looks", "shape"))
             (run_dir / "report.html").write_text(
-                render_report(grid, truth, tracks, objects, evaluation, cfg), encoding="utf-8"
+                render_report(grid, truth, tracks, objects, evaluation, cfg, coverage=coverage),
+                encoding="utf-8",
             )
         if not quiet:
             out.print(to_markdown(evaluation), markup=False, highlight=False)
