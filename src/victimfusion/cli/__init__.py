@@ -5,6 +5,7 @@ victimfusion replay RECORDING [--out DIR] [--config FILE]        (replay.py)
 victimfusion detect [--color IMG] [--depth IMG] [--thermal IMG]  (detect.py)
 victimfusion config show|check                                   (config_cmd.py)
 victimfusion run [SCENARIO], victimfusion evaluate --run DIR     (victimfusion.sim.commands)
+victimfusion console [SOURCE] [--resume DIR], export RUN_DIR     (console_cmd.py)
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from __future__ import annotations
 import typer
 
 from .config_cmd import config_app
+from .console_cmd import console, export
 from .detect import detect
 from .track import track
 
@@ -25,6 +27,8 @@ app = typer.Typer(
 app.add_typer(config_app, name="config")
 app.command()(track)
 app.command()(detect)
+app.command()(console)
+app.command()(export)
 
 
 def _register_subsystem_commands() -> None:

@@ -336,8 +336,24 @@ def register(app: typer.Typer) -> None:
             help="Metres within which tracks/objects match.",
         ),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="No table, only errors."),
+        console: bool = typer.Option(
+            False, "--console", help="Serve the operator's web page while the run goes on "
+            "(paced by --rate; see `victimfusion console`)."
+        ),
+        rate: float = typer.Option(
+            1.0, "--rate", min=0.0, max=1e6,
+            help="With --console: stream seconds per second (0: as fast as possible).",
+        ),
+        host: str = typer.Option("127.0.0.1", "--host", help="With --console: address."),
+        port: int = typer.Option(8080, "--port", min=0, max=65535, help="With --console: port."),
+        public_read: bool = typer.Option(False, "--public-read", help="With --console."),
     ) -> None:
         """Simulate a scenario (thesis 5.6), run the world model and evaluate it (chapter 6)."""
+        if console:
+            from ..cli.console_cmd import _options, serve_scenario
+
+            options = _options(host, port, public_read, None if rate == 0.0 else rate)
+            return serve_scenario(scenario, config, out_dir, seed, options)
         sc = scenario_or_exit(scenario)
         cfg = config_or_exit(config)
         with Progress(

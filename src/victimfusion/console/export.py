@@ -1,0 +1,192 @@
+"""The victims list as the team hands it over: CSV, GeoJSON-like JSON and a map PNG.
+
+``victims.csv`` and ``victims.json`` list every object of a victim type
+(``victim``: found by the detectors, not yet confirmed; ``verified_victim``:
+confirmed by the operator or placed by them with "victim here") with its id,
+type, position in ``map``, probability, who verified it and when, and when it
+was first and last seen. ``victims.png`` is the map with the robot's path and
+the victims marked. Rejected objects (``false_victim``) are not victims.
+
+:func:`export_run` rebuilds the state from a run folder's journal (the same
+replay as ``--resume``), so it works on a finished, stopped or killed run.
+"""
+
+from __future__ import annotations
+
+import csv
+import datetime as dt
+import io
+import json
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from ..config import Config, load_config
+from ..errors import ConfigError
+from ..geometry.grid import OccupancyGrid
+from ..runtime.files import atomic_write_bytes, atomic_write_text
+from ..runtime.journal import (
+    JournalError,
+    journal_inputs,
+    read_meta,
+    verification_records,
+)
+from ..runtime.loop import run
+from ..world import WorldModel
+from .render import victims_map_png
+from .state import ConsoleState
+
+__all__ = ["EXPORT_TYPES", "export_run", "victims_list", "write_export"]
+
+#: Object types that are exported as victims.
+EXPORT_TYPES = ("victim", "verified_victim")
+CSV_COLUMNS = (
+    "id", "type", "x", "y", "z", "probability", "verified_by", "verified_at", "verified_stamp",
+    "first_seen", "last_seen", "tracks",
+)
+
+
+def _iso(wall_time: float | None) -> str | None:
+    if wall_time is None:
+        return None
+    return dt.datetime.fromtimestamp(wall_time, dt.timezone.utc).isoformat(timespec="seconds")
+
+
+def victims_list(
+    objects: Sequence[Mapping[str, Any]], verifications: Sequence[Mapping[str, Any]]
+) -> list[dict[str, Any]]:
+    """The exported rows: victim-typed objects with who verified them and when.
+
+    Args:
+        objects: Object dicts as :meth:`ConsoleState.object_dicts` gives them.
+        verifications: :func:`~victimfusion.runtime.journal.verification_records`.
+    """
+    added = {r["track_id"]: r for r in verifications if r["kind"] == "verification_add"}
+    out = []
+    for o in objects:
+        if o["type"] not in EXPORT_TYPES:
+            continue
+        record = None
+        for t in o["tracks"]:
+            if t.startswith("verified_victim/") and t in added:
+                record = added[t]
+        by = None
+        if record is not None:
+            origin = str(record["origin"])
+            by = "operator (console)" if origin.startswith("operator#") else f"stream ({origin})"
+        x, y, z = o["position"]
+        out.append(
+            {
+                "id": o["id"],
+                "type": o["type"],
+                "position": [x, y, z],
+                "probability": o["probability"],
+                "verified_by": by,
+                "verified_at": _iso(record["wall_time"]) if record else None,
+                "verified_stamp": record["stamp"] if record else None,
+                "first_seen": o.get("first_seen"),
+                "last_seen": o.get("last_seen"),
+                "tracks": list(o["tracks"]),
+                "color": o.get("color"),
+            }
+        )
+    return out
+
+
+def write_export(
+    out_dir: str | Path,
+    victims: Sequence[Mapping[str, Any]],
+    grid: OccupancyGrid | None,
+    paths: Mapping[str, Sequence[Sequence[float]]] | None = None,
+    title: str = "Victims",
+) -> dict[str, Path]:
+    """Write ``victims.csv``, ``victims.json`` and ``victims.png`` (atomically); returns them."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(CSV_COLUMNS)
+    for v in victims:
+        x, y, z = v["position"]
+        writer.writerow(
+            [
+                v["id"], v["type"], f"{x:.3f}", f"{y:.3f}", f"{z:.3f}", f"{v['probability']:.4f}",
+                v["verified_by"] or "", v["verified_at"] or "",
+                "" if v["verified_stamp"] is None else f"{v['verified_stamp']:.3f}",
+                "" if v["first_seen"] is None else f"{v['first_seen']:.3f}",
+                "" if v["last_seen"] is None else f"{v['last_seen']:.3f}",
+                " ".join(v["tracks"]),
+            ]
+        )
+    files = {name: out / name for name in ("victims.csv", "victims.json", "victims.png")}
+    atomic_write_text(files["victims.csv"], buf.getvalue())
+    features = [
+        {
+            "type": "Feature",
+            "id": v["id"],
+            "geometry": {"type": "Point", "coordinates": list(v["position"])},
+            "properties": {k: val for k, val in v.items() if k not in ("position", "color")},
+        }
+        for v in victims
+    ]
+    document = {
+        "type": "FeatureCollection",
+        "crs": {"frame": "map", "units": "m", "note": "positions in the robot's map frame"},
+        "features": features,
+    }
+    atomic_write_text(files["victims.json"], json.dumps(document, indent=2, allow_nan=False) + "\n")
+    atomic_write_bytes(files["victims.png"], victims_map_png(grid, victims, paths, title))
+    return files
+
+
+def config_from_meta(meta: Mapping[str, Any], run_dir: str | Path) -> Config:
+    """The config a journaled run used (stored in its meta), else the built-in default.
+
+    A relative ``map.file`` is relative to the run folder (the simulator saves
+    its world there as ``map.yaml``).
+
+    Raises:
+        ConfigError: the stored config is not valid.
+    """
+    document = meta.get("config")
+    if document is None:
+        return load_config()
+    try:
+        config = Config.model_validate({k: v for k, v in document.items() if k != "inherit"})
+    except ValueError as exc:  # pydantic's ValidationError
+        raise ConfigError(f"{run_dir}: the journal's config is not valid: {exc}") from None
+    if config.map.file is not None and not Path(config.map.file).is_absolute():
+        new_map = config.map.model_copy(update={"file": str(Path(run_dir) / config.map.file)})
+        config = config.model_copy(update={"map": new_map})
+    return config
+
+
+def map_of(config: Config) -> OccupancyGrid | None:
+    """The occupancy grid of the config's map for display, or None (no map, or an OctoMap)."""
+    if config.map.file is None or config.map.kind != "grid":
+        return None
+    return OccupancyGrid.load(config.map.file)
+
+
+def export_run(run_dir: str | Path, out_dir: str | Path | None = None) -> dict[str, Path]:
+    """Rebuild a run from its journal and write its export (into ``run_dir/export``).
+
+    Raises:
+        JournalError: the folder has no readable journal, or it does not replay.
+        ConfigError: the journal's config is not valid.
+        GeometryError: the run's map cannot be loaded.
+    """
+    run_dir = Path(run_dir)
+    config = config_from_meta(read_meta(run_dir), run_dir)
+    grid = map_of(config)
+    state = ConsoleState(config, grid)
+    world = WorldModel.from_config(config)
+    problems: list[str] = []
+    run(journal_inputs(run_dir), world, [state], report=problems.append)
+    if problems:
+        raise JournalError(f"{run_dir}: the journal does not replay: {problems[0]}")
+    with state.lock:
+        objects = state.object_dicts()
+        paths = {k: list(p) for k, p in state.paths.items()}
+    victims = victims_list(objects, verification_records(run_dir))
+    return write_export(out_dir or run_dir / "export", victims, grid, paths, title=str(run_dir))

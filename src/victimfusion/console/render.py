@@ -1,0 +1,71 @@
+"""Images of the map: the page's background and the exported map with the victims marked."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from ..geometry.grid import OccupancyGrid
+from ..report import _map_image
+
+__all__ = ["map_png", "victims_map_png"]
+
+
+def map_png(grid: OccupancyGrid) -> bytes:
+    """The occupancy grid as a grey PNG (black occupied, light grey unknown), north up.
+
+    Large maps are reduced by block maximum as in the report, so thin walls survive.
+    """
+    import cv2
+
+    image, _ = _map_image(grid)
+    grey = np.flipud(np.round(image * 255.0).astype(np.uint8))  # row 0 is the lowest y
+    ok, png = cv2.imencode(".png", grey)
+    if not ok:  # pragma: no cover - OpenCV encodes any uint8 image
+        raise RuntimeError("PNG encoding failed")
+    return png.tobytes()
+
+
+def victims_map_png(
+    grid: OccupancyGrid | None,
+    victims: Sequence[Mapping[str, Any]],
+    paths: Mapping[str, Sequence[Sequence[float]]] | None = None,
+    title: str = "Victims",
+) -> bytes:
+    """A PNG of the map with the robot's path and every victim marked with its id (matplotlib)."""
+    import io
+
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 7), dpi=110)
+    if grid is not None:
+        image, extent = _map_image(grid)
+        ax.imshow(image, cmap="gray", vmin=0, vmax=1, origin="lower", extent=extent)
+    for path in (paths or {}).values():
+        pts = np.asarray(path, dtype=float).reshape(-1, 2)
+        if len(pts):
+            ax.plot(pts[:, 0], pts[:, 1], "-", color="#1f5fbf", lw=1.2, alpha=0.8)
+    for v in victims:
+        x, y = v["position"][:2]
+        verified = v["type"] == "verified_victim"
+        ax.plot(
+            [x], [y], marker="*", ms=16, color=v.get("color", "#ff0000"),
+            mec="black", mew=1.0, ls="none",
+        )
+        what = "verified" if verified else f"P={float(v['probability']):.2f}"
+        label = f"{v['id']} ({what})"
+        ax.annotate(label, (x, y), textcoords="offset points", xytext=(8, 6), fontsize=8)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(title)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    plt.close(fig)
+    return buf.getvalue()

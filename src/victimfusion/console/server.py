@@ -1,0 +1,345 @@
+"""The console's web server: FastAPI on uvicorn in a background thread.
+
+Routes (every one needs the token unless said otherwise):
+
+========================  ====================================================
+``GET /?token=…``         the page; sets the token as a cookie (SameSite=Strict)
+``GET /static/…``         the page's script and style (no token: no data in them)
+``GET /api/state``        everything the page draws (JSON)
+``GET /api/events``       server-sent events: ``state`` (deltas of paths and coverage)
+``GET /api/map.png``      the map
+``GET /api/crop/{track}`` an evidence crop (JPEG)
+``POST /api/verification`` a Verification action (JSON) through the loop; the result
+``POST /api/export``      write victims.csv/.json/.png; their links
+``GET /api/export/{name}`` download one of them
+========================  ====================================================
+
+Security (the operator's laptop may sit on a shared network): a random token
+is made at start and printed with the URL; a request that changes something
+without it gets 401 and changes nothing, and so does a read unless
+``public_read``. The token is taken from the ``X-Token`` header, an
+``Authorization: Bearer`` header or the cookie the page's URL set; changes
+must be JSON bodies, which a cross-site form cannot send.
+"""
+
+# No `from __future__ import annotations`: FastAPI reads the route annotations at run time.
+
+import asyncio
+import contextlib
+import hmac
+import json
+import secrets
+import threading
+from collections.abc import Callable
+from concurrent.futures import TimeoutError as FutureTimeout
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from ..errors import MessageError
+from ..runtime.merge import InboxClosed, OperatorInbox
+from .state import ConsoleState
+
+__all__ = ["ConsoleServer", "create_app", "new_token"]
+
+COOKIE = "vf_token"
+#: How long a change waits for the loop's answer (seconds).
+REPLY_TIMEOUT_S = 15.0
+#: Server-sent events are sent at most this often (seconds): changes in between coalesce.
+EVENT_INTERVAL_S = 0.05
+#: Radius of a "victim here" verification placed by clicking the map (metres).
+HERE_RADIUS_M = 0.3
+
+
+def new_token() -> str:
+    """A random URL-safe token (128 bits)."""
+    return secrets.token_urlsafe(16)
+
+
+def _static(name: str) -> bytes:
+    return resources.files("victimfusion.console").joinpath("static", name).read_bytes()
+
+
+class _Hub:
+    """Wakes the event streams when the state changed (thread-safe signal from the loop)."""
+
+    def __init__(self, state: ConsoleState) -> None:
+        self.state = state
+        self.loop: asyncio.AbstractEventLoop | None = None
+        self.event: asyncio.Event | None = None
+
+    def attach(self) -> None:
+        self.loop = asyncio.get_running_loop()
+        self.event = asyncio.Event()
+        self.state.on_change = self.signal
+
+    def signal(self) -> None:  # any thread
+        loop = self.loop
+        if loop is not None and not loop.is_closed():
+            loop.call_soon_threadsafe(self._wake)
+
+    def _wake(self) -> None:
+        self.state.signal_taken()
+        assert self.event is not None
+        event, self.event = self.event, asyncio.Event()
+        event.set()
+
+
+def create_app(
+    state: ConsoleState,
+    inbox: OperatorInbox,
+    token: str,
+    public_read: bool = False,
+    export: Callable[[], dict[str, Path]] | None = None,
+) -> Any:
+    """The FastAPI application of the console (see the module docstring)."""
+    from fastapi import FastAPI, Request
+    from fastapi.responses import HTMLResponse, JSONResponse, Response, StreamingResponse
+
+    hub = _Hub(state)
+    exported: dict[str, Path] = {}
+
+    @contextlib.asynccontextmanager
+    async def lifespan(app: Any):
+        hub.attach()
+        yield
+
+    app = FastAPI(
+        title="victimfusion console", docs_url=None, redoc_url=None, openapi_url=None,
+        lifespan=lifespan,
+    )
+
+    def authorised(request: Request) -> bool:
+        given = request.headers.get("x-token") or ""
+        auth = request.headers.get("authorization") or ""
+        if not given and auth.lower().startswith("bearer "):
+            given = auth[7:].strip()
+        given = given or request.cookies.get(COOKIE, "") or request.query_params.get("token", "")
+        return bool(given) and hmac.compare_digest(given.encode(), token.encode())
+
+    def denied() -> Response:
+        return JSONResponse(
+            {"error": "401: missing or wrong token; open the URL printed when the console "
+             "started (http://HOST:PORT/?token=...)"},
+            status_code=401,
+        )
+
+    def may_read(request: Request) -> bool:
+        return public_read or authorised(request)
+
+    @app.get("/")
+    async def index(request: Request) -> Response:
+        if not may_read(request):
+            return HTMLResponse(
+                "<!DOCTYPE html><title>victimfusion console</title><h1>401: token needed</h1>"
+                "<p>Open the URL that <code>victimfusion console</code> printed "
+                "(<code>http://HOST:PORT/?token=...</code>).</p>",
+                status_code=401,
+            )
+        response = HTMLResponse(_static("index.html").decode("utf-8"))
+        response.headers["Cache-Control"] = "no-store"
+        response.headers["Referrer-Policy"] = "no-referrer"
+        if authorised(request):
+            response.set_cookie(COOKIE, token, httponly=True, samesite="strict")
+        return response
+
+    @app.get("/static/{name}")
+    async def static(name: str) -> Response:
+        types = {".js": "text/javascript", ".css": "text/css"}
+        suffix = Path(name).suffix
+        if suffix not in types or "/" in name or name.startswith("."):
+            return JSONResponse({"error": "not found"}, status_code=404)
+        try:
+            return Response(_static(name), media_type=types[suffix])
+        except (FileNotFoundError, IsADirectoryError):
+            return JSONResponse({"error": "not found"}, status_code=404)
+
+    @app.get("/api/state")
+    async def get_state(request: Request) -> Response:
+        if not may_read(request):
+            return denied()
+        return JSONResponse(state.snapshot(), headers={"Cache-Control": "no-store"})
+
+    @app.get("/api/events")
+    async def events(request: Request) -> Response:
+        if not may_read(request):
+            return denied()
+
+        async def stream():
+            paths: dict[str, int] = {}
+            cover = 0
+            sent = -1
+            while True:
+                if await request.is_disconnected():
+                    return
+                assert hub.event is not None
+                waiter = hub.event
+                if state.version != sent:
+                    snap = state.snapshot(paths, cover)
+                    sent = snap["version"]
+                    paths = dict(snap["path_lengths"])
+                    cover = snap["coverage_length"]
+                    yield f"event: state\ndata: {json.dumps(snap, allow_nan=False)}\n\n"
+                    await asyncio.sleep(EVENT_INTERVAL_S)
+                    continue
+                try:
+                    await asyncio.wait_for(waiter.wait(), timeout=10.0)
+                except asyncio.TimeoutError:
+                    yield ": keep-alive\n\n"
+
+        return StreamingResponse(
+            stream(),
+            media_type="text/event-stream",
+            headers={"Cache-Control": "no-store", "X-Accel-Buffering": "no"},
+        )
+
+    @app.get("/api/map.png")
+    async def map_png(request: Request) -> Response:
+        if not may_read(request):
+            return denied()
+        png = state.map_png
+        if png is None:
+            return JSONResponse({"error": "no map"}, status_code=404)
+        return Response(png, media_type="image/png")
+
+    @app.get("/api/crop/{track_id:path}")
+    async def crop(track_id: str, request: Request) -> Response:
+        if not may_read(request):
+            return denied()
+        jpeg = state.crop(track_id)
+        if jpeg is None:
+            return JSONResponse({"error": f"no crop of {track_id}"}, status_code=404)
+        return Response(jpeg, media_type="image/jpeg")
+
+    @app.post("/api/verification")
+    async def verification(request: Request) -> Response:
+        if not authorised(request):
+            return denied()
+        if "application/json" not in request.headers.get("content-type", ""):
+            return JSONResponse({"error": "send the verification as application/json"}, 415)
+        try:
+            body = await request.json()
+        except (json.JSONDecodeError, UnicodeDecodeError):
+            return JSONResponse({"error": "MessageError: the body is not JSON"}, 422)
+        if not isinstance(body, dict):
+            return JSONResponse({"error": "MessageError: expected a JSON object"}, 422)
+        action = body.get("verification", body)
+        if not isinstance(action, dict):
+            return JSONResponse({"error": "MessageError: verification must be an object"}, 422)
+        action = {k: v for k, v in action.items() if k != "stamp"}
+        stamp = body.get("stamp")
+        with state.lock:
+            stamp = stamp if stamp is not None else (state.stamp or 0.0)
+            pos = action.get("position")
+            if action.get("action") == "add" and isinstance(pos, list) and len(pos) == 2:
+                # "victim here" on the map: at the sensors' height
+                heights = [p[2] for p in state.poses.values()]
+                action["position"] = [*pos, sum(heights) / len(heights) if heights else 0.0]
+                action.setdefault("radius", HERE_RADIUS_M)
+        try:
+            future = inbox.submit({"stamp": stamp, "verification": action})
+        except InboxClosed as exc:
+            return JSONResponse({"error": f"InboxClosed: {exc}"}, 409)
+        try:
+            update = await asyncio.wrap_future(future)
+        except MessageError as exc:
+            return JSONResponse({"error": f"MessageError: {exc}"}, 422)
+        except InboxClosed as exc:
+            return JSONResponse({"error": f"InboxClosed: {exc}"}, 409)
+        except (asyncio.TimeoutError, FutureTimeout):
+            return JSONResponse({"error": "the loop did not answer in time"}, 504)
+        objects = [o for o in update.objects or ()]
+        return JSONResponse(
+            {
+                "ok": True,
+                "kind": update.kind,
+                "id": update.track_id,
+                "stamp": update.stamp,
+                "objects": [
+                    {"id": o.id, "type": o.type, "tracks": list(o.tracks)}
+                    for o in objects
+                    if update.track_id in o.tracks
+                ],
+            }
+        )
+
+    @app.post("/api/export")
+    async def do_export(request: Request) -> Response:
+        if not authorised(request):
+            return denied()
+        if export is None:
+            return JSONResponse({"error": "this console has no run folder to export to"}, 409)
+        files = await asyncio.to_thread(export)
+        exported.clear()
+        exported.update({p.name: p for p in files.values()})
+        return JSONResponse(
+            {"ok": True, "files": {n: f"/api/export/{n}" for n in exported},
+             "folder": str(next(iter(files.values())).parent)}
+        )
+
+    @app.get("/api/export/{name}")
+    async def get_export(name: str, request: Request) -> Response:
+        if not may_read(request):
+            return denied()
+        path = exported.get(name)
+        if path is None or not path.is_file():
+            return JSONResponse({"error": f"{name}: not exported yet"}, status_code=404)
+        media = {".csv": "text/csv", ".json": "application/json", ".png": "image/png"}
+        return Response(
+            path.read_bytes(),
+            media_type=media.get(path.suffix, "application/octet-stream"),
+            headers={"Content-Disposition": f'attachment; filename="{name}"'},
+        )
+
+    return app
+
+
+class ConsoleServer:
+    """Runs the app with uvicorn in a daemon thread.
+
+    Args:
+        app: The ASGI application.
+        host: Address to bind (``127.0.0.1``).
+        port: TCP port; 0 picks a free one (see :attr:`port` after :meth:`start`).
+
+    Raises:
+        OSError: on :meth:`start`, when the address cannot be bound.
+    """
+
+    def __init__(self, app: Any, host: str = "127.0.0.1", port: int = 8080) -> None:
+        import socket
+
+        import uvicorn
+
+        self.host = host
+        family = socket.AF_INET6 if ":" in host else socket.AF_INET
+        self._socket = socket.socket(family, socket.SOCK_STREAM)
+        self._socket.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        self._socket.bind((host, port))  # here, so a busy port fails before the run starts
+        self.port = int(self._socket.getsockname()[1])
+        config = uvicorn.Config(
+            app, log_level="warning", access_log=False, timeout_graceful_shutdown=1,
+            lifespan="on",
+        )
+        self._server = uvicorn.Server(config)
+        self._thread = threading.Thread(target=self._serve, name="console-server", daemon=True)
+
+    def _serve(self) -> None:
+        self._server.run(sockets=[self._socket])
+
+    def start(self, timeout: float = 10.0) -> None:
+        """Start serving; returns when the server accepts connections."""
+        import time
+
+        self._thread.start()
+        deadline = time.monotonic() + timeout
+        while not self._server.started:
+            if not self._thread.is_alive() or time.monotonic() > deadline:
+                raise OSError(f"the console server did not start on {self.host}:{self.port}")
+            time.sleep(0.02)
+
+    def stop(self) -> None:
+        """Stop serving (open event streams are closed)."""
+        self._server.should_exit = True
+        self._thread.join(timeout=5.0)
+        self._socket.close()

@@ -1,0 +1,165 @@
+"""One console for one run: the web server, its state, the journal and the operator's inbox.
+
+A command adds the console to its run in two lines::
+
+    with ConsoleSession(run_dir, config, options, meta=...) as console:
+        run(console.source(inputs), world, [*sinks, *console.sinks()], report=say)
+
+:meth:`ConsoleSession.source` merges the operator's verifications into the
+inputs (paced at ``options.rate``) and, for a resumed run, replays the journal
+first and skips the inputs the journaled run had already taken.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..config import Config
+from ..geometry.grid import OccupancyGrid
+from ..runtime.journal import Journal, journal_inputs, resume_position
+from ..runtime.loop import Input, Sink
+from ..runtime.merge import MergedSource, OperatorInbox, with_operator
+from .state import ConsoleState
+
+__all__ = ["ConsoleOptions", "ConsoleSession", "LOOPBACK_HOSTS"]
+
+LOOPBACK_HOSTS = ("127.0.0.1", "::1", "localhost")
+
+
+@dataclass(frozen=True)
+class ConsoleOptions:
+    """How the console serves.
+
+    Attributes:
+        host: Address to bind; anything but loopback must be asked for explicitly.
+        port: TCP port (0: a free one).
+        public_read: Reads without the token (changes always need it).
+        rate: Pace of the source in stream seconds per second (None: as fast as possible).
+        token: The access token (None: a new random one).
+    """
+
+    host: str = "127.0.0.1"
+    port: int = 8080
+    public_read: bool = False
+    rate: float | None = 1.0
+    token: str | None = None
+
+
+class ConsoleSession:
+    """The console of one run (see the module docstring).
+
+    Args:
+        run_dir: The run folder (journal.sqlite, export/).
+        config: The world model's config (colours, verification types).
+        options: Where and how to serve.
+        meta: What the run was started with, for ``--resume`` (stored in the journal).
+        grid: The map to show, if any.
+        resume: Replay the run folder's journal first and go on from there.
+        say: Gets user-facing lines (the URL, "the stream has ended").
+    """
+
+    def __init__(
+        self,
+        run_dir: str | Path,
+        config: Config,
+        options: ConsoleOptions | None = None,
+        meta: Mapping[str, Any] | None = None,
+        grid: OccupancyGrid | None = None,
+        resume: bool = False,
+        say: Callable[[str], None] | None = None,
+    ) -> None:
+        from .server import ConsoleServer, create_app, new_token
+
+        self.run_dir = Path(run_dir)
+        self.options = options or ConsoleOptions()
+        self.token = self.options.token or new_token()
+        self.resume = resume
+        self.say = say or (lambda line: None)
+        self.inbox = OperatorInbox()
+        self.state = ConsoleState(config, grid)
+        self.merged: MergedSource | None = None
+        self.journal = Journal(self.run_dir, meta, position=self._position)
+        self.app = create_app(
+            self.state, self.inbox, self.token, self.options.public_read, export=self.export
+        )
+        self.server = ConsoleServer(self.app, self.options.host, self.options.port)
+
+    @property
+    def url(self) -> str:
+        """``http://127.0.0.1:8080/?token=...``: what the operator opens."""
+        host = self.options.host
+        host = f"[{host}]" if ":" in host else host
+        return f"http://{host}:{self.server.port}/?token={self.token}"
+
+    def _position(self) -> int | None:
+        return None if self.merged is None else self.merged.position
+
+    def source(
+        self, inputs: Iterable[Input], total: int | None = None, unit: str = "messages"
+    ) -> Iterable[Input]:
+        """The run's inputs with the operator's merged in (journal replay first on a resume).
+
+        Args:
+            inputs: The mission's inputs, from their beginning (a resume skips
+                those the journal says were taken).
+            total: How many inputs there are, for the progress line, if known.
+            unit: What they are (``batches``).
+        """
+        start = resume_position(self.run_dir) if self.resume else 0
+        live: Iterable[Input] = itertools.islice(inputs, start, None)
+        live = _with_progress(live, start, total, unit)
+        self.merged = with_operator(
+            live, self.inbox, self.options.rate, start=start, on_source_done=self._source_done
+        )
+        self.state.source_done = lambda: self.merged is not None and self.merged.source_done
+        if not self.resume:
+            return self.merged
+        return itertools.chain(journal_inputs(self.run_dir), self.merged)
+
+    def _source_done(self) -> None:
+        self.say("the stream has ended; the console stays open for verifications (Ctrl-C ends)")
+
+    def sinks(self) -> list[Sink]:
+        """Journal (first: a verification is on disk before anyone is told), page, replies."""
+        return [self.journal, self.state, self.inbox.replies]
+
+    def export(self) -> dict[str, Path]:
+        """Write the victims list and map of the current state into ``run_dir/export``."""
+        from ..runtime.journal import verification_records
+        from .export import victims_list, write_export
+
+        with self.state.lock:
+            objects = self.state.object_dicts()
+            paths = {k: list(p) for k, p in self.state.paths.items()}
+            grid = self.state.grid
+        victims = victims_list(objects, verification_records(self.run_dir))
+        return write_export(self.run_dir / "export", victims, grid, paths, str(self.run_dir))
+
+    def close(self) -> None:
+        """No more verifications: a finished source ends the run."""
+        self.inbox.close()
+
+    def __enter__(self) -> ConsoleSession:
+        self.server.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.inbox.close()
+        self.server.stop()
+
+
+def _with_progress(
+    inputs: Iterable[Input], start: int, total: int | None, unit: str, every: int = 20
+) -> Iterator[Input]:
+    """Add ``data["progress"] = (done, total, unit)`` to every ``every``-th input and the last."""
+    done = start
+    for item in inputs:
+        done += 1
+        if done % every == 0 or (total is not None and done >= total):
+            item = dataclasses.replace(item, data={**item.data, "progress": (done, total, unit)})
+        yield item

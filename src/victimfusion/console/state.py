@@ -1,0 +1,413 @@
+"""What the operator console shows, kept up to date by the loop (a runtime Sink).
+
+:class:`ConsoleState` receives the loop's events in the loop's thread and keeps
+a copy of everything the page draws: the map, each sensor's path and pose
+(from the batches' sensor poses), the area the fields of view have covered
+(a coarse grid), the tracks and objects with their eq. 5.1/5.2 colours, when
+each was first and last seen, evidence crops from annotated frames, the
+verification results and the source's progress. The web server reads it from
+its own thread through :meth:`ConsoleState.snapshot` (under a lock); it never
+touches the world model, so reading cannot change the results (DESIGN.md).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections import deque
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from ..config import Config
+from ..geometry.fov import points_in_view
+from ..geometry.grid import OccupancyGrid
+from ..messages import FeatureBatch, ObjectSnapshot, SensorView, SphereFov, TrackSnapshot
+from ..report import marker_color
+from ..runtime.loop import Input, RunStats, Sink
+from ..world import Update, WorldModel
+
+__all__ = ["COVER_CELL_M", "ConsoleState", "Sightings", "object_priority", "rgb_hex"]
+
+#: Edge of a cell of the covered-area grid, metres.
+COVER_CELL_M = 0.25
+#: A path point is kept when the sensor moved at least this far, metres.
+PATH_STEP_M = 0.05
+#: Tracks are re-read at most this often (seconds, wall clock) between fusion cycles.
+TRACKS_REFRESH_S = 0.5
+#: Largest side of an evidence crop, pixels.
+CROP_MAX_PX = 160
+#: Object types that are victims the operator must look at first.
+VICTIM_TYPES = ("victim",)
+
+
+def rgb_hex(rgb: Sequence[float]) -> str:
+    """``#rrggbb`` of an RGB colour in 0..1."""
+    return "#" + "".join(f"{round(min(max(c, 0.0), 1.0) * 255):02x}" for c in rgb[:3])
+
+
+def object_priority(obj: Mapping[str, Any]) -> tuple[int, float, int]:
+    """Sort key: what needs the operator first.
+
+    Unverified victims by probability, then other unverified objects by
+    probability, then confirmed victims, then rejected ones.
+    """
+    kind = obj["type"]
+    if kind in VICTIM_TYPES:
+        group = 0
+    elif kind == "verified_victim":
+        group = 2
+    elif kind == "false_victim":
+        group = 3
+    else:
+        group = 1
+    number = obj["id"].rpartition("/")[2]
+    return group, -float(obj["probability"]), int(number) if number.isdigit() else 0
+
+
+class Sightings:
+    """When each track (and so each object) was first and last seen, in stream seconds.
+
+    A track is seen when a feature is assigned to it (thesis 4.3, Algorithm 1);
+    a verification track when the operator added it.
+    """
+
+    def __init__(self) -> None:
+        self.first: dict[str, float] = {}
+        self.last: dict[str, float] = {}
+
+    def update(self, item: Input | None, update: Update) -> None:
+        """Record the tracks an accepted message saw."""
+        stamp = update.stamp
+        if stamp is None:
+            return
+        seen: list[str] = []
+        if update.batch is not None and item is not None:
+            feature_type = _field(item.message, "feature_type")
+            if feature_type is not None:
+                numbers = set(update.batch.assigned.values()) | set(update.batch.created)
+                seen = [f"{feature_type}/{n}" for n in numbers]
+        elif update.kind == "verification_add" and update.track_id is not None:
+            seen = [update.track_id]
+        for track_id in seen:
+            self.first.setdefault(track_id, stamp)
+            self.last[track_id] = stamp
+
+    def of_object(self, tracks: Sequence[str]) -> tuple[float | None, float | None]:
+        """(first seen, last seen) of an object made of ``tracks``."""
+        firsts = [self.first[t] for t in tracks if t in self.first]
+        lasts = [self.last[t] for t in tracks if t in self.last]
+        return (min(firsts) if firsts else None, max(lasts) if lasts else None)
+
+
+def _field(message: Any, name: str) -> Any:
+    if isinstance(message, dict):
+        return message.get(name)
+    return getattr(message, name, None)
+
+
+def _yaw(q: Sequence[float]) -> float:
+    x, y, z, w = q
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+class ConsoleState(Sink):
+    """The console's copy of the mission (see the module docstring).
+
+    Args:
+        config: The world model's config (colours of feature and object types).
+        grid: The map, if known before the stream starts (a map may also
+            arrive as ``Input.data["map"]``).
+        max_log: How many verification results are kept for the page.
+    """
+
+    def __init__(self, config: Config, grid: OccupancyGrid | None = None, max_log: int = 50):
+        self.config = config
+        self.lock = threading.Lock()
+        self.on_change: Callable[[], None] | None = None
+        self.version = 0
+        self.grid: OccupancyGrid | None = None
+        self.map_version = 0
+        self.map_png: bytes | None = None
+        self.paths: dict[str, list[tuple[float, float]]] = {}
+        self.poses: dict[str, tuple[float, float, float, float]] = {}  # x, y, z, yaw
+        self.covered: set[tuple[int, int]] = set()
+        self.coverage: list[tuple[int, int]] = []  # in the order covered (page deltas)
+        self.objects: tuple[ObjectSnapshot, ...] = ()
+        self.tracks: list[TrackSnapshot] = []
+        self.sightings = Sightings()
+        self.appeared: dict[str, float] = {}  # object id -> wall time it first appeared
+        self.crops: dict[str, tuple[float, bytes]] = {}  # track id -> (pixel area, JPEG)
+        self.log: deque[dict[str, Any]] = deque(maxlen=max_log)
+        self.stamp: float | None = None
+        self.progress: tuple[float, float | None, str] | None = None
+        self.counts = {"messages": 0, "accepted": 0, "skipped": 0}
+        self.last_error: str | None = None
+        self.running = False
+        self.finished = False
+        self.source_done: Callable[[], bool] | None = None
+        self._rates: deque[float] = deque(maxlen=200)
+        self._annotated: dict[str, tuple[Any, Sequence[Mapping[str, Any]]]] = {}
+        self._last_view: dict[str, tuple[Any, Any]] = {}
+        self._tracks_read = 0.0
+        self._signal_pending = False
+        self._world: WorldModel | None = None
+        if grid is not None:
+            self._set_map(grid)
+
+    # ------------------------------------------------------------------ sink
+    def start(self, world: WorldModel) -> None:
+        with self.lock:
+            self._world = world
+            self.running = True
+            self.objects = tuple(world.objects())
+            self.tracks = world.tracks()
+        self._changed()
+
+    def data(self, item: Input) -> None:
+        with self.lock:
+            grid = item.data.get("map")
+            if isinstance(grid, OccupancyGrid):
+                self._set_map(grid)
+            progress = item.data.get("progress")
+            if progress is not None:
+                self.progress = tuple(progress)  # type: ignore[assignment]
+            annotated = item.data.get("annotated")
+            if isinstance(annotated, Mapping):
+                features = item.data.get("features") or {}
+                for detector, image in annotated.items():
+                    self._annotated[detector] = (image, features.get(detector) or [])
+        self._changed()
+
+    def update(self, item: Input | None, update: Update) -> None:
+        now = time.time()
+        with self.lock:
+            if item is not None:
+                self.counts["messages"] += 1
+                self.counts["accepted"] += 1
+                self._rates.append(time.monotonic())
+            self.stamp = update.stamp
+            self.sightings.update(item, update)
+            if item is not None and update.batch is not None:
+                self._batch_seen(item, update)
+            if update.kind in ("verification_add", "verification_delete") and item is not None:
+                v = _field(item.message, "verification")
+                v = v if isinstance(v, dict) else (v.model_dump() if v is not None else {})
+                self.log.append(
+                    {
+                        "ok": True,
+                        "where": item.where,
+                        "stamp": update.stamp,
+                        "action": v.get("action"),
+                        "type": v.get("type"),
+                        "object": v.get("object"),
+                        "track_id": update.track_id,
+                    }
+                )
+            if update.fused:
+                assert update.objects is not None
+                self.objects = update.objects
+                for o in update.objects:
+                    self.appeared.setdefault(o.id, now)
+            world = self._world
+            if world is not None and (
+                update.fused or time.monotonic() - self._tracks_read >= TRACKS_REFRESH_S
+            ):
+                self.tracks = world.tracks()
+                self._tracks_read = time.monotonic()
+        self._changed()
+
+    def skipped(self, item: Input, reason: str) -> None:
+        with self.lock:
+            self.counts["messages"] += 1
+            self.counts["skipped"] += 1
+            self.last_error = f"{item.where}: {reason}"
+            if item.where.startswith("operator#"):
+                self.log.append({"ok": False, "where": item.where, "error": reason})
+        self._changed()
+
+    def finish(self, world: WorldModel, stats: RunStats) -> None:
+        with self.lock:
+            self.running = False
+            self.finished = True
+            self.objects = tuple(world.objects())
+            self.tracks = world.tracks()
+        self._changed()
+
+    # ------------------------------------------------------------------ helpers
+    def _changed(self) -> None:
+        with self.lock:
+            self.version += 1
+            if self._signal_pending or self.on_change is None:
+                return
+            self._signal_pending = True
+            callback = self.on_change
+        callback()
+
+    def signal_taken(self) -> None:
+        """The server has seen the change signal; the next change signals again."""
+        with self.lock:
+            self._signal_pending = False
+
+    def _set_map(self, grid: OccupancyGrid) -> None:
+        from .render import map_png
+
+        self.grid = grid
+        self.map_png = map_png(grid)
+        self.map_version += 1
+
+    def _batch_seen(self, item: Input, update: Update) -> None:
+        message = item.message
+        batch = message if isinstance(message, FeatureBatch) else None
+        sensor = _field(message, "sensor")
+        if sensor is None:
+            return
+        if batch is None and isinstance(sensor, dict):
+            sensor = SensorView.model_validate(sensor)
+        frame = sensor.frame
+        x, y, z = (float(c) for c in sensor.position)
+        yaw = _yaw(sensor.orientation)
+        self.poses[frame] = (x, y, z, yaw)
+        path = self.paths.setdefault(frame, [])
+        if not path or math.hypot(x - path[-1][0], y - path[-1][1]) >= PATH_STEP_M:
+            path.append((x, y))
+        view = (tuple(sensor.position), tuple(sensor.orientation))
+        if self._last_view.get(frame) != (view, sensor.fov):
+            self._last_view[frame] = (view, sensor.fov)
+            self._cover(sensor)
+        detector = _field(message, "detector")
+        if detector in self._annotated:
+            image, features = self._annotated.pop(detector)
+            feature_type = _field(message, "feature_type")
+            assert update.batch is not None
+            for index, number in update.batch.assigned.items():
+                if index < len(features):
+                    self._crop(f"{feature_type}/{number}", image, features[index])
+
+    def _cover(self, sensor: SensorView) -> None:
+        """Mark the coarse cells whose centres (at the sensor's height) lie in its view."""
+        fov = sensor.fov
+        if fov is None:
+            return
+        reach = fov.radius if isinstance(fov, SphereFov) else fov.max_range
+        x, y, z = sensor.position
+        c = COVER_CELL_M
+        i0, i1 = math.floor((x - reach) / c), math.floor((x + reach) / c)
+        j0, j1 = math.floor((y - reach) / c), math.floor((y + reach) / c)
+        ii, jj = np.meshgrid(np.arange(i0, i1 + 1), np.arange(j0, j1 + 1))
+        ii, jj = ii.ravel(), jj.ravel()
+        pts = np.column_stack([(ii + 0.5) * c, (jj + 0.5) * c, np.full(ii.size, z)])
+        inside = points_in_view(sensor, pts)
+        for cell in zip(ii[inside].tolist(), jj[inside].tolist(), strict=True):
+            if cell not in self.covered:
+                self.covered.add(cell)
+                self.coverage.append(cell)
+
+    def _crop(self, track_id: str, image: Any, feature: Mapping[str, Any]) -> None:
+        """Keep the largest view of a track's feature as its evidence crop (JPEG)."""
+        try:
+            u, v = float(feature["u"]), float(feature["v"])
+            w = float(feature.get("width_px", 32.0))
+            h = float(feature.get("height_px", 32.0))
+        except (KeyError, TypeError, ValueError):
+            return
+        area = w * h
+        if track_id in self.crops and self.crops[track_id][0] >= area:
+            return
+        img = np.asarray(image)
+        if img.ndim < 2:
+            return
+        half = max(w, h) * 0.75 + 8.0
+        r0, r1 = max(0, int(v - half)), min(img.shape[0], int(v + half) + 1)
+        c0, c1 = max(0, int(u - half)), min(img.shape[1], int(u + half) + 1)
+        if r1 <= r0 or c1 <= c0:
+            return
+        import cv2
+
+        crop = np.ascontiguousarray(img[r0:r1, c0:c1])
+        scale = CROP_MAX_PX / max(crop.shape[:2])
+        if scale < 1.0:
+            crop = cv2.resize(crop, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
+        ok, jpeg = cv2.imencode(".jpg", crop, [cv2.IMWRITE_JPEG_QUALITY, 85])
+        if ok:
+            self.crops[track_id] = (area, jpeg.tobytes())
+
+    # ------------------------------------------------------------------ reading
+    def object_dicts(self) -> list[dict[str, Any]]:
+        """The objects as the page and the export show them, most urgent first (lock held)."""
+        out = []
+        verification_types = {n for n, t in self.config.feature_types.items() if t.verification}
+        for o in self.objects:
+            cfg = self.config.object_types.get(o.type)
+            base = cfg.color if cfg is not None else (0.5, 0.5, 0.5)
+            first, last = self.sightings.of_object(o.tracks)
+            d = o.to_dict()
+            d.update(
+                color=rgb_hex(marker_color(base, o.probability)),  # eq. 5.1/5.2
+                base_color=rgb_hex(base),
+                first_seen=first,
+                last_seen=last,
+                verifications=[t for t in o.tracks if t.rpartition("/")[0] in verification_types],
+                crops=[t for t in o.tracks if t in self.crops],
+                appeared=self.appeared.get(o.id),
+            )
+            out.append(d)
+        out.sort(key=object_priority)
+        return out
+
+    def snapshot(self, path_from: Mapping[str, int] | None = None, cover_from: int = 0) -> dict:
+        """Everything the page draws; paths and coverage from the given offsets (deltas)."""
+        path_from = path_from or {}
+        with self.lock:
+            tracks = []
+            for t in self.tracks:
+                cfg = self.config.feature_types.get(t.feature_type)
+                base = cfg.color if cfg is not None else (0.5, 0.5, 0.5)
+                d = t.to_dict()
+                d["color"] = rgb_hex(marker_color(base, t.probability))  # eq. 5.1/5.2
+                tracks.append(d)
+            done = self.source_done() if self.source_done is not None else False
+            now = time.monotonic()
+            recent = [t for t in self._rates if now - t <= 5.0]
+            rate = len(recent) / 5.0 if recent else 0.0
+            grid = self.grid
+            return {
+                "version": self.version,
+                "stamp": self.stamp,
+                "running": self.running,
+                "finished": self.finished,
+                "source_done": done,
+                "map": None
+                if grid is None
+                else {
+                    "version": self.map_version,
+                    "width": grid.width,
+                    "height": grid.height,
+                    "resolution": grid.resolution,
+                    "origin": list(grid.origin[:2]),
+                },
+                "poses": {k: list(v) for k, v in self.poses.items()},
+                "paths": {k: p[path_from.get(k, 0) :] for k, p in self.paths.items()},
+                "path_lengths": {k: len(p) for k, p in self.paths.items()},
+                "cover_cell": COVER_CELL_M,
+                "coverage": self.coverage[cover_from:],
+                "coverage_length": len(self.coverage),
+                "objects": self.object_dicts(),
+                "tracks": tracks,
+                "log": list(self.log),
+                "status": {
+                    **self.counts,
+                    "rate": rate,
+                    "progress": None if self.progress is None else list(self.progress),
+                    "last_error": self.last_error,
+                },
+                "server_time": time.time(),
+            }
+
+    def crop(self, track_id: str) -> bytes | None:
+        """The JPEG evidence crop of a track, or None."""
+        with self.lock:
+            found = self.crops.get(track_id)
+        return None if found is None else found[1]
