@@ -287,7 +287,11 @@ class ConsoleState(Sink):
                     self._crop(f"{feature_type}/{number}", image, features[index])
 
     def _cover(self, sensor: SensorView) -> None:
-        """Mark the coarse cells whose centres (at the sensor's height) lie in its view."""
+        """Mark the coarse cells whose centres (at the sensor's height) the sensor could see.
+
+        In its field of view and, with the world model's occlusion test, not
+        hidden by the map (the visibility test of 4.3).
+        """
         fov = sensor.fov
         if fov is None:
             return
@@ -300,6 +304,11 @@ class ConsoleState(Sink):
         ii, jj = ii.ravel(), jj.ravel()
         pts = np.column_stack([(ii + 0.5) * c, (jj + 0.5) * c, np.full(ii.size, z)])
         inside = points_in_view(sensor, pts)
+        occlusion = self._world.occlusion if self._world is not None else None
+        if occlusion is not None and inside.any():  # walls hide what lies behind them
+            seen = np.zeros_like(inside)
+            seen[inside] = occlusion(sensor, pts[inside])
+            inside = seen
         for cell in zip(ii[inside].tolist(), jj[inside].tolist(), strict=True):
             if cell not in self.covered:
                 self.covered.add(cell)

@@ -21,10 +21,16 @@
 
   const S = {
     state: null, paths: {}, coverage: [], mapImg: null, mapVersion: -1,
-    selected: null, hereMode: false, listKey: "", view: null,
+    selected: null, hereMode: false, view: null,
   };
   // For tests and benchmarks: when each object id was first drawn (ms since the epoch).
   window.vfStats = { seen: {}, firstState: null, events: 0 };
+  // Map metres -> canvas pixels (CSS pixels from the canvas' top left), for tests.
+  window.vfToClient = (x, y) => {
+    const [px, py] = toPx(x, y);
+    const rect = canvas.getBoundingClientRect();
+    return [(px * rect.width) / canvas.width, (py * rect.height) / canvas.height];
+  };
 
   function esc(s) {
     return String(s).replace(/[&<>"']/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;",
@@ -94,35 +100,55 @@
   }
 
   // ---------------------------------------------------------------- list
-  function card(o) {
-    const verified = o.verifications.length > 0;
-    const urgent = o.type === "victim";
+  // Each object keeps its <li> and its buttons across updates: only the text
+  // that changed is rewritten, so a click is never lost to a re-render.
+  const items = new Map(); // object id -> {li, info, infoHtml, buttons}
+
+  function infoHtml(o) {
     const scores = Object.entries(o.scores).sort((a, b) => b[1] - a[1]).slice(0, 5)
       .map(([k, v]) => `${esc(k)} ${v.toFixed(2)}`).join(" · ");
     const crops = o.crops.map((t) => `<img alt="evidence ${esc(t)}" title="${esc(t)}" src="/api/crop/${esc(t)}">`).join("");
     const p = o.position;
-    return `<li data-object-id="${esc(o.id)}" data-type="${esc(o.type)}" class="${urgent ? "urgent" : ""}${S.selected === o.id ? " selected" : ""}" style="border-left-color:${o.color}">
-      <div class="ohead"><span><span class="oid">${esc(o.id)}</span> <span class="type">${esc(o.type)}</span></span>
+    return `<div class="ohead"><span><span class="oid">${esc(o.id)}</span> <span class="type">${esc(o.type)}</span></span>
       <span class="prob">P = ${o.probability.toFixed(3)}</span></div>
       <div class="scores">${scores}</div>
       <div class="meta">tracks: ${o.tracks.map(esc).join(", ")}</div>
       <div class="meta">at (${fmt(p[0], 2)}, ${fmt(p[1], 2)}, ${fmt(p[2], 2)}) m · r ${fmt(o.radius, 2)} m · seen ${fmt(o.first_seen, 1)}&ndash;${fmt(o.last_seen, 1)} s</div>
-      ${crops ? `<div class="crops">${crops}</div>` : ""}
-      <div class="buttons">
-        <button type="button" class="confirm" data-act="confirm" ${o.type === "verified_victim" ? "disabled" : ""}>Confirm victim</button>
-        <button type="button" class="reject" data-act="reject" ${o.type === "false_victim" ? "disabled" : ""}>False victim</button>
-        <button type="button" data-act="undo" ${verified ? "" : "disabled"}>Undo</button>
-      </div></li>`;
+      ${crops ? `<div class="crops">${crops}</div>` : ""}`;
+  }
+
+  function makeItem(id) {
+    const li = document.createElement("li");
+    li.dataset.objectId = id;
+    const info = document.createElement("div");
+    const buttons = document.createElement("div");
+    buttons.className = "buttons";
+    buttons.innerHTML = `<button type="button" class="confirm" data-act="confirm">Confirm victim</button>
+      <button type="button" class="reject" data-act="reject">False victim</button>
+      <button type="button" data-act="undo">Undo</button>`;
+    li.append(info, buttons);
+    return { li, info, infoHtml: "", buttons };
   }
 
   function renderList() {
     const objs = S.state.objects;
     document.getElementById("count").textContent = `(${objs.length})`;
-    const key = JSON.stringify([objs.map((o) => [o.id, o.type, o.probability.toFixed(3), o.tracks,
-      o.crops, o.first_seen, o.last_seen]), S.selected]);
-    if (key === S.listKey) return;
-    S.listKey = key;
-    listEl.innerHTML = objs.map(card).join("");
+    const ids = new Set(objs.map((o) => o.id));
+    for (const [id, it] of items) if (!ids.has(id)) { it.li.remove(); items.delete(id); }
+    objs.forEach((o, k) => {
+      let it = items.get(o.id);
+      if (!it) { it = makeItem(o.id); items.set(o.id, it); }
+      const html = infoHtml(o);
+      if (html !== it.infoHtml) { it.info.innerHTML = html; it.infoHtml = html; }
+      it.li.dataset.type = o.type;
+      it.li.className = (o.type === "victim" ? "urgent" : "") + (S.selected === o.id ? " selected" : "");
+      it.li.style.borderLeftColor = o.color;
+      const [confirm, reject, undo] = it.buttons.querySelectorAll("button");
+      confirm.disabled = o.type === "verified_victim";
+      reject.disabled = o.type === "false_victim";
+      undo.disabled = o.verifications.length === 0;
+      if (listEl.children[k] !== it.li) listEl.insertBefore(it.li, listEl.children[k] || null);
+    });
   }
 
   listEl.addEventListener("click", (ev) => {
@@ -130,7 +156,7 @@
     const li = ev.target.closest("li");
     if (!li) return;
     const id = li.dataset.objectId;
-    if (!btn) { S.selected = id; S.listKey = ""; renderList(); draw(); return; }
+    if (!btn) { S.selected = id; renderList(); draw(); return; }
     const obj = S.state.objects.find((o) => o.id === id);
     if (!obj) return;
     if (btn.dataset.act === "confirm") send({ action: "add", type: "verified_victim", object: id }, id);
@@ -214,11 +240,20 @@
     }
     if (document.getElementById("show-cover").checked) {
       const c = s.cover_cell;
+      ctx.save();
+      if (s.map) { // the covered area is clipped to the map
+        const [x0, y0] = s.map.origin;
+        const [ax, ay] = toPx(x0, y0 + s.map.height * s.map.resolution);
+        ctx.beginPath();
+        ctx.rect(ax, ay, s.map.width * s.map.resolution * v.scale, s.map.height * s.map.resolution * v.scale);
+        ctx.clip();
+      }
       ctx.fillStyle = "rgba(40, 140, 255, 0.16)";
       for (const [i, j] of S.coverage) {
         const [px, py] = toPx(i * c, (j + 1) * c);
         ctx.fillRect(px, py, c * v.scale + 0.5, c * v.scale + 0.5);
       }
+      ctx.restore();
     }
     ctx.lineWidth = 2; ctx.strokeStyle = "#1f5fbf";
     for (const pts of Object.values(S.paths)) {
@@ -282,7 +317,7 @@
       if (d < bestD) { best = o; bestD = d; }
     }
     if (best) {
-      S.selected = best.id; S.listKey = ""; renderList(); draw();
+      S.selected = best.id; renderList(); draw();
       const li = listEl.querySelector(`li[data-object-id="${best.id}"]`);
       if (li) li.scrollIntoView({ block: "nearest" });
     }
