@@ -28,10 +28,10 @@ CHROMIUM_ARGS = [
 class ConsoleProcess:
     """``victimfusion console ARGS`` on a free loopback port; its URL, token and HTTP helpers."""
 
-    def __init__(self, *args: str) -> None:
+    def __init__(self, *args: str, command: str = "console") -> None:
         env = dict(os.environ, PYTHONPATH=str(SRC) + os.pathsep + os.environ.get("PYTHONPATH", ""))
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "victimfusion", "console", "--port", "0", *args],
+            [sys.executable, "-m", "victimfusion", command, "--port", "0", *args],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
         )
         self.stderr: list[str] = []
@@ -91,8 +91,8 @@ class ConsoleProcess:
 def start_console():
     started: list[ConsoleProcess] = []
 
-    def start(*args: str) -> ConsoleProcess:
-        c = ConsoleProcess(*args)
+    def start(*args: str, command: str = "console") -> ConsoleProcess:
+        c = ConsoleProcess(*args, command=command)
         started.append(c)
         return c
 

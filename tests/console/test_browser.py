@@ -9,6 +9,7 @@ of the server followed by ``--resume``.
 
 from __future__ import annotations
 
+import contextlib
 import shutil
 from pathlib import Path
 
@@ -75,10 +76,8 @@ def test_operator_session_survives_reload_and_sigkill(start_console, browser, tm
     page.wait_for_timeout(500)
     page.screenshot(path=str(shot), full_page=True)
     assert shot.stat().st_size > 10_000
-    try:
+    with contextlib.suppress(OSError):  # a copy to look at outside the test's folder
         shutil.copyfile(shot, SCREENSHOT_COPY)
-    except OSError:
-        pass
 
     # SIGKILL right after a verification, then --resume: nothing is lost.
     other = next(o["id"] for o in server.state()["objects"] if o["type"] == "qr_code")

@@ -1,0 +1,52 @@
+"""``victimfusion console STREAM.jsonl`` and ``victimfusion run --console`` as a user runs them."""
+
+from __future__ import annotations
+
+import json
+import signal
+import time
+
+from victimfusion.runtime import EXAMPLE_STREAM
+
+
+def _wait(predicate, seconds: float = 30.0):
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(0.1)
+    raise AssertionError("timed out")
+
+
+def test_console_on_a_jsonl_stream_then_ctrl_c_writes_the_results(start_console, tmp_path):
+    from importlib import resources
+
+    stream = tmp_path / "arena.jsonl"
+    stream.write_bytes(resources.files("victimfusion").joinpath(EXAMPLE_STREAM).read_bytes())
+    server = start_console(str(stream), "--rate", "0", "--out", str(tmp_path / "run"))
+    _wait(lambda: server.state()["source_done"])
+    types = sorted(o["type"] for o in server.state()["objects"])
+    assert "verified_victim" in types  # the example stream verifies a victim itself
+    assert server.stop() == 0
+    objects = json.loads((tmp_path / "run" / "objects.json").read_text())
+    assert sorted(o["type"] for o in objects["objects"]) == types
+    assert any("the stream has ended" in line for line in server.stderr)
+
+
+def test_run_with_console_writes_the_run_folder_with_the_operators_decisions(
+    start_console, tmp_path
+):
+    out = tmp_path / "run"
+    server = start_console("ideal", "--console", "--rate", "0", "--out", str(out), command="run")
+    _wait(lambda: server.state()["source_done"])
+    victim = next(o["id"] for o in server.state()["objects"] if o["type"] == "victim")
+    status, body = server.request("POST", "/api/verification", {
+        "verification": {"action": "add", "type": "verified_victim", "object": victim}})
+    assert status == 200, body
+    server.proc.send_signal(signal.SIGTERM)  # as a service manager stops it
+    assert server.proc.wait(timeout=60) == 0
+    for name in ("evaluation.json", "report.html", "features.jsonl", "journal.sqlite"):
+        assert (out / name).is_file(), name
+    objects = json.loads((out / "objects.json").read_text())["objects"]
+    assert {o["id"]: o["type"] for o in objects}[victim] == "verified_victim"

@@ -1,0 +1,222 @@
+"""Pacing, the operator inbox merged into the source, and the journal (real SQLite)."""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import pytest
+
+from tests.helpers import batch
+from victimfusion.errors import MessageError
+from victimfusion.runtime import Input, run
+from victimfusion.runtime.journal import (
+    Journal,
+    JournalError,
+    journal_inputs,
+    read_meta,
+    resume_position,
+    verification_records,
+)
+from victimfusion.runtime.merge import InboxClosed, OperatorInbox, with_operator
+from victimfusion.runtime.pace import Pacer, paced
+from victimfusion.world import WorldModel
+
+SRC = Path(__file__).resolve().parents[2] / "src"
+
+
+def _stream(n: int = 12, step: float = 0.5) -> list[Input]:
+    """A face seen again and again in front of the sensor."""
+    return [
+        Input(f"s:{i + 1}", message=batch(i * step, "face", [((2.0, 0.0, 0.3), 0.1)]))
+        for i in range(n)
+    ]
+
+
+class FakeClock:
+    def __init__(self) -> None:
+        self.now = 100.0
+
+    def __call__(self) -> float:
+        return self.now
+
+    def sleep(self, seconds: float) -> None:
+        self.now += seconds
+
+
+def test_pacer_follows_the_stamps_at_the_rate():
+    clock = FakeClock()
+    pacer = Pacer(2.0, clock)
+    assert pacer.delay(10.0) == 0.0  # the first stamp starts the clock
+    assert pacer.delay(12.0) == pytest.approx(1.0)  # 2 s of stream at 2x = 1 s
+    clock.now += 0.25
+    assert pacer.delay(12.0) == pytest.approx(0.75)
+    assert pacer.delay(9.0) == 0.0  # backwards: at once
+    assert pacer.delay(None) == 0.0
+    clock.now += 10.0
+    assert pacer.delay(13.0) == 0.0  # behind: at once
+    with pytest.raises(ValueError, match="positive"):
+        Pacer(0.0)
+
+
+def test_paced_sleeps_until_each_stamp_is_due():
+    clock = FakeClock()
+    sleeps: list[float] = []
+
+    def sleep(s: float) -> None:
+        sleeps.append(s)
+        clock.sleep(s)
+
+    items = list(paced(_stream(5, 1.0), 4.0, sleep=sleep, clock=clock))
+    assert [i.where for i in items] == [f"s:{k}" for k in range(1, 6)]
+    assert sleeps == pytest.approx([0.25] * 4)
+    assert list(paced(_stream(3), None)) == _stream(3)
+
+
+def test_operator_messages_go_through_the_loop_and_get_their_results():
+    inbox = OperatorInbox()
+    world = WorldModel()
+    source = iter(_stream(8))
+    first = list(zip(range(6), source, strict=False))
+    replies: dict[str, object] = {}
+
+    def merged():
+        yield from (item for _, item in first)
+        # the operator acts while the source is being read
+        replies["good"] = inbox.submit(
+            {"stamp": 3.0, "verification": {"action": "add", "type": "verified_victim",
+                                            "object": "object/1"}}
+        )
+        replies["bad"] = inbox.submit(
+            {"stamp": 3.0, "verification": {"action": "add", "type": "face",
+                                            "position": [1, 1, 0], "radius": 0.2}}
+        )
+        inbox.close()  # the merged source ends once the source and the inbox are empty
+        yield from source
+
+    merged_source = with_operator(merged(), inbox)
+    run(merged_source, world, [inbox.replies])
+    update = replies["good"].result(timeout=1)
+    assert update.kind == "verification_add" and update.track_id == "verified_victim/1"
+    assert any("verified_victim/1" in o.tracks for o in update.objects)
+    with pytest.raises(MessageError, match="not a verification type"):
+        replies["bad"].result(timeout=1)
+    assert merged_source.position == 8 and merged_source.source_done
+    with pytest.raises(InboxClosed):
+        inbox.submit({"stamp": 4.0, "verification": {"action": "delete", "id": "x/1"}})
+
+
+def test_the_merged_source_waits_for_the_operator_after_the_source_and_while_paced():
+    inbox = OperatorInbox()
+    world = WorldModel()
+    got: list = []
+    done = threading.Event()
+
+    def operator():
+        # the source (paced at 20x: 0.25 s of wall time) has 6 inputs over 5 s of stream time
+        got.append(inbox.submit({"stamp": 0.1, "verification": {
+            "action": "add", "type": "verified_victim", "position": [3, 3, 0], "radius": 0.3}}))
+        done.wait(10)
+        got.append(inbox.submit({"stamp": 9.0, "verification": {
+            "action": "delete", "id": "verified_victim/1"}}))
+        got[-1].result(timeout=10)
+        inbox.close()
+
+    merged = with_operator(_stream(6, 1.0), inbox, rate=20.0, poll_seconds=0.02,
+                           on_source_done=done.set)
+    thread = threading.Thread(target=operator)
+    thread.start()
+    stats = run(merged, world, [inbox.replies])
+    thread.join(10)
+    assert stats.accepted == 8
+    assert got[0].result().track_id == "verified_victim/1"
+    assert got[1].result().kind == "verification_delete"
+
+
+def test_pending_operator_messages_fail_when_the_run_ends():
+    inbox = OperatorInbox()
+    future = inbox.submit({"stamp": 0.0, "verification": {"action": "delete", "id": "x/1"}})
+    run(iter(()), WorldModel(), [inbox.replies])  # the loop never pulled the message
+    with pytest.raises(InboxClosed):
+        future.result(timeout=1)
+
+
+def test_journal_records_accepted_inputs_and_replays_to_the_same_state(tmp_path):
+    items = _stream(10)
+    items.insert(3, Input("s:bad", message={"stamp": 1.0, "feature_type": "nope"}))
+    items.append(Input("op", message={"stamp": 6.0, "verification": {
+        "action": "add", "type": "verified_victim", "object": "object/1"}}))
+    world = WorldModel()
+    position = iter(range(1, 100))
+    journal = Journal(tmp_path, meta={"source": {"kind": "test"}},
+                      position=lambda: next(position))
+    run(items, world, [journal])
+    assert journal.n_written == 11 and journal.n_verifications == 1
+    assert read_meta(tmp_path) == {"source": {"kind": "test"}}
+    assert resume_position(tmp_path) == 11
+    again = WorldModel()
+    stats = run(journal_inputs(tmp_path), again, [])
+    assert stats.skipped == 0
+    assert again.objects_document() == world.objects_document()
+    assert again.tracks_document() == world.tracks_document()
+    (record,) = verification_records(tmp_path)
+    assert record["track_id"] == "verified_victim/1" and record["origin"] == "op"
+    db = sqlite3.connect(tmp_path / "journal.sqlite")
+    assert db.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+
+
+def test_a_replayed_journal_is_not_journaled_twice(tmp_path):
+    run(_stream(4), WorldModel(), [Journal(tmp_path)])
+    run(journal_inputs(tmp_path), WorldModel(), [Journal(tmp_path)])
+    assert len(list(journal_inputs(tmp_path))) == 4
+
+
+def test_a_file_that_is_not_a_journal_is_a_named_error(tmp_path):
+    with pytest.raises(JournalError, match="no journal.sqlite"):
+        read_meta(tmp_path)
+    (tmp_path / "journal.sqlite").write_text("not a database at all, just some text here")
+    with pytest.raises(JournalError, match="not a victimfusion journal"):
+        list(journal_inputs(tmp_path))
+
+
+CHILD = r"""
+import json, sys
+from victimfusion.runtime import Input, run
+from victimfusion.runtime.journal import Journal
+from victimfusion.runtime.merge import OperatorInbox, with_operator
+from victimfusion.world import WorldModel
+sys.path.insert(0, sys.argv[2])
+from tests.helpers import batch
+import threading
+inbox = OperatorInbox()
+items = [Input(f"s:{i}", message=batch(i * 0.5, "face", [((2.0, 0.0, 0.3), 0.1)]))
+         for i in range(20)]
+def operator():
+    f = inbox.submit({"stamp": 5.0, "verification": {"action": "add",
+        "type": "verified_victim", "position": [4.0, 1.0, 0.3], "radius": 0.3}})
+    print(json.dumps({"id": f.result().track_id}), flush=True)
+threading.Thread(target=operator).start()
+# the inbox is never closed: the process waits until it is killed
+run(with_operator(items, inbox), WorldModel(),
+    [Journal(sys.argv[1], commit_every=10**9, commit_seconds=1e9), inbox.replies])
+"""
+
+
+def test_a_verification_survives_sigkill_right_after_its_answer(tmp_path):
+    root = str(Path(__file__).resolve().parents[2])
+    proc = subprocess.Popen(
+        [sys.executable, "-c", CHILD, str(tmp_path), root],
+        stdout=subprocess.PIPE, text=True,
+        env={"PYTHONPATH": str(SRC), "PATH": "/usr/bin:/bin"},
+    )
+    line = proc.stdout.readline()
+    proc.kill()  # SIGKILL: no clean-up, no flush, no finish()
+    proc.wait(10)
+    assert json.loads(line) == {"id": "verified_victim/1"}
+    world = WorldModel()
+    run(journal_inputs(tmp_path), world, [])
+    assert any(t.id == "verified_victim/1" for t in world.tracks())
