@@ -59,9 +59,7 @@ def test_operator_session_survives_reload_and_sigkill(start_console, browser, tm
     page.wait_for_function(
         "document.querySelector('#result').textContent.includes('verified_victim/3 added')"
     )
-    here = next(
-        o for o in server.state()["objects"] if "verified_victim/3" in o["tracks"]
-    )
+    here = next(o for o in server.state()["objects"] if "verified_victim/3" in o["tracks"])
     assert here["type"] == "verified_victim"
     assert here["position"][0] == pytest.approx(-0.5, abs=0.05)
     assert here["position"][1] == pytest.approx(-1.5, abs=0.05)
@@ -82,7 +80,8 @@ def test_operator_session_survives_reload_and_sigkill(start_console, browser, tm
     # SIGKILL right after a verification, then --resume: nothing is lost.
     other = next(o["id"] for o in server.state()["objects"] if o["type"] == "qr_code")
     status, body = server.request(
-        "POST", "/api/verification",
+        "POST",
+        "/api/verification",
         {"verification": {"action": "add", "type": "false_victim", "object": other}},
     )
     assert status == 200, body

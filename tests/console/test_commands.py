@@ -41,8 +41,11 @@ def test_run_with_console_writes_the_run_folder_with_the_operators_decisions(
     server = start_console("ideal", "--console", "--rate", "0", "--out", str(out), command="run")
     _wait(lambda: server.state()["source_done"])
     victim = next(o["id"] for o in server.state()["objects"] if o["type"] == "victim")
-    status, body = server.request("POST", "/api/verification", {
-        "verification": {"action": "add", "type": "verified_victim", "object": victim}})
+    status, body = server.request(
+        "POST",
+        "/api/verification",
+        {"verification": {"action": "add", "type": "verified_victim", "object": victim}},
+    )
     assert status == 200, body
     server.proc.send_signal(signal.SIGTERM)  # as a service manager stops it
     assert server.proc.wait(timeout=60) == 0

@@ -54,7 +54,9 @@ class Served:
         config = load_config()
         self.world = WorldModel(config)
         self.session = ConsoleSession(
-            self.run_dir, config, ConsoleOptions(port=0, rate=None, public_read=public_read),
+            self.run_dir,
+            config,
+            ConsoleOptions(port=0, rate=None, public_read=public_read),
             meta={"source": {"kind": "test"}, "config": config.model_dump(mode="json")},
         )
         self.session.__enter__()
@@ -131,7 +133,8 @@ def test_the_page_url_sets_a_strict_http_only_cookie_that_authorises(served):
     assert "HttpOnly" in cookie and "SameSite=strict" in cookie.replace("Strict", "strict")
     jar = cookie.split(";")[0]
     status, body, _ = served.request(
-        "POST", "/api/verification",
+        "POST",
+        "/api/verification",
         {"verification": {"action": "add", "type": "false_victim", "object": "object/2"}},
         {"Cookie": jar},
     )
@@ -141,14 +144,22 @@ def test_the_page_url_sets_a_strict_http_only_cookie_that_authorises(served):
 def test_a_rejected_verification_answers_with_the_named_error(served):
     h = {"X-Token": served.token}
     status, body, _ = served.request(
-        "POST", "/api/verification",
-        {"verification": {"action": "add", "type": "verified_victim", "object": "object/99"}}, h)
+        "POST",
+        "/api/verification",
+        {"verification": {"action": "add", "type": "verified_victim", "object": "object/99"}},
+        h,
+    )
     assert status == 422 and body["error"].startswith("MessageError: verification.object")
     status, body, _ = served.request(
-        "POST", "/api/verification", {"verification": {"action": "delete", "id": "face/1"}}, h)
+        "POST", "/api/verification", {"verification": {"action": "delete", "id": "face/1"}}, h
+    )
     assert status == 422 and "not the id of a verification track" in body["error"]
-    status, _, _ = served.request("POST", "/api/verification", b"x=1",
-                                  {**h, "Content-Type": "application/x-www-form-urlencoded"})
+    status, _, _ = served.request(
+        "POST",
+        "/api/verification",
+        b"x=1",
+        {**h, "Content-Type": "application/x-www-form-urlencoded"},
+    )
     assert status == 415
     state = served.request("GET", "/api/state", headers=h)[1]
     assert [e["ok"] for e in state["log"]] == [False, False]
@@ -157,8 +168,11 @@ def test_a_rejected_verification_answers_with_the_named_error(served):
 def test_victim_here_takes_the_sensors_height_and_the_default_radius(served):
     h = {"X-Token": served.token}
     status, body, _ = served.request(
-        "POST", "/api/verification",
-        {"verification": {"action": "add", "type": "verified_victim", "position": [5.0, 5.0]}}, h)
+        "POST",
+        "/api/verification",
+        {"verification": {"action": "add", "type": "verified_victim", "position": [5.0, 5.0]}},
+        h,
+    )
     assert status == 200
     track = next(t for t in served.world.tracks() if t.id == body["id"])
     assert track.position == pytest.approx((5.0, 5.0, 0.3)) and track.radius == 0.3
@@ -193,8 +207,10 @@ def test_public_read_lets_anyone_read_but_not_change(tmp_path):
         s.wait_done()
         assert s.request("GET", "/api/state")[0] == 200
         status, _, _ = s.request(
-            "POST", "/api/verification",
-            {"verification": {"action": "add", "type": "verified_victim", "object": "object/1"}})
+            "POST",
+            "/api/verification",
+            {"verification": {"action": "add", "type": "verified_victim", "object": "object/1"}},
+        )
         assert status == 401
     finally:
         s.close()
@@ -202,9 +218,12 @@ def test_public_read_lets_anyone_read_but_not_change(tmp_path):
 
 def test_export_button_and_cli_write_the_victims_list(served, tmp_path):
     h = {"X-Token": served.token}
-    served.request("POST", "/api/verification",
-                   {"verification": {"action": "add", "type": "verified_victim",
-                                     "position": [5.0, 5.0]}}, h)
+    served.request(
+        "POST",
+        "/api/verification",
+        {"verification": {"action": "add", "type": "verified_victim", "position": [5.0, 5.0]}},
+        h,
+    )
     status, body, _ = served.request("POST", "/api/export", {}, h)
     assert status == 200 and set(body["files"]) == {"victims.csv", "victims.json", "victims.png"}
     status, text, _ = served.request("GET", "/api/export/victims.csv", headers=h, raw=True)

@@ -88,12 +88,21 @@ def test_operator_messages_go_through_the_loop_and_get_their_results():
         yield from (item for _, item in first)
         # the operator acts while the source is being read
         replies["good"] = inbox.submit(
-            {"stamp": 3.0, "verification": {"action": "add", "type": "verified_victim",
-                                            "object": "object/1"}}
+            {
+                "stamp": 3.0,
+                "verification": {"action": "add", "type": "verified_victim", "object": "object/1"},
+            }
         )
         replies["bad"] = inbox.submit(
-            {"stamp": 3.0, "verification": {"action": "add", "type": "face",
-                                            "position": [1, 1, 0], "radius": 0.2}}
+            {
+                "stamp": 3.0,
+                "verification": {
+                    "action": "add",
+                    "type": "face",
+                    "position": [1, 1, 0],
+                    "radius": 0.2,
+                },
+            }
         )
         inbox.close()  # the merged source ends once the source and the inbox are empty
         yield from source
@@ -118,16 +127,31 @@ def test_the_merged_source_waits_for_the_operator_after_the_source_and_while_pac
 
     def operator():
         # the source (paced at 20x: 0.25 s of wall time) has 6 inputs over 5 s of stream time
-        got.append(inbox.submit({"stamp": 0.1, "verification": {
-            "action": "add", "type": "verified_victim", "position": [3, 3, 0], "radius": 0.3}}))
+        got.append(
+            inbox.submit(
+                {
+                    "stamp": 0.1,
+                    "verification": {
+                        "action": "add",
+                        "type": "verified_victim",
+                        "position": [3, 3, 0],
+                        "radius": 0.3,
+                    },
+                }
+            )
+        )
         done.wait(10)
-        got.append(inbox.submit({"stamp": 9.0, "verification": {
-            "action": "delete", "id": "verified_victim/1"}}))
+        got.append(
+            inbox.submit(
+                {"stamp": 9.0, "verification": {"action": "delete", "id": "verified_victim/1"}}
+            )
+        )
         got[-1].result(timeout=10)
         inbox.close()
 
-    merged = with_operator(_stream(6, 1.0), inbox, rate=20.0, poll_seconds=0.02,
-                           on_source_done=done.set)
+    merged = with_operator(
+        _stream(6, 1.0), inbox, rate=20.0, poll_seconds=0.02, on_source_done=done.set
+    )
     thread = threading.Thread(target=operator)
     thread.start()
     stats = run(merged, world, [inbox.replies])
@@ -148,12 +172,18 @@ def test_pending_operator_messages_fail_when_the_run_ends():
 def test_journal_records_accepted_inputs_and_replays_to_the_same_state(tmp_path):
     items = _stream(10)
     items.insert(3, Input("s:bad", message={"stamp": 1.0, "feature_type": "nope"}))
-    items.append(Input("op", message={"stamp": 6.0, "verification": {
-        "action": "add", "type": "verified_victim", "object": "object/1"}}))
+    items.append(
+        Input(
+            "op",
+            message={
+                "stamp": 6.0,
+                "verification": {"action": "add", "type": "verified_victim", "object": "object/1"},
+            },
+        )
+    )
     world = WorldModel()
     position = iter(range(1, 100))
-    journal = Journal(tmp_path, meta={"source": {"kind": "test"}},
-                      position=lambda: next(position))
+    journal = Journal(tmp_path, meta={"source": {"kind": "test"}}, position=lambda: next(position))
     run(items, world, [journal])
     assert journal.n_written == 11 and journal.n_verifications == 1
     assert read_meta(tmp_path) == {"source": {"kind": "test"}}
@@ -210,7 +240,8 @@ def test_a_verification_survives_sigkill_right_after_its_answer(tmp_path):
     root = str(Path(__file__).resolve().parents[2])
     proc = subprocess.Popen(
         [sys.executable, "-c", CHILD, str(tmp_path), root],
-        stdout=subprocess.PIPE, text=True,
+        stdout=subprocess.PIPE,
+        text=True,
         env={"PYTHONPATH": str(SRC), "PATH": "/usr/bin:/bin"},
     )
     line = proc.stdout.readline()

@@ -185,12 +185,16 @@ def console(
         "(*.jsonl, '-' for stdin).",
     ),
     rate: float | None = typer.Option(
-        None, "--rate", min=0.0, max=1e6,
+        None,
+        "--rate",
+        min=0.0,
+        max=1e6,
         help="Pace: stream seconds per second (default 1 = real time, or the resumed run's; "
         "0 = as fast as possible).",
     ),
     host: str = typer.Option(
-        "127.0.0.1", "--host",
+        "127.0.0.1",
+        "--host",
         help="Address to serve on; anything but loopback makes the page reachable from other "
         "machines (the token is still required).",
     ),
@@ -224,8 +228,12 @@ def console(
         user_config = meta.get("user_config")
         if src.get("kind") == "scenario":
             serve_scenario(
-                src["name"], Path(user_config) if user_config else None, resume,
-                src.get("seed"), options, resume=True,
+                src["name"],
+                Path(user_config) if user_config else None,
+                resume,
+                src.get("seed"),
+                options,
+                resume=True,
             )
         elif src.get("kind") == "jsonl":
             serve_stream(src["path"], config, resume, options, resume=True)

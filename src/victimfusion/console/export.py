@@ -41,8 +41,18 @@ __all__ = ["EXPORT_TYPES", "export_run", "victims_list", "write_export"]
 #: Object types that are exported as victims.
 EXPORT_TYPES = ("victim", "verified_victim")
 CSV_COLUMNS = (
-    "id", "type", "x", "y", "z", "probability", "verified_by", "verified_at", "verified_stamp",
-    "first_seen", "last_seen", "tracks",
+    "id",
+    "type",
+    "x",
+    "y",
+    "z",
+    "probability",
+    "verified_by",
+    "verified_at",
+    "verified_stamp",
+    "first_seen",
+    "last_seen",
+    "tracks",
 )
 
 
@@ -110,8 +120,14 @@ def write_export(
         x, y, z = v["position"]
         writer.writerow(
             [
-                v["id"], v["type"], f"{x:.3f}", f"{y:.3f}", f"{z:.3f}", f"{v['probability']:.4f}",
-                v["verified_by"] or "", v["verified_at"] or "",
+                v["id"],
+                v["type"],
+                f"{x:.3f}",
+                f"{y:.3f}",
+                f"{z:.3f}",
+                f"{v['probability']:.4f}",
+                v["verified_by"] or "",
+                v["verified_at"] or "",
                 "" if v["verified_stamp"] is None else f"{v['verified_stamp']:.3f}",
                 "" if v["first_seen"] is None else f"{v['first_seen']:.3f}",
                 "" if v["last_seen"] is None else f"{v['last_seen']:.3f}",

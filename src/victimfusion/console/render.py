@@ -54,8 +54,14 @@ def victims_map_png(
         x, y = v["position"][:2]
         verified = v["type"] == "verified_victim"
         ax.plot(
-            [x], [y], marker="*", ms=16, color=v.get("color", "#ff0000"),
-            mec="black", mew=1.0, ls="none",
+            [x],
+            [y],
+            marker="*",
+            ms=16,
+            color=v.get("color", "#ff0000"),
+            mec="black",
+            mew=1.0,
+            ls="none",
         )
         what = "verified" if verified else f"P={float(v['probability']):.2f}"
         label = f"{v['id']} ({what})"

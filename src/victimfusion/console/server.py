@@ -105,7 +105,10 @@ def create_app(
         yield
 
     app = FastAPI(
-        title="victimfusion console", docs_url=None, redoc_url=None, openapi_url=None,
+        title="victimfusion console",
+        docs_url=None,
+        redoc_url=None,
+        openapi_url=None,
         lifespan=lifespan,
     )
 
@@ -119,8 +122,10 @@ def create_app(
 
     def denied() -> Response:
         return JSONResponse(
-            {"error": "401: missing or wrong token; open the URL printed when the console "
-             "started (http://HOST:PORT/?token=...)"},
+            {
+                "error": "401: missing or wrong token; open the URL printed when the console "
+                "started (http://HOST:PORT/?token=...)"
+            },
             status_code=401,
         )
 
@@ -273,8 +278,11 @@ def create_app(
         exported.clear()
         exported.update({p.name: p for p in files.values()})
         return JSONResponse(
-            {"ok": True, "files": {n: f"/api/export/{n}" for n in exported},
-             "folder": str(next(iter(files.values())).parent)}
+            {
+                "ok": True,
+                "files": {n: f"/api/export/{n}" for n in exported},
+                "folder": str(next(iter(files.values())).parent),
+            }
         )
 
     @app.get("/api/export/{name}")
@@ -318,7 +326,10 @@ class ConsoleServer:
         self._socket.bind((host, port))  # here, so a busy port fails before the run starts
         self.port = int(self._socket.getsockname()[1])
         config = uvicorn.Config(
-            app, log_level="warning", access_log=False, timeout_graceful_shutdown=1,
+            app,
+            log_level="warning",
+            access_log=False,
+            timeout_graceful_shutdown=1,
             lifespan="on",
         )
         self._server = uvicorn.Server(config)

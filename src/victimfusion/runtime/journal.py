@@ -214,7 +214,12 @@ class Journal(Sink):
         if item.where.startswith("operator#"):
             position = None  # not an input of the source
         row = (
-            update.kind, message.get("stamp"), position, item.where, time.time(), text,
+            update.kind,
+            message.get("stamp"),
+            position,
+            item.where,
+            time.time(),
+            text,
             update.track_id,
         )
         insert = (
