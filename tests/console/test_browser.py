@@ -30,7 +30,7 @@ def _wait_type(page, object_id: str, type_name: str) -> None:
 
 def test_operator_session_survives_reload_and_sigkill(start_console, browser, tmp_path):
     run_dir = tmp_path / "run"
-    server = start_console("ideal", "--rate", "8", "--out", str(run_dir))
+    server = start_console("ideal", "--rate", "8", "--out", str(run_dir), "--snapshot-every", "200")
     page = browser.new_page(viewport={"width": 1400, "height": 900})
     page.goto(server.url)
 
@@ -89,6 +89,9 @@ def test_operator_session_survives_reload_and_sigkill(start_console, browser, tm
     assert body["id"] == "false_victim/1" and body["objects"][0]["type"] == "false_victim"
     server.kill()
     page.close()
+    from victimfusion.runtime.journal import latest_snapshot
+
+    assert latest_snapshot(run_dir) is not None  # the resume starts from a snapshot
 
     resumed = start_console("--resume", str(run_dir), "--rate", "8")
     page = browser.new_page(viewport={"width": 1400, "height": 900})

@@ -251,3 +251,47 @@ def test_a_verification_survives_sigkill_right_after_its_answer(tmp_path):
     world = WorldModel()
     run(journal_inputs(tmp_path), world, [])
     assert any(t.id == "verified_victim/1" for t in world.tracks())
+
+
+def test_a_snapshot_and_the_entries_after_it_give_the_state_of_a_full_replay(tmp_path):
+    from victimfusion.config import load_config
+    from victimfusion.console.state import ConsoleState
+    from victimfusion.runtime.journal import Snapshots, latest_snapshot, restore_world
+
+    items = _stream(23)
+    items.insert(
+        9,
+        Input(
+            "op",
+            message={
+                "stamp": 4.0,
+                "verification": {
+                    "action": "add",
+                    "type": "verified_victim",
+                    "position": [3.0, 1.0, 0.3],
+                    "radius": 0.3,
+                },
+            },
+        ),
+    )
+    world = WorldModel()
+    state = ConsoleState(load_config())
+    journal = Journal(tmp_path)
+    snapshots = Snapshots(journal, every=5, extra=state.save)
+    run(items, world, [journal, state, snapshots])
+    assert snapshots.n_written == 4
+    seq, saved, extra = latest_snapshot(tmp_path)
+    assert seq == 20
+    # restore and replay only what follows the snapshot
+    resumed, resumed_state = WorldModel(), ConsoleState(load_config())
+    restore_world(resumed, saved)
+    resumed_state.load(extra)
+    rest = list(journal_inputs(tmp_path, after=seq))
+    assert len(rest) == 4
+    run(rest, resumed, [resumed_state])
+    assert resumed.objects_document() == world.objects_document()
+    assert resumed.tracks_document() == world.tracks_document()
+    assert resumed_state.sightings.last == state.sightings.last
+    assert resumed_state.coverage == state.coverage
+    db = sqlite3.connect(tmp_path / "journal.sqlite")
+    assert db.execute("SELECT count(*) FROM snapshots").fetchone()[0] == 2  # the oldest go

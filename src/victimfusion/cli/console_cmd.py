@@ -21,10 +21,14 @@ from .common import err, fail, load_config_or_exit, out, say
 __all__ = ["console", "export", "serve_scenario", "serve_stream"]
 
 
-def _options(host: str, port: int, public_read: bool, rate: float | None) -> Any:
+def _options(
+    host: str, port: int, public_read: bool, rate: float | None, snapshot_every: int = 5000
+) -> Any:
     from ..console.session import ConsoleOptions
 
-    return ConsoleOptions(host=host, port=port, public_read=public_read, rate=rate)
+    return ConsoleOptions(
+        host=host, port=port, public_read=public_read, rate=rate, snapshot_every=snapshot_every
+    )
 
 
 def _import_console() -> None:
@@ -107,7 +111,16 @@ def serve_scenario(
         "config": document,
         "user_config": None if config_path is None else str(Path(config_path).resolve()),
     }
-    session = ConsoleSession(run_dir, run_cfg, options, meta, sim.grid, resume, say=say)
+    session = ConsoleSession(
+        run_dir,
+        run_cfg,
+        options,
+        meta,
+        sim.grid,
+        resume,
+        say=say,
+        snapshot_every=options.snapshot_every,
+    )
 
     def loop() -> Any:
         inputs = simulator_inputs(sim)
@@ -157,7 +170,9 @@ def serve_stream(
         "rate": options.rate,
         "config": cfg.model_dump(mode="json"),
     }
-    session = ConsoleSession(run_dir, cfg, options, meta, grid, resume, say=say)
+    session = ConsoleSession(
+        run_dir, cfg, options, meta, grid, resume, say=say, snapshot_every=options.snapshot_every
+    )
 
     def loop() -> Any:
         with JsonlSource(stream) as source:
@@ -208,6 +223,13 @@ def console(
     resume: Path | None = typer.Option(
         None, "--resume", help="Go on with the run in this folder: replay its journal first."
     ),
+    snapshot_every: int = typer.Option(
+        5000,
+        "--snapshot-every",
+        min=1,
+        max=10**9,
+        help="Store the state every N journaled messages (a resume replays only the rest).",
+    ),
 ) -> None:
     """Serve the operator's web page: watch the search, confirm or reject victims (thesis 4.6).
 
@@ -224,7 +246,9 @@ def console(
             raise fail(str(exc)) from None
         src = meta.get("source") or {}
         stored_rate = meta.get("rate")
-        options = _options(host, port, public_read, stored_rate if rate is None else pace)
+        options = _options(
+            host, port, public_read, stored_rate if rate is None else pace, snapshot_every
+        )
         user_config = meta.get("user_config")
         if src.get("kind") == "scenario":
             serve_scenario(
@@ -240,7 +264,7 @@ def console(
         else:
             raise fail(f"{resume}: the journal does not say what its source was")
         return
-    options = _options(host, port, public_read, pace)
+    options = _options(host, port, public_read, pace, snapshot_every)
     if source == "-" or source.endswith(".jsonl"):
         serve_stream(source, config, out_dir, options)
     else:

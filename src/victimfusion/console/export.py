@@ -28,7 +28,9 @@ from ..runtime.files import atomic_write_bytes, atomic_write_text
 from ..runtime.journal import (
     JournalError,
     journal_inputs,
+    latest_snapshot,
     read_meta,
+    restore_world,
     verification_records,
 )
 from ..runtime.loop import run
@@ -197,8 +199,15 @@ def export_run(run_dir: str | Path, out_dir: str | Path | None = None) -> dict[s
     grid = map_of(config)
     state = ConsoleState(config, grid)
     world = WorldModel.from_config(config)
+    snapshot = latest_snapshot(run_dir)
+    after = 0
+    if snapshot is not None:
+        after, saved_world, extra = snapshot
+        restore_world(world, saved_world)
+        if extra is not None:
+            state.load(extra)
     problems: list[str] = []
-    run(journal_inputs(run_dir), world, [state], report=problems.append)
+    run(journal_inputs(run_dir, after=after), world, [state], report=problems.append)
     if problems:
         raise JournalError(f"{run_dir}: the journal does not replay: {problems[0]}")
     with state.lock:

@@ -79,7 +79,8 @@ class _Hub:
             loop.call_soon_threadsafe(self._wake)
 
     def _wake(self) -> None:
-        self.state.signal_taken()
+        # the streams call state.signal_taken() when they read the state: until then
+        # further changes do not signal again (at most one wake-up per event interval)
         assert self.event is not None
         event, self.event = self.event, asyncio.Event()
         event.set()
@@ -180,6 +181,7 @@ def create_app(
                 assert hub.event is not None
                 waiter = hub.event
                 if state.version != sent:
+                    state.signal_taken()
                     snap = state.snapshot(paths, cover)
                     sent = snap["version"]
                     paths = dict(snap["path_lengths"])

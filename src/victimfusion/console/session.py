@@ -21,9 +21,17 @@ from typing import Any
 
 from ..config import Config
 from ..geometry.grid import OccupancyGrid
-from ..runtime.journal import Journal, journal_inputs, resume_position
+from ..runtime.journal import (
+    Journal,
+    Snapshots,
+    journal_inputs,
+    latest_snapshot,
+    restore_world,
+    resume_position,
+)
 from ..runtime.loop import Input, Sink
 from ..runtime.merge import MergedSource, OperatorInbox, with_operator
+from ..world import WorldModel
 from .state import ConsoleState
 
 __all__ = ["ConsoleOptions", "ConsoleSession", "LOOPBACK_HOSTS"]
@@ -41,6 +49,7 @@ class ConsoleOptions:
         public_read: Reads without the token (changes always need it).
         rate: Pace of the source in stream seconds per second (None: as fast as possible).
         token: The access token (None: a new random one).
+        snapshot_every: Journaled messages between snapshots (see ``ConsoleSession``).
     """
 
     host: str = "127.0.0.1"
@@ -48,6 +57,7 @@ class ConsoleOptions:
     public_read: bool = False
     rate: float | None = 1.0
     token: str | None = None
+    snapshot_every: int = 5000
 
 
 class ConsoleSession:
@@ -61,6 +71,7 @@ class ConsoleSession:
         grid: The map to show, if any.
         resume: Replay the run folder's journal first and go on from there.
         say: Gets user-facing lines (the URL, "the stream has ended").
+        snapshot_every: Journaled messages between snapshots of the state.
     """
 
     def __init__(
@@ -72,6 +83,7 @@ class ConsoleSession:
         grid: OccupancyGrid | None = None,
         resume: bool = False,
         say: Callable[[str], None] | None = None,
+        snapshot_every: int = 5000,
     ) -> None:
         from .server import ConsoleServer, create_app, new_token
 
@@ -84,6 +96,8 @@ class ConsoleSession:
         self.state = ConsoleState(config, grid)
         self.merged: MergedSource | None = None
         self.journal = Journal(self.run_dir, meta, position=self._position)
+        self.snapshots = Snapshots(self.journal, snapshot_every, extra=self.state.save)
+        self._restore = _Restore(self)
         self.app = create_app(
             self.state, self.inbox, self.token, self.options.public_read, export=self.export
         )
@@ -119,14 +133,20 @@ class ConsoleSession:
         self.state.source_done = lambda: self.merged is not None and self.merged.source_done
         if not self.resume:
             return self.merged
-        return itertools.chain(journal_inputs(self.run_dir), self.merged)
+        snapshot = latest_snapshot(self.run_dir)
+        after = 0
+        if snapshot is not None:
+            after = snapshot[0]
+            self._restore.saved = snapshot
+        return itertools.chain(journal_inputs(self.run_dir, after=after), self.merged)
 
     def _source_done(self) -> None:
         self.say("the stream has ended; the console stays open for verifications (Ctrl-C ends)")
 
     def sinks(self) -> list[Sink]:
-        """Journal (first: a verification is on disk before anyone is told), page, replies."""
-        return [self.journal, self.state, self.inbox.replies]
+        """Journal (first: a verification is on disk before anyone is told), page, snapshots,
+        replies (last)."""
+        return [self._restore, self.journal, self.state, self.snapshots, self.inbox.replies]
 
     def export(self) -> dict[str, Path]:
         """Write the victims list and map of the current state into ``run_dir/export``."""
@@ -163,3 +183,19 @@ def _with_progress(
         if done % every == 0 or (total is not None and done >= total):
             item = dataclasses.replace(item, data={**item.data, "progress": (done, total, unit)})
         yield item
+
+
+class _Restore(Sink):
+    """On a resume from a snapshot: gives the world model and the page their saved state."""
+
+    def __init__(self, session: ConsoleSession) -> None:
+        self.session = session
+        self.saved: tuple[int, WorldModel, Any] | None = None
+
+    def start(self, world: WorldModel) -> None:
+        if self.saved is None:
+            return
+        _, saved_world, extra = self.saved
+        restore_world(world, saved_world)
+        if extra is not None:
+            self.session.state.load(extra)

@@ -33,6 +33,9 @@ __all__ = ["COVER_CELL_M", "ConsoleState", "Sightings", "object_priority", "rgb_
 
 #: Edge of a cell of the covered-area grid, metres.
 COVER_CELL_M = 0.25
+#: The covered area is updated when a sensor moved this far (metres) or turned this much.
+COVER_STEP_M = 0.1
+COVER_TURN_DEG = 5.0
 #: A path point is kept when the sensor moved at least this far, metres.
 PATH_STEP_M = 0.05
 #: Tracks are re-read at most this often (seconds, wall clock) between fusion cycles.
@@ -150,7 +153,7 @@ class ConsoleState(Sink):
         self.source_done: Callable[[], bool] | None = None
         self._rates: deque[float] = deque(maxlen=200)
         self._annotated: dict[str, tuple[Any, Sequence[Mapping[str, Any]]]] = {}
-        self._last_view: dict[str, tuple[Any, Any]] = {}
+        self._last_view: dict[str, tuple[float, float, float, Any]] = {}
         self._tracks_read = 0.0
         self._signal_pending = False
         self._world: WorldModel | None = None
@@ -273,9 +276,14 @@ class ConsoleState(Sink):
         path = self.paths.setdefault(frame, [])
         if not path or math.hypot(x - path[-1][0], y - path[-1][1]) >= PATH_STEP_M:
             path.append((x, y))
-        view = (tuple(sensor.position), tuple(sensor.orientation))
-        if self._last_view.get(frame) != (view, sensor.fov):
-            self._last_view[frame] = (view, sensor.fov)
+        last = self._last_view.get(frame)
+        if (
+            last is None
+            or last[3] != sensor.fov
+            or math.hypot(x - last[0], y - last[1]) >= COVER_STEP_M
+            or abs(math.remainder(yaw - last[2], math.tau)) >= math.radians(COVER_TURN_DEG)
+        ):
+            self._last_view[frame] = (x, y, yaw, sensor.fov)
             self._cover(sensor)
         detector = _field(message, "detector")
         if detector in self._annotated:
@@ -342,6 +350,35 @@ class ConsoleState(Sink):
         ok, jpeg = cv2.imencode(".jpg", crop, [cv2.IMWRITE_JPEG_QUALITY, 85])
         if ok:
             self.crops[track_id] = (area, jpeg.tobytes())
+
+    # ------------------------------------------------------------------ snapshots
+    _SAVED = (
+        "paths",
+        "poses",
+        "covered",
+        "coverage",
+        "sightings",
+        "appeared",
+        "crops",
+        "log",
+        "stamp",
+        "progress",
+        "counts",
+        "last_error",
+        "_last_view",
+    )
+
+    def save(self) -> dict[str, Any]:
+        """What a snapshot keeps of the page's state (the loop's thread; picklable)."""
+        with self.lock:
+            return {name: getattr(self, name) for name in self._SAVED}
+
+    def load(self, saved: dict[str, Any]) -> None:
+        """Take the state of :meth:`save` (before the loop starts)."""
+        with self.lock:
+            for name in self._SAVED:
+                if name in saved:
+                    setattr(self, name, saved[name])
 
     # ------------------------------------------------------------------ reading
     def object_dicts(self) -> list[dict[str, Any]]:

@@ -14,11 +14,18 @@ cut may lose the last group, which the source gives again on a restart). A
 Verification is committed on its own with ``synchronous=FULL``, which syncs
 the write-ahead log to disk before the loop tells the operator it was taken:
 a verified victim is never lost (thesis 4.6).
+
+Snapshots: replaying an hour-long mission takes minutes (``benchmarks/
+bench_console.py``), so :class:`Snapshots` (a sink after the others) stores the
+world model's state (and, through ``extra``, the console's) every few thousand
+messages; a restart loads the latest and replays only the inputs after it.
+Snapshots are Python pickles: resume only run folders you made yourself.
 """
 
 from __future__ import annotations
 
 import json
+import pickle
 import sqlite3
 import time
 from collections.abc import Callable, Iterator, Mapping
@@ -35,8 +42,11 @@ __all__ = [
     "JOURNAL_WHERE",
     "Journal",
     "JournalError",
+    "Snapshots",
     "journal_inputs",
+    "latest_snapshot",
     "read_meta",
+    "restore_world",
     "resume_position",
     "verification_records",
 ]
@@ -48,6 +58,12 @@ JOURNAL_WHERE = "journal#"
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS snapshots (
+    seq INTEGER PRIMARY KEY,
+    wall_time REAL NOT NULL,
+    world BLOB NOT NULL,
+    extra BLOB
+);
 CREATE TABLE IF NOT EXISTS inputs (
     seq INTEGER PRIMARY KEY,
     kind TEXT NOT NULL,
@@ -139,21 +155,60 @@ def verification_records(run_dir: str | Path) -> list[dict[str, Any]]:
     return [dict(zip(keys, row, strict=True)) for row in rows]
 
 
-def journal_inputs(run_dir: str | Path) -> Iterator[Input]:
+def journal_inputs(run_dir: str | Path, after: int = 0) -> Iterator[Input]:
     """The journaled messages in their order, as inputs (``where = journal#<seq>``).
+
+    Args:
+        run_dir: The run folder.
+        after: Only the entries after this sequence number (a snapshot's).
 
     Raises:
         JournalError: no journal, or not one.
     """
     path, db = _open_existing(run_dir)
     try:
-        cursor = db.execute("SELECT seq, message FROM inputs ORDER BY seq")
+        cursor = db.execute("SELECT seq, message FROM inputs WHERE seq > ? ORDER BY seq", (after,))
         for seq, text in cursor:
             yield Input(f"{JOURNAL_WHERE}{seq}", message=json.loads(text))
     except sqlite3.DatabaseError as exc:
         raise JournalError(f"{path}: cannot be read: {exc}") from None
     finally:
         db.close()
+
+
+def latest_snapshot(run_dir: str | Path) -> tuple[int, WorldModel, Any] | None:
+    """The latest snapshot: (last journal entry in it, world model without occlusion, extra).
+
+    Returns:
+        None when the journal has no snapshot.
+
+    Raises:
+        JournalError: no journal, or not one, or a snapshot that cannot be loaded.
+    """
+    path, db = _open_existing(run_dir)
+    try:
+        row = db.execute(
+            "SELECT seq, world, extra FROM snapshots ORDER BY seq DESC LIMIT 1"
+        ).fetchone()
+    except sqlite3.DatabaseError as exc:
+        raise JournalError(f"{path}: cannot be read: {exc}") from None
+    finally:
+        db.close()
+    if row is None:
+        return None
+    try:
+        world = pickle.loads(row[1])
+        extra = None if row[2] is None else pickle.loads(row[2])
+    except Exception as exc:  # a truncated or foreign pickle
+        raise JournalError(f"{path}: snapshot at entry {row[0]} cannot be loaded: {exc}") from None
+    return int(row[0]), world, extra
+
+
+def restore_world(world: WorldModel, saved: WorldModel) -> None:
+    """Give ``world`` the state of a snapshot's world model; it keeps its own occlusion test."""
+    occlusion = world.occlusion
+    world.__dict__.update(saved.__dict__)
+    world.occlusion = occlusion
 
 
 class Journal(Sink):
@@ -191,6 +246,7 @@ class Journal(Sink):
         self._open_since = 0.0
         self.n_written = 0
         self.n_verifications = 0
+        self.last_seq = 0
 
     def start(self, world: WorldModel) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -231,7 +287,7 @@ class Journal(Sink):
             if self._open_rows == 0:
                 db.execute("BEGIN")
                 self._open_since = time.monotonic()
-            db.execute(insert, row)
+            self.last_seq = int(db.execute(insert, row).lastrowid)
             self._open_rows += 1
             if (
                 self._open_rows >= self.commit_every
@@ -242,7 +298,7 @@ class Journal(Sink):
             self._commit()
             db.execute("PRAGMA synchronous=FULL")
             db.execute("BEGIN")
-            db.execute(insert, row)
+            self.last_seq = int(db.execute(insert, row).lastrowid)
             db.execute("COMMIT")
             db.execute("PRAGMA synchronous=NORMAL")
             self.n_verifications += 1
@@ -259,3 +315,68 @@ class Journal(Sink):
         self._commit()
         self._db.close()
         self._db = None
+
+
+class Snapshots(Sink):
+    """Stores the state every ``every`` journaled messages, so a restart replays only the rest.
+
+    Put it after every sink whose state ``extra`` returns (the console's), so a
+    snapshot holds what they have after the same message.
+
+    Args:
+        journal: The run's journal (its connection and last entry are used).
+        every: Journaled messages between snapshots.
+        extra: Returns more state to store with the world model (picklable), or None.
+        keep: How many snapshots are kept (the oldest are deleted).
+    """
+
+    def __init__(
+        self,
+        journal: Journal,
+        every: int = 5000,
+        extra: Callable[[], Any] | None = None,
+        keep: int = 2,
+    ) -> None:
+        self.journal = journal
+        self.every = every
+        self.extra = extra
+        self.keep = keep
+        self._world: WorldModel | None = None
+        self._since = 0
+        self.n_written = 0
+
+    def start(self, world: WorldModel) -> None:
+        self._world = world
+
+    def update(self, item: Input | None, update: Update) -> None:
+        if item is None or item.where.startswith(JOURNAL_WHERE):
+            return
+        self._since += 1
+        if self._since >= self.every:
+            self.write()
+
+    def write(self) -> None:
+        """Store a snapshot now (after committing the journal)."""
+        db, world = self.journal._db, self._world
+        if db is None or world is None or self.journal.last_seq == 0:
+            return
+        self.journal._commit()
+        occlusion, world.occlusion = world.occlusion, None  # a ray caster is rebuilt, not stored
+        try:
+            blob = pickle.dumps(world, protocol=pickle.HIGHEST_PROTOCOL)
+        finally:
+            world.occlusion = occlusion
+        extra = None if self.extra is None else pickle.dumps(self.extra(), pickle.HIGHEST_PROTOCOL)
+        db.execute("BEGIN")
+        db.execute(
+            "INSERT OR REPLACE INTO snapshots (seq, wall_time, world, extra) VALUES (?, ?, ?, ?)",
+            (self.journal.last_seq, time.time(), blob, extra),
+        )
+        db.execute(
+            "DELETE FROM snapshots WHERE seq NOT IN "
+            "(SELECT seq FROM snapshots ORDER BY seq DESC LIMIT ?)",
+            (self.keep,),
+        )
+        db.execute("COMMIT")
+        self._since = 0
+        self.n_written += 1
