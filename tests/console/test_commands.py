@@ -53,3 +53,39 @@ def test_run_with_console_writes_the_run_folder_with_the_operators_decisions(
         assert (out / name).is_file(), name
     objects = json.loads((out / "objects.json").read_text())["objects"]
     assert {o["id"]: o["type"] for o in objects}[victim] == "verified_victim"
+
+
+def test_a_new_run_into_a_folder_with_a_journal_is_refused(tmp_path):
+    import subprocess
+    import sys
+
+    from tests.console.conftest import SRC
+
+    (tmp_path / "journal.sqlite").write_bytes(b"")
+    env = {"PYTHONPATH": str(SRC), "PATH": "/usr/bin:/bin"}
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "victimfusion",
+            "console",
+            "ideal",
+            "--port",
+            "0",
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
+    )
+    assert res.returncode == 2 and "has a journal of another run already" in res.stderr
+    res = subprocess.run(
+        [sys.executable, "-m", "victimfusion", "console", "--resume", str(tmp_path / "none")],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
+    )
+    assert res.returncode == 2 and "no journal.sqlite" in res.stderr

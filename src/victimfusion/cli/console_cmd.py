@@ -41,6 +41,16 @@ def _import_console() -> None:
         ) from None
 
 
+def _session(*args: Any, **kwargs: Any) -> Any:
+    """A ConsoleSession, or exit 2 with the journal or address problem."""
+    from ..console.session import ConsoleSession
+
+    try:
+        return ConsoleSession(*args, **kwargs)
+    except (OSError, VictimFusionError) as exc:
+        raise fail(f"console: {exc}") from None
+
+
 def _serve(session: Any, run_loop: Any) -> Any:
     """Start the server, print the URL, run the loop until Ctrl-C/SIGTERM (or the end)."""
     previous = None
@@ -80,8 +90,8 @@ def serve_scenario(
     At the end (Ctrl-C) the run folder gets the same files as ``victimfusion run``.
     """
     from ..console.export import config_from_meta
-    from ..console.session import ConsoleSession
     from ..runtime import ResultFiles, run
+    from ..runtime.journal import read_meta
     from ..sim.commands import RunOutput, replay_config, simulator_inputs, write_run
     from ..sim.scenario import load_scenario
     from ..sim.simulator import simulate
@@ -101,6 +111,8 @@ def serve_scenario(
         if not (run_dir / "map.yaml").is_file():
             sim.grid.save(run_dir / "map.yaml")
         document = replay_config(cfg, sc)
+        if resume:  # the journaled run's config, whatever the files say now
+            document = read_meta(run_dir).get("config", document)
         run_cfg = config_from_meta({"config": document}, run_dir)
         world = WorldModel.from_config(run_cfg)
     except (OSError, VictimFusionError) as exc:
@@ -111,7 +123,7 @@ def serve_scenario(
         "config": document,
         "user_config": None if config_path is None else str(Path(config_path).resolve()),
     }
-    session = ConsoleSession(
+    session = _session(
         run_dir,
         run_cfg,
         options,
@@ -151,15 +163,18 @@ def serve_stream(
     resume: bool = False,
 ) -> None:
     """Run a JSON-lines stream through the world model with the console."""
-    from ..console.export import map_of
-    from ..console.session import ConsoleSession
+    from ..console.export import config_from_meta, map_of
     from ..runtime import JsonlSource, ResultFiles, SourceError, run
+    from ..runtime.journal import read_meta
     from ..world import WorldModel
 
     _import_console()
-    cfg = load_config_or_exit(config_path)
     run_dir = out_dir or default_run_dir("console")
     try:
+        if resume:  # the journaled run's config, whatever the files say now
+            cfg = config_from_meta(read_meta(run_dir), run_dir)
+        else:
+            cfg = load_config_or_exit(config_path)
         world = WorldModel.from_config(cfg)
         grid = map_of(cfg)
     except VictimFusionError as exc:
@@ -170,7 +185,7 @@ def serve_stream(
         "rate": options.rate,
         "config": cfg.model_dump(mode="json"),
     }
-    session = ConsoleSession(
+    session = _session(
         run_dir, cfg, options, meta, grid, resume, say=say, snapshot_every=options.snapshot_every
     )
 

@@ -22,7 +22,9 @@ from typing import Any
 from ..config import Config
 from ..geometry.grid import OccupancyGrid
 from ..runtime.journal import (
+    JOURNAL_FILE,
     Journal,
+    JournalError,
     Snapshots,
     journal_inputs,
     latest_snapshot,
@@ -72,6 +74,10 @@ class ConsoleSession:
         resume: Replay the run folder's journal first and go on from there.
         say: Gets user-facing lines (the URL, "the stream has ended").
         snapshot_every: Journaled messages between snapshots of the state.
+
+    Raises:
+        JournalError: a resume without a journal, or a new run into a folder with one.
+        OSError: the address cannot be bound.
     """
 
     def __init__(
@@ -88,6 +94,14 @@ class ConsoleSession:
         from .server import ConsoleServer, create_app, new_token
 
         self.run_dir = Path(run_dir)
+        journal_file = self.run_dir / JOURNAL_FILE
+        if resume and not journal_file.is_file():
+            raise JournalError(f"{self.run_dir}: no {JOURNAL_FILE} to resume from")
+        if not resume and journal_file.exists():
+            raise JournalError(
+                f"{self.run_dir}: has a journal of another run already; resume it with "
+                f"--resume {self.run_dir}, or choose another --out"
+            )
         self.options = options or ConsoleOptions()
         self.token = self.options.token or new_token()
         self.resume = resume

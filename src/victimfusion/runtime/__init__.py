@@ -6,25 +6,40 @@
   (:mod:`victimfusion.runtime.recording`, needs ``victimfusion[ros]``).
 * Sinks get :class:`~victimfusion.world.Update` events: :class:`ResultFiles`
   (tracks.json, objects.json, manifest.json, atomically), :class:`JsonlWriter`
-  (features.jsonl), the MCAP writer and the Foxglove server.
+  (features.jsonl), :class:`~victimfusion.runtime.journal.Journal` (every accepted
+  input in SQLite, for ``--resume``), the MCAP writer and the Foxglove server.
+* Source wrappers: :func:`~victimfusion.runtime.pace.paced` (at real time, from
+  the stamps), :func:`~victimfusion.runtime.merge.with_operator` (the operator's
+  messages from another thread, e.g. the console's web server, merged in).
 """
 
 from .files import ResultFiles, atomic_write_bytes, atomic_write_json, atomic_write_text
+from .journal import Journal, JournalError, Snapshots, journal_inputs
 from .jsonl import EXAMPLE_STREAM, JsonlSource, JsonlWriter, SourceError, sniff_format
 from .loop import Input, RunStats, Sink, run
+from .merge import OperatorInbox, with_operator
+from .pace import Pacer, paced
 
 __all__ = [
     "EXAMPLE_STREAM",
     "Input",
     "JsonlSource",
+    "Journal",
+    "JournalError",
     "JsonlWriter",
+    "OperatorInbox",
+    "Pacer",
     "ResultFiles",
     "RunStats",
     "Sink",
+    "Snapshots",
     "SourceError",
     "atomic_write_bytes",
     "atomic_write_json",
     "atomic_write_text",
+    "journal_inputs",
+    "paced",
     "run",
     "sniff_format",
+    "with_operator",
 ]
