@@ -9,8 +9,9 @@
    with the console (server running, one browser-like event-stream client
    reading every event, journal, page state). Peak and final resident
    memory of each process.
-2. **Replay of the journal** of that mission (what ``--resume`` and
-   ``victimfusion export`` do first), against the original run's time.
+2. **Replay of the journal** of that mission from its start, against the
+   original run's time, and a **resume** as ``--resume`` does it: the latest
+   snapshot and the journal entries after it.
 3. **Page load and update latency** in headless chromium (Debian's, through
    playwright): the ``moving-robot`` mission at 10x real time; latency is the
    time from the loop's fusion cycle that produced an object to the page
@@ -135,6 +136,34 @@ def child(mode: str, minutes: float, run_dir: str) -> None:
             }
         )
     )
+
+
+def resume_seconds(run_dir: Path) -> tuple[float, int, int]:
+    """What a resume does: load the latest snapshot, replay the journal after it."""
+    from victimfusion.config import load_config
+    from victimfusion.console.export import config_from_meta
+    from victimfusion.console.state import ConsoleState
+    from victimfusion.runtime import run
+    from victimfusion.runtime.journal import (
+        journal_inputs,
+        latest_snapshot,
+        read_meta,
+        restore_world,
+    )
+    from victimfusion.world import WorldModel
+
+    cfg = config_from_meta(read_meta(run_dir), run_dir)
+    world = WorldModel.from_config(cfg)
+    state = ConsoleState(load_config())
+    t0 = time.perf_counter()
+    snapshot = latest_snapshot(run_dir)
+    after = 0
+    if snapshot is not None:
+        after, saved, extra = snapshot
+        restore_world(world, saved)
+        state.load(extra)
+    stats = run(journal_inputs(run_dir, after=after), world, [state])
+    return time.perf_counter() - t0, after, stats.accepted
 
 
 def replay_seconds(run_dir: Path) -> tuple[float, int]:
@@ -264,6 +293,11 @@ def main() -> None:
             f"  journal: {journal.stat().st_size / 1e6:.1f} MB; replay of {n} messages "
             f"{seconds:.1f} s (the original run through the loop alone: "
             f"{results['plain']['run_seconds']:.1f} s)"
+        )
+        seconds, after, n = resume_seconds(Path(tmp) / "console")
+        print(
+            f"  resume: snapshot at entry {after} (every 5000) + replay of the {n} after it: "
+            f"{seconds:.2f} s"
         )
     if not args.no_browser:
         if not Path(CHROMIUM).exists():
