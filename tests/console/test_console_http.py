@@ -249,3 +249,15 @@ def test_export_button_and_cli_write_the_victims_list(served, tmp_path):
 def test_export_of_a_folder_without_a_journal_is_a_named_error(tmp_path):
     result = CliRunner().invoke(app, ["export", str(tmp_path)])
     assert result.exit_code == 2 and "no journal.sqlite" in result.output
+
+
+def test_a_loopback_console_answers_only_to_its_own_host_names(tmp_path):
+    s = Served(tmp_path, public_read=True)
+    try:
+        s.wait_done()
+        assert s.request("GET", "/api/state", headers={"Host": "localhost"})[0] == 200
+        conn = http.client.HTTPConnection(s.base.removeprefix("http://"), timeout=10)
+        conn.request("GET", "/api/state", headers={"Host": "rebound.example:8080"})
+        assert conn.getresponse().status == 400  # DNS rebinding
+    finally:
+        s.close()

@@ -92,8 +92,21 @@ def create_app(
     token: str,
     public_read: bool = False,
     export: Callable[[], dict[str, Path]] | None = None,
+    allowed_hosts: list[str] | None = None,
 ) -> Any:
-    """The FastAPI application of the console (see the module docstring)."""
+    """The FastAPI application of the console (see the module docstring).
+
+    Args:
+        state: What the page shows.
+        inbox: Where the operator's verifications go.
+        token: The access token.
+        public_read: Reads without the token.
+        export: Writes the export; None disables the export route.
+        allowed_hosts: Host names the requests may name (``Host`` header); a
+            loopback server allows only its own names, so a web page whose
+            name was re-pointed at 127.0.0.1 (DNS rebinding) gets 400. None
+            allows any.
+    """
     from fastapi import FastAPI, Request
     from fastapi.responses import HTMLResponse, JSONResponse, Response, StreamingResponse
 
@@ -112,6 +125,10 @@ def create_app(
         openapi_url=None,
         lifespan=lifespan,
     )
+    if allowed_hosts is not None:
+        from starlette.middleware.trustedhost import TrustedHostMiddleware
+
+        app.add_middleware(TrustedHostMiddleware, allowed_hosts=list(allowed_hosts))
 
     def authorised(request: Request) -> bool:
         given = request.headers.get("x-token") or ""

@@ -112,8 +112,14 @@ class ConsoleSession:
         self.journal = Journal(self.run_dir, meta, position=self._position)
         self.snapshots = Snapshots(self.journal, snapshot_every, extra=self.state.save)
         self._restore = _Restore(self)
+        loopback = self.options.host in LOOPBACK_HOSTS
         self.app = create_app(
-            self.state, self.inbox, self.token, self.options.public_read, export=self.export
+            self.state,
+            self.inbox,
+            self.token,
+            self.options.public_read,
+            export=self.export,
+            allowed_hosts=list(LOOPBACK_HOSTS) if loopback else None,
         )
         self.server = ConsoleServer(self.app, self.options.host, self.options.port)
 
