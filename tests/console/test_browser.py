@@ -106,3 +106,24 @@ def test_operator_session_survives_reload_and_sigkill(start_console, browser, tm
     page.close()
     assert resumed.stop() == 0
     assert (run_dir / "objects.json").is_file()
+
+
+def test_evidence_crops_show_and_a_page_without_the_token_is_refused(browser, tmp_path):
+    from tests.console.test_console_http import Served
+
+    served = Served(tmp_path)
+    try:
+        served.wait_done()
+        page = browser.new_page()
+        response = page.goto(served.base + "/")
+        assert response.status == 401 and "token needed" in page.content()
+        page.goto(served.session.url)
+        img = page.wait_for_selector('li img[alt="evidence face/1"]', timeout=20_000)
+        page.wait_for_function("img => img.complete && img.naturalWidth > 0", arg=img)
+        assert page.evaluate("img => img.naturalWidth", img) >= 40
+        assert "?token=" not in page.url  # kept out of the address bar and history
+        page.reload()  # the cookie is enough from now on
+        page.wait_for_selector('li img[alt="evidence face/1"]', timeout=20_000)
+        page.close()
+    finally:
+        served.close()

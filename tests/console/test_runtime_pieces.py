@@ -10,6 +10,8 @@ import threading
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from tests.helpers import batch
 from victimfusion.errors import MessageError
@@ -295,3 +297,34 @@ def test_a_snapshot_and_the_entries_after_it_give_the_state_of_a_full_replay(tmp
     assert resumed_state.coverage == state.coverage
     db = sqlite3.connect(tmp_path / "journal.sqlite")
     assert db.execute("SELECT count(*) FROM snapshots").fetchone()[0] == 2  # the oldest go
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    n=st.integers(min_value=0, max_value=15),
+    submits=st.lists(st.integers(min_value=0, max_value=15), max_size=6),
+)
+def test_with_operator_keeps_the_source_order_and_yields_each_message_once(n, submits):
+    """Operator messages come out exactly once, before the next input of the source."""
+    inbox = OperatorInbox()
+    source_items = [Input(f"s:{i}", message={"i": i}) for i in range(n)]
+
+    def source():
+        for i, item in enumerate(source_items):
+            for k, at in enumerate(submits):
+                if at == i:
+                    inbox.submit({"k": k})
+            yield item
+        for k, at in enumerate(submits):
+            if at >= n:
+                inbox.submit({"k": k})
+        inbox.close()
+
+    out = list(with_operator(source(), inbox, poll_seconds=0.001))
+    assert [i for i in out if i.where.startswith("s:")] == source_items
+    ops = [i for i in out if i.where.startswith("operator#")]
+    assert sorted(i.message["k"] for i in ops) == list(range(len(submits)))
+    for item in ops:  # submitted while input `at` was pulled: out before input at + 1
+        at = submits[item.message["k"]]
+        if at + 1 < n:
+            assert out.index(item) < out.index(source_items[at + 1])
