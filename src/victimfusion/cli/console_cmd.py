@@ -18,10 +18,10 @@ from ..errors import VictimFusionError
 from ..output import default_run_dir
 from .common import err, fail, load_config_or_exit, out, say
 
-__all__ = ["console", "export", "serve_scenario", "serve_stream"]
+__all__ = ["console", "console_options", "export", "serve_scenario", "serve_stream"]
 
 
-def _options(
+def console_options(
     host: str, port: int, public_read: bool, rate: float | None, snapshot_every: int = 5000
 ) -> Any:
     from ..console.session import ConsoleOptions
@@ -252,8 +252,7 @@ def console(
     """
     pace = None if rate == 0.0 else (1.0 if rate is None else rate)
     if resume is not None:
-        from ..console.export import JournalError
-        from ..runtime.journal import read_meta
+        from ..runtime.journal import JournalError, read_meta
 
         try:
             meta = read_meta(resume)
@@ -261,7 +260,7 @@ def console(
             raise fail(str(exc)) from None
         src = meta.get("source") or {}
         stored_rate = meta.get("rate")
-        options = _options(
+        options = console_options(
             host, port, public_read, stored_rate if rate is None else pace, snapshot_every
         )
         user_config = meta.get("user_config")
@@ -279,7 +278,7 @@ def console(
         else:
             raise fail(f"{resume}: the journal does not say what its source was")
         return
-    options = _options(host, port, public_read, pace, snapshot_every)
+    options = console_options(host, port, public_read, pace, snapshot_every)
     if source == "-" or source.endswith(".jsonl"):
         serve_stream(source, config, out_dir, options)
     else:

@@ -264,14 +264,22 @@ def create_app(
             future = inbox.submit({"stamp": stamp, "verification": action})
         except InboxClosed as exc:
             return JSONResponse({"error": f"InboxClosed: {exc}"}, 409)
-        try:
-            update = await asyncio.wrap_future(future)
+        try:  # shielded: a timeout must not cancel what the loop will still handle
+            update = await asyncio.wait_for(
+                asyncio.shield(asyncio.wrap_future(future)), REPLY_TIMEOUT_S
+            )
         except MessageError as exc:
             return JSONResponse({"error": f"MessageError: {exc}"}, 422)
         except InboxClosed as exc:
             return JSONResponse({"error": f"InboxClosed: {exc}"}, 409)
         except (asyncio.TimeoutError, FutureTimeout):
-            return JSONResponse({"error": "the loop did not answer in time"}, 504)
+            return JSONResponse(
+                {
+                    "error": f"the loop has not answered in {REPLY_TIMEOUT_S:g} s (busy "
+                    "replaying?); the verification is queued and will still be handled"
+                },
+                504,
+            )
         objects = [o for o in update.objects or ()]
         return JSONResponse(
             {

@@ -100,7 +100,7 @@ class OperatorInbox:
     def _resolve(self, where: str, update: Update | None, error: str | None) -> None:
         with self._lock:
             future = self._pending.pop(where, None)
-        if future is None:
+        if future is None or future.done():  # e.g. cancelled by its caller
             return
         if error is not None:
             future.set_exception(MessageError(error))
@@ -115,7 +115,8 @@ class OperatorInbox:
         while self.get(0.0) is not None:
             pass
         for future in pending.values():
-            future.set_exception(InboxClosed("the run ended before the message was handled"))
+            if not future.done():
+                future.set_exception(InboxClosed("the run ended before the message was handled"))
 
 
 class _Replies(Sink):

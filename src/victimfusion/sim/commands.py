@@ -350,9 +350,9 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Simulate a scenario (thesis 5.6), run the world model and evaluate it (chapter 6)."""
         if console:
-            from ..cli.console_cmd import _options, serve_scenario
+            from ..cli.console_cmd import console_options, serve_scenario
 
-            options = _options(host, port, public_read, None if rate == 0.0 else rate)
+            options = console_options(host, port, public_read, None if rate == 0.0 else rate)
             return serve_scenario(scenario, config, out_dir, seed, options)
         sc = scenario_or_exit(scenario)
         cfg = config_or_exit(config)
