@@ -199,6 +199,14 @@ def test_state_has_colours_sightings_crops_and_the_urgent_first_order(served):
     assert served.request("GET", "/api/crop/heat/1", headers=h)[0] == 404
     assert len(state["coverage"]) > 50 and state["paths"]["kinect"] == [[0.0, 0.0]]
     assert state["status"]["progress"] is not None and state["status"]["accepted"] == 80
+    detectors = state["status"]["detectors"]
+    assert set(detectors) == {"test_face", "test_heat"}
+    assert detectors["test_face"] == {
+        "batches": 40,
+        "skipped": 0,
+        "last_stamp": 9.75,
+        "rate_hz": pytest.approx(4.0),
+    }
 
 
 def test_public_read_lets_anyone_read_but_not_change(tmp_path):

@@ -152,6 +152,8 @@ class ConsoleState(Sink):
         self.finished = False
         self.source_done: Callable[[], bool] | None = None
         self._rates: deque[float] = deque(maxlen=200)
+        # detector -> [batches, skipped, recent stream stamps] (the per-detector status line)
+        self.detectors: dict[str, list[Any]] = {}
         self._annotated: dict[str, tuple[Any, Sequence[Mapping[str, Any]]]] = {}
         self._last_view: dict[str, tuple[float, float, float, Any]] = {}
         self._tracks_read = 0.0
@@ -195,6 +197,11 @@ class ConsoleState(Sink):
             self.sightings.update(item, update)
             if item is not None and update.batch is not None:
                 self._batch_seen(item, update)
+                detector = _field(item.message, "detector")
+                if detector is not None and update.stamp is not None:
+                    entry = self._detector(str(detector))
+                    entry[0] += 1
+                    entry[2].append(float(_field(item.message, "stamp") or update.stamp))
             if update.kind in ("verification_add", "verification_delete") and item is not None:
                 v = _field(item.message, "verification")
                 v = v if isinstance(v, dict) else (v.model_dump() if v is not None else {})
@@ -227,6 +234,9 @@ class ConsoleState(Sink):
             self.counts["messages"] += 1
             self.counts["skipped"] += 1
             self.last_error = f"{item.where}: {reason}"
+            detector = _field(item.message, "detector") if item.message is not None else None
+            if isinstance(detector, str):
+                self._detector(detector)[1] += 1
             if item.where.startswith("operator#"):
                 self.log.append({"ok": False, "where": item.where, "error": reason})
         self._changed()
@@ -253,6 +263,25 @@ class ConsoleState(Sink):
         """The server has seen the change signal; the next change signals again."""
         with self.lock:
             self._signal_pending = False
+
+    def _detector(self, name: str) -> list[Any]:
+        entry = self.detectors.get(name)
+        if entry is None:
+            entry = self.detectors[name] = [0, 0, deque(maxlen=30)]
+        return entry
+
+    def detector_status(self) -> dict[str, dict[str, Any]]:
+        """Per detector: batches taken, inputs skipped, last frame's stamp, rate (stream Hz)."""
+        out = {}
+        for name, (n, skipped, stamps) in self.detectors.items():
+            span = stamps[-1] - stamps[0] if len(stamps) > 1 else 0.0
+            out[name] = {
+                "batches": n,
+                "skipped": skipped,
+                "last_stamp": stamps[-1] if stamps else None,
+                "rate_hz": (len(stamps) - 1) / span if span > 0 else None,
+            }
+        return out
 
     def _set_map(self, grid: OccupancyGrid) -> None:
         from .render import map_png
@@ -448,6 +477,7 @@ class ConsoleState(Sink):
                     "rate": rate,
                     "progress": None if self.progress is None else list(self.progress),
                     "last_error": self.last_error,
+                    "detectors": self.detector_status(),
                 },
                 "server_time": time.time(),
             }

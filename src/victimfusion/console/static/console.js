@@ -97,6 +97,12 @@
     html += st.skipped ? ` · <span class="bad">${st.skipped} skipped</span>` : " · 0 skipped";
     if (st.last_error) html += ` · <span class="bad" title="${esc(st.last_error)}">last error: ${esc(st.last_error.slice(0, 80))}</span>`;
     statusEl.innerHTML = html;
+    const det = Object.entries(st.detectors || {}).map(([name, d]) => {
+      const rate = d.rate_hz === null ? "-" : d.rate_hz.toFixed(1);
+      const bad = d.skipped ? ` <span class="bad">${d.skipped} skipped</span>` : "";
+      return `${esc(name)} ${rate} Hz, last ${fmt(d.last_stamp, 1)} s${bad}`;
+    });
+    document.getElementById("detectors").innerHTML = det.join(" · ");
   }
 
   // ---------------------------------------------------------------- list
