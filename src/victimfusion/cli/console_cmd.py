@@ -131,7 +131,6 @@ def serve_scenario(
         sim.grid,
         resume,
         say=say,
-        snapshot_every=options.snapshot_every,
     )
 
     def loop() -> Any:
@@ -185,9 +184,7 @@ def serve_stream(
         "rate": options.rate,
         "config": cfg.model_dump(mode="json"),
     }
-    session = _session(
-        run_dir, cfg, options, meta, grid, resume, say=say, snapshot_every=options.snapshot_every
-    )
+    session = _session(run_dir, cfg, options, meta, grid, resume, say=say)
 
     def loop() -> Any:
         with JsonlSource(stream) as source:

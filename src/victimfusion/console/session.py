@@ -73,7 +73,8 @@ class ConsoleSession:
         grid: The map to show, if any.
         resume: Replay the run folder's journal first and go on from there.
         say: Gets user-facing lines (the URL, "the stream has ended").
-        snapshot_every: Journaled messages between snapshots of the state.
+        snapshot_every: Journaled messages between snapshots of the state
+            (None: ``options.snapshot_every``).
 
     Raises:
         JournalError: a resume without a journal, or a new run into a folder with one.
@@ -89,7 +90,7 @@ class ConsoleSession:
         grid: OccupancyGrid | None = None,
         resume: bool = False,
         say: Callable[[str], None] | None = None,
-        snapshot_every: int = 5000,
+        snapshot_every: int | None = None,
     ) -> None:
         from .server import ConsoleServer, create_app, new_token
 
@@ -110,7 +111,8 @@ class ConsoleSession:
         self.state = ConsoleState(config, grid)
         self.merged: MergedSource | None = None
         self.journal = Journal(self.run_dir, meta, position=self._position)
-        self.snapshots = Snapshots(self.journal, snapshot_every, extra=self.state.save)
+        every = snapshot_every if snapshot_every is not None else self.options.snapshot_every
+        self.snapshots = Snapshots(self.journal, every, extra=self.state.save)
         self._restore = _Restore(self)
         loopback = self.options.host in LOOPBACK_HOSTS
         self.app = create_app(
