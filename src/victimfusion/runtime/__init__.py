@@ -9,10 +9,17 @@
 * Sinks get :class:`~victimfusion.world.Update` events: :class:`ResultFiles`
   (tracks.json, objects.json, manifest.json, atomically), :class:`JsonlWriter`
   (features.jsonl), the MCAP writer (:mod:`.mcap_out`), the live Foxglove
-  server (:mod:`.foxglove_out`), the evidence strips (:mod:`.evidence`).
+  server (:mod:`.foxglove_out`), the evidence strips (:mod:`.evidence`),
+  :class:`~victimfusion.runtime.journal.Journal` (every accepted input in
+  SQLite, for ``--resume``).
+* Source wrappers: :func:`~victimfusion.runtime.pacing.paced` (at a multiple of
+  real time, from the stamps), :func:`~victimfusion.runtime.merge.with_operator`
+  (the operator's messages from another thread, e.g. the console's web server,
+  merged in).
 """
 
 from .files import ResultFiles, atomic_write_bytes, atomic_write_json, atomic_write_text
+from .journal import Journal, JournalError, Snapshots, journal_inputs
 from .jsonl import (
     EXAMPLE_STREAM,
     JsonlSource,
@@ -23,21 +30,31 @@ from .jsonl import (
     sniff_format,
 )
 from .loop import Input, RunStats, Sink, run
+from .merge import OperatorInbox, with_operator
+from .pacing import Pacer, paced
 
 __all__ = [
     "EXAMPLE_STREAM",
     "Input",
     "JsonlSource",
+    "Journal",
+    "JournalError",
     "JsonlWriter",
+    "OperatorInbox",
+    "Pacer",
     "ResultFiles",
     "RunStats",
     "Sink",
+    "Snapshots",
     "SourceError",
     "atomic_write_bytes",
     "atomic_write_json",
     "atomic_write_text",
     "jsonl_line",
     "read_messages",
+    "journal_inputs",
+    "paced",
     "run",
     "sniff_format",
+    "with_operator",
 ]

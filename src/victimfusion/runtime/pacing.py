@@ -21,7 +21,7 @@ from typing import Any
 from ..errors import ConfigError
 from .loop import Input
 
-__all__ = ["input_stamp", "paced"]
+__all__ = ["Pacer", "input_stamp", "paced"]
 
 
 def input_stamp(item: Input) -> float | None:
@@ -39,9 +39,48 @@ def input_stamp(item: Input) -> float | None:
     return float(stamp)
 
 
+class Pacer:
+    """When a stamp is due: the first stamp starts the clock, later ones follow at ``rate``.
+
+    Args:
+        rate: Stream seconds per wall-clock second (1.0 real time, 10.0 ten
+            times faster); a finite number > 0.
+        clock: A monotonic clock in seconds (``time.monotonic``).
+
+    Raises:
+        ConfigError: ``rate`` is not a finite number > 0.
+
+    A stamp earlier than the latest one is due at once (the stream is never
+    held back by going backwards), and so is every stamp when the consumer
+    has fallen behind.
+    """
+
+    def __init__(self, rate: float, clock: Callable[[], float] = time.monotonic) -> None:
+        if (
+            isinstance(rate, bool)
+            or not isinstance(rate, (int, float))
+            or not (math.isfinite(rate) and rate > 0)
+        ):
+            raise ConfigError(f"rate = {rate!r}: must be a finite number > 0 (1.0 = real time)")
+        self.rate = float(rate)
+        self.clock = clock
+        self._start: tuple[float, float] | None = None  # (stamp, wall) of the first stamp
+
+    def delay(self, stamp: float | None) -> float:
+        """Seconds to wait before the input with ``stamp`` is due (0 when due or unstamped)."""
+        if stamp is None:
+            return 0.0
+        now = self.clock()
+        if self._start is None:
+            self._start = (stamp, now)
+            return 0.0
+        stamp0, wall0 = self._start
+        return max(0.0, wall0 + (stamp - stamp0) / self.rate - now)
+
+
 def paced(
     source: Iterable[Input],
-    rate: float,
+    rate: float | None,
     clock: Callable[[], float] = time.monotonic,
     sleep: Callable[[float], None] = time.sleep,
 ) -> Iterator[Input]:
@@ -49,37 +88,23 @@ def paced(
 
     Args:
         source: Any iterable of :class:`Input`.
-        rate: Stream seconds per wall-clock second (1.0 = real time); must be > 0.
+        rate: Stream seconds per wall-clock second (1.0 = real time); None
+            passes the inputs at once.
         clock: Wall-clock seconds (monotonic); replaceable for tests.
         sleep: Waits that many seconds; replaceable for tests.
 
     Raises:
-        ConfigError: ``rate`` is not a finite number > 0.
+        ConfigError: ``rate`` is not None and not a finite number > 0 (at the call).
     """
-    if (
-        isinstance(rate, bool)
-        or not isinstance(rate, (int, float))
-        or not (math.isfinite(rate) and rate > 0)
-    ):
-        raise ConfigError(f"rate = {rate!r}: must be a finite number > 0 (1.0 = real time)")
-    return _paced(source, float(rate), clock, sleep)
+    if rate is None:
+        return iter(source)
+    return _paced(source, Pacer(rate, clock), sleep)
 
 
-def _paced(
-    source: Iterable[Input],
-    rate: float,
-    clock: Callable[[], float],
-    sleep: Callable[[float], None],
-) -> Iterator[Input]:
-    first: tuple[float, float] | None = None  # (stamp, wall time) of the first stamped input
+def _paced(source: Iterable[Input], pacer: Pacer, sleep: Callable[[float], None]
+           ) -> Iterator[Input]:
     for item in source:
-        stamp = input_stamp(item)
-        if stamp is not None:
-            if first is None:
-                first = (stamp, clock())
-            else:
-                due = first[1] + (stamp - first[0]) / rate
-                wait = due - clock()
-                if wait > 0:
-                    sleep(wait)
+        wait = pacer.delay(input_stamp(item))
+        if wait > 0:
+            sleep(wait)
         yield item

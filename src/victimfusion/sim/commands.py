@@ -409,6 +409,13 @@ def register(app: typer.Typer) -> None:
         foxglove_port: int = viz.FOXGLOVE_PORT_OPTION,
         foxglove_keep: bool = viz.FOXGLOVE_KEEP_OPTION,
         rate: float | None = viz.RATE_OPTION,
+        console: bool = typer.Option(
+            False, "--console", help="Serve the operator's web page while the run goes on "
+            "(at --rate, default 1 = real time; see `victimfusion console`)."
+        ),
+        host: str = typer.Option("127.0.0.1", "--host", help="With --console: address."),
+        port: int = typer.Option(8080, "--port", min=0, max=65535, help="With --console: port."),
+        public_read: bool = typer.Option(False, "--public-read", help="With --console."),
         sensor_level: bool = typer.Option(
             False,
             "--sensor-level",
@@ -430,6 +437,13 @@ def register(app: typer.Typer) -> None:
         """
         if write_bag is not None and not sensor_level:
             raise fail("--write-bag needs --sensor-level (only rendered frames make a bag)")
+        if console:
+            if sensor_level:
+                raise fail("--console runs the feature-level simulator; drop --sensor-level")
+            from ..cli.console_cmd import console_options, serve_scenario
+
+            options = console_options(host, port, public_read, 1.0 if rate is None else rate)
+            return serve_scenario(scenario, config, out_dir, seed, options)
         sc = scenario_or_exit(scenario)
         cfg = config_or_exit(config, profile)
         target = out_dir or _default_out(sc)
