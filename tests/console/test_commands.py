@@ -89,3 +89,28 @@ def test_a_new_run_into_a_folder_with_a_journal_is_refused(tmp_path):
         timeout=120,
     )
     assert res.returncode == 2 and "no journal.sqlite" in res.stderr
+
+
+def test_replay_with_console_shows_the_recordings_objects_and_takes_a_verification(
+    start_console, tmp_path
+):
+    from tests.runtime.bagdata import write_recording
+
+    bag = tmp_path / "run.bag"
+    truth = write_recording(bag, "ros1")
+    out = tmp_path / "replayed"
+    server = start_console(str(bag), "--console", "--rate", "1000", "--no-mcap", "--out",
+                           str(out), command="replay")
+    _wait(lambda: server.state()["source_done"])
+    victims = [o for o in server.state()["objects"] if o["type"] == "victim"]
+    near = [o for o in victims
+            if sum((a - b) ** 2 for a, b in zip(o["position"], truth.face, strict=True)) < 0.01]
+    assert near, victims
+    status, reply = server.request("POST", "/api/verification", {"action": "add",
+                                   "type": "verified_victim", "object": near[0]["id"]})
+    assert status == 200, reply
+    _wait(lambda: any(o["type"] == "verified_victim" for o in server.state()["objects"]))
+    assert server.stop() == 0
+    objects = json.loads((out / "objects.json").read_text())["objects"]
+    assert any(o["type"] == "verified_victim" and o["id"] == near[0]["id"] for o in objects)
+    assert (out / "journal.sqlite").is_file()  # the decision is journaled

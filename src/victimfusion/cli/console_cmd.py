@@ -31,7 +31,7 @@ def console_options(
     )
 
 
-def _import_console() -> None:
+def require_console() -> None:
     try:
         import fastapi  # noqa: F401
         import uvicorn  # noqa: F401
@@ -41,7 +41,7 @@ def _import_console() -> None:
         ) from None
 
 
-def _session(*args: Any, **kwargs: Any) -> Any:
+def open_session(*args: Any, **kwargs: Any) -> Any:
     """A ConsoleSession, or exit 2 with the journal or address problem."""
     from ..console.session import ConsoleSession
 
@@ -51,7 +51,7 @@ def _session(*args: Any, **kwargs: Any) -> Any:
         raise fail(f"console: {exc}") from None
 
 
-def _serve(session: Any, run_loop: Any) -> Any:
+def serve_console(session: Any, run_loop: Any) -> Any:
     """Start the server, print the URL, run the loop until Ctrl-C/SIGTERM (or the end)."""
     previous = None
     if threading.current_thread() is threading.main_thread():
@@ -97,7 +97,7 @@ def serve_scenario(
     from ..sim.simulator import simulate
     from ..world import WorldModel
 
-    _import_console()
+    require_console()
     try:
         sc = load_scenario(scenario_name)
     except VictimFusionError as exc:
@@ -123,7 +123,7 @@ def serve_scenario(
         "config": document,
         "user_config": None if config_path is None else str(Path(config_path).resolve()),
     }
-    session = _session(
+    session = open_session(
         run_dir,
         run_cfg,
         options,
@@ -143,7 +143,7 @@ def serve_scenario(
         )
 
     try:
-        stats = _serve(session, loop)
+        stats = serve_console(session, loop)
     except OSError as exc:
         raise fail(f"console: {exc}") from None
     from ..evaluation import evaluate_run
@@ -167,7 +167,7 @@ def serve_stream(
     from ..runtime.journal import read_meta
     from ..world import WorldModel
 
-    _import_console()
+    require_console()
     run_dir = out_dir or default_run_dir("console")
     try:
         if resume:  # the journaled run's config, whatever the files say now
@@ -184,7 +184,7 @@ def serve_stream(
         "rate": options.rate,
         "config": cfg.model_dump(mode="json"),
     }
-    session = _session(run_dir, cfg, options, meta, grid, resume, say=say)
+    session = open_session(run_dir, cfg, options, meta, grid, resume, say=say)
 
     def loop() -> Any:
         with JsonlSource(stream) as source:
@@ -196,7 +196,7 @@ def serve_stream(
             )
 
     try:
-        stats = _serve(session, loop)
+        stats = serve_console(session, loop)
     except SourceError as exc:
         raise fail(str(exc)) from None
     except OSError as exc:

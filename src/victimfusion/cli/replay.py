@@ -151,6 +151,14 @@ def replay(
     foxglove_host: str = viz.FOXGLOVE_HOST_OPTION,
     foxglove_port: int = viz.FOXGLOVE_PORT_OPTION,
     foxglove_keep: bool = viz.FOXGLOVE_KEEP_OPTION,
+    console: bool = typer.Option(
+        False, "--console", help="Serve the operator console while the recording plays "
+        "(at --rate, default 1 = as recorded; see `victimfusion console`)."
+    ),
+    console_host: str = typer.Option("127.0.0.1", "--host", help="With --console: address."),
+    console_port: int = typer.Option(
+        8080, "--port", min=0, max=65535, help="With --console: port (0: any free one)."
+    ),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print only errors."),
 ) -> None:
     """Replay a robot's recording: camera images, CameraInfo, tf and map through the detectors
@@ -188,7 +196,12 @@ def replay(
         for name, needs in source.unused_detectors.items():
             say(f"note: detector {name} needs {' and '.join(needs)}: no camera of the "
                 "recording has them, it does not run")
-        stats = _run(source, world, out_dir, quiet, checkpoint, scene, rate)
+        if console:
+            stats = _run_with_console(
+                source, world, cfg, out_dir, checkpoint, scene, rate, console_host, console_port
+            )
+        else:
+            stats = _run(source, world, out_dir, quiet, checkpoint, scene, rate)
         grid = source.grid
         try:
             if grid is not None:
@@ -228,6 +241,29 @@ def _run(source, world, out_dir: Path, quiet: bool, checkpoint: float | None,
             raise fail(f"{out_dir}: cannot write output: {exc.strerror}") from None
         except VictimFusionError as exc:  # a damaged recording: what was read is written
             raise fail(f"{exc}; the results up to there are in {out_dir}") from None
+
+
+def _run_with_console(source, world, cfg, out_dir: Path, checkpoint: float | None,
+                      scene: list[Sink], rate: float | None, host: str, port: int) -> RunStats:
+    """The replay with the operator's page: verifications merged into the recording's inputs."""
+    from .console_cmd import console_options, open_session, require_console, serve_console
+
+    require_console()
+    options = console_options(host, port, False, 1.0 if rate is None else rate)
+    session = open_session(out_dir, cfg, options, say=say,
+                       meta={"command": "replay", "recording": str(source.recording.path)})
+    sinks: list[Sink] = [
+        JsonlWriter(out_dir / "features.jsonl"),
+        ResultFiles(out_dir, checkpoint_every=checkpoint),
+        *scene,
+    ]
+    try:
+        return serve_console(
+            session, lambda: run(session.source(source), world, [*sinks, *session.sinks()],
+                                 report=say)
+        )
+    except OSError as exc:
+        raise fail(f"console: {exc}") from None
 
 
 def _summary(source, world: WorldModel, stats: RunStats, out_dir: Path, quiet: bool,

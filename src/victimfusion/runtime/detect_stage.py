@@ -110,8 +110,13 @@ class DetectorStage:
                 d.detector: draw_detections(base_image(frame), [d]) for d in found
             }
             extra["stamp"] = float(frame.stamp)
-            extra["features"] = {
-                d.detector: [f.model_dump(mode="json") for f in d.batch.features] for d in found
+            extra["features"] = {  # each drawn feature in map (position) and in the image
+                d.detector: [
+                    {**f.model_dump(mode="json"), "u": b.u, "v": b.v,
+                     "width_px": b.width_px, "height_px": b.height_px}
+                    for f, b in zip(d.batch.features, d.blobs, strict=True)
+                ]
+                for d in found
             }
         if extra:
             out.append(Input(where, data=extra))
