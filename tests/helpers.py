@@ -38,9 +38,8 @@ def batch(
         "frame": "kinect",
         "position": list(sensor_position),
         "orientation": list(orientation),
+        "fov": fov,  # None: the explicit "no field of view"
     }
-    if fov is not None:
-        sensor["fov"] = fov
     return {
         "stamp": stamp,
         "detector": f"test_{feature_type}",

@@ -206,9 +206,10 @@ def test_detect_heat_through_a_map(tmp_path):
 
 
 def test_a_line_that_is_not_utf8_is_skipped_not_the_replay(tmp_path):
-    good = json.dumps(batch(0.0, "hole", [((1.0, 0.5, 0.2), 0.1)])).encode()
+    good = [json.dumps(batch(t, "hole", [((1.0, 0.5, 0.2), 0.1)])).encode() for t in (0, 1, 2)]
     stream = tmp_path / "mixed.jsonl"
-    stream.write_bytes(b"\n".join([good, b'{"stamp": 1, "detector": "\xff"}', good, good]) + b"\n")
+    bad = b'{"stamp": 1, "detector": "\xff"}'
+    stream.write_bytes(b"\n".join([good[0], bad, good[1], good[2]]) + b"\n")
     res = run("track", str(stream), "--out", str(tmp_path / "out"))
     assert res.returncode == 0
     assert f"{stream}:2: skipped: not UTF-8 text" in res.stderr

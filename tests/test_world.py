@@ -65,7 +65,7 @@ def test_a_verified_victim_survives_everything_the_sensors_say():
 def test_each_verification_is_its_own_track():
     wm = WorldModel()
     verify(wm, 0.0)
-    verify(wm, 0.1)
+    verify(wm, 0.1, position=(2.0, 0.05, 0.4))
     ids = [t.id for t in wm.tracks()]
     assert ids == ["verified_victim/1", "verified_victim/2"]
     assert len(wm.objects()) == 2  # at most one verification track per object
@@ -184,7 +184,7 @@ def test_inputs_found_in_review_are_clear_errors():
 def test_deeply_nested_json_is_a_message_error():
     from victimfusion import parse_line
 
-    with pytest.raises(MessageError, match="nested too deeply"):
+    with pytest.raises(MessageError, match="nested deeper than"):
         parse_line("[" * 100000 + "]" * 100000)
 
 

@@ -23,7 +23,13 @@ from .errors import ConfigError
 from .messages import TYPE_NAME_PATTERN
 from .validation import describe_validation_error
 
+#: Bounds of weights, scores and penalties: with these no sum, product or ratio
+#: of eq. 4.22-4.30 can overflow, so scores are always finite (strict JSON).
+MAX_WEIGHT = 1.0e6
+MIN_WEIGHT = 1.0e-6
+
 Channel = Annotated[float, Field(ge=0.0, le=1.0)]
+Weight = Annotated[float, Field(ge=-MAX_WEIGHT, le=MAX_WEIGHT)]
 Color = tuple[Channel, Channel, Channel]  # RGB in [0, 1]
 
 PositionMethod = Literal["static", "mean", "kalman"]
@@ -40,7 +46,7 @@ class _Config(BaseModel):
 class FeatureTypeConfig(_Config):
     """How one feature type is tracked (4.3) and fused (4.4)."""
 
-    new_track_score: float = Field(default=1.5, gt=0.0)
+    new_track_score: float = Field(default=1.5, gt=0.0, le=MAX_WEIGHT)
     assignment: AssignmentMethod = "greedy"
     position_method: PositionMethod = "mean"
     kalman_measurement_variance: float = Field(default=0.01, gt=0.0)
@@ -48,13 +54,16 @@ class FeatureTypeConfig(_Config):
     initial_probability: float = Field(default=0.5, gt=0.0, le=1.0)
     probability_clamp: tuple[float, float] | None = None
     deletion_threshold: float = Field(default=0.1, ge=0.0, lt=1.0)
-    min_features: int = Field(default=3, ge=1)
+    min_features: int = Field(default=3, ge=1, le=1_000_000)
+    # Stream seconds a tentative track (min_features not reached) lives without a
+    # new feature; None keeps it until its probability falls (the thesis).
+    tentative_timeout: float | None = Field(default=60.0, gt=0.0, le=1.0e9)
     text_match: bool = False
     shared: bool = False
     max_per_object: int = Field(default=1, ge=1, le=8)
     exclusive: bool = False
     verification: bool = False
-    fusion_weight: float = Field(default=1.0, gt=0.0)
+    fusion_weight: float = Field(default=1.0, ge=MIN_WEIGHT, le=MAX_WEIGHT)
     color: Color = (1.0, 1.0, 1.0)
 
     @model_validator(mode="before")
@@ -103,11 +112,17 @@ class FeatureTypeConfig(_Config):
 class ObjectTypeConfig(_Config):
     """One object type and its weight per feature type (Table 4.1)."""
 
-    weights: dict[str, float]
+    weights: dict[str, Weight]
     color: Color = (1.0, 1.0, 1.0)
 
     @model_validator(mode="after")
     def _has_positive_weight(self) -> ObjectTypeConfig:
+        tiny = {k: w for k, w in self.weights.items() if w != 0.0 and abs(w) < MIN_WEIGHT}
+        if tiny:
+            raise ValueError(
+                f"weights must be 0 or at least {MIN_WEIGHT:g} in size (eq. 4.30 divides by "
+                f"their sum), got {tiny}"
+            )
         if not any(w > 0 for w in self.weights.values()):
             raise ValueError(
                 "an object type needs at least one positive weight (eq. 4.30 divides by "
@@ -119,8 +134,8 @@ class ObjectTypeConfig(_Config):
 class FusionConfig(_Config):
     """Object fusion (4.4) and the object's position and probability (4.4.1, 4.4.2)."""
 
-    penalty_no_feature: float = Field(default=0.5, ge=0.0)
-    penalty_new_object: float = Field(default=1.0, ge=0.0)
+    penalty_no_feature: float = Field(default=0.5, ge=0.0, le=MAX_WEIGHT)
+    penalty_new_object: float = Field(default=1.0, ge=0.0, le=MAX_WEIGHT)
     position_method: ObjectPositionMethod = "inverse_radius"
     probability_method: ObjectProbabilityMethod = "combination"
     # Stream seconds between fusion cycles, or "never" (also YAML false/off): fuse only
@@ -139,6 +154,29 @@ class FusionConfig(_Config):
     def interval_seconds(self) -> float | None:
         """The fusion interval in seconds, None for "never"."""
         return None if self.interval == "never" else float(self.interval)
+
+
+class MessagesConfig(_Config):
+    """What the world model accepts of a stream beyond a message's own form.
+
+    ``probability_band``: ``p_seen`` and ``p_unseen`` of a batch must lie in
+    [min, max]; outside it one message moves a track's probability so far
+    (``p_unseen: 1e-300``) that a long-confirmed victim is deleted at once.
+    ``max_stamp_jump``: seconds a stamp may lie from the stream's time (the
+    latest stamp so far), ahead or behind; None accepts any jump.
+    """
+
+    probability_band: tuple[float, float] = (0.01, 0.99)
+    max_stamp_jump: float | None = Field(default=3600.0, gt=0.0, le=1.0e11)
+
+    @model_validator(mode="after")
+    def _band(self) -> MessagesConfig:
+        lo, hi = self.probability_band
+        if not 0.0 < lo < hi < 1.0:
+            raise ValueError(
+                f"probability_band must be [min, max] with 0 < min < max < 1, got [{lo}, {hi}]"
+            )
+        return self
 
 
 class MapConfig(_Config):
@@ -163,6 +201,7 @@ class Config(_Config):
     feature_types: dict[str, FeatureTypeConfig]
     object_types: dict[str, ObjectTypeConfig]
     fusion: FusionConfig = FusionConfig()
+    messages: MessagesConfig = MessagesConfig()
     map: MapConfig = MapConfig()
     # Detector instances by name (4.2, Table 5.1); validated by victimfusion.detectors.
     detectors: dict[str, dict[str, Any]] = Field(default_factory=dict)

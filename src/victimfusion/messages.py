@@ -11,11 +11,15 @@ Inputs (one JSON object per line, SI units, seconds for stamps; see DESIGN.md):
 Outputs: :class:`TrackSnapshot` and :class:`ObjectSnapshot`, written as
 ``tracks.json`` and ``objects.json``.
 
-Validation happens here, at the boundary: a non-finite number, a negative
-radius, a probability outside (0, 1), a missing field or invalid JSON raises
+Validation happens here, at the boundary, and wrong is an error, never a
+default: an unknown key at any level, a missing field (``features: []`` and
+``"fov": null`` must be said explicitly), a boolean or a string where a number
+belongs, a non-finite number, a negative radius, ``min_range >= max_range``,
+``p_seen <= p_unseen``, a quaternion of zero length, nesting deeper than
+:data:`MAX_NESTING` or an integer longer than :data:`MAX_INT_DIGITS` digits raise
 :class:`~victimfusion.errors.MessageError` naming the field and the value.
-Whether a feature type is known is checked by the world model, which has the
-config.
+What needs the config or the stream (a known feature type, the sane band of
+``p_seen``/``p_unseen``, how far a stamp may jump) is checked by the world model.
 """
 
 from __future__ import annotations
@@ -27,7 +31,6 @@ from typing import Annotated, Any, Literal
 
 from pydantic import (
     BaseModel,
-    BeforeValidator,
     ConfigDict,
     Field,
     ValidationError,
@@ -48,16 +51,37 @@ MAX_LENGTH_M = 1.0e4
 #: Radii below this (a micrometre) are rejected: 1/radius weights would overflow.
 MIN_LENGTH_M = 1.0e-6
 
-Coordinate = Annotated[float, Field(ge=-MAX_COORDINATE_M, le=MAX_COORDINATE_M)]
+#: Stamps are seconds; beyond this (about 3 000 years) a stamp is in another
+#: unit (nanoseconds) or garbage.
+MAX_STAMP_S = 1.0e11
+#: A valid message nests at most 4 levels (batch > features > feature > position).
+MAX_NESTING = 8
+#: Integers with more digits are rejected before Python converts them (a
+#: 5 000-digit integer costs time and cannot be a coordinate anyway).
+MAX_INT_DIGITS = 24
+#: Longest accepted strings: names and decoded QR texts.
+MAX_NAME_LENGTH = 256
+MAX_TEXT_LENGTH = 4096
+
+#: A number: an integer or a float, never true/false or a string ("0.7", "1_000").
+Number = Annotated[float, Field(strict=True)]
+Coordinate = Annotated[float, Field(strict=True, ge=-MAX_COORDINATE_M, le=MAX_COORDINATE_M)]
 Vec3 = tuple[Coordinate, Coordinate, Coordinate]
-Quaternion = tuple[float, float, float, float]
-Length = Annotated[float, Field(ge=MIN_LENGTH_M, le=MAX_LENGTH_M)]
+Quaternion = tuple[Number, Number, Number, Number]
+Length = Annotated[float, Field(strict=True, ge=MIN_LENGTH_M, le=MAX_LENGTH_M)]
+Probability = Annotated[float, Field(strict=True, gt=0.0, lt=1.0)]
+Stamp = Annotated[float, Field(strict=True, ge=0.0, le=MAX_STAMP_S)]
+Name = Annotated[str, Field(strict=True, min_length=1, max_length=MAX_NAME_LENGTH)]
+TypeName = Annotated[
+    str, Field(strict=True, pattern=TYPE_NAME_PATTERN, max_length=MAX_NAME_LENGTH)
+]
 
 
 class _Message(BaseModel):
-    # Unknown keys are ignored so a newer sender does not break an older
-    # receiver; every known key is checked strictly.
-    model_config = ConfigDict(frozen=True, extra="ignore", allow_inf_nan=False)
+    # Wrong is an error, never a default: an unknown key ("featurs") is rejected
+    # rather than ignored, since ignoring it turns a batch of features into one
+    # that "looked and saw nothing".
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
 
 class FrustumFov(_Message):
@@ -68,10 +92,19 @@ class FrustumFov(_Message):
     """
 
     kind: Literal["frustum"] = "frustum"
-    h_fov_deg: float = Field(gt=0.0, le=360.0)
-    v_fov_deg: float = Field(gt=0.0, le=180.0)
-    min_range: float = Field(default=0.0, ge=0.0, le=MAX_LENGTH_M)
+    h_fov_deg: float = Field(strict=True, gt=0.0, le=360.0)
+    v_fov_deg: float = Field(strict=True, gt=0.0, le=180.0)
+    min_range: float = Field(default=0.0, strict=True, ge=0.0, le=MAX_LENGTH_M)
     max_range: Length
+
+    @model_validator(mode="after")
+    def _ranges_ordered(self) -> FrustumFov:
+        if not self.min_range < self.max_range:
+            raise ValueError(
+                f"min_range ({self.min_range}) must be below max_range ({self.max_range}): "
+                "a sensor that sees nothing between them is no field of view"
+            )
+        return self
 
 
 class SphereFov(_Message):
@@ -88,22 +121,30 @@ class SensorView(_Message):
     """Where a sensor was and what it could see when it produced a batch.
 
     ``position``/``orientation`` are the sensor's pose in ``map`` (REP-103
-    body convention, x forward; quaternion x, y, z, w). Without ``fov`` the
-    batch updates only the tracks it assigns features to.
+    body convention, x forward; quaternion x, y, z, w); both are required (a
+    default pose would decay tracks the sensor never looked at). ``fov`` is
+    required too: ``"fov": null`` says explicitly that the batch has no field
+    of view, so it updates only the tracks it assigns features to.
     """
 
-    frame: str = "sensor"
-    position: Vec3 = (0.0, 0.0, 0.0)
-    orientation: Quaternion = (0.0, 0.0, 0.0, 1.0)
-    fov: FieldOfView | None = None
+    frame: Name = "sensor"
+    position: Vec3
+    orientation: Quaternion
+    fov: FieldOfView | None
 
     @field_validator("orientation")
     @classmethod
     def _unit_quaternion(cls, q: Quaternion) -> Quaternion:
-        norm = math.hypot(*q)  # no overflow for huge components
-        if not norm > 1e-6:
+        # Scale by the largest component first: [1e308] * 4 has a finite
+        # direction, but its length overflows.
+        scale = max(abs(c) for c in q)
+        if not scale > 0.0:
             raise ValueError("a quaternion (x, y, z, w) of non-zero length is required")
-        return tuple(c / norm for c in q)  # type: ignore[return-value]
+        scaled = [c / scale for c in q]
+        norm = math.hypot(*scaled)
+        if not scale * norm > 1e-6:
+            raise ValueError("a quaternion (x, y, z, w) of non-zero length is required")
+        return tuple(c / norm for c in scaled)  # type: ignore[return-value]
 
 
 class Feature(_Message):
@@ -111,28 +152,33 @@ class Feature(_Message):
 
     position: Vec3
     radius: Length
-    text: str | None = None
-
-
-def _no_bool(value: Any) -> Any:
-    if isinstance(value, bool):
-        raise ValueError("a number of seconds is required, not true/false")
-    return value
-
-
-Stamp = Annotated[float, BeforeValidator(_no_bool)]
+    text: Annotated[str, Field(strict=True, max_length=MAX_TEXT_LENGTH)] | None = None
 
 
 class FeatureBatch(_Message):
-    """The features of one type found by one detector in one sensor view."""
+    """The features of one type found by one detector in one sensor view.
+
+    ``features`` is required: a batch that saw nothing says ``"features": []``.
+    ``p_seen`` must exceed ``p_unseen`` (eq. 4.19: a detection must raise the
+    probability that a miss lowers).
+    """
 
     stamp: Stamp
-    detector: str = Field(min_length=1)
-    feature_type: str = Field(pattern=TYPE_NAME_PATTERN)
-    sensor: SensorView = Field(default_factory=SensorView)
-    p_seen: float = Field(gt=0.0, lt=1.0)
-    p_unseen: float = Field(gt=0.0, lt=1.0)
-    features: tuple[Feature, ...] = ()
+    detector: Name
+    feature_type: TypeName
+    sensor: SensorView
+    p_seen: Probability
+    p_unseen: Probability
+    features: tuple[Feature, ...]
+
+    @model_validator(mode="after")
+    def _seen_above_unseen(self) -> FeatureBatch:
+        if not self.p_seen > self.p_unseen:
+            raise ValueError(
+                f"p_seen ({self.p_seen}) must be above p_unseen ({self.p_unseen}): a detection "
+                "must raise the probability that a miss lowers (eq. 4.19)"
+            )
+        return self
 
 
 class VerificationAction(_Message):
@@ -144,15 +190,17 @@ class VerificationAction(_Message):
     """
 
     action: Literal["add", "delete"]
-    type: str | None = Field(default=None, pattern=TYPE_NAME_PATTERN)
+    type: TypeName | None = None
     position: Vec3 | None = None
     radius: Length | None = None
-    object: str | None = None
-    id: str | None = None
+    object: Name | None = None
+    id: Name | None = None
 
     @model_validator(mode="after")
     def _fields_for_action(self) -> VerificationAction:
         if self.action == "add":
+            if self.id is not None:
+                raise ValueError("action 'add' takes no id (the world model assigns it)")
             if self.type is None:
                 raise ValueError("action 'add' needs type")
             if self.object is None:
@@ -161,8 +209,13 @@ class VerificationAction(_Message):
                     raise ValueError(
                         f"action 'add' needs {' and '.join(missing)}, or the object to verify"
                     )
-        elif self.id is None:
-            raise ValueError("action 'delete' needs the id of a verification track")
+        else:
+            if self.id is None:
+                raise ValueError("action 'delete' needs the id of a verification track")
+            given = ("type", "position", "radius", "object")
+            extra = [k for k in given if getattr(self, k) is not None]
+            if extra:
+                raise ValueError(f"action 'delete' takes only id, got also {', '.join(extra)}")
         return self
 
 
@@ -190,7 +243,14 @@ def parse_message(data: Any) -> Message:
         raise MessageError(
             f"a message must be a JSON object, got {type(data).__name__}: {str(data)[:80]}"
         )
+    _check_nesting(data)
     if "verification" in data:
+        batch_keys = sorted(set(data) & {"features", "feature_type", "detector", "sensor"})
+        if batch_keys:
+            raise MessageError(
+                "a message is either a FeatureBatch or a Verification, not both: it has "
+                f"verification and {', '.join(batch_keys)}"
+            )
         model: type[_Message] = Verification
         kind = "Verification"
     elif "features" in data or "feature_type" in data:
@@ -208,18 +268,45 @@ def parse_message(data: Any) -> Message:
         raise MessageError(f"invalid {kind}: {describe_validation_error(exc)}") from None
 
 
+def _check_nesting(data: Any) -> None:
+    """Reject nesting deeper than MAX_NESTING and integers longer than MAX_INT_DIGITS digits.
+
+    Walks the decoded object without recursion, so no input can exhaust the stack.
+    """
+    limit = 10**MAX_INT_DIGITS
+    stack = [(data, 1)]
+    while stack:
+        value, depth = stack.pop()
+        if isinstance(value, dict | list | tuple):
+            if depth > MAX_NESTING:
+                raise MessageError(
+                    f"nested deeper than {MAX_NESTING} levels; a valid message nests at most 4"
+                )
+            children = value.values() if isinstance(value, dict) else value
+            stack.extend((child, depth + 1) for child in children)
+        elif isinstance(value, int) and not isinstance(value, bool) and abs(value) >= limit:
+            raise MessageError(f"an integer of more than {MAX_INT_DIGITS} digits")
+
+
+def _parse_int(text: str) -> int:
+    if len(text.lstrip("-")) > MAX_INT_DIGITS:
+        raise MessageError(f"invalid JSON: an integer of more than {MAX_INT_DIGITS} digits")
+    return int(text)
+
+
 def parse_line(line: str) -> Message:
     """Parse one JSON line of a stream.
 
     Raises:
-        MessageError: invalid JSON or an invalid message.
+        MessageError: invalid JSON, nesting or integers beyond the limits, or an
+            invalid message (NaN and Infinity are read, then rejected naming their field).
     """
     try:
-        data = json.loads(line)
+        data = json.loads(line, parse_int=_parse_int)
     except json.JSONDecodeError as exc:
         raise MessageError(f"invalid JSON: {exc.msg} at column {exc.colno}") from None
     except RecursionError:
-        raise MessageError("invalid JSON: nested too deeply") from None
+        raise MessageError(f"invalid JSON: nested deeper than {MAX_NESTING} levels") from None
     return parse_message(data)
 
 

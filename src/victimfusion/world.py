@@ -22,7 +22,7 @@ The occlusion map is loaded by the caller (:func:`load_occlusion`, or
 from __future__ import annotations
 
 import re
-from collections import defaultdict
+from collections import OrderedDict, defaultdict
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
@@ -59,10 +59,16 @@ class Update:
 
     Attributes:
         stamp: The stream's stamp after the call (the latest stamp seen).
-        kind: ``batch``, ``verification_add``, ``verification_delete`` or ``flush``.
+        kind: ``batch``, ``duplicate`` (a re-sent batch, not counted again),
+            ``verification_add``, ``verification_delete`` or ``flush``.
         batch: What a FeatureBatch did to its tracker (assigned, created, unseen,
             deleted track numbers and warnings); None otherwise.
-        track_id: The verification track added or deleted (``verified_victim/1``).
+        track_id: The verification track added or deleted (``verified_victim/1``);
+            for an add that the object already had, its existing track.
+        replaced: The verification tracks an add replaced (``false_victim`` on an
+            object that held ``verified_victim/1`` replaces that one).
+        unchanged: True when the call changed nothing (a re-sent batch, a
+            verification the object already had).
         objects: The new objects when this call ran a fusion cycle, else None.
     """
 
@@ -71,6 +77,8 @@ class Update:
     batch: BatchResult | None = None
     track_id: str | None = None
     objects: tuple[ObjectSnapshot, ...] | None = None
+    replaced: tuple[str, ...] = ()
+    unchanged: bool = False
 
     @property
     def fused(self) -> bool:
@@ -114,6 +122,8 @@ class WorldModel:
         self.stamp: float | None = None
         self.n_handled = 0
         self.n_fusions = 0
+        # (detector, stamp) -> batches accepted with that key, to recognise a re-sent one
+        self._recent: OrderedDict[tuple[str, float], list[FeatureBatch]] = OrderedDict()
 
     @classmethod
     def from_config(cls, config: Config | None = None) -> WorldModel:
@@ -141,11 +151,36 @@ class WorldModel:
                 does not know; the world model is unchanged.
         """
         msg = parse_message(message)
+        self._check_stream(msg)
+        replaced: tuple[str, ...] = ()
         if isinstance(msg, FeatureBatch):
-            kind, batch, track_id = "batch", self._handle_batch(msg), None
+            if self._is_resent(msg):
+                return Update(
+                    self.stamp,
+                    "duplicate",
+                    batch=BatchResult(
+                        {}, (), (), (), ("a re-sent batch (same detector, stamp and content); "
+                                         "not counted again",)
+                    ),
+                    unchanged=True,
+                )
+            unique = _without_duplicate_features(msg)
+            kind, batch, track_id = "batch", self._handle_batch(unique), None
+            if len(unique.features) < len(msg.features):
+                n = len(msg.features) - len(unique.features)
+                batch = replace(
+                    batch,
+                    warnings=(
+                        *batch.warnings,
+                        f"{n} identical feature(s) in the batch counted once",
+                    ),
+                )
+            self._remember(msg)
         else:
-            kind, track_id = self._handle_verification(msg)
+            kind, track_id, replaced, changed = self._handle_verification(msg)
             batch = None
+            if not changed:
+                return Update(self.stamp, kind, track_id=track_id, unchanged=True)
         self.n_handled += 1
         self._dirty = True
         self.stamp = msg.stamp if self.stamp is None else max(self.stamp, msg.stamp)
@@ -157,7 +192,41 @@ class WorldModel:
             )
         )
         objects = self._fuse() if due else None
-        return Update(self.stamp, kind, batch=batch, track_id=track_id, objects=objects)
+        return Update(
+            self.stamp, kind, batch=batch, track_id=track_id, objects=objects, replaced=replaced
+        )
+
+    def _check_stream(self, msg: Message) -> None:
+        """What needs the config or the stream: the probability band, the stamp's jump."""
+        limits = self.config.messages
+        if isinstance(msg, FeatureBatch):
+            lo, hi = limits.probability_band
+            for name in ("p_seen", "p_unseen"):
+                p = getattr(msg, name)
+                if not lo <= p <= hi:
+                    raise MessageError(
+                        f"{name} = {p}: outside the accepted band [{lo}, {hi}] "
+                        "(messages.probability_band of the config)"
+                    )
+        jump = limits.max_stamp_jump
+        if jump is not None and self.stamp is not None and abs(msg.stamp - self.stamp) > jump:
+            raise MessageError(
+                f"stamp = {msg.stamp}: {abs(msg.stamp - self.stamp):.6g} s from the stream's "
+                f"time {self.stamp}; at most {jump:g} s are accepted "
+                "(messages.max_stamp_jump of the config; stamps are seconds)"
+            )
+
+    _RECENT_KEYS = 1024
+
+    def _is_resent(self, batch: FeatureBatch) -> bool:
+        return batch in self._recent.get((batch.detector, batch.stamp), ())
+
+    def _remember(self, batch: FeatureBatch) -> None:
+        key = (batch.detector, batch.stamp)
+        self._recent.setdefault(key, []).append(batch)
+        self._recent.move_to_end(key)
+        while len(self._recent) > self._RECENT_KEYS:
+            self._recent.popitem(last=False)
 
     def flush(self) -> Update:
         """Fuse what changed since the last cycle (call it at the end of a stream).
@@ -194,7 +263,17 @@ class WorldModel:
                     )
         return tracker.handle(batch, self.occlusion)
 
-    def _handle_verification(self, msg: Verification) -> tuple[str, str]:
+    def _handle_verification(self, msg: Verification) -> tuple[str, str, tuple[str, ...], bool]:
+        """Add or delete a verification track (4.6).
+
+        An add is idempotent and consistent: an object (or place) that already
+        holds a verification of that type keeps it (its id is returned, nothing
+        changes); one that holds another verification type has it replaced, so
+        an object never holds both.
+
+        Returns:
+            (kind, track id, replaced track ids, whether anything changed).
+        """
         v = msg.verification
         if v.action == "add":
             assert v.type is not None
@@ -205,6 +284,7 @@ class WorldModel:
                     f"verification types: {', '.join(self._verification_types())}"
                 )
             position, radius = v.position, v.radius
+            held: list[str] = []  # verification tracks the object or place holds now
             if v.object is not None:
                 found = {o.id: o for o in self._objects}  # what the operator was shown
                 obj = found.get(v.object)
@@ -215,16 +295,24 @@ class WorldModel:
                     )
                 position = position if position is not None else obj.position
                 radius = radius if radius is not None else obj.radius
+                held = [t for t in obj.tracks if self._live_verification(t)]
             assert position is not None and radius is not None
+            held += [t for t in self._verifications_at(position, radius) if t not in held]
+            same = [t for t in held if t.rpartition("/")[0] == v.type]
+            if same:
+                return "verification_add", same[0], (), False
+            for track_id in held:  # another verification type: replaced
+                other, _, number = track_id.rpartition("/")
+                self.trackers[other].delete(int(number))
             track_id = tracker.add_verification(msg.stamp, position, radius)
-            return "verification_add", track_id
+            return "verification_add", track_id, tuple(held), True
         assert v.id is not None
         feature_type, _, number = v.id.rpartition("/")
         tracker = self.trackers.get(feature_type)
         if (
             tracker is None
             or not tracker.config.verification
-            or not re.fullmatch(r"[1-9][0-9]*", number)
+            or not re.fullmatch(r"[1-9][0-9]{0,17}", number)
         ):
             raise MessageError(
                 f"verification.id = {v.id!r}: not the id of a verification track "
@@ -232,7 +320,27 @@ class WorldModel:
             )
         if not tracker.delete(int(number)):
             raise MessageError(f"verification.id = {v.id!r}: no such verification track")
-        return "verification_delete", v.id
+        return "verification_delete", v.id, (), True
+
+    def _live_verification(self, track_id: str) -> bool:
+        feature_type, _, number = track_id.rpartition("/")
+        tracker = self.trackers.get(feature_type)
+        return (
+            tracker is not None
+            and tracker.config.verification
+            and bool((tracker.table.number == int(number)).any())
+        )
+
+    def _verifications_at(self, position: tuple[float, ...], radius: float) -> list[str]:
+        """Verification tracks with exactly this position and radius (a re-sent add)."""
+        out = []
+        for tracker in self.trackers.values():
+            if not tracker.config.verification or not len(tracker.table):
+                continue
+            t = tracker.table
+            same = (t.position == position).all(axis=1) & (t.radius == radius)
+            out.extend(tracker.track_id(int(n)) for n in t.number[same])
+        return out
 
     def _verification_types(self) -> list[str]:
         return [n for n, t in self.trackers.items() if t.config.verification]
@@ -341,6 +449,16 @@ class WorldModel:
             out.append(replace(obj, id=ids[i]))
         out.sort(key=lambda o: int(o.id.rpartition("/")[2]))
         return out
+
+
+def _without_duplicate_features(batch: FeatureBatch) -> FeatureBatch:
+    """The batch with identical features (a detector bug) counted once, first one kept."""
+    if len(batch.features) < 2:
+        return batch
+    unique = tuple(dict.fromkeys(batch.features))
+    if len(unique) == len(batch.features):
+        return batch
+    return batch.model_copy(update={"features": unique})
 
 
 def load_occlusion(map_config: MapConfig) -> MapOcclusionTest | None:

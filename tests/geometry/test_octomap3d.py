@@ -87,7 +87,7 @@ def test_figure_4_5a_heat_through_a_hole(map2d, map3d):
 
 
 def test_same_interface_for_both_maps(map2d, map3d):
-    sensor = SensorView(position=tuple(SENSOR))
+    sensor = SensorView(position=tuple(SENSOR), orientation=(0, 0, 0, 1), fov=None)
     for caster in (map2d, map3d):
         assert isinstance(caster, RayCaster)
         hits = caster.cast_many(SENSOR, [[1, 0.4, 0], [1, 0.3, -0.05]])
@@ -147,7 +147,7 @@ def test_visibility_with_an_empty_map_and_from_outside_the_known_box():
     a, b = [0.02, 0.01, 1.0], [2.3, 0.3, 1.0]  # b lies beyond the wall, outside the known box
     assert not wall.is_visible(a, b) and not wall.is_visible(b, a)
     hiding = OcclusionTest(wall, unknown_occludes=True)
-    view = SensorView(position=(2.3, 0.3, 1.0))
+    view = SensorView(position=(2.3, 0.3, 1.0), orientation=(0, 0, 0, 1), fov=None)
     assert hiding(view, np.array([[0.02, 0.01, 1.0]])).tolist() == [False]
     # the tolerance applies vertically, as in the 2D grid
     floor = OctoMapRayCaster(resolution=0.1, floor=0.0)

@@ -294,3 +294,30 @@ def test_a_failing_occlusion_test_loses_no_track():
     res = handle(t, batch(1.0, "face", []), occlusion=broken)
     assert res.unseen == () and "occlusion test failed" in res.warnings[0]
     assert t.tracks(include_tentative=True)[0].probability == pytest.approx(0.7)
+
+
+def test_tentative_tracks_expire_after_the_timeout_and_counted_ones_stay():
+    from tests.helpers import batch as make_batch
+    from victimfusion.world import WorldModel
+
+    wm = WorldModel()
+    # a single false detection the robot never sees again (no fov: never "unseen")
+    wm.handle(make_batch(0.0, "face", [((9.0, 9.0, 0.4), 0.1)], fov=None))
+    for i in range(3):  # a confirmed track
+        wm.handle(make_batch(0.1 * i, "face", [((2.0, 0.0, 0.4), 0.1)], fov=None))
+    wm.handle(make_batch(59.0, "face", [], fov=None))
+    assert len(wm.tracks(include_tentative=True)) == 2
+    update = wm.handle(make_batch(60.5, "face", [], fov=None))
+    assert update.batch.deleted == (1,)
+    assert [t.id for t in wm.tracks(include_tentative=True)] == ["face/2"]
+
+
+def test_tentative_timeout_null_keeps_tentative_tracks(default_config):
+    from tests.helpers import batch as make_batch
+    from tests.helpers import config_with
+    from victimfusion.world import WorldModel
+
+    wm = WorldModel(config_with(face={"tentative_timeout": None}))
+    wm.handle(make_batch(0.0, "face", [((9.0, 9.0, 0.4), 0.1)], fov=None))
+    wm.handle(make_batch(3000.0, "face", [], fov=None))
+    assert len(wm.tracks(include_tentative=True)) == 1

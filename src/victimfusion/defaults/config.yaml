@@ -48,6 +48,12 @@ feature_types:
     # from ever becoming an object (7: "a minimum number of features is
     # needed at the same location").
     min_features: 3
+    # Stream seconds a tentative track (fewer than min_features features) lives
+    # without a new feature. A robot driving through clutter leaves single
+    # false detections behind that it never sees again; they would live (and
+    # cost time) forever. Counted tracks stay (victims do not disappear).
+    # null: keep tentative tracks until their probability falls (the thesis).
+    tentative_timeout: 60.0
     # Weight of this type in the object position (4.4.1, method weighted).
     fusion_weight: 2.0
     # Marker colour, RGB in [0, 1] (5.5.4).
@@ -139,6 +145,16 @@ fusion:
   # object ids evolve as on the robot. `never` (or false/off): fuse only after
   # a verification and when a stream ends. Reading the objects never fuses.
   interval: 1.0
+
+# What the world model accepts of a stream, beyond a message's own form.
+messages:
+  # p_seen and p_unseen of every FeatureBatch must lie in [min, max]: with
+  # p_unseen = 1e-300 one message would delete a long-confirmed victim.
+  probability_band: [0.01, 0.99]
+  # Seconds a stamp may lie ahead of or behind the stream's time (the latest
+  # stamp so far); null accepts any jump. One stamp in nanoseconds would
+  # otherwise stop the periodic fusion for the rest of the run.
+  max_stamp_jump: 3600.0
 
 # The map the trackers' occlusion test casts rays through, so a track hidden
 # behind a wall is not counted as unseen (4.3; the raycasting_map node of 5.1;

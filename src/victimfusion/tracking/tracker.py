@@ -21,8 +21,11 @@ The life cycle of a feature track, in one place:
    assigned ``min_features`` features (default 3); before that it is
    tentative, tracked and updated like any other.
 5. **Delete.** A track whose probability falls below ``deletion_threshold``
-   is deleted. Verification tracks (4.6) never decay: they are deleted only
-   by id, on the operator's request.
+   is deleted. A tentative track that got no feature for ``tentative_timeout``
+   stream seconds (default 60) is deleted too: clutter a moving robot leaves
+   behind is never seen again and would live forever. Counted tracks never
+   expire. Verification tracks (4.6) never decay: they are deleted only by
+   id, on the operator's request.
 
 With ``greedy``, ties between equal scores are broken by feature order in the
 batch, then by track age; ``global`` breaks ties as scipy's linear assignment
@@ -167,10 +170,16 @@ class FeatureTracker:
         new_features = np.flatnonzero(~taken)
         created = self._create(batch, new_features, positions, radii)
 
-        # 5. delete what fell below the threshold
+        # 5. delete what fell below the threshold, and tentative tracks that got no
+        #    feature for tentative_timeout stream seconds
         deleted: tuple[int, ...] = ()
         if not self.config.verification:
             doomed = t.probability < self.config.deletion_threshold
+            timeout = self.config.tentative_timeout
+            if timeout is not None:
+                doomed |= (t.n_features < self.config.min_features) & (
+                    batch.stamp - t.last_stamp > timeout
+                )
             if doomed.any():
                 deleted = tuple(int(n) for n in t.number[doomed])
                 t.keep(~doomed)
@@ -189,8 +198,11 @@ class FeatureTracker:
             stamp=stamp,
             detector="operator",
             feature_type=self.feature_type,
-            p_seen=0.5,  # a static probability ignores it
-            p_unseen=0.5,
+            sensor=SensorView(
+                frame="operator", position=feature.position, orientation=(0, 0, 0, 1), fov=None
+            ),
+            p_seen=0.6,  # a static probability ignores them
+            p_unseen=0.4,
             features=(feature,),
         )
         created = self.handle(batch).created
