@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import copy
 import json
+import stat
 from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
@@ -225,6 +226,12 @@ class Config(_Config):
                     )
         for name, det in self.detectors.items():
             ft = det.get("feature_type", det.get("type"))
+            if ft is not None and not isinstance(ft, str):
+                shown = json.dumps(ft, default=str)
+                raise ValueError(
+                    f"detectors.{name}.feature_type = {shown[:80]}: must be the name of a "
+                    f"feature type: {', '.join(self.feature_types)}"
+                )
             if ft is not None and ft not in self.feature_types:
                 raise ValueError(
                     f"detectors.{name}.feature_type = {ft!r}: not a feature type of this config; "
@@ -295,20 +302,115 @@ def config_from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> C
     return config
 
 
+#: Limits of a config file: its size, its nesting and the number of nodes its
+#: aliases expand to (a 400-byte "billion laughs" file expands to gigabytes).
+MAX_CONFIG_BYTES = 4_000_000
+MAX_CONFIG_NESTING = 32
+MAX_CONFIG_NODES = 200_000
+
+
+def _check_yaml_graph(node: yaml.Node, path: Path) -> None:
+    """Reject circular aliases, nesting deeper than MAX_CONFIG_NESTING and documents
+    whose aliases expand to more than MAX_CONFIG_NODES nodes, without expanding them.
+
+    Sizes and depths are memoised per node, so a shared (aliased) node is measured
+    once however often it is used.
+    """
+    size: dict[int, int] = {}
+    depth: dict[int, int] = {}
+    on_path: set[int] = set()
+    stack: list[tuple[yaml.Node, bool]] = [(node, False)]
+    while stack:
+        current, done = stack.pop()
+        key = id(current)
+        children = _children(current)
+        if done:
+            on_path.discard(key)
+            size[key] = 1 + sum(size[id(c)] for c in children)
+            depth[key] = 1 + max((depth[id(c)] for c in children), default=0)
+            if size[key] > MAX_CONFIG_NODES:
+                raise ConfigError(
+                    f"{path}: its aliases expand to more than {MAX_CONFIG_NODES} values "
+                    "(an alias bomb?); write the values out or use fewer aliases"
+                )
+            if depth[key] > MAX_CONFIG_NESTING:
+                raise ConfigError(
+                    f"{path}: nested deeper than {MAX_CONFIG_NESTING} levels "
+                    f"(at line {current.start_mark.line + 1})"
+                )
+            continue
+        if key in size:
+            continue
+        if key in on_path:
+            raise ConfigError(
+                f"{path}: a circular alias at line {current.start_mark.line + 1}: a value "
+                "that contains itself"
+            )
+        on_path.add(key)
+        stack.append((current, True))
+        for child in children:
+            if id(child) in on_path:
+                raise ConfigError(
+                    f"{path}: a circular alias at line {child.start_mark.line + 1}: a value "
+                    "that contains itself"
+                )
+            if id(child) not in size:
+                stack.append((child, False))
+
+
+def _children(node: yaml.Node) -> list[yaml.Node]:
+    if isinstance(node, yaml.SequenceNode):
+        return list(node.value)
+    if isinstance(node, yaml.MappingNode):
+        return [n for pair in node.value for n in pair]
+    return []
+
+
 def _read_yaml(path: Path) -> Any:
+    """The YAML document of ``path``, with every way a file can be wrong as a ConfigError."""
     try:
-        text = path.read_text("utf-8")
+        info = path.stat()
     except FileNotFoundError:
         raise ConfigError(f"{path}: config file not found") from None
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read config file: {exc.strerror}") from None
+    if stat.S_ISDIR(info.st_mode):
+        raise ConfigError(f"{path}: is a directory, expected a YAML config file")
+    if not stat.S_ISREG(info.st_mode):
+        # a FIFO would block, a device never end
+        raise ConfigError(f"{path}: not a regular file (a FIFO or device?); expected a YAML file")
+    if info.st_size > MAX_CONFIG_BYTES:
+        raise ConfigError(
+            f"{path}: {info.st_size} bytes; a config file has at most {MAX_CONFIG_BYTES}"
+        )
     try:
-        return yaml.safe_load(text)
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read config file: {exc.strerror}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw[: exc.start].count(b"\n") + 1
+        raise ConfigError(
+            f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start}, line {line}); "
+            "save the file as UTF-8"
+        ) from None
+    loader = yaml.SafeLoader(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        _check_yaml_graph(node, path)
+        return loader.construct_document(node)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc)
+        problem = getattr(exc, "problem", None) or str(exc)[:200]
         raise ConfigError(f"{path}: invalid YAML{where}: {problem}") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: nested deeper than {MAX_CONFIG_NESTING} levels") from None
+    finally:
+        loader.dispose()
 
 
 def _drop_references_to_removed_types(default: dict, user: dict, merged: dict) -> None:
@@ -338,7 +440,7 @@ def _drop_references_to_removed_types(default: dict, user: dict, merged: dict) -
         for name in list(detectors):
             det = detectors[name]
             ft = det.get("feature_type", det.get("type")) if isinstance(det, dict) else None
-            if ft in removed and name not in user_detectors:
+            if isinstance(ft, str) and ft in removed and name not in user_detectors:
                 del detectors[name]
 
 
@@ -355,6 +457,17 @@ def load_config(path: str | Path | None = None) -> Config:
     if path is None:
         return config_from_mapping(default, "<built-in default>")
     path = Path(path)
+    try:
+        return _load_user_config(default, path)
+    except ConfigError:
+        raise
+    except (TypeError, ValueError, RecursionError) as exc:  # never a traceback for a file
+        raise ConfigError(
+            f"{path}: cannot be used as a config: {type(exc).__name__}: {str(exc)[:200]}"
+        ) from None
+
+
+def _load_user_config(default: dict, path: Path) -> Config:
     user = _read_yaml(path)
     if user is None:
         user = {}
@@ -371,3 +484,81 @@ def load_config(path: str | Path | None = None) -> Config:
     if isinstance(map_file, str) and not Path(map_file).is_absolute():
         merged["map"] = {**merged["map"], "file": str((path.parent / map_file).resolve())}
     return config_from_mapping(merged, str(path))
+
+
+# ---------------------------------------------------------------------------- checks
+
+#: More features than this before a track counts is hours of detections at a
+#: camera's frame rate: such a type never reports anything.
+MAX_SENSIBLE_MIN_FEATURES = 1000
+
+
+def config_warnings(config: Config) -> list[str]:
+    """Settings that are valid but can never report a victim or never delete a track.
+
+    ``victimfusion config check`` prints them; loading a config does not warn.
+    """
+    out: list[str] = []
+    for name, ft in config.feature_types.items():
+        key = f"feature_types.{name}"
+        if ft.verification:
+            continue
+        if ft.min_features > MAX_SENSIBLE_MIN_FEATURES:
+            out.append(
+                f"{key}.min_features = {ft.min_features}: a track counts only after that many "
+                f"features (over {ft.min_features / 30:.0f} s of detections at 30 Hz), so "
+                f"{name} tracks will practically never be fused or reported"
+            )
+        if ft.probability_method == "static":
+            if ft.initial_probability < ft.deletion_threshold:
+                out.append(
+                    f"{key}: initial_probability {ft.initial_probability} is below "
+                    f"deletion_threshold {ft.deletion_threshold}: with probability_method static "
+                    "every track is deleted as soon as it is made"
+                )
+            elif ft.tentative_timeout is None:
+                out.append(
+                    f"{key}: probability_method static never lowers a probability and "
+                    "tentative_timeout is null: no track of this type is ever deleted"
+                )
+            continue
+        if ft.initial_probability < ft.deletion_threshold:
+            out.append(
+                f"{key}: initial_probability {ft.initial_probability} is below "
+                f"deletion_threshold {ft.deletion_threshold}: a new track survives only if "
+                "its first detection lifts it above the threshold"
+            )
+        if ft.deletion_threshold == 0.0:
+            out.append(
+                f"{key}.deletion_threshold = 0: a probability never reaches 0, so no counted "
+                f"{name} track is ever deleted (false detections stay forever)"
+            )
+        if ft.probability_clamp is not None and ft.probability_clamp[0] >= ft.deletion_threshold:
+            out.append(
+                f"{key}.probability_clamp = {list(ft.probability_clamp)}: the lower clamp is not "
+                f"below deletion_threshold {ft.deletion_threshold}, so no counted {name} track "
+                "is ever deleted"
+            )
+    for name, obj in config.object_types.items():
+        reachable = [
+            ft
+            for ft, w in obj.weights.items()
+            if w > 0 and config.feature_types[ft].min_features <= MAX_SENSIBLE_MIN_FEATURES
+        ]
+        if not reachable:
+            out.append(
+                f"object_types.{name}: none of its positively weighted feature types "
+                f"({', '.join(ft for ft, w in obj.weights.items() if w > 0)}) can make a "
+                "counted track, so no object is ever classified as it"
+            )
+    return out
+
+
+def check_named_files(config: Config) -> None:
+    """Check that the files the config names exist (the map; detectors check their own).
+
+    Raises:
+        ConfigError: naming the key and the missing file.
+    """
+    if config.map.file is not None and not Path(config.map.file).is_file():
+        raise ConfigError(f"{config.source}: map.file = {config.map.file!r}: no such file")

@@ -118,7 +118,12 @@ class FaceDetector(Detector):
         super().__init__(settings)
         path = cascade_path(settings.cascade)
         self._cascade_file = str(path)
-        self._classifier = cv2.CascadeClassifier(str(path))
+        try:
+            self._classifier = cv2.CascadeClassifier(str(path))
+        except (cv2.error, SystemError):  # a file that is not a cascade at all
+            raise ValueError(
+                f"cascade {str(path)!r} is not a Haar cascade OpenCV can load"
+            ) from None
         if self._classifier.empty():
             raise ValueError(f"cascade {str(path)!r} could not be loaded by OpenCV")
 
