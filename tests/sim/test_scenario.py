@@ -73,7 +73,8 @@ def test_minimal_scenario_loads(tmp_path):
         (
             ("robots", 0, "waypoints", 1, "speed"),
             -1,
-            "arena.yaml: robots.0.waypoints.1.speed = -1: Input should be greater than 0",
+            "arena.yaml: robots.0.waypoints.1.speed = -1: Input should be greater than or equal "
+            "to 0.001",
         ),
         (
             ("robots", 0, "sensors", 0, "view_angle_deg"),

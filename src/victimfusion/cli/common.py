@@ -2,18 +2,34 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
+import signal
 import sys
+import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 
 import typer
 from rich.console import Console
 from rich.table import Table
+from rich.text import Text
 
 from ..config import Config, load_config
 from ..errors import ConfigError
 from ..messages import ObjectSnapshot
 
-__all__ = ["err", "fail", "load_config_or_exit", "objects_table", "out", "say"]
+__all__ = [
+    "check_out_dir",
+    "check_writable_file",
+    "err",
+    "fail",
+    "load_config_or_exit",
+    "objects_table",
+    "out",
+    "say",
+    "terminate_as_interrupt",
+]
 
 # Piped output is not cut at 80 columns: tables keep whole type names. User text
 # (file names, messages) is never read as rich markup or emoji codes.
@@ -33,6 +49,63 @@ def fail(message: str, code: int = 2) -> typer.Exit:
     return typer.Exit(code)
 
 
+def check_out_dir(path: Path) -> None:
+    """Make sure ``path`` is a folder results can be written to, before any work starts.
+
+    Creates the folder (and its parents) and writes and removes a probe file,
+    so a file in the way, a path under a file, a read-only or full file
+    system is found now, not after an hour of replay. Exits 2 with the reason.
+    """
+    if path.exists() and not path.is_dir():
+        raise fail(f"{path}: --out is a file, not a folder")
+    for parent in path.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise fail(f"{path}: --out lies under {parent}, which is a file")
+            break
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".write-test-", dir=path)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise fail(f"{path}: cannot write results there: {exc.strerror}") from None
+
+
+def check_writable_file(path: Path, what: str) -> None:
+    """Make sure a file can be written at ``path`` (its folder exists and takes files)."""
+    if path.is_dir():
+        raise fail(f"{path}: {what} is a folder, not a file name")
+    folder = path.parent
+    if not folder.is_dir():
+        raise fail(f"{path}: {what}: no folder {folder}")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".write-test-", dir=folder)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise fail(f"{path}: {what}: cannot write there: {exc.strerror}") from None
+
+
+@contextlib.contextmanager
+def terminate_as_interrupt() -> Iterator[None]:
+    """Inside the block, SIGTERM acts as Ctrl-C (KeyboardInterrupt), so a replay that
+    is stopped writes its final outputs (the runtime loop finishes its sinks)."""
+
+    def _interrupt(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt
+
+    try:
+        previous = signal.signal(signal.SIGTERM, _interrupt)
+    except ValueError:  # not the main thread: leave signals alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def load_config_or_exit(path: Path | None) -> Config:
     """The config (built-in default, or ``path`` merged onto it); exit 2 with the error."""
     try:
@@ -43,16 +116,16 @@ def load_config_or_exit(path: Path | None) -> Config:
 
 def objects_table(objects: list[ObjectSnapshot], title: str = "Objects") -> Table:
     """A rich table of objects: id, type, position, radius, probability, tracks."""
-    table = Table(title=title, title_justify="left")
+    table = Table(title=Text(title), title_justify="left")  # a title names user files
     for col in ("id", "type", "x", "y", "z", "radius", "P", "tracks"):
         table.add_column(col, justify="right" if col in "x y z radius P" else "left")
     for o in objects:
         table.add_row(
-            o.id,
-            o.type,
+            Text(o.id),
+            Text(o.type),
             *(f"{c:.2f}" for c in o.position),
             f"{o.radius:.2f}",
             f"{o.probability:.3f}",
-            ", ".join(o.tracks),
+            Text(", ".join(o.tracks)),
         )
     return table

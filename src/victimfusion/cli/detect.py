@@ -8,7 +8,7 @@ from pathlib import Path
 
 import typer
 
-from .common import err, fail, load_config_or_exit
+from .common import check_writable_file, fail, load_config_or_exit, say
 
 
 def _with_type_colours(cfg) -> dict:
@@ -80,6 +80,10 @@ def detect(
     from ..messages import message_to_dict
 
     cfg = load_config_or_exit(config)
+    if annotate is not None:  # before any output
+        if annotate.suffix.lower() not in (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff"):
+            raise fail(f"{annotate}: --annotate needs an image file name (.png, .jpg, ...)")
+        check_writable_file(annotate, "--annotate")
     try:
         detectors = build_detectors(_with_type_colours(cfg), source=cfg.source)
         if detector:
@@ -106,7 +110,7 @@ def detect(
         runnable = [d for d in detectors if d.name not in missing]
         if detector:
             for name, needs in missing.items():
-                err.print(f"warning: {name} needs {' and '.join(needs)}; not run")
+                say(f"warning: {name} needs {' and '.join(needs)}; not run")
         if not runnable:
             raise fail("none of the configured detectors can run on the given images")
         batches, image = run_detectors(runnable, frames, annotate=annotate is not None)
@@ -117,4 +121,4 @@ def detect(
     if annotate is not None and image is not None:
         if not cv2.imwrite(str(annotate), image):
             raise fail(f"{annotate}: cannot write the annotated image")
-        err.print(f"annotated image -> {annotate}", highlight=False)
+        say(f"annotated image -> {annotate}")

@@ -11,7 +11,16 @@ from ..errors import VictimFusionError
 from ..output import default_run_dir
 from ..runtime import JsonlSource, ResultFiles, SourceError, run
 from ..world import WorldModel
-from .common import err, fail, load_config_or_exit, objects_table, out, say
+from .common import (
+    check_out_dir,
+    err,
+    fail,
+    load_config_or_exit,
+    objects_table,
+    out,
+    say,
+    terminate_as_interrupt,
+)
 
 
 def _progress_lines(source: JsonlSource, progress: Progress):
@@ -45,6 +54,7 @@ def track(
 
     A line that is not a valid message is reported with its line number and
     skipped; the replay goes on. A file with no valid message at all exits 2.
+    Ctrl-C or SIGTERM stops the replay and writes the results so far (exit 130).
     """
     cfg = load_config_or_exit(config)
     try:
@@ -55,9 +65,10 @@ def track(
     results = ResultFiles(out_dir, checkpoint_every=checkpoint)
     try:
         with JsonlSource(input) as source:
+            check_out_dir(out_dir)  # after the input is known to be readable
             big = source.size is not None and source.size > 1_000_000
-            with Progress(
-                TextColumn("[bold]replaying[/] {task.description}"),
+            with terminate_as_interrupt(), Progress(
+                TextColumn("replaying {task.description}", markup=False),
                 BarColumn(),
                 TextColumn("{task.percentage:>3.0f}%"),
                 TimeElapsedColumn(),
@@ -70,12 +81,17 @@ def track(
     except SourceError as exc:
         raise fail(str(exc)) from None
     except OSError as exc:
-        raise fail(f"{out_dir}: cannot write output: {exc.strerror}") from None
-    if stats.accepted == 0 and stats.messages > 0:
+        raise fail(
+            f"{out_dir}: cannot write output: {exc.strerror}; the files of the last "
+            "complete write (if any) are intact"
+        ) from None
+    if stats.accepted == 0:
         raise fail(
             f"{name}: 0 of {stats.messages} lines were messages the world model accepted; "
             "nothing was tracked"
         )
+    if stats.interrupted:
+        say(f"interrupted: the results so far are in {out_dir}")
     objects = wm.objects()
     if not quiet:
         out.print(objects_table(objects, title=f"Objects after {name}"))
@@ -85,3 +101,5 @@ def track(
             highlight=False,
             markup=False,
         )
+    if stats.interrupted:
+        raise typer.Exit(130)

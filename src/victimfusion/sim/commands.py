@@ -31,17 +31,17 @@ from typing import Any
 
 import typer
 import yaml
-from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
+from rich.text import Text
 
 from ..config import Config, load_config
-from ..errors import MessageError, VictimFusionError
+from ..errors import MessageError, ScenarioError, VictimFusionError
 from ..evaluation import evaluate_run, to_markdown
 from ..geometry.grid import OccupancyGrid
 from ..geometry.visibility import OcclusionTest
 from ..messages import parse_line
-from ..output import default_run_dir, write_json
+from ..output import default_run_dir
 from ..runtime import Input, Sink, atomic_write_json, atomic_write_text, run
 from ..world import Update, WorldModel
 from .scenario import BUILTIN_SCENARIOS, Scenario, load_scenario
@@ -101,6 +101,27 @@ def run_scenario(
         sim.messages, sim.ground_truth, tracks, objects, config, match_distance, outlier_distance
     )
     return RunOutput(sim, tracks, objects, evaluation, config, t1 - t0, t2 - t1)
+
+
+def check_scenario_probabilities(scenario: Scenario, config: Config) -> None:
+    """Check before simulating that the world model accepts the sensors' P_seen/P_unseen.
+
+    Raises:
+        ScenarioError: a sensor's probability lies outside the config's
+            ``messages.probability_band``.
+    """
+    lo, hi = config.messages.probability_band
+    for r, robot in enumerate(scenario.robots):
+        for k, sensor in enumerate(robot.sensors):
+            for detector in sensor.detectors:
+                for name, p in zip(("p_seen", "p_unseen"), sensor.probabilities(detector),
+                                   strict=True):
+                    if not lo <= p <= hi:
+                        raise ScenarioError(
+                            f"{scenario.source}: robots.{r}.sensors.{k} ({sensor.name}): {name} "
+                            f"of {detector} = {p}: outside the band [{lo}, {hi}] the world "
+                            "model accepts (messages.probability_band of the config)"
+                        )
 
 
 def simulator_inputs(sim: SimResult) -> Iterator[Input]:
@@ -211,6 +232,10 @@ def evaluate_folder(
                 except MessageError as exc:
                     raise MessageError(f"{run_dir / 'features.jsonl'}:{lineno}: {exc}") from None
                 messages.append(json.loads(line))
+    if not messages:
+        raise VictimFusionError(
+            f"{run_dir / 'features.jsonl'}: holds no message; nothing to evaluate"
+        )
     tracks = _read_document(run_dir / "tracks.json", ("tracks",))
     objects = _read_document(run_dir / "objects.json", ("objects",))
     gt_path = run_dir / "ground_truth.json"
@@ -270,37 +295,33 @@ def _default_out(scenario: Scenario) -> Path:
 
 
 def _result_table(run_objects: list[dict[str, Any]], evaluation: dict[str, Any]) -> Table:
+    # Names come from the user's scenario: cells are Text, never read as markup.
     table = Table(title="Objects found vs ground truth", title_justify="left")
     for col in ("ground truth", "true type", "found", "found type", "error [m]"):
         table.add_column(col)
     found_ids = set()
     for e in evaluation["position_errors"]:
         if e["found"] is None:
-            table.add_row(e["object"], e["type"], "[red]missing[/]", "", "")
+            table.add_row(Text(e["object"]), Text(e["type"]), Text("missing", "red"), "", "")
             continue
         found_ids.add(e["found"])
         style = "green" if e["found_type"] == e["type"] else "yellow"
         table.add_row(
-            e["object"],
-            e["type"],
-            e["found"],
-            f"[{style}]{e['found_type']}[/]",
+            Text(e["object"]),
+            Text(e["type"]),
+            Text(e["found"]),
+            Text(e["found_type"], style),
             f"{e['distance']:.3f}",
         )
     for o in run_objects:
         if o["id"] not in found_ids:
-            table.add_row("[red]none (false)[/]", "", o["id"], o["type"], "")
+            table.add_row(Text("none (false)", "red"), "", Text(o["id"]), Text(o["type"]), "")
     return table
 
 
 def register(app: typer.Typer) -> None:
     """Add ``run`` and ``evaluate`` to the ``victimfusion`` command line."""
-    out = Console(soft_wrap=True)
-    err = Console(stderr=True, soft_wrap=True)
-
-    def fail(message: str) -> typer.Exit:
-        err.print(f"[bold red]error:[/] {message}", highlight=False, markup=True)
-        return typer.Exit(2)
+    from ..cli.common import check_out_dir, err, fail, out
 
     def scenario_or_exit(name: str) -> Scenario:
         try:
@@ -340,8 +361,14 @@ def register(app: typer.Typer) -> None:
         """Simulate a scenario (thesis 5.6), run the world model and evaluate it (chapter 6)."""
         sc = scenario_or_exit(scenario)
         cfg = config_or_exit(config)
+        try:
+            check_scenario_probabilities(sc, cfg)
+        except VictimFusionError as exc:
+            raise fail(str(exc)) from None
+        target = out_dir or _default_out(sc)
+        check_out_dir(target)  # before the simulation, not after it
         with Progress(
-            TextColumn("[bold]{task.description}"),
+            TextColumn("{task.description}", markup=False, style="bold"),
             BarColumn(),
             TextColumn("{task.fields[done]}"),
             TimeElapsedColumn(),
@@ -367,7 +394,6 @@ def register(app: typer.Typer) -> None:
                 run = run_scenario(sc, cfg, seed, match_distance, progress=progress)
             except VictimFusionError as exc:
                 raise fail(str(exc)) from None
-        target = out_dir or _default_out(sc)
         try:
             files = write_run(run, target)
         except (OSError, VictimFusionError) as exc:
@@ -382,6 +408,7 @@ def register(app: typer.Typer) -> None:
                 f"{len(run.tracks['tracks'])} tracks, {len(run.objects['objects'])} objects "
                 f"-> {target}/ ({', '.join(sorted(p.name for p in files.values()))})",
                 highlight=False,
+                markup=False,
             )
 
     @app.command("evaluate")
@@ -404,8 +431,11 @@ def register(app: typer.Typer) -> None:
             evaluation, grid, truth = evaluate_folder(run_dir, sc, cfg, match_distance)
         except VictimFusionError as exc:
             raise fail(str(exc)) from None
-        write_json(run_dir / "evaluation.json", evaluation)
-        (run_dir / "evaluation.md").write_text(to_markdown(evaluation), encoding="utf-8")
+        try:
+            atomic_write_json(run_dir / "evaluation.json", evaluation)
+            atomic_write_text(run_dir / "evaluation.md", to_markdown(evaluation))
+        except OSError as exc:
+            raise fail(f"{run_dir}: cannot write the evaluation: {exc.strerror}") from None
         if grid is None and (run_dir / "map.yaml").is_file():
             grid = OccupancyGrid.load(run_dir / "map.yaml")
         if grid is not None:
@@ -413,8 +443,9 @@ def register(app: typer.Typer) -> None:
 
             tracks = json.loads((run_dir / "tracks.json").read_text("utf-8"))
             objects = json.loads((run_dir / "objects.json").read_text("utf-8"))
-            (run_dir / "report.html").write_text(
-                render_report(grid, truth, tracks, objects, evaluation, cfg), encoding="utf-8"
+            atomic_write_text(
+                run_dir / "report.html",
+                render_report(grid, truth, tracks, objects, evaluation, cfg),
             )
         if not quiet:
             out.print(to_markdown(evaluation), markup=False, highlight=False)

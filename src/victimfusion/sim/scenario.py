@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
@@ -48,9 +48,26 @@ BUILTIN_SCENARIOS: dict[str, str] = {
     "moving-robot": "6.3 Moving Robot Test",
 }
 
-Vec2 = tuple[float, float]
-Vec3 = tuple[float, float, float]
-Sigma3 = tuple[float, float, float]  # standard deviations per axis (x, y, z) in metres, each >= 0
+#: Every number of a scenario is bounded before the simulation starts, so a
+#: valid scenario can neither crash the simulator nor run for hours.
+MAX_COORD_M = 1.0e4  # a building, not a continent
+MAX_SIZE_M = 1.0e3  # radii, ranges, noise
+MIN_RADIUS_M = 1.0e-3
+MAX_DURATION_S = 1.0e5  # 28 hours of mission
+MIN_SPEED_M_S = 1.0e-3
+MAX_SPEED_M_S = 100.0
+MAX_CLUTTER_RATE = 1000.0  # false features per frame
+#: Frames (sensor ticks) and clutter features a whole scenario may simulate.
+MAX_FRAMES = 1_000_000
+MAX_CLUTTER_FEATURES = 5_000_000
+
+Coord = Annotated[float, Field(ge=-MAX_COORD_M, le=MAX_COORD_M)]
+Size = Annotated[float, Field(ge=0.0, le=MAX_SIZE_M)]
+Radius = Annotated[float, Field(ge=MIN_RADIUS_M, le=MAX_SIZE_M)]
+Angle = Annotated[float, Field(ge=-36000.0, le=36000.0)]
+Vec2 = tuple[Coord, Coord]
+Vec3 = tuple[Coord, Coord, Coord]
+Sigma3 = tuple[Size, Size, Size]  # standard deviations per axis (x, y, z) in metres, each >= 0
 
 
 class _Spec(BaseModel):
@@ -70,7 +87,7 @@ class WallSpec(_Spec):
 
     start: Vec2
     end: Vec2
-    thickness: float = Field(default=0.1, gt=0.0)
+    thickness: float = Field(default=0.1, gt=0.0, le=MAX_SIZE_M)
 
 
 class MapSpec(_Spec):
@@ -84,10 +101,10 @@ class MapSpec(_Spec):
 
     file: str | None = None
     resolution: float = Field(default=0.05, gt=0.0, le=1.0)
-    bounds: tuple[float, float, float, float] | None = None
+    bounds: tuple[Coord, Coord, Coord, Coord] | None = None
     walls: tuple[WallSpec, ...] = ()
-    floor: float = -0.05
-    ceiling: float = 2.5
+    floor: Coord = -0.05
+    ceiling: Coord = 2.5
 
     @model_validator(mode="after")
     def _one_source(self) -> MapSpec:
@@ -130,9 +147,9 @@ class ObjectFeatureSpec(_Spec):
 
     feature: str
     probability: float = Field(ge=0.0, le=1.0)
-    radius: float = Field(gt=0.0)
+    radius: Radius
     sigma: Sigma3 = (0.0, 0.0, 0.0)
-    radius_sigma: float = Field(default=0.0, ge=0.0)
+    radius_sigma: Size = 0.0
     offset: Vec3 = (0.0, 0.0, 0.0)
     text: str | None = None
 
@@ -160,7 +177,7 @@ class ObjectSpec(_Spec):
     name: str | None = None
     type: str
     position: Vec3
-    yaw_deg: float = 0.0
+    yaw_deg: Angle = 0.0
     probability: dict[str, float] = Field(default_factory=dict)
     texts: dict[str, str] = Field(default_factory=dict)
 
@@ -186,13 +203,13 @@ class SensorSpec(_Spec):
 
     name: str = Field(min_length=1)
     rate_hz: float = Field(gt=0.0, le=1000.0)
-    view_distance: float = Field(gt=0.0)
+    view_distance: float = Field(gt=0.0, le=MAX_SIZE_M)
     view_angle_deg: float = Field(gt=0.0, lt=180.0)
     v_fov_deg: float = Field(default=45.0, gt=0.0, lt=180.0)
-    min_range: float = Field(default=0.0, ge=0.0)
-    height: float = 0.5
+    min_range: Size = 0.0
+    height: Coord = 0.5
     mount: Vec2 = (0.0, 0.0)
-    yaw_deg: float = 0.0
+    yaw_deg: Angle = 0.0
     p_seen: float = Field(default=0.7, gt=0.0, lt=1.0)
     p_unseen: float = Field(default=0.4, gt=0.0, lt=1.0)
     p_seen_by: dict[str, float] = Field(default_factory=dict)
@@ -209,6 +226,13 @@ class SensorSpec(_Spec):
                     raise ValueError(f"{name}.{key} = {p}: must be in (0, 1)")
                 if key not in self.detectors:
                     raise ValueError(f"{name}.{key}: not one of this sensor's detectors")
+        for detector in self.detectors:
+            p_seen, p_unseen = self.probabilities(detector)
+            if not p_seen > p_unseen:
+                raise ValueError(
+                    f"detector {detector!r}: p_seen ({p_seen}) must be above p_unseen "
+                    f"({p_unseen}) (eq. 4.19)"
+                )
         return self
 
     def probabilities(self, feature_type: str) -> tuple[float, float]:
@@ -223,9 +247,9 @@ class WaypointSpec(_Spec):
     """Drive to ``position`` at ``speed`` m/s, then stand for ``dwell`` s facing ``yaw_deg``."""
 
     position: Vec2
-    speed: float = Field(default=0.3, gt=0.0)
-    dwell: float = Field(default=0.0, ge=0.0)
-    yaw_deg: float | None = None
+    speed: float = Field(default=0.3, ge=MIN_SPEED_M_S, le=MAX_SPEED_M_S)
+    dwell: float = Field(default=0.0, ge=0.0, le=MAX_DURATION_S)
+    yaw_deg: Angle | None = None
 
 
 def _path_seconds(robot: RobotSpec) -> float:
@@ -242,8 +266,8 @@ class RobotSpec(_Spec):
 
     name: str = "robot"
     position: Vec2
-    yaw_deg: float = 0.0
-    radius: float = Field(default=0.3, gt=0.0)
+    yaw_deg: Angle = 0.0
+    radius: float = Field(default=0.3, gt=0.0, le=MAX_SIZE_M)
     sensors: tuple[SensorSpec, ...] = Field(min_length=1)
     waypoints: tuple[WaypointSpec, ...] = ()
 
@@ -259,11 +283,18 @@ class ClutterSpec(_Spec):
     """
 
     feature: str
-    rate: float = Field(ge=0.0)
-    radius: float = Field(gt=0.0)
-    radius_sigma: float = Field(default=0.0, ge=0.0)
-    z_range: tuple[float, float] = (0.0, 1.0)
+    rate: float = Field(ge=0.0, le=MAX_CLUTTER_RATE)
+    radius: Radius
+    radius_sigma: Size = 0.0
+    z_range: tuple[Coord, Coord] = (0.0, 1.0)
     sensor: str | None = None
+
+    @model_validator(mode="after")
+    def _z_range(self) -> ClutterSpec:
+        lo, hi = self.z_range
+        if not lo <= hi:
+            raise ValueError(f"z_range must be [min, max] with min <= max, got [{lo}, {hi}]")
+        return self
 
 
 class FalseFeatureSpec(_Spec):
@@ -278,9 +309,9 @@ class FalseFeatureSpec(_Spec):
     feature: str
     position: Vec3
     probability: float = Field(ge=0.0, le=1.0)
-    radius: float = Field(gt=0.0)
+    radius: Radius
     sigma: Sigma3 = (0.0, 0.0, 0.0)
-    radius_sigma: float = Field(default=0.0, ge=0.0)
+    radius_sigma: Size = 0.0
     text: str | None = None
 
     @model_validator(mode="after")
@@ -302,8 +333,8 @@ class Scenario(_Spec):
 
     name: str = Field(min_length=1)
     description: str = ""
-    seed: int = Field(default=0, ge=0)
-    duration: float | None = Field(default=None, gt=0.0)
+    seed: int = Field(default=0, ge=0, lt=2**63)
+    duration: float | None = Field(default=None, gt=0.0, le=MAX_DURATION_S)
     map: MapSpec
     feature_types: dict[str, SimFeatureTypeSpec] = Field(min_length=1)
     object_types: dict[str, SimObjectTypeSpec] = Field(min_length=1)
@@ -366,12 +397,38 @@ class Scenario(_Spec):
         names = [s.name for r in self.robots for s in r.sensors]
         if len(set(names)) != len(names):
             raise ValueError(f"sensor names must be unique across robots, got {names}")
-        if self.duration is None and max(_path_seconds(r) for r in self.robots) <= 0.0:
+        path_seconds = max(_path_seconds(r) for r in self.robots)
+        if self.duration is None and path_seconds <= 0.0:
             raise ValueError(
                 "duration is required when no robot's waypoints take any time "
                 "(no distance to drive, no dwell)"
             )
+        self._check_work(self.duration if self.duration is not None else path_seconds)
         return self
+
+    def _check_work(self, seconds: float) -> None:
+        """Bound what the simulation would do: the frames and clutter features it makes."""
+        if seconds > MAX_DURATION_S:
+            raise ValueError(
+                f"the robots' waypoints take {seconds:.6g} s; at most {MAX_DURATION_S:g} s "
+                "are simulated (set a duration or faster/shorter paths)"
+            )
+        sensors = [s for r in self.robots for s in r.sensors]
+        hz = sum(s.rate_hz for s in sensors)
+        if seconds * hz > MAX_FRAMES:
+            raise ValueError(
+                f"{seconds * hz:.6g} sensor frames ({seconds:.6g} s at {hz:g} Hz in all); "
+                f"at most {MAX_FRAMES} are simulated"
+            )
+        clutter = 0.0
+        for spec in self.false_features.clutter:
+            hz = sum(s.rate_hz for s in sensors if spec.sensor in (None, s.name))
+            clutter += spec.rate * seconds * hz
+        if clutter > MAX_CLUTTER_FEATURES:
+            raise ValueError(
+                f"false_features.clutter would make about {clutter:.6g} features; at most "
+                f"{MAX_CLUTTER_FEATURES} are simulated (lower the rates or the duration)"
+            )
 
     def feature_label(self, sim_type: str) -> str:
         """The name of a simulated feature type in the tables."""
