@@ -89,21 +89,28 @@ def check_writable_file(path: Path, what: str) -> None:
 
 @contextlib.contextmanager
 def terminate_as_interrupt() -> Iterator[None]:
-    """Inside the block, SIGTERM acts as Ctrl-C (KeyboardInterrupt), so a replay that
-    is stopped writes its final outputs (the runtime loop finishes its sinks)."""
+    """Inside the block, SIGTERM acts as Ctrl-C: the first SIGINT or SIGTERM raises
+    KeyboardInterrupt (the runtime loop stops and finishes its sinks, so the final
+    outputs are written); later ones are ignored, so they cannot cut that writing short.
+    """
+    raised = False
 
     def _interrupt(signum: int, frame: object) -> None:
-        raise KeyboardInterrupt
+        nonlocal raised
+        if not raised:
+            raised = True
+            raise KeyboardInterrupt
 
     try:
-        previous = signal.signal(signal.SIGTERM, _interrupt)
+        previous = {s: signal.signal(s, _interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
     except ValueError:  # not the main thread: leave signals alone
         yield
         return
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
 
 
 def load_config_or_exit(path: Path | None) -> Config:

@@ -33,12 +33,8 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
             file (if any) is left as it was.
     """
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    tmp = _write_temp(path, data)
     try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
@@ -92,18 +88,55 @@ class ResultFiles(Sink):
         self.write(world)
 
     def write(self, world: WorldModel) -> None:
-        """Write the three files for the world model's current state."""
-        files = {
+        """Write the three files for the world model's current state.
+
+        All three are written and synced under temporary names first, then
+        renamed one right after the other, manifest last: a failure while
+        writing (a full disk) leaves the previous set as it was, and a kill
+        can only fall between two renames, which the manifest's hashes reveal.
+
+        Raises:
+            OSError: the disk is full, the folder is gone, ...; the previous
+                files are intact.
+        """
+        documents = {
             "tracks.json": world.tracks_document(),
             "objects.json": world.objects_document(),
         }
-        hashes = {}
-        for name, document in files.items():
-            data = (json.dumps(document, indent=2, allow_nan=False) + "\n").encode("utf-8")
-            atomic_write_bytes(self.out_dir / name, data)
-            hashes[name] = hashlib.sha256(data).hexdigest()
-        atomic_write_json(
-            self.out_dir / "manifest.json",
-            {"stamp": world.stamp, "messages": world.n_handled, "sha256": hashes},
-        )
+        data = {
+            name: (json.dumps(doc, indent=2, allow_nan=False) + "\n").encode("utf-8")
+            for name, doc in documents.items()
+        }
+        manifest = {
+            "stamp": world.stamp,
+            "messages": world.n_handled,
+            "sha256": {name: hashlib.sha256(b).hexdigest() for name, b in data.items()},
+        }
+        data["manifest.json"] = (json.dumps(manifest, indent=2) + "\n").encode("utf-8")
+        temps: dict[str, str] = {}
+        try:
+            for name, content in data.items():
+                temps[name] = _write_temp(self.out_dir / name, content)
+            for name, tmp in temps.items():
+                os.replace(tmp, self.out_dir / name)
+        except BaseException:
+            for tmp in temps.values():
+                with contextlib.suppress(FileNotFoundError):
+                    os.unlink(tmp)
+            raise
         self.n_written += 1
+
+
+def _write_temp(path: Path, data: bytes) -> str:
+    """Write ``data`` to a synced temporary file beside ``path``; returns its name."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+    return tmp

@@ -146,14 +146,25 @@ def run(
     except KeyboardInterrupt:
         stats.interrupted = True
     finally:
-        final = world.flush()
-        if final.fused:
-            for sink in sinks:
-                sink.update(None, final)
-        stats.fusions = world.n_fusions - fusions_before
-        for sink in sinks:
-            sink.finish(world, stats)
+        try:
+            _finish(world, sinks, stats, fusions_before)
+        except KeyboardInterrupt:
+            # A signal that arrived as the stream ended is handled only here: finish
+            # once more so the final outputs are written (a second one stops that).
+            stats.interrupted = True
+            _finish(world, sinks, stats, fusions_before)
     return stats
+
+
+def _finish(world: WorldModel, sinks: Sequence[Sink], stats: RunStats, fusions_before: int) -> None:
+    """Flush the world model and finish every sink (safe to call again after an interrupt)."""
+    final = world.flush()
+    if final.fused:
+        for sink in sinks:
+            sink.update(None, final)
+    stats.fusions = world.n_fusions - fusions_before
+    for sink in sinks:
+        sink.finish(world, stats)
 
 
 def _skip(

@@ -1,0 +1,164 @@
+"""Outputs are never lost and never half-written: signals, kills and a full disk."""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from tests.helpers import batch
+
+SRC = Path(__file__).resolve().parents[1] / "src"
+
+
+def start_track(out: Path, *args: str) -> subprocess.Popen:
+    env = {**os.environ, "PYTHONPATH": str(SRC)}
+    return subprocess.Popen(
+        [sys.executable, "-m", "victimfusion", "track", "-", "--out", str(out), "-q", *args],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        env=env,
+        text=True,
+    )
+
+
+def lines(t0: int, t1: int) -> str:
+    """Batches at stamps t0..t1-1 (0.5 s apart), each with a face and a hole."""
+    out = []
+    for i in range(t0, t1):
+        out.append(json.dumps(batch(0.5 * i, "face", [((2.0, 0.0, 0.4), 0.1)])))
+        out.append(json.dumps(batch(0.5 * i, "hole", [((3.0, 1.0, 0.2), 0.15)])))
+    return "\n".join(out) + "\n"
+
+
+def consistent(out: Path) -> dict:
+    """The manifest, after checking that both files are strict JSON and match its hashes."""
+    manifest = json.loads((out / "manifest.json").read_text())
+    for name in ("tracks.json", "objects.json"):
+        data = (out / name).read_bytes()
+        assert hashlib.sha256(data).hexdigest() == manifest["sha256"][name], name
+        json.loads(data, parse_constant=lambda c: pytest.fail(f"{c} in a result file"))
+    return manifest
+
+
+def wait_for(predicate, timeout: float = 60.0) -> None:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        with contextlib.suppress(OSError, ValueError, KeyError, AssertionError):
+            if predicate():
+                return
+        time.sleep(0.05)
+    pytest.fail("timed out")
+
+
+def checkpoint_at_least(out: Path, stamp: float):
+    return lambda: consistent(out)["stamp"] >= stamp
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_sigterm_and_sigint_write_the_final_outputs(tmp_path, sig):
+    out = tmp_path / "out"
+    proc = start_track(out, "--checkpoint", "1")
+    proc.stdin.write(lines(0, 10))
+    proc.stdin.flush()
+    wait_for(checkpoint_at_least(out, 4.0))  # the replay is running and waiting for input
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "interrupted: the results so far are in" in err
+    manifest = consistent(out)
+    assert manifest["stamp"] == 4.5 and manifest["messages"] == 20
+    tracks = json.loads((out / "tracks.json").read_text())["tracks"]
+    assert {t["feature_type"] for t in tracks} == {"face", "hole"}
+    assert json.loads((out / "objects.json").read_text())["objects"]  # fused at the end
+
+
+def test_sigkill_leaves_the_files_of_the_last_checkpoint(tmp_path):
+    out = tmp_path / "out"
+    proc = start_track(out, "--checkpoint", "1")
+    proc.stdin.write(lines(0, 8))
+    proc.stdin.flush()
+    wait_for(checkpoint_at_least(out, 3.0))
+    before = consistent(out)
+    proc.kill()
+    proc.wait(timeout=30)
+    assert consistent(out) == before  # valid, consistent, of the last checkpoint
+    assert before["stamp"] >= 3.0
+
+
+def test_sigkill_at_random_times_during_a_long_replay_keeps_a_consistent_set(tmp_path):
+    stream = tmp_path / "long.jsonl"
+    stream.write_text(lines(0, 4000))
+    env = {**os.environ, "PYTHONPATH": str(SRC)}
+    for k, delay in enumerate((0.8, 1.3, 1.9)):
+        out = tmp_path / f"out{k}"
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "victimfusion", "track", str(stream), "--out", str(out),
+             "-q", "--checkpoint", "1"],
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        time.sleep(delay)
+        proc.kill()
+        proc.wait(timeout=30)
+        # every file is complete strict JSON, never half of one (the three renames of a
+        # checkpoint follow each other within microseconds; the manifest's hashes
+        # reveal a kill that falls between them)
+        for name in ("tracks.json", "objects.json", "manifest.json"):
+            if (out / name).exists():
+                json.loads((out / name).read_text(), parse_constant=pytest.fail)
+        assert not [p.name for p in out.iterdir() if not p.name.endswith(".json")
+                    and not p.name.endswith(".tmp")]
+
+
+@pytest.fixture
+def tiny_disk(tmp_path):
+    mnt = tmp_path / "disk"
+    mnt.mkdir()
+    res = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(mnt)], capture_output=True
+    )
+    if res.returncode != 0:
+        pytest.skip(f"cannot mount a small tmpfs here: {res.stderr.decode().strip()}")
+    try:
+        yield mnt
+    finally:
+        subprocess.run(["umount", str(mnt)], check=False)
+
+
+def test_a_full_disk_leaves_the_previous_good_files_and_says_so(tmp_path, tiny_disk):
+    config = tmp_path / "c.yaml"
+    config.write_text("feature_types:\n  hole: {min_features: 1}\n")
+    # every batch adds 10 holes far apart: tracks.json grows until the 64 kB disk is full
+    stream = []
+    for i in range(60):
+        feats = [((float(i), float(k), 0.2), 0.1) for k in range(10)]
+        stream.append(json.dumps(batch(float(i), "hole", feats, fov=None)))
+    path = tmp_path / "s.jsonl"
+    path.write_text("\n".join(stream) + "\n")
+    out = tiny_disk / "out"
+    env = {**os.environ, "PYTHONPATH": str(SRC)}
+    res = subprocess.run(
+        [sys.executable, "-m", "victimfusion", "track", str(path), "--out", str(out), "-q",
+         "--checkpoint", "1", "--config", str(config)],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
+    )
+    assert res.returncode == 2, res.stderr
+    assert "No space left on device" in res.stderr
+    assert "the files of the last complete write (if any) are intact" in res.stderr
+    manifest = consistent(out)
+    assert 0 < manifest["messages"] < 60
+    assert not [p.name for p in out.iterdir() if p.name.endswith(".tmp")]
