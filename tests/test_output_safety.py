@@ -95,11 +95,11 @@ def test_sigkill_leaves_the_files_of_the_last_checkpoint(tmp_path):
     assert before["stamp"] >= 3.0
 
 
-def test_sigkill_at_random_times_during_a_long_replay_keeps_a_consistent_set(tmp_path):
+def test_sigkill_at_any_time_during_a_long_replay_leaves_no_half_written_file(tmp_path):
     stream = tmp_path / "long.jsonl"
     stream.write_text(lines(0, 4000))
     env = {**os.environ, "PYTHONPATH": str(SRC)}
-    for k, delay in enumerate((0.8, 1.3, 1.9)):
+    for k, delay in enumerate((0.0, 0.23, 0.61)):
         out = tmp_path / f"out{k}"
         proc = subprocess.Popen(
             [sys.executable, "-m", "victimfusion", "track", str(stream), "--out", str(out),
@@ -108,6 +108,7 @@ def test_sigkill_at_random_times_during_a_long_replay_keeps_a_consistent_set(tmp
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
         )
+        wait_for(lambda out=out: (out / "manifest.json").exists())  # checkpoints under way
         time.sleep(delay)
         proc.kill()
         proc.wait(timeout=30)
