@@ -36,7 +36,7 @@ from .fusion.objects import (
     OBJECT_PROBABILITY_METHODS,
     track_weight,
 )
-from .fusion.search import fuse
+from .fusion.search import IncrementalFusion
 from .messages import (
     FeatureBatch,
     Message,
@@ -114,6 +114,7 @@ class WorldModel:
             name: FeatureTracker(name, cfg) for name, cfg in self.config.feature_types.items()
         }
         self._rules = FusionRules.from_config(self.config)
+        self._fusion = IncrementalFusion(self._rules)  # equal to a full fusion, faster
         self._objects: list[ObjectSnapshot] = []
         self._next_object = 1
         self._dirty = False
@@ -389,7 +390,7 @@ class WorldModel:
         return out
 
     def _fuse(self) -> tuple[ObjectSnapshot, ...]:
-        chosen = fuse(self._rules, self.fusion_tracks())
+        chosen = self._fusion.fuse(self.fusion_tracks())
         objects = [self._make_object(h) for h in chosen]
         self._objects = self._assign_ids(objects)
         self._dirty = False

@@ -23,6 +23,10 @@ without building them all, and it is exact:
    position so far is a weighted mean of its tracks, no two of its tracks are
    further apart than that. Tracks are split into the connected components of
    "closer than that bound", and each component is fused on its own.
+4. **Incremental.** A component's result depends only on its own tracks (their
+   estimates and their relative order), so :class:`IncrementalFusion` keeps the
+   result of every component and searches again only those whose tracks
+   changed since the last cycle; the rest are reused as they are.
 """
 
 from __future__ import annotations
@@ -30,6 +34,7 @@ from __future__ import annotations
 import heapq
 import itertools
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -196,3 +201,58 @@ def fuse(rules: FusionRules, tracks: Sequence[FusionTrack]) -> list[Hypothesis]:
         chosen.extend(_ClusterSearch(rules, group).select())
     chosen.sort(key=lambda h: (h.score, h.key))
     return chosen
+
+
+def _signature(group: Sequence[FusionTrack]) -> tuple:
+    """What a component's result depends on: its tracks' estimates, in key order."""
+    return tuple(
+        (t.id, t.type_index, t.position, t.radius, t.probability, t.weight) for t in group
+    )
+
+
+class IncrementalFusion:
+    """:func:`fuse`, searching again only the components whose tracks changed.
+
+    Exact: a component whose tracks (ids, types, estimates, relative order) are
+    all as in the last cycle gets the same hypotheses as a new search would
+    give; they are rebuilt on the current tracks, so keys and the global order
+    are those of a full :func:`fuse`. Only the last cycle's components are kept.
+
+    Attributes:
+        searched: components searched in the last cycle.
+        reused: components reused in the last cycle.
+    """
+
+    def __init__(self, rules: FusionRules) -> None:
+        self.rules = rules
+        # signature -> chosen hypotheses as positions of their tracks in the component
+        self._cache: dict[tuple, list[tuple[Hypothesis, tuple[int, ...]]]] = {}
+        self.searched = 0
+        self.reused = 0
+
+    def fuse(self, tracks: Sequence[FusionTrack]) -> list[Hypothesis]:
+        """The same hypotheses, in the same order, as ``fuse(rules, tracks)``."""
+        chosen: list[Hypothesis] = []
+        cache: dict[tuple, list[tuple[Hypothesis, tuple[int, ...]]]] = {}
+        self.searched = self.reused = 0
+        for group in clusters(self.rules, tracks):
+            group = sorted(group, key=lambda t: t.key)
+            sig = _signature(group)
+            entry = cache.get(sig) or self._cache.get(sig)
+            if entry is None:
+                place = {t.key: i for i, t in enumerate(group)}
+                entry = [
+                    (h, tuple(place[t.key] for t in h.tracks))
+                    for h in _ClusterSearch(self.rules, group).select()
+                ]
+                self.searched += 1
+                chosen.extend(h for h, _ in entry)
+            else:
+                self.reused += 1
+                chosen.extend(
+                    replace(h, tracks=tuple(group[i] for i in where)) for h, where in entry
+                )
+            cache[sig] = entry
+        self._cache = cache
+        chosen.sort(key=lambda h: (h.score, h.key))
+        return chosen

@@ -1,0 +1,128 @@
+"""Incremental fusion: only changed components are searched again, and the result
+always equals a full fusion (property-tested over sequences of cycles)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from tests.helpers import batch
+from victimfusion import WorldModel
+from victimfusion.fusion.hypothesis import FusionRules, FusionTrack
+from victimfusion.fusion.search import IncrementalFusion, fuse
+
+
+def renumbered(tracks: list[FusionTrack]) -> list[FusionTrack]:
+    """Keys in type order, then age (as WorldModel.fusion_tracks gives them)."""
+    ordered = sorted(tracks, key=lambda t: (t.type_index, t.key))
+    return [replace(t, key=i) for i, t in enumerate(ordered)]
+
+
+@st.composite
+def cycles(draw):
+    n_types = draw(st.integers(1, 3))
+    slots = tuple(draw(st.integers(1, 2)) for _ in range(n_types))
+    shared = tuple(draw(st.booleans()) for _ in range(n_types))
+    rules = FusionRules(
+        type_names=tuple(f"t{k}" for k in range(n_types)),
+        slots=slots,
+        shared=shared,
+        exclusive=tuple(draw(st.booleans()) for _ in range(n_types)),
+        verification=(False,) * n_types,
+        penalty_no_feature=draw(st.sampled_from([0.1, 0.3, 0.5, 1.0])),
+        penalty_new_object=draw(st.sampled_from([0.0, 1.0, 7.0])),
+    )
+    place = st.tuples(
+        st.integers(-20, 20).map(lambda i: i * 0.25),
+        st.integers(-20, 20).map(lambda i: i * 0.25),
+        st.just(0.3),
+    )
+    serial = iter(range(10_000))
+
+    def new_track() -> FusionTrack:
+        n = next(serial)
+        k = draw(st.integers(0, n_types - 1))
+        r = draw(st.sampled_from([0.05, 0.1, 0.3]))
+        return FusionTrack(
+            key=10_000 + n,  # age order
+            id=f"t{k}/{n}",
+            type_index=k,
+            position=draw(place),
+            radius=r,
+            probability=draw(st.sampled_from([0.6, 0.9])),
+            weight=1.0 / r,
+        )
+
+    tracks = [new_track() for _ in range(draw(st.integers(1, 12)))]
+    steps = [renumbered(tracks)]
+    for _ in range(draw(st.integers(1, 5))):
+        edited = []
+        for t in tracks:
+            action = draw(st.sampled_from(["keep", "keep", "keep", "move", "prob", "drop"]))
+            if action == "move":
+                t = replace(t, position=draw(place))
+            elif action == "prob":
+                t = replace(t, probability=draw(st.sampled_from([0.5, 0.7, 0.95])))
+            if action != "drop":
+                edited.append(t)
+        edited += [new_track() for _ in range(draw(st.integers(0, 3)))]
+        tracks = edited or [new_track()]
+        steps.append(renumbered(tracks))
+    return rules, steps
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(cycles())
+def test_incremental_fusion_equals_a_full_fusion_in_every_cycle(case):
+    rules, steps = case
+    incremental = IncrementalFusion(rules)
+    for tracks in steps:
+        got = incremental.fuse(tracks)
+        want = fuse(rules, tracks)
+        assert [h.key for h in got] == [h.key for h in want]
+        assert [h.score for h in got] == [h.score for h in want]
+        assert [[t.id for t in h.tracks] for h in got] == [[t.id for t in h.tracks] for h in want]
+        assert [h.position for h in got] == [h.position for h in want]
+
+
+def test_unchanged_components_are_not_searched_again():
+    rules = FusionRules(
+        type_names=("a", "b"),
+        slots=(1, 1),
+        shared=(False, False),
+        exclusive=(False, False),
+        verification=(False, False),
+        penalty_no_feature=0.5,
+        penalty_new_object=1.0,
+    )
+
+    def track(key, k, x, p=0.9):
+        return FusionTrack(key, f"{'ab'[k]}/{key}", k, (x, 0.0, 0.0), 0.1, p, 10.0)
+
+    far_apart = [track(0, 0, 0.0), track(1, 0, 10.0), track(2, 1, 0.1), track(3, 1, 20.0)]
+    fusion = IncrementalFusion(rules)
+    fusion.fuse(far_apart)
+    assert (fusion.searched, fusion.reused) == (3, 0)
+    fusion.fuse(far_apart)
+    assert (fusion.searched, fusion.reused) == (0, 3)
+    moved = [*far_apart[:3], track(3, 1, 20.5)]
+    assert [h.key for h in fusion.fuse(moved)] == [h.key for h in fuse(rules, moved)]
+    assert (fusion.searched, fusion.reused) == (1, 2)
+
+
+def test_the_world_models_objects_equal_a_fresh_full_fusion():
+    wm = WorldModel()
+    for i in range(40):
+        x = 1.0 + (i % 8) * 6.0  # further apart than the components' reach (4.5 m)
+        wm.handle(batch(0.25 * i, "face", [((x, 0.0, 0.4), 0.1)], fov=None))
+        wm.handle(batch(0.25 * i, "heat", [((x + 0.05, 0.0, 0.4), 0.2)], fov=None))
+    wm.flush()
+    # a batch that changes no track: the next cycle reuses every component
+    assert wm.handle(batch(20.0, "hole", [], fov=None)).fused
+    assert wm._fusion.searched == 0 and wm._fusion.reused == 8
+    full = fuse(wm._rules, wm.fusion_tracks())
+    assert sorted(o.tracks for o in wm.objects()) == sorted(
+        tuple(t.id for t in h.tracks) for h in full
+    )
