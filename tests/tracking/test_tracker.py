@@ -321,3 +321,40 @@ def test_tentative_timeout_null_keeps_tentative_tracks(default_config):
     wm.handle(make_batch(0.0, "face", [((9.0, 9.0, 0.4), 0.1)], fov=None))
     wm.handle(make_batch(3000.0, "face", [], fov=None))
     assert len(wm.tracks(include_tentative=True)) == 1
+
+
+def test_qr_tracks_are_matched_through_the_text_index_as_by_comparing_every_text():
+    # The text index replaced comparing a feature with every track; a brute-force
+    # tracker that compares all pairs must give the same tracks, also after deletions.
+    import numpy as np
+
+    from tests.helpers import batch as make_batch
+    from victimfusion import load_config
+    from victimfusion.messages import parse_message
+
+    class BruteForce(FeatureTracker):
+        def _candidate_pairs_by_text(self, features, positions, radii):
+            t = self.table
+            f_idx, rows = np.nonzero(np.ones((len(features), len(t)), dtype=bool))
+            d = np.linalg.norm(positions[f_idx] - t.position[rows], axis=1)
+            scores = d / (t.radius[rows] + radii[f_idx])
+            same = np.array(
+                [features[f].text == t.text[r] for f, r in zip(f_idx, rows, strict=True)],
+                dtype=bool,
+            )
+            keep = same & (scores < self.config.new_track_score)
+            return f_idx[keep], rows[keep], scores[keep]
+
+    cfg = load_config().feature_types["qr"]
+    fast, slow = FeatureTracker("qr", cfg), BruteForce("qr", cfg)
+    rng = np.random.default_rng(7)
+    for i in range(120):
+        feats = [
+            ((float(rng.integers(0, 4)), 1.0, 0.5), 0.05, f"code{rng.integers(0, 5)}")
+            for _ in range(rng.integers(0, 4))
+        ]
+        msg = parse_message(make_batch(0.5 * i, "qr", feats, sensor_position=(0, 1, 0.5)))
+        a, b = fast.handle(msg), slow.handle(msg)
+        assert a == b
+        assert [s.to_dict() for s in fast.tracks(True)] == [s.to_dict() for s in slow.tracks(True)]
+    assert sum(len(v) for v in fast._by_text.values()) == len(fast.table)

@@ -89,6 +89,11 @@ class FeatureTracker:
         self._next_number = 1
         self._update_position = POSITION_METHODS[config.position_method]
         self._observe = PROBABILITY_METHODS[config.probability_method]
+        # text -> numbers of its tracks (text_match types): a feature is compared
+        # only with the tracks of its own text, so a batch costs the same at 26 000
+        # texts as at 10 (track numbers increase with the rows, so rows are found
+        # by binary search).
+        self._by_text: dict[str | None, list[int]] = {}
 
     # ------------------------------------------------------------------ reading
     def __len__(self) -> int:
@@ -182,7 +187,7 @@ class FeatureTracker:
                 )
             if doomed.any():
                 deleted = tuple(int(n) for n in t.number[doomed])
-                t.keep(~doomed)
+                self._keep(~doomed)
         return BatchResult(
             assigned=assigned,
             created=created,
@@ -213,8 +218,21 @@ class FeatureTracker:
         mask = self.table.number != number
         if mask.all():
             return False
-        self.table.keep(mask)
+        self._keep(mask)
         return True
+
+    def _keep(self, mask: np.ndarray) -> None:
+        """Keep the rows where ``mask`` is True; the text index forgets the others."""
+        if self.config.text_match:
+            gone = ~mask
+            for number, text in zip(
+                self.table.number[gone].tolist(), self.table.text[gone].tolist(), strict=True
+            ):
+                numbers = self._by_text[text]
+                numbers.remove(number)
+                if not numbers:
+                    del self._by_text[text]
+        self.table.keep(mask)
 
     # ------------------------------------------------------------ assignment
     def _candidate_pairs(
@@ -229,6 +247,8 @@ class FeatureTracker:
         t = self.table
         s_new = self.config.new_track_score
         n_old = len(t)
+        if self.config.text_match:
+            return self._candidate_pairs_by_text(features, positions, radii)
         if len(features) * n_old <= _DENSE_PAIRS:
             diff = positions[:, None, :] - t.position[None, :, :]
             dist = np.sqrt(np.einsum("ftk,ftk->ft", diff, diff))
@@ -247,11 +267,30 @@ class FeatureTracker:
             scores = d / (t.radius[rows] + radii[f_idx])  # eq. 4.9
             keep = scores < s_new
             f_idx, rows, scores = f_idx[keep], rows[keep], scores[keep]
-        if self.config.text_match and len(f_idx):
-            texts = [features[i].text for i in f_idx]
-            same = np.array([a == b for a, b in zip(texts, t.text[rows], strict=True)], dtype=bool)
-            f_idx, rows, scores = f_idx[same], rows[same], scores[same]
         return f_idx, rows, scores
+
+    def _candidate_pairs_by_text(
+        self, features: Sequence[Feature], positions: np.ndarray, radii: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`_candidate_pairs` for text_match types: only tracks of the same text."""
+        t = self.table
+        f_list: list[int] = []
+        row_list: list[np.ndarray] = []
+        for i, f in enumerate(features):
+            numbers = self._by_text.get(f.text)
+            if numbers:
+                rows = np.searchsorted(t.number, numbers)
+                f_list.extend([i] * len(rows))
+                row_list.append(rows)
+        if not f_list:
+            empty = np.zeros(0, dtype=np.int64)
+            return empty, empty, np.zeros(0)
+        f_idx = np.array(f_list, dtype=np.int64)
+        rows = np.concatenate(row_list).astype(np.int64)
+        d = np.linalg.norm(positions[f_idx] - t.position[rows], axis=1)
+        scores = d / (t.radius[rows] + radii[f_idx])  # eq. 4.9
+        keep = scores < self.config.new_track_score
+        return f_idx[keep], rows[keep], scores[keep]
 
     def _assign_greedy(
         self, features: Sequence[Feature], positions: np.ndarray, radii: np.ndarray
@@ -378,6 +417,9 @@ class FeatureTracker:
             first_stamp=np.full(n, batch.stamp),
             last_stamp=np.full(n, batch.stamp),
         )
+        if self.config.text_match:
+            for number, i in zip(numbers.tolist(), new_features.tolist(), strict=True):
+                self._by_text.setdefault(batch.features[i].text, []).append(number)
         # The creating feature is the track's first detection (DESIGN.md).
         self._observe(self.table, rows, batch.p_seen, self.config.probability_clamp)
         return tuple(int(x) for x in numbers)
