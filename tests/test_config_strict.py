@@ -154,3 +154,9 @@ def test_extreme_valid_weights_give_finite_scores_and_strict_json():
     text = json.dumps(wm.objects_document(), allow_nan=False)
     for obj in json.loads(text)["objects"]:
         assert all(math.isfinite(s) for s in obj["scores"].values())
+
+
+def test_a_character_yaml_does_not_allow_is_a_config_error(tmp_path):
+    # found by the fuzz suite: yaml's ReaderError escaped as a traceback
+    with pytest.raises(ConfigError, match="invalid YAML: unacceptable character #x001f"):
+        load_config(write(tmp_path, "\x1f"))

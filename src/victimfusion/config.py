@@ -395,7 +395,10 @@ def _read_yaml(path: Path) -> Any:
             f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start}, line {line}); "
             "save the file as UTF-8"
         ) from None
-    loader = yaml.SafeLoader(text)
+    try:
+        loader = yaml.SafeLoader(text)
+    except yaml.YAMLError as exc:  # a character YAML does not allow
+        raise ConfigError(f"{path}: invalid YAML: {str(exc)[:200]}") from None
     try:
         node = loader.get_single_node()
         if node is None:

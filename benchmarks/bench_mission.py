@@ -1,0 +1,153 @@
+"""Benchmark of a long mission: does the world model keep up with real time?
+
+    python benchmarks/bench_mission.py [--minutes 20] [--speed 1.0] [--factors 1 10]
+
+A robot with the sensors of the built-in ``moving-robot`` scenario (thesis
+6.3: an RGB-D camera at 3 Hz for faces, holes and QR codes, a thermal camera
+at 10.7 Hz) drives along a corridor at ``--speed`` m/s for ``--minutes``,
+past a victim, a heated hole, a hole and a QR sheet every 20 m, with the
+random clutter of that scenario (the thesis' false-positive rates) times each
+``--factors`` entry. The stream is simulated first; then it is fed through
+the world model (with the map's occlusion test) and every simulated minute
+the benchmark prints the stream seconds per wall second of that minute
+(real time = 1), the live tracks (tentative ones included), the objects and
+the process' resident memory.
+
+Each factor runs twice in the same process: as the world model is now
+(tentative tracks expire, incremental fusion), and as a baseline with
+``tentative_timeout: null`` and a full fusion every cycle (the behaviour
+before). The summary gives the mean and the worst minute of each.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import os
+import time
+from pathlib import Path
+
+import yaml
+
+from victimfusion.config import config_from_mapping, load_config
+from victimfusion.fusion.search import fuse
+from victimfusion.geometry.visibility import OcclusionTest
+from victimfusion.sim import make_caster, simulate
+from victimfusion.sim.scenario import scenario_from_mapping
+from victimfusion.world import WorldModel
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "src/victimfusion/sim/scenarios"
+
+
+def mission(minutes: float, speed: float, clutter_factor: float):
+    """The corridor mission as a scenario (see the module doc)."""
+    base = yaml.safe_load((SCENARIOS / "moving-robot.yaml").read_text())
+    length = minutes * 60.0 * speed
+    data = copy.deepcopy(base)
+    data["name"] = f"mission-{minutes:g}min-x{clutter_factor:g}"
+    width = 4.0
+    data["map"] = {
+        "resolution": 0.1,
+        "bounds": [-1.0, -1.0, length + 3.0, width + 1.0],
+        "walls": [
+            {"start": [-1.0, 0.0], "end": [length + 3.0, 0.0]},
+            {"start": [-1.0, width], "end": [length + 3.0, width]},
+        ],
+    }
+    objects = []
+    for k, x in enumerate(range(10, int(length), 20)):
+        objects += [
+            {"name": f"Person {k}", "type": "sitting_victim", "position": [x, width - 0.3, 0.2]},
+            {"name": f"Heated Hole {k}", "type": "heated_hole",
+             "position": [x + 3.0, width - 0.12, 0.35]},
+            {"name": f"Hole {k}", "type": "hole", "position": [x + 7.0, width - 0.12, 0.3]},
+            {"name": f"QR {k}", "type": "qr_sheet", "position": [x + 11.0, width - 0.1, 0.6],
+             "texts": {"qr_big": f"sheet {k}"}},
+        ]
+    data["objects"] = objects
+    data["false_features"] = {
+        "persistent": [],
+        "clutter": [
+            {**c, "rate": c["rate"] * clutter_factor} for c in base["false_features"]["clutter"]
+        ],
+    }
+    robot = data["robots"][0]
+    robot["position"] = [0.0, 1.0]
+    robot["yaw_deg"] = 0.0
+    robot["waypoints"] = [{"position": [length, 1.0], "speed": speed}]
+    for sensor in robot["sensors"]:
+        sensor["yaw_deg"] = 60.0  # looking ahead and to the left, at the objects
+    return scenario_from_mapping(data, data["name"], SCENARIOS)
+
+
+def rss_mb() -> float:
+    with open(f"/proc/{os.getpid()}/statm") as fh:
+        return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
+
+
+class _FullFusion:
+    """The baseline: a full fusion every cycle (no components reused)."""
+
+    def __init__(self, rules) -> None:
+        self.rules = rules
+
+    def fuse(self, tracks):
+        return fuse(self.rules, tracks)
+
+
+def replay(messages, config, occlusion, baseline: bool):
+    if baseline:
+        data = config.model_dump(mode="json")
+        for ft in data["feature_types"].values():
+            ft["tentative_timeout"] = None
+        config = config_from_mapping(data, "<baseline>")
+    wm = WorldModel(config, occlusion=occlusion)
+    if baseline:
+        wm._fusion = _FullFusion(wm._rules)
+    rows = []
+    minute, t_minute, start = 1, time.perf_counter(), messages[0]["stamp"]
+    for msg in messages:
+        while msg["stamp"] - start >= 60.0 * minute:
+            now = time.perf_counter()
+            rows.append((minute, 60.0 / max(now - t_minute, 1e-9),
+                         len(wm.tracks(include_tentative=True)), len(wm.objects()), rss_mb()))
+            minute, t_minute = minute + 1, now
+        wm.handle(msg)
+    wm.flush()
+    return rows, wm
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--minutes", type=float, default=20.0)
+    parser.add_argument("--speed", type=float, default=1.0, help="m/s")
+    parser.add_argument("--factors", type=float, nargs="+", default=[1.0, 10.0])
+    parser.add_argument("--seed", type=int, default=1)
+    args = parser.parse_args()
+    config = load_config()
+    for factor in args.factors:
+        scenario = mission(args.minutes, args.speed, factor)
+        t0 = time.perf_counter()
+        sim = simulate(scenario, seed=args.seed, config=config)
+        print(f"\n== clutter x{factor:g}: {len(sim.messages)} batches, "
+              f"{sum(len(m['features']) for m in sim.messages)} features, "
+              f"simulated in {time.perf_counter() - t0:.1f} s")
+        occlusion = OcclusionTest(make_caster(scenario, sim.grid))
+        results = {}
+        for label, baseline in (("now", False), ("baseline", True)):
+            rows, wm = replay(sim.messages, config, occlusion, baseline)
+            results[label] = rows
+            print(f"-- {label}: minute, stream s / wall s, live tracks, objects, RSS MB")
+            for minute, rate, tracks, objects, mem in rows:
+                print(f"   {minute:3d}  {rate:8.1f}  {tracks:7d}  {objects:5d}  {mem:7.1f}")
+            print(f"   end: {len(wm.tracks(include_tentative=True))} live tracks, "
+                  f"{len(wm.tracks())} counted, {len(wm.objects())} objects")
+        for label, rows in results.items():
+            rates = [r[1] for r in rows]
+            if rates:
+                print(f"   {label:8s}: stream s per wall s mean {sum(rates) / len(rates):.1f}, "
+                      f"worst minute {min(rates):.1f}; live tracks at the end {rows[-1][2]}")
+
+
+if __name__ == "__main__":
+    main()
