@@ -277,15 +277,18 @@ def _check_nesting(data: Any) -> None:
     stack = [(data, 1)]
     while stack:
         value, depth = stack.pop()
-        if isinstance(value, dict | list | tuple):
-            if depth > MAX_NESTING:
-                raise MessageError(
-                    f"nested deeper than {MAX_NESTING} levels; a valid message nests at most 4"
-                )
-            children = value.values() if isinstance(value, dict) else value
-            stack.extend((child, depth + 1) for child in children)
-        elif isinstance(value, int) and not isinstance(value, bool) and abs(value) >= limit:
-            raise MessageError(f"an integer of more than {MAX_INT_DIGITS} digits")
+        if depth > MAX_NESTING:
+            raise MessageError(
+                f"nested deeper than {MAX_NESTING} levels; a valid message nests at most 4"
+            )
+        for child in value.values() if isinstance(value, dict) else value:
+            kind = type(child)
+            if kind is float or kind is str or child is None:
+                continue
+            if isinstance(child, dict | list | tuple):
+                stack.append((child, depth + 1))
+            elif kind is int and not -limit < child < limit:
+                raise MessageError(f"an integer of more than {MAX_INT_DIGITS} digits")
 
 
 def _parse_int(text: str) -> int:

@@ -115,6 +115,7 @@ class WorldModel:
         }
         self._rules = FusionRules.from_config(self.config)
         self._fusion = IncrementalFusion(self._rules)  # equal to a full fusion, faster
+        self._made: dict[tuple, ObjectSnapshot] = {}  # the last cycle's objects by tracks
         self._objects: list[ObjectSnapshot] = []
         self._next_object = 1
         self._dirty = False
@@ -391,7 +392,18 @@ class WorldModel:
 
     def _fuse(self) -> tuple[ObjectSnapshot, ...]:
         chosen = self._fusion.fuse(self.fusion_tracks())
-        objects = [self._make_object(h) for h in chosen]
+        # An object whose tracks did not change is the same object: reuse it (4.4.1,
+        # 4.4.2 and 4.5 depend only on its tracks' estimates).
+        made: dict[tuple, ObjectSnapshot] = {}
+        objects = []
+        for h in chosen:
+            key = tuple((t.id, t.position, t.radius, t.probability) for t in h.tracks)
+            obj = made.get(key) or self._made.get(key)
+            if obj is None:
+                obj = self._make_object(h)
+            made[key] = obj
+            objects.append(obj)
+        self._made = made
         self._objects = self._assign_ids(objects)
         self._dirty = False
         self._last_fusion_stamp = self.stamp

@@ -34,7 +34,6 @@ from __future__ import annotations
 import heapq
 import itertools
 from collections.abc import Sequence
-from dataclasses import replace
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -249,9 +248,18 @@ class IncrementalFusion:
                 chosen.extend(h for h, _ in entry)
             else:
                 self.reused += 1
-                chosen.extend(
-                    replace(h, tracks=tuple(group[i] for i in where)) for h, where in entry
-                )
+                for h, where in entry:  # the same hypothesis on the current tracks (keys)
+                    chosen.append(
+                        Hypothesis(
+                            h.score,
+                            h.slot,
+                            tuple(group[i] for i in where),
+                            h.sum_weighted_position,
+                            h.sum_weight,
+                            h.type_closed,
+                            h.types,
+                        )
+                    )
             cache[sig] = entry
         self._cache = cache
         chosen.sort(key=lambda h: (h.score, h.key))
