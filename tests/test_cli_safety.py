@@ -141,3 +141,13 @@ def test_runs_that_read_no_message_exit_non_zero(tmp_path):
     (run_dir / "ground_truth.json").write_text('{"feature_types": {}, "objects": []}')
     res = cli("evaluate", "--run", str(run_dir))
     assert res.returncode == 2 and "holds no message" in res.stderr
+
+
+def test_run_refuses_sensor_probabilities_the_world_model_would_reject(tmp_path):
+    data = changed("robots.0.sensors.0.p_unseen", 0.005)
+    path = tmp_path / "scenario.yaml"
+    path.write_text(yaml.safe_dump(data))
+    res = cli("run", str(path), "--out", str(tmp_path / "out"))
+    assert res.returncode == 2
+    assert "p_unseen of face = 0.005: outside the band [0.01, 0.99]" in res.stderr
+    assert "simulation" not in res.stderr  # refused before simulating

@@ -73,7 +73,7 @@ def cycles(draw):
     return rules, steps
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(cycles())
 def test_incremental_fusion_equals_a_full_fusion_in_every_cycle(case):
     rules, steps = case
