@@ -149,5 +149,5 @@ def test_run_refuses_sensor_probabilities_the_world_model_would_reject(tmp_path)
     path.write_text(yaml.safe_dump(data))
     res = cli("run", str(path), "--out", str(tmp_path / "out"))
     assert res.returncode == 2
-    assert "p_unseen of face = 0.005: outside the band [0.01, 0.99]" in res.stderr
+    assert "p_unseen of hole = 0.005: outside the band [0.01, 0.99]" in res.stderr
     assert "simulation" not in res.stderr  # refused before simulating
