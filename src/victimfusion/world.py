@@ -375,16 +375,23 @@ class WorldModel:
         for k, tracker in enumerate(self.trackers.values()):
             t = tracker.table
             weight = tracker.config.fusion_weight
-            for row in tracker.counted_rows().tolist():
-                radius = float(t.radius[row])
+            rows = tracker.counted_rows()
+            columns = zip(
+                t.number[rows].tolist(),
+                t.position[rows].tolist(),
+                t.radius[rows].tolist(),
+                t.probability[rows].tolist(),
+                strict=True,
+            )
+            for number, position, radius, probability in columns:
                 out.append(
                     FusionTrack(
                         key=len(out),
-                        id=tracker.track_id(int(t.number[row])),
+                        id=tracker.track_id(number),
                         type_index=k,
-                        position=tuple(float(c) for c in t.position[row]),  # type: ignore[arg-type]
+                        position=tuple(position),  # type: ignore[arg-type]
                         radius=radius,
-                        probability=float(t.probability[row]),
+                        probability=probability,
                         weight=track_weight(method, weight, radius),
                     )
                 )
@@ -394,17 +401,16 @@ class WorldModel:
         chosen = self._fusion.fuse(self.fusion_tracks())
         # An object whose tracks did not change is the same object: reuse it (4.4.1,
         # 4.4.2 and 4.5 depend only on its tracks' estimates).
-        made: dict[tuple, ObjectSnapshot] = {}
+        keys = [
+            tuple((t.id, t.position, t.radius, t.probability) for t in h.tracks) for h in chosen
+        ]
         objects = []
-        for h in chosen:
-            key = tuple((t.id, t.position, t.radius, t.probability) for t in h.tracks)
-            obj = made.get(key) or self._made.get(key)
-            if obj is None:
-                obj = self._make_object(h)
-            made[key] = obj
-            objects.append(obj)
-        self._made = made
-        self._objects = self._assign_ids(objects)
+        for h, key in zip(chosen, keys, strict=True):
+            obj = self._made.get(key)
+            objects.append(obj if obj is not None else self._make_object(h))
+        final = self._assign_ids(objects)
+        self._made = dict(zip(keys, final, strict=True))
+        self._objects = sorted(final, key=lambda o: int(o.id.rpartition("/")[2]))
         self._dirty = False
         self._last_fusion_stamp = self.stamp
         self.n_fusions += 1
@@ -431,7 +437,7 @@ class WorldModel:
         )
 
     def _assign_ids(self, objects: list[ObjectSnapshot]) -> list[ObjectSnapshot]:
-        """Keep object ids stable across fusion cycles.
+        """Keep object ids stable across fusion cycles (returned in the order given).
 
         A new object takes the id of the previous object it shares the most
         tracks with (an operator who verified "object/2" finds it again).
@@ -459,8 +465,7 @@ class WorldModel:
             if i not in ids:
                 ids[i] = f"object/{self._next_object}"
                 self._next_object += 1
-            out.append(replace(obj, id=ids[i]))
-        out.sort(key=lambda o: int(o.id.rpartition("/")[2]))
+            out.append(obj if obj.id == ids[i] else replace(obj, id=ids[i]))
         return out
 
 

@@ -126,3 +126,34 @@ def test_the_world_models_objects_equal_a_fresh_full_fusion():
     assert sorted(o.tracks for o in wm.objects()) == sorted(
         tuple(t.id for t in h.tracks) for h in full
     )
+
+
+def test_reused_components_and_objects_give_the_objects_of_a_full_fusion_every_cycle():
+    import numpy as np
+
+    class Full:
+        def __init__(self, rules):
+            self.rules = rules
+
+        def fuse(self, tracks):
+            return fuse(self.rules, tracks)
+
+    class FullWorld(WorldModel):
+        """Searches every component and makes every object again in every cycle."""
+
+        def _fuse(self):
+            self._made = {}
+            return super()._fuse()
+
+    fast, full = WorldModel(), FullWorld()
+    full._fusion = Full(full._rules)
+    rng = np.random.default_rng(3)
+    for i in range(160):
+        x = float(rng.integers(0, 6)) * 5.0
+        kind = ["face", "heat", "hole", "motion"][i % 4]
+        feats = [((x + rng.normal(0, 0.02), 1.0, 0.4), 0.1)] if rng.random() < 0.8 else []
+        msg = batch(0.2 * i, kind, feats, sensor_position=(x - 1.0, 1.0, 0.4))
+        a, b = fast.handle(msg), full.handle(msg)
+        assert a.objects == b.objects
+    assert fast.flush().objects == full.flush().objects
+    assert fast.objects_document() == full.objects_document()
