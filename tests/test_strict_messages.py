@@ -289,3 +289,12 @@ def test_a_rejected_message_changes_no_later_result(bad):
 
 def test_the_tests_helper_and_frustum_are_strict_messages():
     assert parse_message(batch(0.0, "qr", [((1, 1, 1), 0.1, "A")], fov=FRUSTUM)).features
+
+
+def test_many_batches_with_one_stamp_keep_the_duplicate_check_bounded():
+    wm = WorldModel()
+    for i in range(100):  # `detect` writes stamp 0 unless told otherwise
+        wm.handle(batch(0.0, "face", [((2.0 + 0.01 * i, 0.0, 0.4), 0.1)]))
+    assert len(wm._recent[("test_face", 0.0)]) == wm._RECENT_PER_KEY
+    assert wm.handle(batch(0.0, "face", [((3.5, 0.0, 0.4), 0.1)])).kind == "batch"
+    assert wm.handle(batch(0.0, "face", [((3.5, 0.0, 0.4), 0.1)])).kind == "duplicate"

@@ -223,9 +223,14 @@ class WorldModel:
     def _is_resent(self, batch: FeatureBatch) -> bool:
         return batch in self._recent.get((batch.detector, batch.stamp), ())
 
+    _RECENT_PER_KEY = 16  # batches kept per (detector, stamp): a stream of equal stamps stays cheap
+
     def _remember(self, batch: FeatureBatch) -> None:
         key = (batch.detector, batch.stamp)
-        self._recent.setdefault(key, []).append(batch)
+        same = self._recent.setdefault(key, [])
+        same.append(batch)
+        if len(same) > self._RECENT_PER_KEY:
+            del same[0]
         self._recent.move_to_end(key)
         while len(self._recent) > self._RECENT_KEYS:
             self._recent.popitem(last=False)
