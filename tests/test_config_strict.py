@@ -160,3 +160,13 @@ def test_a_character_yaml_does_not_allow_is_a_config_error(tmp_path):
     # found by the fuzz suite: yaml's ReaderError escaped as a traceback
     with pytest.raises(ConfigError, match="invalid YAML: unacceptable character #x001f"):
         load_config(write(tmp_path, "\x1f"))
+
+
+def test_an_error_names_at_most_eight_problems(tmp_path):
+    # found by the fuzz suite: every unknown key repeated the accepted keys
+    text = "feature_types:\n" + "".join(f"  face: {{k{i}: 1}}\n" for i in range(1)) + "".join(
+        f"  t{i}: {{bad{i}: 1, worse{i}: 2}}\n" for i in range(20)
+    )
+    with pytest.raises(ConfigError) as info:
+        load_config(write(tmp_path, text))
+    assert "more problems" in str(info.value) and len(str(info.value)) < 2000

@@ -13,6 +13,10 @@ from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
+#: A message names at most this many problems (the rest are counted), so a file
+#: with thousands of wrong entries gives a readable, bounded error.
+MAX_ERRORS_SHOWN = 8
+
 
 def accepted_keys(root: type[BaseModel], loc: Sequence[Any]) -> list[str] | None:
     """The keys of the mapping that holds ``loc[-1]``, walking ``loc`` from ``root``.
@@ -59,13 +63,19 @@ def describe_validation_error(
         root: the validated model, to list the accepted keys of an unknown one.
     """
     parts = []
-    for err in exc.errors(include_url=False):
+    hints_shown: set[str] = set()
+    errors = exc.errors(include_url=False)
+    for err in errors[:MAX_ERRORS_SHOWN]:
         loc = tuple(err["loc"])
         key = ".".join(str(p) for p in (prefix, *loc) if p != "")
         msg = err["msg"].removeprefix("Value error, ")
         if err["type"] == "extra_forbidden":
             keys = accepted_keys(root, loc) if root is not None else None
             hint = f"; accepted keys: {', '.join(keys)}" if keys else ""
+            if hint and hint in hints_shown:
+                hint = " (accepted keys as above)"
+            else:
+                hints_shown.add(hint)
             parts.append(f"{key}: unknown key{hint}")
         elif err["type"] == "missing":
             parts.append(f"{key}: missing (required)")
@@ -74,4 +84,6 @@ def describe_validation_error(
             parts.append(f"{key}: {msg}" if key else msg)
         else:
             parts.append(f"{key} = {_shown(err.get('input'))}: {msg}")
+    if len(errors) > MAX_ERRORS_SHOWN:
+        parts.append(f"and {len(errors) - MAX_ERRORS_SHOWN} more problems")
     return "; ".join(parts)
