@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import copy
 import json
+import stat
 from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
@@ -23,7 +24,13 @@ from .errors import ConfigError
 from .messages import TYPE_NAME_PATTERN
 from .validation import describe_validation_error
 
+#: Bounds of weights, scores and penalties: with these no sum, product or ratio
+#: of eq. 4.22-4.30 can overflow, so scores are always finite (strict JSON).
+MAX_WEIGHT = 1.0e6
+MIN_WEIGHT = 1.0e-6
+
 Channel = Annotated[float, Field(ge=0.0, le=1.0)]
+Weight = Annotated[float, Field(ge=-MAX_WEIGHT, le=MAX_WEIGHT)]
 Color = tuple[Channel, Channel, Channel]  # RGB in [0, 1]
 
 PositionMethod = Literal["static", "mean", "kalman"]
@@ -53,7 +60,7 @@ class MergeConfig(_Config):
 class FeatureTypeConfig(_Config):
     """How one feature type is tracked (4.3) and fused (4.4)."""
 
-    new_track_score: float = Field(default=1.5, gt=0.0)
+    new_track_score: float = Field(default=1.5, gt=0.0, le=MAX_WEIGHT)
     assignment: AssignmentMethod = "greedy"
     position_method: PositionMethod = "mean"
     kalman_measurement_variance: float = Field(default=0.01, gt=0.0)
@@ -61,13 +68,16 @@ class FeatureTypeConfig(_Config):
     initial_probability: float = Field(default=0.5, gt=0.0, le=1.0)
     probability_clamp: tuple[float, float] | None = None
     deletion_threshold: float = Field(default=0.1, ge=0.0, lt=1.0)
-    min_features: int = Field(default=3, ge=1)
+    min_features: int = Field(default=3, ge=1, le=1_000_000)
+    # Stream seconds a tentative track (min_features not reached) lives without a
+    # new feature; None keeps it until its probability falls (the thesis).
+    tentative_timeout: float | None = Field(default=60.0, gt=0.0, le=1.0e9)
     text_match: bool = False
     shared: bool = False
     max_per_object: int = Field(default=1, ge=1, le=8)
     exclusive: bool = False
     verification: bool = False
-    fusion_weight: float = Field(default=1.0, gt=0.0)
+    fusion_weight: float = Field(default=1.0, ge=MIN_WEIGHT, le=MAX_WEIGHT)
     color: Color = (1.0, 1.0, 1.0)
     # Classification with contrary evidence (classify.method: evidence): the
     # chance that one look of a sensor of this type at a place where the
@@ -123,7 +133,7 @@ class FeatureTypeConfig(_Config):
 class ObjectTypeConfig(_Config):
     """One object type and its weight per feature type (Table 4.1)."""
 
-    weights: dict[str, float]
+    weights: dict[str, Weight]
     color: Color = (1.0, 1.0, 1.0)
     # Classification with contrary evidence (classify.method: evidence): the
     # chance that an object of this type carries each feature type (pi_o,X);
@@ -143,6 +153,12 @@ class ObjectTypeConfig(_Config):
 
     @model_validator(mode="after")
     def _has_positive_weight(self) -> ObjectTypeConfig:
+        tiny = {k: w for k, w in self.weights.items() if w != 0.0 and abs(w) < MIN_WEIGHT}
+        if tiny:
+            raise ValueError(
+                f"weights must be 0 or at least {MIN_WEIGHT:g} in size (eq. 4.30 divides by "
+                f"their sum), got {tiny}"
+            )
         if not any(w > 0 for w in self.weights.values()):
             raise ValueError(
                 "an object type needs at least one positive weight (eq. 4.30 divides by "
@@ -154,8 +170,8 @@ class ObjectTypeConfig(_Config):
 class FusionConfig(_Config):
     """Object fusion (4.4) and the object's position and probability (4.4.1, 4.4.2)."""
 
-    penalty_no_feature: float = Field(default=0.5, ge=0.0)
-    penalty_new_object: float = Field(default=1.0, ge=0.0)
+    penalty_no_feature: float = Field(default=0.5, ge=0.0, le=MAX_WEIGHT)
+    penalty_new_object: float = Field(default=1.0, ge=0.0, le=MAX_WEIGHT)
     position_method: ObjectPositionMethod = "inverse_radius"
     probability_method: ObjectProbabilityMethod = "combination"
     # Stream seconds between fusion cycles, or "never" (also YAML false/off): fuse only
@@ -194,6 +210,29 @@ class ClassifyConfig(_Config):
     # eq. 4.9 score d / (radius_track + radius_feature) is below this (1.5:
     # the new-track gate of 4.3, "the same place" for the trackers).
     evidence_score: float = Field(default=1.5, gt=0.0)
+
+
+class MessagesConfig(_Config):
+    """What the world model accepts of a stream beyond a message's own form.
+
+    ``probability_band``: ``p_seen`` and ``p_unseen`` of a batch must lie in
+    [min, max]; outside it one message moves a track's probability so far
+    (``p_unseen: 1e-300``) that a long-confirmed victim is deleted at once.
+    ``max_stamp_jump``: seconds a stamp may lie from the stream's time (the
+    latest stamp so far), ahead or behind; None accepts any jump.
+    """
+
+    probability_band: tuple[float, float] = (0.01, 0.99)
+    max_stamp_jump: float | None = Field(default=3600.0, gt=0.0, le=1.0e11)
+
+    @model_validator(mode="after")
+    def _band(self) -> MessagesConfig:
+        lo, hi = self.probability_band
+        if not 0.0 < lo < hi < 1.0:
+            raise ValueError(
+                f"probability_band must be [min, max] with 0 < min < max < 1, got [{lo}, {hi}]"
+            )
+        return self
 
 
 class MapConfig(_Config):
@@ -315,6 +354,7 @@ class Config(_Config):
     profile: str = "default"
     fusion: FusionConfig = FusionConfig()
     classify: ClassifyConfig = ClassifyConfig()
+    messages: MessagesConfig = MessagesConfig()
     map: MapConfig = MapConfig()
     # Detector instances by name (4.2, Table 5.1); validated by victimfusion.detectors.
     detectors: dict[str, dict[str, Any]] = Field(default_factory=dict)
@@ -340,6 +380,12 @@ class Config(_Config):
                     )
         for name, det in self.detectors.items():
             ft = det.get("feature_type", det.get("type"))
+            if ft is not None and not isinstance(ft, str):
+                shown = json.dumps(ft, default=str)
+                raise ValueError(
+                    f"detectors.{name}.feature_type = {shown[:80]}: must be the name of a "
+                    f"feature type: {', '.join(self.feature_types)}"
+                )
             if ft is not None and ft not in self.feature_types:
                 raise ValueError(
                     f"detectors.{name}.feature_type = {ft!r}: not a feature type of this config; "
@@ -437,20 +483,118 @@ def config_from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> C
     return config
 
 
+#: Limits of a config file: its size, its nesting and the number of nodes its
+#: aliases expand to (a 400-byte "billion laughs" file expands to gigabytes).
+MAX_CONFIG_BYTES = 4_000_000
+MAX_CONFIG_NESTING = 32
+MAX_CONFIG_NODES = 200_000
+
+
+def _check_yaml_graph(node: yaml.Node, path: Path) -> None:
+    """Reject circular aliases, nesting deeper than MAX_CONFIG_NESTING and documents
+    whose aliases expand to more than MAX_CONFIG_NODES nodes, without expanding them.
+
+    Sizes and depths are memoised per node, so a shared (aliased) node is measured
+    once however often it is used.
+    """
+    size: dict[int, int] = {}
+    depth: dict[int, int] = {}
+    on_path: set[int] = set()
+    stack: list[tuple[yaml.Node, bool]] = [(node, False)]
+    while stack:
+        current, done = stack.pop()
+        key = id(current)
+        children = _children(current)
+        if done:
+            on_path.discard(key)
+            size[key] = 1 + sum(size[id(c)] for c in children)
+            depth[key] = 1 + max((depth[id(c)] for c in children), default=0)
+            if size[key] > MAX_CONFIG_NODES:
+                raise ConfigError(
+                    f"{path}: its aliases expand to more than {MAX_CONFIG_NODES} values "
+                    "(an alias bomb?); write the values out or use fewer aliases"
+                )
+            if depth[key] > MAX_CONFIG_NESTING:
+                raise ConfigError(
+                    f"{path}: nested deeper than {MAX_CONFIG_NESTING} levels "
+                    f"(at line {current.start_mark.line + 1})"
+                )
+            continue
+        if key in size:
+            continue
+        if key in on_path:
+            raise ConfigError(
+                f"{path}: a circular alias at line {current.start_mark.line + 1}: a value "
+                "that contains itself"
+            )
+        on_path.add(key)
+        stack.append((current, True))
+        for child in children:
+            if id(child) in on_path:
+                raise ConfigError(
+                    f"{path}: a circular alias at line {child.start_mark.line + 1}: a value "
+                    "that contains itself"
+                )
+            if id(child) not in size:
+                stack.append((child, False))
+
+
+def _children(node: yaml.Node) -> list[yaml.Node]:
+    if isinstance(node, yaml.SequenceNode):
+        return list(node.value)
+    if isinstance(node, yaml.MappingNode):
+        return [n for pair in node.value for n in pair]
+    return []
+
+
 def _read_yaml(path: Path) -> Any:
+    """The YAML document of ``path``, with every way a file can be wrong as a ConfigError."""
     try:
-        text = path.read_text("utf-8")
+        info = path.stat()
     except FileNotFoundError:
         raise ConfigError(f"{path}: config file not found") from None
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read config file: {exc.strerror}") from None
+    if stat.S_ISDIR(info.st_mode):
+        raise ConfigError(f"{path}: is a directory, expected a YAML config file")
+    if not stat.S_ISREG(info.st_mode):
+        # a FIFO would block, a device never end
+        raise ConfigError(f"{path}: not a regular file (a FIFO or device?); expected a YAML file")
+    if info.st_size > MAX_CONFIG_BYTES:
+        raise ConfigError(
+            f"{path}: {info.st_size} bytes; a config file has at most {MAX_CONFIG_BYTES}"
+        )
     try:
-        return yaml.safe_load(text)
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read config file: {exc.strerror}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw[: exc.start].count(b"\n") + 1
+        raise ConfigError(
+            f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start}, line {line}); "
+            "save the file as UTF-8"
+        ) from None
+    try:
+        loader = yaml.SafeLoader(text)
+    except yaml.YAMLError as exc:  # a character YAML does not allow
+        raise ConfigError(f"{path}: invalid YAML: {str(exc)[:200]}") from None
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        _check_yaml_graph(node, path)
+        return loader.construct_document(node)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc)
+        problem = getattr(exc, "problem", None) or str(exc)[:200]
         raise ConfigError(f"{path}: invalid YAML{where}: {problem}") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: nested deeper than {MAX_CONFIG_NESTING} levels") from None
+    finally:
+        loader.dispose()
 
 
 def _drop_references_to_removed_types(default: dict, user: dict, merged: dict) -> None:
@@ -492,7 +636,7 @@ def _drop_references_to_removed_types(default: dict, user: dict, merged: dict) -
         for name in list(detectors):
             det = detectors[name]
             ft = det.get("feature_type", det.get("type")) if isinstance(det, dict) else None
-            if ft in removed and name not in user_detectors:
+            if isinstance(ft, str) and ft in removed and name not in user_detectors:
                 del detectors[name]
 
 
@@ -514,6 +658,17 @@ def load_config(path: str | Path | None = None, profile: str | None = None) -> C
         name = profile or DEFAULT_PROFILE
         return config_from_mapping(profile_mapping(name), f"<built-in profile {name}>")
     path = Path(path)
+    try:
+        return _load_user_config(path, profile)
+    except ConfigError:
+        raise
+    except (TypeError, ValueError, RecursionError) as exc:  # never a traceback for a file
+        raise ConfigError(
+            f"{path}: cannot be used as a config: {type(exc).__name__}: {str(exc)[:200]}"
+        ) from None
+
+
+def _load_user_config(path: Path, profile: str | None) -> Config:
     user = _read_yaml(path)
     if user is None:
         user = {}
@@ -546,3 +701,81 @@ def load_config(path: str | Path | None = None, profile: str | None = None) -> C
         if isinstance(file, str) and not Path(file).is_absolute():
             cameras[name] = {**cam, "camera_file": str((path.parent / file).resolve())}
     return config_from_mapping(merged, str(path))
+
+
+# ---------------------------------------------------------------------------- checks
+
+#: More features than this before a track counts is hours of detections at a
+#: camera's frame rate: such a type never reports anything.
+MAX_SENSIBLE_MIN_FEATURES = 1000
+
+
+def config_warnings(config: Config) -> list[str]:
+    """Settings that are valid but can never report a victim or never delete a track.
+
+    ``victimfusion config check`` prints them; loading a config does not warn.
+    """
+    out: list[str] = []
+    for name, ft in config.feature_types.items():
+        key = f"feature_types.{name}"
+        if ft.verification:
+            continue
+        if ft.min_features > MAX_SENSIBLE_MIN_FEATURES:
+            out.append(
+                f"{key}.min_features = {ft.min_features}: a track counts only after that many "
+                f"features (over {ft.min_features / 30:.0f} s of detections at 30 Hz), so "
+                f"{name} tracks will practically never be fused or reported"
+            )
+        if ft.probability_method == "static":
+            if ft.initial_probability < ft.deletion_threshold:
+                out.append(
+                    f"{key}: initial_probability {ft.initial_probability} is below "
+                    f"deletion_threshold {ft.deletion_threshold}: with probability_method static "
+                    "every track is deleted as soon as it is made"
+                )
+            elif ft.tentative_timeout is None:
+                out.append(
+                    f"{key}: probability_method static never lowers a probability and "
+                    "tentative_timeout is null: no track of this type is ever deleted"
+                )
+            continue
+        if ft.initial_probability < ft.deletion_threshold:
+            out.append(
+                f"{key}: initial_probability {ft.initial_probability} is below "
+                f"deletion_threshold {ft.deletion_threshold}: a new track survives only if "
+                "its first detection lifts it above the threshold"
+            )
+        if ft.deletion_threshold == 0.0:
+            out.append(
+                f"{key}.deletion_threshold = 0: a probability never reaches 0, so no counted "
+                f"{name} track is ever deleted (false detections stay forever)"
+            )
+        if ft.probability_clamp is not None and ft.probability_clamp[0] >= ft.deletion_threshold:
+            out.append(
+                f"{key}.probability_clamp = {list(ft.probability_clamp)}: the lower clamp is not "
+                f"below deletion_threshold {ft.deletion_threshold}, so no counted {name} track "
+                "is ever deleted"
+            )
+    for name, obj in config.object_types.items():
+        reachable = [
+            ft
+            for ft, w in obj.weights.items()
+            if w > 0 and config.feature_types[ft].min_features <= MAX_SENSIBLE_MIN_FEATURES
+        ]
+        if not reachable:
+            out.append(
+                f"object_types.{name}: none of its positively weighted feature types "
+                f"({', '.join(ft for ft, w in obj.weights.items() if w > 0)}) can make a "
+                "counted track, so no object is ever classified as it"
+            )
+    return out
+
+
+def check_named_files(config: Config) -> None:
+    """Check that the files the config names exist (the map; detectors check their own).
+
+    Raises:
+        ConfigError: naming the key and the missing file.
+    """
+    if config.map.file is not None and not Path(config.map.file).is_file():
+        raise ConfigError(f"{config.source}: map.file = {config.map.file!r}: no such file")

@@ -22,6 +22,7 @@ __all__ = [
     "default_run_dir",
     "json_document",
     "write_json",
+    "write_temp",
 ]
 
 
@@ -35,12 +36,11 @@ def default_run_dir(kind: str) -> Path:
     return path
 
 
-def atomic_write_bytes(path: str | Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file and a rename (fsync'd).
+def write_temp(path: str | Path, data: bytes) -> str:
+    """Write ``data`` to a synced temporary file beside ``path``; returns its name.
 
     Raises:
-        OSError: the folder is not writable, the disk is full, ...; the old
-            file (if any) is left as it was.
+        OSError: the folder is not writable, the disk is full, ...
     """
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -49,6 +49,22 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+    return tmp
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file and a rename (fsync'd).
+
+    Raises:
+        OSError: the folder is not writable, the disk is full, ...; the old
+            file (if any) is left as it was.
+    """
+    tmp = write_temp(path, data)
+    try:
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):

@@ -22,7 +22,7 @@ The occlusion map is loaded by the caller (:func:`load_occlusion`, or
 from __future__ import annotations
 
 import re
-from collections import defaultdict
+from collections import OrderedDict, defaultdict
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
@@ -60,10 +60,16 @@ class Update:
 
     Attributes:
         stamp: The stream's stamp after the call (the latest stamp seen).
-        kind: ``batch``, ``verification_add``, ``verification_delete`` or ``flush``.
+        kind: ``batch``, ``duplicate`` (a re-sent batch, not counted again),
+            ``verification_add``, ``verification_delete`` or ``flush``.
         batch: What a FeatureBatch did to its tracker (assigned, created, unseen,
             deleted track numbers and warnings); None otherwise.
-        track_id: The verification track added or deleted (``verified_victim/1``).
+        track_id: The verification track added or deleted (``verified_victim/1``);
+            for an add that the object already had, its existing track.
+        replaced: The verification tracks an add replaced (``false_victim`` on an
+            object that held ``verified_victim/1`` replaces that one).
+        unchanged: True when the call changed nothing (a re-sent batch, a
+            verification the object already had).
         objects: The new objects when this call ran a fusion cycle, else None.
     """
 
@@ -72,6 +78,8 @@ class Update:
     batch: BatchResult | None = None
     track_id: str | None = None
     objects: tuple[ObjectSnapshot, ...] | None = None
+    replaced: tuple[str, ...] = ()
+    unchanged: bool = False
 
     @property
     def fused(self) -> bool:
@@ -118,6 +126,8 @@ class WorldModel:
         self.n_handled = 0
         self.n_fusions = 0
         self._evidence = evidence_counter(self.config)
+        # (detector, stamp) -> batches accepted with that key, to recognise a re-sent one
+        self._recent: OrderedDict[tuple[str, float], list[FeatureBatch]] = OrderedDict()
 
     @classmethod
     def from_config(cls, config: Config | None = None) -> WorldModel:
@@ -145,11 +155,36 @@ class WorldModel:
                 does not know; the world model is unchanged.
         """
         msg = parse_message(message)
+        self._check_stream(msg)
+        replaced: tuple[str, ...] = ()
         if isinstance(msg, FeatureBatch):
-            kind, batch, track_id = "batch", self._handle_batch(msg), None
+            if self._is_resent(msg):
+                return Update(
+                    self.stamp,
+                    "duplicate",
+                    batch=BatchResult(
+                        {}, (), (), (), ("a re-sent batch (same detector, stamp and content); "
+                                         "not counted again",)
+                    ),
+                    unchanged=True,
+                )
+            unique = _without_duplicate_features(msg)
+            kind, batch, track_id = "batch", self._handle_batch(unique), None
+            if len(unique.features) < len(msg.features):
+                n = len(msg.features) - len(unique.features)
+                batch = replace(
+                    batch,
+                    warnings=(
+                        *batch.warnings,
+                        f"{n} identical feature(s) in the batch counted once",
+                    ),
+                )
+            self._remember(msg)
         else:
-            kind, track_id = self._handle_verification(msg)
+            kind, track_id, replaced, changed = self._handle_verification(msg)
             batch = None
+            if not changed:
+                return Update(self.stamp, kind, track_id=track_id, unchanged=True)
         self.n_handled += 1
         self._dirty = True
         self.stamp = msg.stamp if self.stamp is None else max(self.stamp, msg.stamp)
@@ -161,7 +196,46 @@ class WorldModel:
             )
         )
         objects = self._fuse() if due else None
-        return Update(self.stamp, kind, batch=batch, track_id=track_id, objects=objects)
+        return Update(
+            self.stamp, kind, batch=batch, track_id=track_id, objects=objects, replaced=replaced
+        )
+
+    def _check_stream(self, msg: Message) -> None:
+        """What needs the config or the stream: the probability band, the stamp's jump."""
+        limits = self.config.messages
+        if isinstance(msg, FeatureBatch):
+            lo, hi = limits.probability_band
+            for name in ("p_seen", "p_unseen"):
+                p = getattr(msg, name)
+                if not lo <= p <= hi:
+                    raise MessageError(
+                        f"{name} = {p}: outside the accepted band [{lo}, {hi}] "
+                        "(messages.probability_band of the config)"
+                    )
+        jump = limits.max_stamp_jump
+        if jump is not None and self.stamp is not None and abs(msg.stamp - self.stamp) > jump:
+            raise MessageError(
+                f"stamp = {msg.stamp}: {abs(msg.stamp - self.stamp):.6g} s from the stream's "
+                f"time {self.stamp}; at most {jump:g} s are accepted "
+                "(messages.max_stamp_jump of the config; stamps are seconds)"
+            )
+
+    _RECENT_KEYS = 1024
+
+    def _is_resent(self, batch: FeatureBatch) -> bool:
+        return batch in self._recent.get((batch.detector, batch.stamp), ())
+
+    _RECENT_PER_KEY = 16  # batches kept per (detector, stamp): a stream of equal stamps stays cheap
+
+    def _remember(self, batch: FeatureBatch) -> None:
+        key = (batch.detector, batch.stamp)
+        same = self._recent.setdefault(key, [])
+        same.append(batch)
+        if len(same) > self._RECENT_PER_KEY:
+            del same[0]
+        self._recent.move_to_end(key)
+        while len(self._recent) > self._RECENT_KEYS:
+            self._recent.popitem(last=False)
 
     def flush(self) -> Update:
         """Fuse what changed since the last cycle (call it at the end of a stream).
@@ -210,7 +284,17 @@ class WorldModel:
             self._evidence.merge(tracker.track_id(kept), tracker.track_id(absorbed))
         self._evidence.observe(batch, self.trackers, self.occlusion)
 
-    def _handle_verification(self, msg: Verification) -> tuple[str, str]:
+    def _handle_verification(self, msg: Verification) -> tuple[str, str, tuple[str, ...], bool]:
+        """Add or delete a verification track (4.6).
+
+        An add is idempotent and consistent: an object (or place) that already
+        holds a verification of that type keeps it (its id is returned, nothing
+        changes); one that holds another verification type has it replaced, so
+        an object never holds both.
+
+        Returns:
+            (kind, track id, replaced track ids, whether anything changed).
+        """
         v = msg.verification
         if v.action == "add":
             assert v.type is not None
@@ -221,6 +305,7 @@ class WorldModel:
                     f"verification types: {', '.join(self._verification_types())}"
                 )
             position, radius = v.position, v.radius
+            held: list[str] = []  # verification tracks the object or place holds now
             if v.object is not None:
                 found = {o.id: o for o in self._objects}  # what the operator was shown
                 obj = found.get(v.object)
@@ -231,16 +316,24 @@ class WorldModel:
                     )
                 position = position if position is not None else obj.position
                 radius = radius if radius is not None else obj.radius
+                held = [t for t in obj.tracks if self._live_verification(t)]
             assert position is not None and radius is not None
+            held += [t for t in self._verifications_at(position, radius) if t not in held]
+            same = [t for t in held if t.rpartition("/")[0] == v.type]
+            if same:
+                return "verification_add", same[0], (), False
+            for track_id in held:  # another verification type: replaced
+                other, _, number = track_id.rpartition("/")
+                self.trackers[other].delete(int(number))
             track_id = tracker.add_verification(msg.stamp, position, radius)
-            return "verification_add", track_id
+            return "verification_add", track_id, tuple(held), True
         assert v.id is not None
         feature_type, _, number = v.id.rpartition("/")
         tracker = self.trackers.get(feature_type)
         if (
             tracker is None
             or not tracker.config.verification
-            or not re.fullmatch(r"[1-9][0-9]*", number)
+            or not re.fullmatch(r"[1-9][0-9]{0,17}", number)
         ):
             raise MessageError(
                 f"verification.id = {v.id!r}: not the id of a verification track "
@@ -248,7 +341,27 @@ class WorldModel:
             )
         if not tracker.delete(int(number)):
             raise MessageError(f"verification.id = {v.id!r}: no such verification track")
-        return "verification_delete", v.id
+        return "verification_delete", v.id, (), True
+
+    def _live_verification(self, track_id: str) -> bool:
+        feature_type, _, number = track_id.rpartition("/")
+        tracker = self.trackers.get(feature_type)
+        return (
+            tracker is not None
+            and tracker.config.verification
+            and bool((tracker.table.number == int(number)).any())
+        )
+
+    def _verifications_at(self, position: tuple[float, ...], radius: float) -> list[str]:
+        """Verification tracks with exactly this position and radius (a re-sent add)."""
+        out = []
+        for tracker in self.trackers.values():
+            if not tracker.config.verification or not len(tracker.table):
+                continue
+            t = tracker.table
+            same = (t.position == position).all(axis=1) & (t.radius == radius)
+            out.extend(tracker.track_id(int(n)) for n in t.number[same])
+        return out
 
     def _verification_types(self) -> list[str]:
         return [n for n, t in self.trackers.items() if t.config.verification]
@@ -281,16 +394,23 @@ class WorldModel:
         for k, tracker in enumerate(self.trackers.values()):
             t = tracker.table
             weight = tracker.config.fusion_weight
-            for row in tracker.counted_rows().tolist():
-                radius = float(t.radius[row])
+            rows = tracker.counted_rows()
+            columns = zip(
+                t.number[rows].tolist(),
+                t.position[rows].tolist(),
+                t.radius[rows].tolist(),
+                t.probability[rows].tolist(),
+                strict=True,
+            )
+            for number, position, radius, probability in columns:
                 out.append(
                     FusionTrack(
                         key=len(out),
-                        id=tracker.track_id(int(t.number[row])),
+                        id=tracker.track_id(number),
                         type_index=k,
-                        position=tuple(float(c) for c in t.position[row]),  # type: ignore[arg-type]
+                        position=tuple(position),  # type: ignore[arg-type]
                         radius=radius,
-                        probability=float(t.probability[row]),
+                        probability=probability,
                         weight=track_weight(method, weight, radius),
                     )
                 )
@@ -309,7 +429,9 @@ class WorldModel:
             cache[sig] = obj = obj if obj is not None else self._make_object(h)
             objects.append(obj)
         self._object_cache = cache
-        self._objects = self._assign_ids(objects)
+        self._objects = sorted(
+            self._assign_ids(objects), key=lambda o: int(o.id.rpartition("/")[2])
+        )
         self._dirty = False
         self._last_fusion_stamp = self.stamp
         self.n_fusions += 1
@@ -357,7 +479,7 @@ class WorldModel:
         return classify(self.config, [(n, t.probability) for n, t in pairs])
 
     def _assign_ids(self, objects: list[ObjectSnapshot]) -> list[ObjectSnapshot]:
-        """Keep object ids stable across fusion cycles.
+        """Keep object ids stable across fusion cycles (returned in the order given).
 
         A new object takes the id of the previous object it shares the most
         tracks with (an operator who verified "object/2" finds it again).
@@ -385,8 +507,7 @@ class WorldModel:
             if i not in ids:
                 ids[i] = f"object/{self._next_object}"
                 self._next_object += 1
-            out.append(replace(obj, id=ids[i]))
-        out.sort(key=lambda o: int(o.id.rpartition("/")[2]))
+            out.append(obj if obj.id == ids[i] else replace(obj, id=ids[i]))
         return out
 
 
@@ -395,6 +516,16 @@ def evidence_counter(config: Config) -> EvidenceCounter | None:
     if config.classify.method != "evidence":
         return None
     return EvidenceCounter(config.classify.evidence_score)
+
+
+def _without_duplicate_features(batch: FeatureBatch) -> FeatureBatch:
+    """The batch with identical features (a detector bug) counted once, first one kept."""
+    if len(batch.features) < 2:
+        return batch
+    unique = tuple(dict.fromkeys(batch.features))
+    if len(unique) == len(batch.features):
+        return batch
+    return batch.model_copy(update={"features": unique})
 
 
 def load_occlusion(map_config: MapConfig) -> MapOcclusionTest | None:

@@ -8,11 +8,19 @@ manifest was mixed from two writes.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import math
+import os
 from pathlib import Path
 
-from ..output import atomic_write_bytes, atomic_write_json, atomic_write_text, json_document
+from ..output import (
+    atomic_write_bytes,
+    atomic_write_json,
+    atomic_write_text,
+    json_document,
+    write_temp,
+)
 from ..world import Update, WorldModel
 from .loop import Input, RunStats, Sink
 
@@ -51,18 +59,37 @@ class ResultFiles(Sink):
         self.write(world)
 
     def write(self, world: WorldModel) -> None:
-        """Write the three files for the world model's current state."""
-        files = {
+        """Write the three files for the world model's current state.
+
+        All three are written and synced under temporary names first, then
+        renamed one right after the other, manifest last: a failure while
+        writing (a full disk) leaves the previous set as it was, and a kill
+        can only fall between two renames, which the manifest's hashes reveal.
+
+        Raises:
+            OSError: the disk is full, the folder is gone, ...; the previous
+                files are intact.
+        """
+        documents = {
             "tracks.json": world.tracks_document(),
             "objects.json": world.objects_document(),
         }
-        hashes = {}
-        for name, document in files.items():
-            data = json_document(document)
-            atomic_write_bytes(self.out_dir / name, data)
-            hashes[name] = hashlib.sha256(data).hexdigest()
-        atomic_write_json(
-            self.out_dir / "manifest.json",
-            {"stamp": world.stamp, "messages": world.n_handled, "sha256": hashes},
-        )
+        data = {name: json_document(doc) for name, doc in documents.items()}
+        manifest = {
+            "stamp": world.stamp,
+            "messages": world.n_handled,
+            "sha256": {name: hashlib.sha256(b).hexdigest() for name, b in data.items()},
+        }
+        data["manifest.json"] = json_document(manifest)
+        temps: dict[str, str] = {}
+        try:
+            for name, content in data.items():
+                temps[name] = write_temp(self.out_dir / name, content)
+            for name, tmp in temps.items():
+                os.replace(tmp, self.out_dir / name)
+        except BaseException:
+            for tmp in temps.values():
+                with contextlib.suppress(FileNotFoundError):
+                    os.unlink(tmp)
+            raise
         self.n_written += 1

@@ -21,8 +21,11 @@ The life cycle of a feature track, in one place:
    assigned ``min_features`` features (default 3); before that it is
    tentative, tracked and updated like any other.
 5. **Delete.** A track whose probability falls below ``deletion_threshold``
-   is deleted. Verification tracks (4.6) never decay: they are deleted only
-   by id, on the operator's request.
+   is deleted. A tentative track that got no feature for ``tentative_timeout``
+   stream seconds (default 60) is deleted too: clutter a moving robot leaves
+   behind is never seen again and would live forever. Counted tracks never
+   expire. Verification tracks (4.6) never decay: they are deleted only by
+   id, on the operator's request.
 6. **Merge** (optional, ``merge``; not in the thesis). Two tracks of the type
    whose centres stay within their radii (eq. 4.9 score ``d / (r_a + r_b)``
    below ``merge.max_score``) for ``merge.min_duration`` stream seconds become
@@ -100,6 +103,11 @@ class FeatureTracker:
             if config.merge is not None and not config.verification
             else None
         )
+        # text -> numbers of its tracks (text_match types): a feature is compared
+        # only with the tracks of its own text, so a batch costs the same at 26 000
+        # texts as at 10 (track numbers increase with the rows, so rows are found
+        # by binary search).
+        self._by_text: dict[str | None, list[int]] = {}
 
     # ------------------------------------------------------------------ reading
     def __len__(self) -> int:
@@ -181,18 +189,28 @@ class FeatureTracker:
         new_features = np.flatnonzero(~taken)
         created = self._create(batch, new_features, positions, radii)
 
-        # 5. delete what fell below the threshold
+        # 5. delete what fell below the threshold, and tentative tracks that got no
+        #    feature for tentative_timeout stream seconds
         deleted: tuple[int, ...] = ()
         if not self.config.verification:
             doomed = t.probability < self.config.deletion_threshold
+            timeout = self.config.tentative_timeout
+            if timeout is not None:
+                doomed |= (t.n_features < self.config.min_features) & (
+                    batch.stamp - t.last_stamp > timeout
+                )
             if doomed.any():
                 deleted = tuple(int(n) for n in t.number[doomed])
-                t.keep(~doomed)
+                self._keep(~doomed)
         # 6. merge tracks that kept agreeing
         merged: tuple[tuple[int, int], ...] = ()
         if self._merger is not None:
             changed = set(assigned.values()) | set(created)
             merged = self._merger.update(t, changed, batch.stamp)
+            if merged and self.config.text_match:  # the merger removed rows itself
+                self._by_text = {}
+                for number, text in zip(t.number.tolist(), t.text.tolist(), strict=True):
+                    self._by_text.setdefault(text, []).append(number)
         return BatchResult(
             merged=merged,
             assigned=assigned,
@@ -209,8 +227,11 @@ class FeatureTracker:
             stamp=stamp,
             detector="operator",
             feature_type=self.feature_type,
-            p_seen=0.5,  # a static probability ignores it
-            p_unseen=0.5,
+            sensor=SensorView(
+                frame="operator", position=feature.position, orientation=(0, 0, 0, 1), fov=None
+            ),
+            p_seen=0.6,  # a static probability ignores them
+            p_unseen=0.4,
             features=(feature,),
         )
         created = self.handle(batch).created
@@ -221,8 +242,21 @@ class FeatureTracker:
         mask = self.table.number != number
         if mask.all():
             return False
-        self.table.keep(mask)
+        self._keep(mask)
         return True
+
+    def _keep(self, mask: np.ndarray) -> None:
+        """Keep the rows where ``mask`` is True; the text index forgets the others."""
+        if self.config.text_match:
+            gone = ~mask
+            for number, text in zip(
+                self.table.number[gone].tolist(), self.table.text[gone].tolist(), strict=True
+            ):
+                numbers = self._by_text[text]
+                numbers.remove(number)
+                if not numbers:
+                    del self._by_text[text]
+        self.table.keep(mask)
 
     # ------------------------------------------------------------ assignment
     def _candidate_pairs(
@@ -237,6 +271,8 @@ class FeatureTracker:
         t = self.table
         s_new = self.config.new_track_score
         n_old = len(t)
+        if self.config.text_match:
+            return self._candidate_pairs_by_text(features, positions, radii)
         if len(features) * n_old <= _DENSE_PAIRS:
             diff = positions[:, None, :] - t.position[None, :, :]
             dist = np.sqrt(np.einsum("ftk,ftk->ft", diff, diff))
@@ -255,11 +291,30 @@ class FeatureTracker:
             scores = d / (t.radius[rows] + radii[f_idx])  # eq. 4.9
             keep = scores < s_new
             f_idx, rows, scores = f_idx[keep], rows[keep], scores[keep]
-        if self.config.text_match and len(f_idx):
-            texts = [features[i].text for i in f_idx]
-            same = np.array([a == b for a, b in zip(texts, t.text[rows], strict=True)], dtype=bool)
-            f_idx, rows, scores = f_idx[same], rows[same], scores[same]
         return f_idx, rows, scores
+
+    def _candidate_pairs_by_text(
+        self, features: Sequence[Feature], positions: np.ndarray, radii: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`_candidate_pairs` for text_match types: only tracks of the same text."""
+        t = self.table
+        f_list: list[int] = []
+        row_list: list[np.ndarray] = []
+        for i, f in enumerate(features):
+            numbers = self._by_text.get(f.text)
+            if numbers:
+                rows = np.searchsorted(t.number, numbers)
+                f_list.extend([i] * len(rows))
+                row_list.append(rows)
+        if not f_list:
+            empty = np.zeros(0, dtype=np.int64)
+            return empty, empty, np.zeros(0)
+        f_idx = np.array(f_list, dtype=np.int64)
+        rows = np.concatenate(row_list).astype(np.int64)
+        d = np.linalg.norm(positions[f_idx] - t.position[rows], axis=1)
+        scores = d / (t.radius[rows] + radii[f_idx])  # eq. 4.9
+        keep = scores < self.config.new_track_score
+        return f_idx[keep], rows[keep], scores[keep]
 
     def _assign_greedy(
         self, features: Sequence[Feature], positions: np.ndarray, radii: np.ndarray
@@ -386,6 +441,9 @@ class FeatureTracker:
             first_stamp=np.full(n, batch.stamp),
             last_stamp=np.full(n, batch.stamp),
         )
+        if self.config.text_match:
+            for number, i in zip(numbers.tolist(), new_features.tolist(), strict=True):
+                self._by_text.setdefault(batch.features[i].text, []).append(number)
         # The creating feature is the track's first detection (DESIGN.md).
         self._observe(self.table, rows, batch.p_seen, self.config.probability_clamp)
         return tuple(int(x) for x in numbers)
