@@ -251,6 +251,33 @@ class SensorsConfig(_Config):
         return {k: v for k, v in self.cameras.items() if v is not None}
 
 
+class BusConfig(_Config):
+    """Where the nodes of ``victimfusion live``/``node`` meet (Zenoh, thesis 1.2, 5).
+
+    The defaults never leave the machine: peer mode on loopback with multicast
+    scouting off. A robot on a network names its endpoints (or a router).
+    """
+
+    # This robot's name: the first chunk of its topics (``<robot>/sensors/...``).
+    robot: str = Field(default="robot", pattern=r"^[A-Za-z0-9_-]+$")
+    # Zenoh session mode: ``peer`` or ``client`` (to a router).
+    mode: Literal["peer", "client"] = "peer"
+    # Endpoints this process listens on / connects to (``tcp/127.0.0.1:7447``).
+    listen: list[str] = Field(default_factory=list)
+    connect: list[str] = Field(default_factory=list)
+    # Multicast scouting (off: a test never leaves the machine).
+    multicast_scouting: bool = False
+    # A node is stale after this long without a status line.
+    stale_after_s: float = Field(default=2.0, gt=0.0, le=600.0)
+    # Frames a detector node keeps waiting (images: the newest are kept).
+    image_queue: int = Field(default=8, ge=1, le=10000)
+    # Messages the world model keeps waiting (features, verifications: drops are
+    # counted and reported, never silent).
+    feature_queue: int = Field(default=10000, ge=1, le=10_000_000)
+    # How long the world model waits for a frame's features before going on.
+    frame_timeout_s: float = Field(default=10.0, gt=0.0, le=3600.0)
+
+
 class Config(_Config):
     """The whole configuration of a world model."""
 
@@ -262,6 +289,8 @@ class Config(_Config):
     detectors: dict[str, dict[str, Any]] = Field(default_factory=dict)
     # Topics of a recording -> the detectors' inputs (victimfusion replay).
     sensors: SensorsConfig = SensorsConfig()
+    # Where the nodes meet (victimfusion live, node, nodes).
+    bus: BusConfig = BusConfig()
     source: str = Field(default="<built-in default>", exclude=True)
 
     @model_validator(mode="after")

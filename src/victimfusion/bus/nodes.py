@@ -1,0 +1,731 @@
+"""The nodes of the graph (thesis 1.2, 5.3-5.5): sensors, detectors, the world model.
+
+Each node has named inputs and outputs (topics.py) and knows nothing of
+where the other nodes run: on a :class:`~.transport.LocalBus` the whole
+graph is one process (``victimfusion live``), on a :class:`~.transport.
+ZenohBus` each node is its own process (``victimfusion node NAME``).
+
+* :class:`SensorNode` plays a recording (``runtime.recording``): it makes
+  the same frames as ``victimfusion replay`` (pairing, tf) and publishes each
+  frame's images, camera info and pose, numbered in the order they were made.
+* :class:`DetectorNode` runs :class:`~victimfusion.runtime.detect_stage.
+  DetectorStage` on the frames of its cameras (5.3, 5.4: a detector node per
+  sensor head) and publishes the FeatureBatches and a "frame done" line.
+  Images wait in a bounded queue that keeps the newest; a dropped frame is
+  counted and announced, so nobody waits for it.
+* :class:`WorldNode` is the world model (5.5): :func:`victimfusion.runtime.
+  run` with a source that reads the bus. It takes the frames' batches in the
+  sensor's frame order (so the objects equal those of the in-process replay),
+  skips the frames of a detector node that went stale, and answers
+  verification requests with the new id or the named error.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+import uuid
+from collections import deque
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..config import Config
+from ..detectors.frame import Frame
+from ..errors import MessageError, VictimFusionError
+from ..geometry.camera import PinholeCamera
+from ..runtime.loop import Input, RunStats, Sink, run
+from ..world import Update, WorldModel
+from . import codec, topics
+from .status import NodeStatus, StatusBoard
+from .transport import Bus, Request
+
+__all__ = ["DetectorNode", "SensorNode", "WorldNode", "caster_for", "occlusion_for"]
+
+KINDS = ("color", "depth", "thermal")
+
+
+def caster_for(config: Config, grid: Any) -> Any:
+    """The detectors' ray caster (4.1.2): the config's map, else ``grid`` (as replay does)."""
+    m = config.map
+    if m.file is not None:
+        from ..geometry.visibility import load_map
+
+        return load_map(m.file, kind=m.kind, floor=m.floor, ceiling=m.ceiling)
+    if grid is None:
+        return None
+    from ..geometry.raycast import GridRayCaster
+
+    floor = 0.0 if m.floor is None else m.floor
+    ceiling = 2.5 if m.ceiling is None else m.ceiling
+    return GridRayCaster(grid, floor=floor, ceiling=ceiling)
+
+
+def occlusion_for(config: Config, grid: Any) -> Any:
+    """The world model's occlusion test through :func:`caster_for` (None: none yet)."""
+    from ..geometry.visibility import OcclusionTest
+
+    caster = caster_for(config, grid)
+    return None if caster is None else OcclusionTest(
+        caster, unknown_occludes=config.map.unknown_occludes)
+
+
+# ----------------------------------------------------------------------------- sensors
+
+
+class _FramePublisher:
+    """Stands in for the replay's detector stage: publishes each frame instead."""
+
+    def __init__(self, node: SensorNode) -> None:
+        self.node = node
+
+    def process(self, where: str, frame: Frame, data: Any = None) -> list[Input]:
+        self.node.publish_frame(frame)
+        return [Input(where, data=data)] if data else []
+
+
+class SensorNode:
+    """Plays a recording onto the bus: images, camera info, tf, the map (latched).
+
+    Args:
+        bus: Where to publish.
+        config: The config (``sensors``, ``map``, ``bus.robot``).
+        recording: A ROS 1/2 bag or MCAP file.
+        rate: Play at this multiple of the recording's speed; None: as fast as possible.
+        name: The node's name.
+    """
+
+    kind = "sensor"
+
+    def __init__(self, bus: Bus, config: Config, recording: Any, rate: float | None = 1.0,
+                 name: str = "sensors") -> None:
+        self.bus, self.config, self.recording, self.rate = bus, config, recording, rate
+        self.robot = config.bus.robot
+        self.name = name
+        self.status = NodeStatus(bus, name, self.kind)
+        self.run_id = uuid.uuid4().hex[:12]
+        self.fseq = 0
+        self.map_seq = 0
+        self._map: tuple[bytes, bytes] | None = None
+        bus.serve(topics.WORLD_MAP, self._serve_map)
+
+    def _serve_map(self, request: Request) -> None:
+        if self._map is not None:
+            request.reply(self._map[0] + b"\0ATTACHMENT\0" + self._map[1])
+        request.finish()
+
+    def publish_frame(self, frame: Frame) -> None:
+        """Publish one frame: its tf, images, then its camera info (which closes it)."""
+        cam = frame.sensor
+        kinds = [k for k in KINDS if getattr(frame, k) is not None]
+        c = frame.camera
+        meta = {
+            "run": self.run_id, "fseq": self.fseq, "stamp": float(frame.stamp), "sensor": cam,
+            "kinds": kinds, "pose": codec.transform_values(frame.pose), "map_seq": self.map_seq,
+            "camera": {"fx": c.fx, "fy": c.fy, "cx": c.cx, "cy": c.cy, "width": c.width,
+                       "height": c.height, "name": c.name},
+        }
+        small = json.dumps({"run": self.run_id, "fseq": self.fseq}).encode()
+        stamp = float(frame.stamp)
+        self.bus.publish(topics.tf(self.robot),
+                         codec.encode_tf(stamp, self.config.sensors.map_frame, cam, frame.pose))
+        for kind in kinds:
+            self.bus.publish(topics.image(self.robot, cam, kind),
+                             codec.encode_image(kind, getattr(frame, kind), stamp, cam), small)
+        self.bus.publish(topics.camera_info(self.robot, cam),
+                         codec.encode_camera_info(c, stamp, cam), json.dumps(meta).encode())
+        self.fseq += 1
+        self.status.counts["frames_out"] += 1
+
+    def publish_map(self, grid: Any, stamp: float) -> None:
+        """Publish a new map on ``world/map`` (latched: a late node asks for it)."""
+        self.map_seq += 1
+        payload, attachment = codec.encode_grid(grid, stamp, self.map_seq)
+        self._map = (payload, attachment)
+        self.bus.publish(topics.WORLD_MAP, payload, attachment)
+
+    def run(self, stop: threading.Event, wait_for: Sequence[str] = (),
+            wait_s: float = 60.0) -> None:
+        """Play the recording until its end or ``stop``; then announce the end.
+
+        Args:
+            stop: Set to stop early.
+            wait_for: Node names to hear (their status) before the first frame.
+            wait_s: How long to wait for them.
+
+        Raises:
+            RecordingError: the recording cannot be read.
+            ConfigError: a node of ``wait_for`` was not heard within ``wait_s``.
+        """
+        from ..errors import ConfigError
+        from ..runtime.pacing import paced
+        from ..runtime.recording import Recording, RecordingSource
+
+        self.status.start()
+        try:
+            if wait_for:
+                board = StatusBoard(self.bus, self.config.bus.stale_after_s)
+                deadline = time.monotonic() + wait_s
+                while not all(board.live(n) for n in wait_for):
+                    if stop.is_set():
+                        return
+                    if time.monotonic() > deadline:
+                        missing = [n for n in wait_for if not board.live(n)]
+                        raise ConfigError(f"bus: nodes {missing} not heard within {wait_s} s")
+                    time.sleep(0.05)
+            with Recording(self.recording) as rec:
+                source = RecordingSource(rec, self.config)
+                source.stage = _FramePublisher(self)  # type: ignore[assignment]
+                items = source if self.rate is None else paced(source, self.rate)
+                for item in items:
+                    if "map" in item.data:
+                        self.publish_map(item.data["map"], source.stamp or 0.0)
+                    if item.error is not None:
+                        self.status.error(f"{item.where}: {item.error}")
+                    if stop.is_set():
+                        break
+            self.bus.publish(topics.end(self.robot), json.dumps(
+                {"run": self.run_id, "frames": self.fseq}).encode())
+        finally:
+            self.status.stop()
+
+
+# ----------------------------------------------------------------------------- detectors
+
+
+@dataclass
+class _Assembly:
+    meta: dict[str, Any] | None = None
+    images: dict[str, bytes] = field(default_factory=dict)
+
+
+class DetectorNode:
+    """The detectors of one or more cameras (5.3, 5.4), fed from the bus.
+
+    Args:
+        bus: Where to listen and publish.
+        config: The config (``detectors``, ``sensors.cameras.*.detectors``, ``bus``).
+        cameras: Only these cameras; None: every camera heard.
+        name: The node's name (its status topic, its ``detector start|stop`` key).
+    """
+
+    kind = "detector"
+
+    def __init__(self, bus: Bus, config: Config, cameras: Sequence[str] | None = None,
+                 name: str = "detectors") -> None:
+        self.bus, self.config, self.name = bus, config, name
+        self.robot = config.bus.robot
+        self.cameras = list(cameras) if cameras is not None else None
+        self.status = NodeStatus(bus, name, self.kind)
+        self.status.extra["cameras"] = self.cameras
+        self.status.extra["disabled"] = []
+        self.queue: deque[tuple[dict[str, Any], dict[str, bytes]]] = deque()
+        self.limit = config.bus.image_queue
+        self._assembly: dict[tuple[str, str, int], _Assembly] = {}
+        self._cond = threading.Condition()
+        self._maps: dict[int, Any] = {}
+        self._stages: dict[str, Any] = {}
+        self._all: dict[str, list[Any]] = {}
+        self.disabled: set[str] = set()
+        self.high_water = 0
+        bus.subscribe(f"{self.robot}/sensors/*/*", self._on_sensor)
+        bus.subscribe(topics.WORLD_MAP, self._on_map)
+        bus.serve(f"nodes/{name}/detectors", self._on_control)
+
+    # -- inputs (bus threads)
+    def _on_map(self, key: str, payload: bytes, attachment: bytes | None) -> None:
+        try:
+            seq, grid = codec.decode_grid(payload, attachment)
+        except MessageError as exc:
+            self.status.error(str(exc))
+            return
+        with self._cond:
+            self._maps[seq] = caster_for(self.config, grid)
+            self._cond.notify_all()
+
+    def _on_sensor(self, key: str, payload: bytes, attachment: bytes | None) -> None:
+        parts = key.split("/")
+        if len(parts) != 4 or attachment is None:
+            return
+        cam, kind = parts[2], parts[3]
+        if self.cameras is not None and cam not in self.cameras:
+            return
+        try:
+            head = json.loads(attachment)
+            slot_key = (cam, str(head["run"]), int(head["fseq"]))
+        except (ValueError, KeyError, TypeError):
+            self.status.error(f"{key}: attachment is not the frame's JSON")
+            return
+        with self._cond:
+            slot = self._assembly.setdefault(slot_key, _Assembly())
+            if kind == "camera_info":
+                slot.meta = head
+            elif kind in KINDS:
+                slot.images[kind] = payload
+            if slot.meta is not None and set(slot.meta["kinds"]) <= set(slot.images):
+                del self._assembly[slot_key]
+                self.status.counts["frames_in"] += 1
+                self.queue.append((slot.meta, slot.images))
+                while len(self.queue) > self.limit:  # images: keep the newest
+                    meta, _ = self.queue.popleft()
+                    self.status.dropped["images"] += 1
+                    self._done(meta, 0, dropped=True)
+                self.high_water = max(self.high_water, len(self.queue))
+                self.status.extra["queue_max"] = self.high_water
+                self._cond.notify_all()
+            while len(self._assembly) > 4 * self.limit:  # parts of frames that never closed
+                self._assembly.pop(next(iter(self._assembly)))
+                self.status.dropped["incomplete_frames"] += 1
+
+    def _on_control(self, request: Request) -> None:
+        try:
+            order = json.loads(request.payload)
+            detector, enabled = str(order["detector"]), bool(order["enabled"])
+        except (ValueError, KeyError, TypeError):
+            request.finish()
+            return
+        known = {d.name for ds in self._all.values() for d in ds} | set(self._known_names())
+        if detector in known:
+            with self._cond:
+                (self.disabled.discard if enabled else self.disabled.add)(detector)
+                self.status.extra["disabled"] = sorted(self.disabled)
+            request.reply(json.dumps({"node": self.name, "detector": detector,
+                                      "enabled": enabled}).encode())
+        request.finish()
+
+    def _known_names(self) -> list[str]:
+        return list(self.config.detectors)
+
+    # -- outputs
+    def _done(self, meta: dict[str, Any], n: int, dropped: bool = False) -> None:
+        line = {"run": meta["run"], "fseq": meta["fseq"], "stamp": meta["stamp"],
+                "sensor": meta["sensor"], "batches": n, "node": self.name, "dropped": dropped}
+        self.bus.publish(topics.detections(self.robot, meta["sensor"]),
+                         json.dumps(line).encode())
+
+    def _stage(self, cam: str, kinds: Sequence[str]) -> Any:
+        from ..runtime.detect_stage import DetectorStage, detectors_for
+
+        if cam not in self._stages:
+            camcfg = self.config.sensors.active_cameras.get(cam)
+            names = camcfg.detectors if camcfg is not None else None
+            self._all[cam] = detectors_for(self.config, kinds, names)
+            self._stages[cam] = DetectorStage({cam: list(self._all[cam])})
+        stage = self._stages[cam]
+        stage.detectors[cam] = [d for d in self._all[cam] if d.name not in self.disabled]
+        return stage
+
+    def _frame(self, meta: dict[str, Any], images: dict[str, bytes]) -> Frame:
+        where = f"{self.robot}/{meta['sensor']}@{meta['stamp']:.3f}s"
+        arrays = {k: codec.decode_image_msg(images[k], k, where) for k in meta["kinds"]}
+        seq = int(meta["map_seq"])
+        caster = self._maps.get(seq) if seq else caster_for(self.config, None)
+        return Frame(float(meta["stamp"]), PinholeCamera(**meta["camera"]),
+                     codec.exact_transform(meta["pose"]), sensor=meta["sensor"],
+                     raycaster=caster, **arrays)
+
+    def process(self, meta: dict[str, Any], images: dict[str, bytes]) -> None:
+        """Run the camera's detectors on one frame; publish its batches and its done line."""
+        where = f"{self.robot}/{meta['sensor']}@{meta['stamp']:.3f}s"
+        try:
+            frame = self._frame(meta, images)
+            inputs = self._stage(meta["sensor"], meta["kinds"]).process(where, frame)
+        except VictimFusionError as exc:
+            self.status.error(f"{where}: {exc}")
+            self._done(meta, 0)
+            return
+        batches = [i.message for i in inputs if i.message is not None]
+        for item in inputs:
+            if item.error is not None:
+                self.status.error(f"{item.where}: {item.error}")
+        for index, batch in enumerate(batches):
+            att = json.dumps({"run": meta["run"], "fseq": meta["fseq"], "index": index,
+                              "count": len(batches), "node": self.name}).encode()
+            self.bus.publish(topics.features(self.robot, batch.feature_type),
+                             batch.model_dump_json().encode(), att)
+        self.status.counts["frames_out"] += 1
+        self.status.counts["batches_out"] += len(batches)
+        self._done(meta, len(batches))
+
+    def run(self, stop: threading.Event) -> None:
+        """Take frames from the queue until ``stop``."""
+        self.status.start()
+        self._ask_for_map()
+        try:
+            while not stop.is_set():
+                with self._cond:
+                    if not self.queue:
+                        self._cond.wait(0.1)
+                        continue
+                    meta, images = self.queue[0]
+                    seq = int(meta["map_seq"])
+                    if seq and seq not in self._maps and self.config.map.file is None:
+                        self._cond.wait(0.1)  # the frame's map is on its way
+                        if seq not in self._maps:
+                            self._ask_for_map()
+                            continue
+                    self.queue.popleft()
+                self.process(meta, images)
+        finally:
+            self.status.stop()
+
+    def _ask_for_map(self) -> None:
+        for answer in self.bus.request(topics.WORLD_MAP, timeout_s=1.0):
+            payload, _, attachment = answer.partition(b"\0ATTACHMENT\0")
+            self._on_map(topics.WORLD_MAP, payload, attachment)
+
+
+# ----------------------------------------------------------------------------- world
+
+
+@dataclass
+class _Slot:
+    meta: dict[str, Any] | None = None
+    batches: dict[int, tuple[bytes, dict[str, Any]]] = field(default_factory=dict)
+    expected: int | None = None
+    node: str | None = None
+    since: float = field(default_factory=time.monotonic)
+
+
+class _Inbox:
+    """A bounded queue of what arrived; when full, the new item is dropped and counted."""
+
+    def __init__(self, limit: int, status: NodeStatus) -> None:
+        self.items: deque[tuple[str, Any]] = deque()
+        self.limit = limit
+        self.status = status
+        self.cond = threading.Condition()
+        self.high_water = 0
+        self.dropped_unreported = 0
+
+    def put(self, kind: str, value: Any) -> None:
+        with self.cond:
+            if len(self.items) >= self.limit and kind not in ("end",):
+                self.status.dropped[kind] += 1
+                self.dropped_unreported += 1
+                if kind == "verification":
+                    req: Request = value
+                    req.reply(json.dumps({"ok": False, "error": "world model queue full; "
+                                          "verification dropped, send it again"}).encode())
+                    req.finish()
+                return
+            self.items.append((kind, value))
+            self.high_water = max(self.high_water, len(self.items))
+            self.status.extra["queue_max"] = self.high_water
+            self.cond.notify()
+
+    def get(self, timeout: float) -> tuple[str, Any] | None:
+        with self.cond:
+            if not self.items:
+                self.cond.wait(timeout)
+            return self.items.popleft() if self.items else None
+
+
+class _BusSource:
+    """The world model's input: the bus, the frames' batches put back in frame order."""
+
+    def __init__(self, node: WorldNode) -> None:
+        self.node = node
+        self.slots: dict[int, _Slot] = {}
+        self.run_id: str | None = None
+        self.next = 0
+        self.end_frames: int | None = None
+        self.maps: dict[int, Any] = {}
+        self.map_seq = 0
+        self.replies: dict[int, Request] = {}
+        self.stale_said: set[str] = set()
+        self.gap_since: float | None = None
+
+    def _serving(self, cam: str) -> bool | None:
+        """True: a live detector node takes ``cam``; False: only stale ones; None: none heard."""
+        board = self.node.board
+        seen = False
+        for line in board.snapshot().values():
+            if line.get("kind") != "detector":
+                continue
+            cams = line.get("cameras")
+            if cams is not None and cam not in cams:
+                continue
+            seen = True
+            if not line["stale"]:
+                return True
+        return False if seen else None
+
+    def _slot(self, head: dict[str, Any]) -> _Slot | None:
+        run = str(head.get("run"))
+        if self.run_id != run:  # a new sensor run: start from its first frame
+            self.run_id, self.next, self.end_frames = run, 0, None
+            self.slots.clear()
+        fseq = int(head["fseq"])
+        if fseq < self.next:
+            return None
+        return self.slots.setdefault(fseq, _Slot())
+
+    def _take(self, kind: str, value: Any) -> Iterator[Input]:
+        status = self.node.status
+        if kind == "frame":
+            slot = self._slot(value)
+            if slot is not None:
+                slot.meta = value
+        elif kind == "batch":
+            payload, att = value
+            status.counts["batches_in"] += 1
+            slot = self._slot(att)
+            if slot is not None:
+                slot.batches[int(att["index"])] = (payload, att)
+        elif kind == "done":
+            slot = self._slot(value)
+            if slot is not None:
+                slot.expected, slot.node = int(value["batches"]), value["node"]
+                if value.get("dropped"):
+                    status.counts["frames_dropped_by_detector"] += 1
+        elif kind == "end":
+            if str(value.get("run")) == self.run_id or self.run_id is None:
+                self.run_id = str(value.get("run"))
+                self.end_frames = int(value["frames"])
+        elif kind == "map":
+            seq, grid = value
+            self.maps[seq] = grid
+            yield Input(f"world/map #{seq}", data={"map": grid})
+        elif kind == "tf":
+            yield Input(f"{self.node.robot}/tf", data={"tf": value})
+        elif kind == "verification":
+            req: Request = value
+            try:
+                message = json.loads(req.payload)
+            except ValueError as exc:
+                message = None
+                error = f"world/verification: not JSON: {exc}"
+            item = Input("world/verification", message=message,
+                         error=None if message is not None else error)
+            self.replies[id(item)] = req
+            yield item
+
+    def _release(self, slot: _Slot, complete: bool) -> Iterator[Input]:
+        status = self.node.status
+        seq = int(slot.meta["map_seq"]) if slot.meta else 0
+        if seq and seq != self.map_seq and seq in self.maps:
+            self.map_seq = seq
+            self.node.occlusion.test = occlusion_for(self.node.config, self.maps[seq])
+        if not complete:
+            status.counts["frames_incomplete"] += 1
+        for index in sorted(slot.batches):
+            payload, att = slot.batches[index]
+            try:
+                message = json.loads(payload)
+            except ValueError as exc:
+                yield Input(f"{self.node.robot}/features", error=f"not JSON: {exc}")
+                continue
+            status.counts["frames_out"] += index == 0
+            yield Input(f"{self.node.robot}/features/{message.get('feature_type')} "
+                        f"#{att['fseq']}.{index} from {att.get('node')}", message=message)
+
+    def _ready(self) -> Iterator[Input]:
+        cfg = self.node.config.bus
+        now = time.monotonic()
+        while True:
+            if len(self.slots) > cfg.feature_queue:  # far behind: let the head go
+                self.next = min(self.slots)
+            slot = self.slots.get(self.next)
+            if slot is None:
+                later = [f for f in self.slots if f > self.next]
+                if not later:
+                    self.gap_since = None
+                    return
+                self.gap_since = self.gap_since or now
+                if now - self.gap_since < cfg.stale_after_s:
+                    return
+                self.node.status.counts["frames_missing"] += 1  # never heard of it
+                self.next += 1
+                continue
+            self.gap_since = None
+            complete = (slot.meta is not None and slot.expected is not None
+                        and len(slot.batches) >= slot.expected)
+            if complete:
+                seq = int(slot.meta["map_seq"])
+                if (seq and seq not in self.maps and self.node.config.map.file is None
+                        and now - slot.since < cfg.frame_timeout_s):
+                    return  # its map is on its way
+            else:
+                cam = slot.meta["sensor"] if slot.meta else None
+                serving = self._serving(cam) if cam else None
+                waited = now - slot.since
+                if serving is True and waited < cfg.frame_timeout_s:
+                    return
+                if serving is None and waited < cfg.stale_after_s:
+                    return
+                if serving is False and cam not in self.stale_said:
+                    self.stale_said.add(cam)
+                    self.node.report(f"world: the detectors of {cam} are stale; their "
+                                     "frames are skipped until they are back")
+                if serving is False:
+                    self.node.status.counts["frames_skipped_stale"] += 1
+            if slot.meta is not None and self._serving(slot.meta["sensor"]):
+                self.stale_said.discard(slot.meta["sensor"])
+            del self.slots[self.next]
+            self.next += 1
+            yield from self._release(slot, complete)
+
+    def finished(self) -> bool:
+        return self.end_frames is not None and self.next >= self.end_frames
+
+    def __iter__(self) -> Iterator[Input]:
+        node = self.node
+        while not node.stop.is_set():
+            got = node.inbox.get(0.05)
+            if node.inbox.dropped_unreported:
+                n, node.inbox.dropped_unreported = node.inbox.dropped_unreported, 0
+                yield Input("world inbox", error=f"queue full ({node.inbox.limit}): {n} "
+                            "messages dropped (counted in nodes/world/status)")
+            if got is not None:
+                yield from self._take(*got)
+            yield from self._ready()
+            node.status.extra["waiting_frames"] = len(self.slots)
+            node.status.extra["stale"] = sorted(
+                n for n, line in node.board.snapshot().items() if line["stale"])
+            if node.until_end and self.finished():
+                return
+
+
+class _WorldOutputs(Sink):
+    """Publishes tracks and objects after each fusion, keeps them for late subscribers,
+    and answers the verification requests."""
+
+    def __init__(self, node: WorldNode) -> None:
+        self.node = node
+        self.objects = b'{"objects": []}'
+        self.tracks = b'{"tracks": []}'
+
+    def start(self, world: WorldModel) -> None:
+        self._publish(world)
+
+    def _publish(self, world: WorldModel) -> None:
+        from ..output import json_document
+
+        self.objects = json_document(world.objects_document())
+        self.tracks = json_document(world.tracks_document())
+        self.node.bus.publish(topics.WORLD_TRACKS, self.tracks)
+        self.node.bus.publish(topics.WORLD_OBJECTS, self.objects)
+
+    def update(self, item: Input | None, update: Update) -> None:
+        if item is not None:
+            self.node.status.counts["handled"] += 1
+            req = self.node.source.replies.pop(id(item), None)
+            if req is not None:
+                req.reply(json.dumps({"ok": True, "kind": update.kind,
+                                      "id": update.track_id}).encode())
+                req.finish()
+        if update.fused:
+            self._publish(self.node.world)
+
+    def skipped(self, item: Input, reason: str) -> None:
+        req = self.node.source.replies.pop(id(item), None)
+        if req is not None:
+            req.reply(json.dumps({"ok": False, "error": reason}).encode())
+            req.finish()
+
+    def finish(self, world: WorldModel, stats: RunStats) -> None:
+        self._publish(world)
+        for req in self.node.source.replies.values():
+            req.reply(json.dumps({"ok": False, "error": "world model stopped"}).encode())
+            req.finish()
+        self.node.source.replies.clear()
+
+
+class WorldNode:
+    """The world model on the bus (5.5): tracking, fusion, classification, verification.
+
+    Args:
+        bus: Where to listen and publish.
+        config: The config.
+        sinks: More sinks of the loop (result files, MCAP, Foxglove).
+        until_end: Stop once the sensors' last frame is handled (replays, tests).
+        report: Gets one line per skipped input or warning.
+        name: The node's name.
+    """
+
+    kind = "world"
+
+    def __init__(self, bus: Bus, config: Config, sinks: Sequence[Sink] = (),
+                 until_end: bool = False, report: Any = None, name: str = "world") -> None:
+        from ..runtime.recording import MapOcclusion
+
+        self.bus, self.config, self.name = bus, config, name
+        self.robot = config.bus.robot
+        self.until_end = until_end
+        self.report = report or (lambda line: None)
+        self.stop = threading.Event()
+        self.status = NodeStatus(bus, name, self.kind)
+        self.board = StatusBoard(bus, config.bus.stale_after_s)
+        self.inbox = _Inbox(config.bus.feature_queue, self.status)
+        self.occlusion = MapOcclusion()
+        self.occlusion.test = occlusion_for(config, None)
+        self.world = WorldModel(config, occlusion=self.occlusion)
+        self.source = _BusSource(self)
+        self.outputs = _WorldOutputs(self)
+        self.sinks = [self.outputs, *sinks]
+        r = self.robot
+        bus.subscribe(f"{r}/sensors/*/camera_info", self._on_frame)
+        bus.subscribe(f"{r}/features/*", self._on_batch)
+        bus.subscribe(f"{r}/detections/*", self._on_json("done"))
+        bus.subscribe(topics.end(r), self._on_json("end"))
+        bus.subscribe(topics.WORLD_MAP, self._on_map)
+        bus.subscribe(topics.tf(r), self._on_tf)
+        bus.serve(topics.WORLD_VERIFICATION, lambda req: self.inbox.put("verification", req))
+        bus.serve(topics.WORLD_OBJECTS, self._serve(lambda: self.outputs.objects))
+        bus.serve(topics.WORLD_TRACKS, self._serve(lambda: self.outputs.tracks))
+
+    @staticmethod
+    def _serve(current: Any) -> Any:
+        def answer(request: Request) -> None:
+            request.reply(current())
+            request.finish()
+        return answer
+
+    def _on_json(self, kind: str) -> Any:
+        def handler(key: str, payload: bytes, attachment: bytes | None) -> None:
+            try:
+                self.inbox.put(kind, json.loads(payload))
+            except ValueError:
+                self.status.error(f"{key}: not JSON")
+        return handler
+
+    def _on_frame(self, key: str, payload: bytes, attachment: bytes | None) -> None:
+        try:
+            self.inbox.put("frame", json.loads(attachment or b""))
+        except ValueError:
+            self.status.error(f"{key}: the attachment is not the frame's JSON")
+
+    def _on_batch(self, key: str, payload: bytes, attachment: bytes | None) -> None:
+        try:
+            self.inbox.put("batch", (payload, json.loads(attachment or b"")))
+        except ValueError:
+            self.status.error(f"{key}: the attachment is not the batch's JSON")
+
+    def _on_map(self, key: str, payload: bytes, attachment: bytes | None) -> None:
+        try:
+            self.inbox.put("map", codec.decode_grid(payload, attachment))
+        except MessageError as exc:
+            self.status.error(str(exc))
+
+    def _on_tf(self, key: str, payload: bytes, attachment: bytes | None) -> None:
+        from ..runtime.ros_decode import transforms_from_tf
+
+        try:
+            msg = codec.typestore().deserialize_cdr(payload, "tf2_msgs/msg/TFMessage")
+            self.inbox.put("tf", transforms_from_tf(msg, key))
+        except Exception as exc:
+            self.status.error(f"{key}: not a tf2_msgs/TFMessage: {exc}")
+
+    def run(self) -> RunStats:
+        """The runtime loop over the bus until :attr:`stop` (or the end, with ``until_end``)."""
+        self.status.start()
+        try:
+            return run(self.source, self.world, self.sinks, report=self._report)
+        finally:
+            self.status.stop()
+
+    def _report(self, line: str) -> None:
+        self.status.error(line) if ": skipped:" in line else None
+        self.report(line)

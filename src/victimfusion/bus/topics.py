@@ -1,0 +1,63 @@
+"""The topic names of the graph (issue 12; thesis 5: one ROS topic per stream).
+
+===================================  ==========================================
+``<robot>/sensors/<cam>/<kind>``     ``sensor_msgs/Image`` CDR (color, depth, thermal)
+``<robot>/sensors/<cam>/camera_info`` ``sensor_msgs/CameraInfo`` CDR; attachment:
+                                     the frame (sequence, stamp, kinds, pose, map)
+``<robot>/sensors/end``              JSON: the source's last frame
+``<robot>/tf``                       ``tf2_msgs/TFMessage`` CDR (each frame's pose)
+``<robot>/features/<type>``          FeatureBatch JSON; attachment: frame, index
+``<robot>/detections/<cam>``         JSON: a frame is done (how many batches)
+``world/tracks``, ``world/objects``  documents.py JSON; ``world/objects`` latched
+``world/verification``               request: Verification JSON; reply: new id or error
+``world/map``                        ``nav_msgs/OccupancyGrid`` CDR, latched
+``nodes/<name>/status``              the status line (status.py)
+``nodes/<name>/detectors``           request: ``{"detector", "enabled"}`` (start/stop)
+===================================  ==========================================
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "DETECTOR_CONTROL",
+    "WORLD_MAP",
+    "WORLD_OBJECTS",
+    "WORLD_TRACKS",
+    "WORLD_VERIFICATION",
+    "camera_info",
+    "detections",
+    "end",
+    "features",
+    "image",
+    "tf",
+]
+
+WORLD_TRACKS = "world/tracks"
+WORLD_OBJECTS = "world/objects"
+WORLD_VERIFICATION = "world/verification"
+WORLD_MAP = "world/map"
+DETECTOR_CONTROL = "nodes/*/detectors"
+
+
+def image(robot: str, camera: str, kind: str) -> str:
+    return f"{robot}/sensors/{camera}/{kind}"
+
+
+def camera_info(robot: str, camera: str) -> str:
+    return f"{robot}/sensors/{camera}/camera_info"
+
+
+def end(robot: str) -> str:
+    return f"{robot}/sensors/end"
+
+
+def tf(robot: str) -> str:
+    return f"{robot}/tf"
+
+
+def features(robot: str, feature_type: str) -> str:
+    return f"{robot}/features/{feature_type}"
+
+
+def detections(robot: str, camera: str) -> str:
+    return f"{robot}/detections/{camera}"
