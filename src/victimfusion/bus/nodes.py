@@ -582,7 +582,7 @@ class _BusSource:
                 yield from self._take(*got)
             yield from self._ready()
             node.status.extra["waiting_frames"] = len(self.slots)
-            node.status.extra["stale"] = sorted(
+            node.status.extra["stale_nodes"] = sorted(
                 n for n, line in node.board.snapshot().items() if line["stale"])
             if node.until_end and self.finished():
                 return

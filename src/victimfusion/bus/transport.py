@@ -144,8 +144,10 @@ class ZenohBus(Bus):
         cfg = zenoh.Config()
         cfg.insert_json5("mode", json.dumps(config.mode))
         cfg.insert_json5("scouting/multicast/enabled", json.dumps(config.multicast_scouting))
-        if config.listen:
-            cfg.insert_json5("listen/endpoints", json.dumps(config.listen))
+        # loopback unless told otherwise: Zenoh's own default listens on every interface
+        listen = config.listen or (["tcp/127.0.0.1:0"] if config.mode == "peer" else [])
+        if listen:
+            cfg.insert_json5("listen/endpoints", json.dumps(listen))
         if config.connect:
             cfg.insert_json5("connect/endpoints", json.dumps(config.connect))
         try:

@@ -4,6 +4,7 @@ victimfusion track [INPUT.jsonl|-] [--out DIR] [--config FILE]   (track.py)
 victimfusion replay RECORDING [--out DIR] [--config FILE]        (replay.py)
 victimfusion detect [--color IMG] [--depth IMG] [--thermal IMG]  (detect.py)
 victimfusion config show|check                                   (config_cmd.py)
+victimfusion live|node|nodes, victimfusion detector start|stop    (bus.py)
 victimfusion run [SCENARIO], victimfusion evaluate --run DIR     (victimfusion.sim.commands)
 """
 
@@ -11,6 +12,7 @@ from __future__ import annotations
 
 import typer
 
+from .bus import detector_app, live, node, nodes
 from .config_cmd import config_app
 from .detect import detect
 from .replay import replay
@@ -27,6 +29,10 @@ app.add_typer(config_app, name="config")
 app.command()(track)
 app.command()(replay)
 app.command()(detect)
+app.command()(live)
+app.command()(node)
+app.command()(nodes)
+app.add_typer(detector_app, name="detector")
 
 
 def _register_subsystem_commands() -> None:

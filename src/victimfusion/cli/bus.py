@@ -1,0 +1,284 @@
+"""``victimfusion live``, ``node``, ``nodes``, ``detector start|stop``: the graph on a bus.
+
+victimfusion live --config robot.yaml --recording BAG   the whole graph, one process
+victimfusion node world|detectors|sensors --config ...  one node, its own process (Zenoh)
+victimfusion nodes --config ...                          the nodes heard, their status lines
+victimfusion detector stop|start NAME --config ...       switch a detector on a running system
+
+Ctrl-C or SIGTERM stops cleanly: the world model flushes, the result files
+and the MCAP are written and closed.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import typer
+from rich.table import Table
+
+from ..errors import VictimFusionError
+from ..runtime import ResultFiles, Sink
+from . import viz
+from .common import fail, load_config_or_exit, objects_table, out, say
+
+__all__ = ["detector_app", "live", "node", "nodes"]
+
+CONFIG_OPTION = typer.Option(None, "--config", "-c", help="YAML config file (its bus: section).")
+LISTEN_OPTION = typer.Option(
+    None, "--listen", help="Zenoh endpoint to listen on (tcp/127.0.0.1:7447); repeatable; "
+    "overrides bus.listen.")
+CONNECT_OPTION = typer.Option(
+    None, "--connect", help="Zenoh endpoint to connect to; repeatable; overrides bus.connect.")
+ROBOT_OPTION = typer.Option(None, "--robot", help="The robot's name (overrides bus.robot).")
+
+
+def _config(path: Path | None, listen: list[str] | None, connect: list[str] | None,
+            robot: str | None = None) -> Any:
+    cfg = load_config_or_exit(path)
+    update: dict[str, Any] = {}
+    if listen:
+        update["listen"] = list(listen)
+    if connect:
+        update["connect"] = list(connect)
+    if robot:
+        update["robot"] = robot
+    if update:
+        try:
+            bus_cfg = type(cfg.bus).model_validate({**cfg.bus.model_dump(), **update})
+        except ValueError as exc:
+            raise fail(f"bus options: {exc}") from None
+        cfg = cfg.model_copy(update={"bus": bus_cfg})
+    return cfg
+
+
+def _stop_on_signals(stop: threading.Event) -> None:
+    """Ctrl-C and SIGTERM set ``stop`` (the loops end cleanly, the outputs are written)."""
+    def handler(signum: int, frame: Any) -> None:
+        stop.set()
+
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
+
+
+def _world_sinks(out_dir: Path | None, options: viz.VizOptions) -> list[Sink]:
+    sinks: list[Sink] = []
+    if out_dir is not None:
+        sinks.append(ResultFiles(out_dir))
+    sinks.extend(viz.scene_sinks(options, out_dir, evidence=False))
+    return sinks
+
+
+def live(
+    config: Path | None = CONFIG_OPTION,
+    recording: Path | None = typer.Option(
+        None, "--recording", help="Play this ROS 1/2 bag or MCAP as the sensors."),
+    rate: float = typer.Option(
+        1.0, "--rate", min=0.001, max=1000.0,
+        help="Play the recording at this multiple of its speed (detectors keep the newest "
+        "frames if they fall behind)."),
+    out_dir: Path | None = typer.Option(
+        None, "--out", "-o", help="Write tracks.json/objects.json here at the end."),
+    mcap: Path | None = viz.MCAP_OPTION,
+    foxglove: bool = viz.FOXGLOVE_OPTION,
+    foxglove_host: str = viz.FOXGLOVE_HOST_OPTION,
+    foxglove_port: int = viz.FOXGLOVE_PORT_OPTION,
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="Print only errors."),
+) -> None:
+    """Run the whole graph in one process: sensors -> detectors -> world model (no bus to
+    start). Ends with the recording, or on Ctrl-C; the objects are flushed and written."""
+    from ..bus.nodes import DetectorNode, SensorNode, WorldNode
+    from ..bus.transport import LocalBus
+
+    if recording is None:
+        raise fail("live needs a source: --recording BAG (a camera driver node is not "
+                   "built yet; the simulator runs with `victimfusion run`)")
+    cfg = load_config_or_exit(config)
+    options = viz.VizOptions(mcap, mcap is None, foxglove, foxglove_host, foxglove_port, False)
+    bus = LocalBus()
+    try:
+        world = WorldNode(bus, cfg, _world_sinks(out_dir, options), until_end=True,
+                          report=say)
+        detectors = DetectorNode(bus, cfg)
+        sensors = SensorNode(bus, cfg, recording, rate=rate)
+    except VictimFusionError as exc:
+        raise fail(str(exc)) from None
+    _stop_on_signals(world.stop)
+    errors: list[str] = []
+
+    def play() -> None:
+        try:
+            sensors.run(world.stop, wait_for=["detectors", "world"])
+        except VictimFusionError as exc:
+            errors.append(str(exc))
+            world.stop.set()
+
+    threads = [threading.Thread(target=detectors.run, args=(world.stop,), daemon=True),
+               threading.Thread(target=play, daemon=True)]
+    for t in threads:
+        t.start()
+    try:
+        stats = world.run()
+    finally:
+        world.stop.set()
+        for t in threads:
+            t.join(timeout=10)
+    if errors:
+        raise fail(errors[0])
+    if not quiet:
+        out.print(objects_table(world.world.objects(), title="Objects"))
+        drops = {**detectors.status.dropped, **world.status.dropped}
+        out.print(f"{stats.summary()}; dropped: {drops or 'nothing'}", highlight=False,
+                  markup=False)
+
+
+def node(
+    name: str = typer.Argument(
+        ..., help="world, detectors (or detectors-NAME), sensors (or sensors-NAME)."),
+    config: Path | None = CONFIG_OPTION,
+    recording: Path | None = typer.Option(None, "--recording", help="sensors: the recording."),
+    rate: float | None = typer.Option(
+        1.0, "--rate", min=0.001, max=1000.0, help="sensors: multiple of the recording's "
+        "speed."),
+    camera: list[str] | None = typer.Option(
+        None, "--camera", help="detectors: only this camera (repeatable)."),
+    wait_for: list[str] | None = typer.Option(
+        None, "--wait-for", help="sensors: start once these nodes are heard (repeatable)."),
+    out_dir: Path | None = typer.Option(None, "--out", "-o", help="world: result folder."),
+    until_end: bool = typer.Option(
+        False, "--until-end", help="world: stop after the sensors' last frame."),
+    mcap: Path | None = viz.MCAP_OPTION,
+    foxglove: bool = viz.FOXGLOVE_OPTION,
+    foxglove_host: str = viz.FOXGLOVE_HOST_OPTION,
+    foxglove_port: int = viz.FOXGLOVE_PORT_OPTION,
+    listen: list[str] | None = LISTEN_OPTION,
+    connect: list[str] | None = CONNECT_OPTION,
+    robot: str | None = ROBOT_OPTION,
+) -> None:
+    """Run one node as its own process on the bus (Zenoh). Ctrl-C/SIGTERM stops it cleanly."""
+    from ..bus.nodes import DetectorNode, SensorNode, WorldNode
+    from ..bus.transport import ZenohBus
+
+    cfg = _config(config, listen, connect, robot)
+    stop = threading.Event()
+    _stop_on_signals(stop)
+    try:
+        bus = ZenohBus(cfg.bus)
+    except VictimFusionError as exc:
+        raise fail(str(exc)) from None
+    try:
+        if name == "world":
+            options = viz.VizOptions(mcap, mcap is None, foxglove, foxglove_host,
+                                     foxglove_port, False)
+            world = WorldNode(bus, cfg, _world_sinks(out_dir, options), until_end=until_end,
+                              report=say)
+            world.stop = stop
+            stats = world.run()
+            say(f"world: {stats.summary()}; {len(world.world.objects())} objects")
+        elif name.startswith("detector"):
+            DetectorNode(bus, cfg, cameras=camera or None, name=name).run(stop)
+        elif name.startswith("sensors"):
+            if recording is None:
+                raise fail("node sensors needs --recording BAG")
+            SensorNode(bus, cfg, recording, rate=rate, name=name).run(
+                stop, wait_for=wait_for or ())
+        else:
+            raise fail(f"node {name!r}: unknown; accepted: world, detectors[-NAME], "
+                       "sensors[-NAME]")
+    except VictimFusionError as exc:
+        raise fail(str(exc)) from None
+    finally:
+        bus.close()
+
+
+def nodes(
+    config: Path | None = CONFIG_OPTION,
+    wait: float = typer.Option(1.5, "--wait", min=0.1, max=60.0,
+                               help="Seconds to listen for status lines."),
+    as_json: bool = typer.Option(False, "--json", help="Print the status lines as JSON."),
+    listen: list[str] | None = LISTEN_OPTION,
+    connect: list[str] | None = CONNECT_OPTION,
+) -> None:
+    """List the nodes heard on the bus with their status lines."""
+    from ..bus.status import StatusBoard
+    from ..bus.transport import ZenohBus
+
+    cfg = _config(config, listen, connect)
+    try:
+        bus = ZenohBus(cfg.bus)
+    except VictimFusionError as exc:
+        raise fail(str(exc)) from None
+    try:
+        board = StatusBoard(bus, cfg.bus.stale_after_s)
+        time.sleep(wait)
+        lines = board.snapshot()
+    finally:
+        bus.close()
+    if as_json:
+        out.print_json(json.dumps(lines))
+        return
+    if not lines:
+        raise fail(f"no node heard within {wait} s (bus: connect {cfg.bus.connect})", code=1)
+    table = Table(title="Nodes", title_justify="left")
+    for col in ("node", "kind", "state", "rate", "in", "out", "dropped", "last error"):
+        table.add_column(col)
+    for name, line in sorted(lines.items()):
+        state = "stale" if line["stale"] and line.get("state") != "stopped" else line["state"]
+        dropped = ", ".join(f"{k} {v}" for k, v in line.get("dropped", {}).items()) or "-"
+        table.add_row(name, line["kind"], state, f"{line['rate_hz']:.1f}/s",
+                      str(line["frames_in"]), str(line["frames_out"]), dropped,
+                      line.get("last_error") or "-")
+    out.print(table)
+
+
+detector_app = typer.Typer(help="Switch a detector on a running system.", no_args_is_help=True)
+
+
+def _switch(name: str, enabled: bool, config: Path | None, listen: list[str] | None,
+            connect: list[str] | None) -> None:
+    from ..bus import topics
+    from ..bus.transport import ZenohBus
+
+    cfg = _config(config, listen, connect)
+    try:
+        bus = ZenohBus(cfg.bus)
+    except VictimFusionError as exc:
+        raise fail(str(exc)) from None
+    try:
+        answers = bus.request(topics.DETECTOR_CONTROL,
+                              json.dumps({"detector": name, "enabled": enabled}).encode(),
+                              timeout_s=3.0)
+    finally:
+        bus.close()
+    if not answers:
+        raise fail(f"detector {name!r}: no running detector node has it (victimfusion nodes "
+                   "lists the nodes)")
+    for answer in answers:
+        a = json.loads(answer)
+        say(f"{a['node']}: {a['detector']} {'started' if a['enabled'] else 'stopped'}")
+
+
+@detector_app.command("start")
+def detector_start(
+    name: str = typer.Argument(..., help="The detector's name (the config's detectors:)."),
+    config: Path | None = CONFIG_OPTION,
+    listen: list[str] | None = LISTEN_OPTION,
+    connect: list[str] | None = CONNECT_OPTION,
+) -> None:
+    """Start a detector that was stopped (its node takes the next frames)."""
+    _switch(name, True, config, listen, connect)
+
+
+@detector_app.command("stop")
+def detector_stop(
+    name: str = typer.Argument(..., help="The detector's name (the config's detectors:)."),
+    config: Path | None = CONFIG_OPTION,
+    listen: list[str] | None = LISTEN_OPTION,
+    connect: list[str] | None = CONNECT_OPTION,
+) -> None:
+    """Stop a detector on a running system (the world model keeps its tracks)."""
+    _switch(name, False, config, listen, connect)
