@@ -132,7 +132,8 @@ class SensorNode:
                          codec.encode_tf(stamp, self.config.sensors.map_frame, cam, frame.pose))
         for kind in kinds:
             self.bus.publish(topics.image(self.robot, cam, kind),
-                             codec.encode_image(kind, getattr(frame, kind), stamp, cam), small)
+                             codec.encode_image(kind, getattr(frame, kind), stamp, cam), small,
+                             droppable=True)
         self.bus.publish(topics.camera_info(self.robot, cam),
                          codec.encode_camera_info(c, stamp, cam), json.dumps(meta).encode())
         self.fseq += 1
@@ -265,6 +266,13 @@ class DetectorNode:
                 slot.images[kind] = payload
             if slot.meta is not None and set(slot.meta["kinds"]) <= set(slot.images):
                 del self._assembly[slot_key]
+                for older in [k for k in self._assembly if k[:2] == slot_key[:2]
+                              and k[2] < slot_key[2]]:
+                    # an image of it was lost on the way: a newer frame is here
+                    lost = self._assembly.pop(older)
+                    self.status.dropped["incomplete_frames"] += 1
+                    if lost.meta is not None:
+                        self._done(lost.meta, 0, dropped=True)
                 self.status.counts["frames_in"] += 1
                 self.queue.append((slot.meta, slot.images))
                 while len(self.queue) > self.limit:  # images: keep the newest
@@ -436,6 +444,7 @@ class _BusSource:
         self.replies: dict[int, Request] = {}
         self.stale_said: set[str] = set()
         self.gap_since: float | None = None
+        self._said_stale = 0.0
 
     def _serving(self, cam: str) -> bool | None:
         """True: a live detector node takes ``cam``; False: only stale ones; None: none heard."""
@@ -582,8 +591,10 @@ class _BusSource:
                 yield from self._take(*got)
             yield from self._ready()
             node.status.extra["waiting_frames"] = len(self.slots)
-            node.status.extra["stale_nodes"] = sorted(
-                n for n, line in node.board.snapshot().items() if line["stale"])
+            if time.monotonic() - self._said_stale > 0.1:
+                self._said_stale = time.monotonic()
+                node.status.extra["stale_nodes"] = sorted(
+                    n for n, line in node.board.snapshot().items() if line["stale"])
             if node.until_end and self.finished():
                 return
 

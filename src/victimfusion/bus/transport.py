@@ -68,7 +68,10 @@ class Request:
 class Bus:
     """The operations the nodes use; see :class:`LocalBus` and :class:`ZenohBus`."""
 
-    def publish(self, key: str, payload: bytes, attachment: bytes | None = None) -> None:
+    def publish(self, key: str, payload: bytes, attachment: bytes | None = None,
+                droppable: bool = False) -> None:
+        """Send ``payload`` on ``key``. ``droppable``: the transport may drop it when
+        congested (images: a newer one follows); otherwise it blocks rather than drop."""
         raise NotImplementedError
 
     def subscribe(self, pattern: str, handler: Handler) -> Any:
@@ -96,7 +99,8 @@ class LocalBus(Bus):
         self._servers: list[tuple[str, Callable[[Request], None]]] = []
         self._lock = threading.Lock()
 
-    def publish(self, key: str, payload: bytes, attachment: bytes | None = None) -> None:
+    def publish(self, key: str, payload: bytes, attachment: bytes | None = None,
+                droppable: bool = False) -> None:
         with self._lock:
             subs = [h for p, h in self._subs if key_matches(p, key)]
         for handler in subs:
@@ -159,8 +163,11 @@ class ZenohBus(Bus):
             ) from None
         self._entities: list[Any] = []
 
-    def publish(self, key: str, payload: bytes, attachment: bytes | None = None) -> None:
-        self.session.put(key, payload, attachment=attachment)
+    def publish(self, key: str, payload: bytes, attachment: bytes | None = None,
+                droppable: bool = False) -> None:
+        cc = self._zenoh.CongestionControl
+        self.session.put(key, payload, attachment=attachment,
+                         congestion_control=cc.DROP if droppable else cc.BLOCK)
 
     def subscribe(self, pattern: str, handler: Handler) -> Any:
         def on_sample(sample: Any) -> None:
