@@ -269,6 +269,10 @@ class BusConfig(_Config):
     multicast_scouting: bool = False
     # A node is stale after this long without a status line.
     stale_after_s: float = Field(default=2.0, gt=0.0, le=600.0)
+    # Let Zenoh drop images on a congested link (a camera on a slow radio); off:
+    # a full link slows the sender down instead, and the detector node's queue
+    # (image_queue) keeps the newest frames.
+    drop_images_when_congested: bool = False
     # Frames a detector node keeps waiting (images: the newest are kept).
     image_queue: int = Field(default=8, ge=1, le=10000)
     # Messages the world model keeps waiting (features, verifications: drops are

@@ -229,3 +229,29 @@ def test_a_flood_of_frames_is_bounded_and_every_drop_is_counted(bag, tmp_path):
     assert line["dropped"]["images"] > 0  # the newest frames were kept, the rest counted
     assert line["queue_max"] <= 2  # bounded
     assert json.loads((out / "objects.json").read_text())["objects"] is not None
+
+
+def test_two_robots_into_one_world_model_give_each_victim_once(bag, tmp_path):
+    from tests.runtime.bagdata import FACE_CENTRE
+
+    out = tmp_path / "world"
+    with graph(tmp_path, "bus:\n  image_queue: 500\n") as g:
+        world = g.start(0, "node", "world", "--robots", "alpha,bravo", "--until-end",
+                        "--out", str(out), log="world")
+        for slot, robot in ((1, "alpha"), (2, "bravo")):
+            g.start(slot, "node", f"detectors-{robot}", "--robot", robot, log=f"det-{robot}")
+        sensors = [
+            g.start(slot, "node", f"sensors-{robot}", "--robot", robot, "--recording",
+                    str(bag), "--rate", "2", "--wait-for", f"detectors-{robot}",
+                    "--wait-for", "world", log=f"sensors-{robot}")
+            for slot, robot in ((3, "alpha"), (4, "bravo"))]
+        for proc in sensors:
+            assert proc.wait(timeout=180) == 0
+        assert world.wait(timeout=60) == 0, g.log("world")
+    assert "296 messages, 0 skipped" in g.log("world")  # both robots' 148 batches
+    objects = json.loads((out / "objects.json").read_text())["objects"]
+    near_face = [o for o in objects if sum((a - b) ** 2 for a, b in
+                                           zip(o["position"], FACE_CENTRE, strict=True)) < 0.04]
+    assert [o["type"] for o in near_face] == ["victim"]  # seen by both, one victim
+    tracks = json.loads((out / "tracks.json").read_text())["tracks"]
+    assert len({t["id"] for t in tracks}) == len(tracks)

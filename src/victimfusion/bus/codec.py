@@ -140,8 +140,10 @@ def transform_values(transform: Transform) -> list[float]:
     return [float(v) for v in (*transform.position, *transform.orientation)]
 
 
-def encode_grid(grid: OccupancyGrid, stamp: float, seq: int) -> tuple[bytes, bytes]:
-    """A ``nav_msgs/OccupancyGrid`` (CDR) and its attachment (exact origin, resolution, seq)."""
+def encode_grid(grid: OccupancyGrid, stamp: float, seq: int, robot: str = "robot"
+                ) -> tuple[bytes, bytes]:
+    """A ``nav_msgs/OccupancyGrid`` (CDR) and its attachment (exact origin, resolution, seq,
+    the robot that mapped it)."""
     ts = typestore()
     t = ts.types
     x, y, yaw = grid.origin
@@ -159,7 +161,7 @@ def encode_grid(grid: OccupancyGrid, stamp: float, seq: int) -> tuple[bytes, byt
         data=np.ascontiguousarray(grid.data, dtype=np.int8).reshape(-1),
     )
     attachment = {"seq": seq, "resolution": grid.resolution, "origin": list(grid.origin),
-                  "frame": grid.frame}
+                  "frame": grid.frame, "robot": robot}
     return bytes(ts.serialize_cdr(msg, "nav_msgs/msg/OccupancyGrid")), json.dumps(
         attachment).encode()
 

@@ -133,7 +133,7 @@ class SensorNode:
         for kind in kinds:
             self.bus.publish(topics.image(self.robot, cam, kind),
                              codec.encode_image(kind, getattr(frame, kind), stamp, cam), small,
-                             droppable=True)
+                             droppable=self.config.bus.drop_images_when_congested)
         self.bus.publish(topics.camera_info(self.robot, cam),
                          codec.encode_camera_info(c, stamp, cam), json.dumps(meta).encode())
         self.fseq += 1
@@ -142,7 +142,7 @@ class SensorNode:
     def publish_map(self, grid: Any, stamp: float) -> None:
         """Publish a new map on ``world/map`` (latched: a late node asks for it)."""
         self.map_seq += 1
-        payload, attachment = codec.encode_grid(grid, stamp, self.map_seq)
+        payload, attachment = codec.encode_grid(grid, stamp, self.map_seq, self.robot)
         self._map = (payload, attachment)
         self.bus.publish(topics.WORLD_MAP, payload, attachment)
 
@@ -220,6 +220,7 @@ class DetectorNode:
         self.cameras = list(cameras) if cameras is not None else None
         self.status = NodeStatus(bus, name, self.kind)
         self.status.extra["cameras"] = self.cameras
+        self.status.extra["robot"] = self.robot
         self.status.extra["disabled"] = []
         self.queue: deque[tuple[dict[str, Any], dict[str, bytes]]] = deque()
         self.limit = config.bus.image_queue
@@ -237,8 +238,10 @@ class DetectorNode:
     # -- inputs (bus threads)
     def _on_map(self, key: str, payload: bytes, attachment: bytes | None) -> None:
         try:
+            if json.loads(attachment or b"{}").get("robot", self.robot) != self.robot:
+                return  # another robot's map
             seq, grid = codec.decode_grid(payload, attachment)
-        except MessageError as exc:
+        except (MessageError, ValueError, AttributeError) as exc:
             self.status.error(str(exc))
             return
         with self._cond:
@@ -413,7 +416,7 @@ class _Inbox:
                 self.status.dropped[kind] += 1
                 self.dropped_unreported += 1
                 if kind == "verification":
-                    req: Request = value
+                    req: Request = value[1]
                     req.reply(json.dumps({"ok": False, "error": "world model queue full; "
                                           "verification dropped, send it again"}).encode())
                     req.finish()
@@ -430,38 +433,17 @@ class _Inbox:
             return self.items.popleft() if self.items else None
 
 
-class _BusSource:
-    """The world model's input: the bus, the frames' batches put back in frame order."""
+@dataclass
+class _Stream:
+    """One robot's frames as they arrive, until released in the sensor's frame order."""
 
-    def __init__(self, node: WorldNode) -> None:
-        self.node = node
-        self.slots: dict[int, _Slot] = {}
-        self.run_id: str | None = None
-        self.next = 0
-        self.end_frames: int | None = None
-        self.maps: dict[int, Any] = {}
-        self.map_seq = 0
-        self.replies: dict[int, Request] = {}
-        self.stale_said: set[str] = set()
-        self.gap_since: float | None = None
-        self._said_stale = 0.0
+    slots: dict[int, _Slot] = field(default_factory=dict)
+    run_id: str | None = None
+    next: int = 0
+    end_frames: int | None = None
+    gap_since: float | None = None
 
-    def _serving(self, cam: str) -> bool | None:
-        """True: a live detector node takes ``cam``; False: only stale ones; None: none heard."""
-        board = self.node.board
-        seen = False
-        for line in board.snapshot().values():
-            if line.get("kind") != "detector":
-                continue
-            cams = line.get("cameras")
-            if cams is not None and cam not in cams:
-                continue
-            seen = True
-            if not line["stale"]:
-                return True
-        return False if seen else None
-
-    def _slot(self, head: dict[str, Any]) -> _Slot | None:
+    def slot(self, head: dict[str, Any]) -> _Slot | None:
         run = str(head.get("run"))
         if self.run_id != run:  # a new sensor run: start from its first frame
             self.run_id, self.next, self.end_frames = run, 0, None
@@ -471,34 +453,68 @@ class _BusSource:
             return None
         return self.slots.setdefault(fseq, _Slot())
 
-    def _take(self, kind: str, value: Any) -> Iterator[Input]:
+    def finished(self) -> bool:
+        return self.end_frames is not None and self.next >= self.end_frames
+
+
+class _BusSource:
+    """The world model's input: the bus, each robot's batches put back in frame order."""
+
+    def __init__(self, node: WorldNode) -> None:
+        self.node = node
+        self.streams: dict[str, _Stream] = {r: _Stream() for r in node.robots}
+        self.maps: dict[tuple[str, int], Any] = {}
+        self.map_key: tuple[str, int] | None = None
+        self.replies: dict[int, Request] = {}
+        self.stale_said: set[tuple[str, str]] = set()
+        self._said_stale = 0.0
+
+    def _serving(self, robot: str, cam: str) -> bool | None:
+        """True: a live detector node takes ``cam``; False: only stale ones; None: none heard."""
+        board = self.node.board
+        seen = False
+        for line in board.snapshot().values():
+            if line.get("kind") != "detector" or line.get("robot", robot) != robot:
+                continue
+            cams = line.get("cameras")
+            if cams is not None and cam not in cams:
+                continue
+            seen = True
+            if not line["stale"]:
+                return True
+        return False if seen else None
+
+    def _take(self, kind: str, robot: str, value: Any) -> Iterator[Input]:
         status = self.node.status
-        if kind == "frame":
-            slot = self._slot(value)
+        stream = self.streams.get(robot)
+        if kind == "frame" and stream is not None:
+            slot = stream.slot(value)
             if slot is not None:
                 slot.meta = value
-        elif kind == "batch":
+        elif kind == "batch" and stream is not None:
             payload, att = value
             status.counts["batches_in"] += 1
-            slot = self._slot(att)
+            slot = stream.slot(att)
             if slot is not None:
                 slot.batches[int(att["index"])] = (payload, att)
-        elif kind == "done":
-            slot = self._slot(value)
+        elif kind == "done" and stream is not None:
+            slot = stream.slot(value)
             if slot is not None:
                 slot.expected, slot.node = int(value["batches"]), value["node"]
                 if value.get("dropped"):
                     status.counts["frames_dropped_by_detector"] += 1
-        elif kind == "end":
-            if str(value.get("run")) == self.run_id or self.run_id is None:
-                self.run_id = str(value.get("run"))
-                self.end_frames = int(value["frames"])
+        elif kind == "end" and stream is not None:
+            if str(value.get("run")) == stream.run_id or stream.run_id is None:
+                stream.run_id = str(value.get("run"))
+                stream.end_frames = int(value["frames"])
         elif kind == "map":
             seq, grid = value
-            self.maps[seq] = grid
-            yield Input(f"world/map #{seq}", data={"map": grid})
+            self.maps[(robot, seq)] = grid
+            yield Input(f"world/map {robot} #{seq}", data={"map": grid})
         elif kind == "tf":
-            yield Input(f"{self.node.robot}/tf", data={"tf": value})
+            if self.node.namespaced:  # each robot's tf apart
+                value = [(s, f"{robot}/{p}", f"{robot}/{c}", t) for s, p, c, t in value]
+            yield Input(f"{robot}/tf", data={"tf": value})
         elif kind == "verification":
             req: Request = value
             try:
@@ -511,12 +527,12 @@ class _BusSource:
             self.replies[id(item)] = req
             yield item
 
-    def _release(self, slot: _Slot, complete: bool) -> Iterator[Input]:
+    def _release(self, robot: str, slot: _Slot, complete: bool) -> Iterator[Input]:
         status = self.node.status
-        seq = int(slot.meta["map_seq"]) if slot.meta else 0
-        if seq and seq != self.map_seq and seq in self.maps:
-            self.map_seq = seq
-            self.node.occlusion.test = occlusion_for(self.node.config, self.maps[seq])
+        key = (robot, int(slot.meta["map_seq"])) if slot.meta else None
+        if key and key[1] and key != self.map_key and key in self.maps:
+            self.map_key = key
+            self.node.occlusion.test = occlusion_for(self.node.config, self.maps[key])
         if not complete:
             status.counts["frames_incomplete"] += 1
         for index in sorted(slot.batches):
@@ -524,60 +540,66 @@ class _BusSource:
             try:
                 message = json.loads(payload)
             except ValueError as exc:
-                yield Input(f"{self.node.robot}/features", error=f"not JSON: {exc}")
+                yield Input(f"{robot}/features", error=f"not JSON: {exc}")
                 continue
+            if self.node.namespaced and isinstance(message, dict):
+                # the robot's name in the batch: its detector and sensor frame
+                message["detector"] = f"{robot}/{message.get('detector')}"
+                sensor = message.get("sensor")
+                if isinstance(sensor, dict) and "frame" in sensor:
+                    sensor["frame"] = f"{robot}/{sensor['frame']}"
             status.counts["frames_out"] += index == 0
-            yield Input(f"{self.node.robot}/features/{message.get('feature_type')} "
+            yield Input(f"{robot}/features/{message.get('feature_type')} "
                         f"#{att['fseq']}.{index} from {att.get('node')}", message=message)
 
-    def _ready(self) -> Iterator[Input]:
+    def _ready(self, robot: str, stream: _Stream) -> Iterator[Input]:
         cfg = self.node.config.bus
         now = time.monotonic()
         while True:
-            if len(self.slots) > cfg.feature_queue:  # far behind: let the head go
-                self.next = min(self.slots)
-            slot = self.slots.get(self.next)
+            if len(stream.slots) > cfg.feature_queue:  # far behind: let the head go
+                stream.next = min(stream.slots)
+            slot = stream.slots.get(stream.next)
             if slot is None:
-                later = [f for f in self.slots if f > self.next]
+                later = [f for f in stream.slots if f > stream.next]
                 if not later:
-                    self.gap_since = None
+                    stream.gap_since = None
                     return
-                self.gap_since = self.gap_since or now
-                if now - self.gap_since < cfg.stale_after_s:
+                stream.gap_since = stream.gap_since or now
+                if now - stream.gap_since < cfg.stale_after_s:
                     return
                 self.node.status.counts["frames_missing"] += 1  # never heard of it
-                self.next += 1
+                stream.next += 1
                 continue
-            self.gap_since = None
+            stream.gap_since = None
             complete = (slot.meta is not None and slot.expected is not None
                         and len(slot.batches) >= slot.expected)
+            cam = slot.meta["sensor"] if slot.meta else None
             if complete:
                 seq = int(slot.meta["map_seq"])
-                if (seq and seq not in self.maps and self.node.config.map.file is None
+                if (seq and (robot, seq) not in self.maps and self.node.config.map.file is None
                         and now - slot.since < cfg.frame_timeout_s):
                     return  # its map is on its way
             else:
-                cam = slot.meta["sensor"] if slot.meta else None
-                serving = self._serving(cam) if cam else None
+                serving = self._serving(robot, cam) if cam else None
                 waited = now - slot.since
                 if serving is True and waited < cfg.frame_timeout_s:
                     return
                 if serving is None and waited < cfg.stale_after_s:
                     return
-                if serving is False and cam not in self.stale_said:
-                    self.stale_said.add(cam)
-                    self.node.report(f"world: the detectors of {cam} are stale; their "
-                                     "frames are skipped until they are back")
+                if serving is False and (robot, cam) not in self.stale_said:
+                    self.stale_said.add((robot, cam))
+                    self.node.report(f"world: the detectors of {robot}/{cam} are stale; "
+                                     "their frames are skipped until they are back")
                 if serving is False:
                     self.node.status.counts["frames_skipped_stale"] += 1
-            if slot.meta is not None and self._serving(slot.meta["sensor"]):
-                self.stale_said.discard(slot.meta["sensor"])
-            del self.slots[self.next]
-            self.next += 1
-            yield from self._release(slot, complete)
+            if cam is not None and (robot, cam) in self.stale_said and self._serving(robot, cam):
+                self.stale_said.discard((robot, cam))
+            del stream.slots[stream.next]
+            stream.next += 1
+            yield from self._release(robot, slot, complete)
 
     def finished(self) -> bool:
-        return self.end_frames is not None and self.next >= self.end_frames
+        return all(s.finished() for s in self.streams.values())
 
     def __iter__(self) -> Iterator[Input]:
         node = self.node
@@ -588,9 +610,12 @@ class _BusSource:
                 yield Input("world inbox", error=f"queue full ({node.inbox.limit}): {n} "
                             "messages dropped (counted in nodes/world/status)")
             if got is not None:
-                yield from self._take(*got)
-            yield from self._ready()
-            node.status.extra["waiting_frames"] = len(self.slots)
+                kind, (robot, value) = got
+                yield from self._take(kind, robot, value)
+            for robot, stream in self.streams.items():
+                yield from self._ready(robot, stream)
+            node.status.extra["waiting_frames"] = sum(len(s.slots) for s in
+                                                      self.streams.values())
             if time.monotonic() - self._said_stale > 0.1:
                 self._said_stale = time.monotonic()
                 node.status.extra["stale_nodes"] = sorted(
@@ -654,16 +679,23 @@ class WorldNode:
         until_end: Stop once the sensors' last frame is handled (replays, tests).
         report: Gets one line per skipped input or warning.
         name: The node's name.
+        robots: The robots whose features it takes (default: ``bus.robot``); with
+            more than one, each batch's detector and sensor frame get the robot's
+            name (``a/kinect_face``) and each robot's frames keep their own order.
     """
 
     kind = "world"
 
     def __init__(self, bus: Bus, config: Config, sinks: Sequence[Sink] = (),
-                 until_end: bool = False, report: Any = None, name: str = "world") -> None:
+                 until_end: bool = False, report: Any = None, name: str = "world",
+                 robots: Sequence[str] | None = None) -> None:
         from ..runtime.recording import MapOcclusion
 
         self.bus, self.config, self.name = bus, config, name
         self.robot = config.bus.robot
+        self.robots = list(robots) if robots else [self.robot]
+        # several robots: their names go into the batches' detector and sensor frame
+        self.namespaced = len(self.robots) > 1
         self.until_end = until_end
         self.report = report or (lambda line: None)
         self.stop = threading.Event()
@@ -676,14 +708,15 @@ class WorldNode:
         self.source = _BusSource(self)
         self.outputs = _WorldOutputs(self)
         self.sinks = [self.outputs, *sinks]
-        r = self.robot
-        bus.subscribe(f"{r}/sensors/*/camera_info", self._on_frame)
-        bus.subscribe(f"{r}/features/*", self._on_batch)
-        bus.subscribe(f"{r}/detections/*", self._on_json("done"))
-        bus.subscribe(topics.end(r), self._on_json("end"))
+        for r in self.robots:
+            bus.subscribe(f"{r}/sensors/*/camera_info", self._on_frame)
+            bus.subscribe(f"{r}/features/*", self._on_batch)
+            bus.subscribe(f"{r}/detections/*", self._on_json("done"))
+            bus.subscribe(topics.end(r), self._on_json("end"))
+            bus.subscribe(topics.tf(r), self._on_tf)
         bus.subscribe(topics.WORLD_MAP, self._on_map)
-        bus.subscribe(topics.tf(r), self._on_tf)
-        bus.serve(topics.WORLD_VERIFICATION, lambda req: self.inbox.put("verification", req))
+        bus.serve(topics.WORLD_VERIFICATION,
+                  lambda req: self.inbox.put("verification", ("", req)))
         bus.serve(topics.WORLD_OBJECTS, self._serve(lambda: self.outputs.objects))
         bus.serve(topics.WORLD_TRACKS, self._serve(lambda: self.outputs.tracks))
 
@@ -697,27 +730,29 @@ class WorldNode:
     def _on_json(self, kind: str) -> Any:
         def handler(key: str, payload: bytes, attachment: bytes | None) -> None:
             try:
-                self.inbox.put(kind, json.loads(payload))
+                self.inbox.put(kind, (key.split("/", 1)[0], json.loads(payload)))
             except ValueError:
                 self.status.error(f"{key}: not JSON")
         return handler
 
     def _on_frame(self, key: str, payload: bytes, attachment: bytes | None) -> None:
         try:
-            self.inbox.put("frame", json.loads(attachment or b""))
+            self.inbox.put("frame", (key.split("/", 1)[0], json.loads(attachment or b"")))
         except ValueError:
             self.status.error(f"{key}: the attachment is not the frame's JSON")
 
     def _on_batch(self, key: str, payload: bytes, attachment: bytes | None) -> None:
         try:
-            self.inbox.put("batch", (payload, json.loads(attachment or b"")))
+            self.inbox.put("batch", (key.split("/", 1)[0],
+                                     (payload, json.loads(attachment or b""))))
         except ValueError:
             self.status.error(f"{key}: the attachment is not the batch's JSON")
 
     def _on_map(self, key: str, payload: bytes, attachment: bytes | None) -> None:
         try:
-            self.inbox.put("map", codec.decode_grid(payload, attachment))
-        except MessageError as exc:
+            robot = str(json.loads(attachment or b"{}").get("robot", self.robot))
+            self.inbox.put("map", (robot, codec.decode_grid(payload, attachment)))
+        except (MessageError, ValueError, AttributeError) as exc:
             self.status.error(str(exc))
 
     def _on_tf(self, key: str, payload: bytes, attachment: bytes | None) -> None:
@@ -725,7 +760,7 @@ class WorldNode:
 
         try:
             msg = codec.typestore().deserialize_cdr(payload, "tf2_msgs/msg/TFMessage")
-            self.inbox.put("tf", transforms_from_tf(msg, key))
+            self.inbox.put("tf", (key.split("/", 1)[0], transforms_from_tf(msg, key)))
         except Exception as exc:
             self.status.error(f"{key}: not a tf2_msgs/TFMessage: {exc}")
 

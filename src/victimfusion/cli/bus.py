@@ -151,6 +151,9 @@ def node(
     out_dir: Path | None = typer.Option(None, "--out", "-o", help="world: result folder."),
     until_end: bool = typer.Option(
         False, "--until-end", help="world: stop after the sensors' last frame."),
+    robots: str | None = typer.Option(
+        None, "--robots", help="world: take the features of these robots (a,b); their "
+        "names go into the batches. Default: bus.robot."),
     mcap: Path | None = viz.MCAP_OPTION,
     foxglove: bool = viz.FOXGLOVE_OPTION,
     foxglove_host: str = viz.FOXGLOVE_HOST_OPTION,
@@ -174,8 +177,9 @@ def node(
         if name == "world":
             options = viz.VizOptions(mcap, mcap is None, foxglove, foxglove_host,
                                      foxglove_port, False)
+            names = [r.strip() for r in robots.split(",") if r.strip()] if robots else None
             world = WorldNode(bus, cfg, _world_sinks(out_dir, options), until_end=until_end,
-                              report=say)
+                              report=say, robots=names)
             world.stop = stop
             stats = world.run()
             say(f"world: {stats.summary()}; {len(world.world.objects())} objects")
