@@ -86,3 +86,17 @@ def test_the_graph_in_one_process_gives_the_objects_of_the_replay(bag, reference
     assert any(o["type"] == "victim" for o in reference["objects"])
     line = detectors.status.line()
     assert line["frames_in"] == line["frames_out"] == 80 and line["dropped"] == {}
+
+
+def test_a_detector_node_started_late_asks_for_the_latched_map(bag):
+    """The map arrives before a late detector node: it gets it by asking ``world/map``."""
+    from victimfusion.bus.nodes import SensorNode
+
+    cfg = _config()
+    bus = LocalBus()
+    sensors = SensorNode(bus, cfg, bag, rate=None)
+    grid = OccupancyGrid(np.array([[0, 100], [-1, 65]], dtype=np.int8), 0.05, (0.0, 0.0, 0.0))
+    sensors.publish_map(grid, 1.0)
+    late = DetectorNode(bus, cfg)
+    late._ask_for_map()
+    assert 1 in late._maps and late._maps[1] is not None

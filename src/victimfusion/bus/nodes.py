@@ -112,7 +112,8 @@ class SensorNode:
 
     def _serve_map(self, request: Request) -> None:
         if self._map is not None:
-            request.reply(self._map[0] + b"\0ATTACHMENT\0" + self._map[1])
+            payload, attachment = self._map  # the attachment, length first, then the grid
+            request.reply(len(attachment).to_bytes(4, "big") + attachment + payload)
         request.finish()
 
     def publish_frame(self, frame: Frame) -> None:
@@ -383,8 +384,8 @@ class DetectorNode:
 
     def _ask_for_map(self) -> None:
         for answer in self.bus.request(topics.WORLD_MAP, timeout_s=1.0):
-            payload, _, attachment = answer.partition(b"\0ATTACHMENT\0")
-            self._on_map(topics.WORLD_MAP, payload, attachment)
+            n = int.from_bytes(answer[:4], "big")
+            self._on_map(topics.WORLD_MAP, answer[4 + n:], answer[4:4 + n])
 
 
 # ----------------------------------------------------------------------------- world

@@ -166,6 +166,9 @@ def node(
     from ..bus.nodes import DetectorNode, SensorNode, WorldNode
     from ..bus.transport import ZenohBus
 
+    if name != "world" and not name.startswith(("detector", "sensors")):
+        raise fail(f"node {name!r}: unknown; accepted: world, detectors[-NAME], "
+                   "sensors[-NAME]")
     cfg = _config(config, listen, connect, robot)
     stop = threading.Event()
     _stop_on_signals(stop)
@@ -190,9 +193,6 @@ def node(
                 raise fail("node sensors needs --recording BAG")
             SensorNode(bus, cfg, recording, rate=rate, name=name).run(
                 stop, wait_for=wait_for or ())
-        else:
-            raise fail(f"node {name!r}: unknown; accepted: world, detectors[-NAME], "
-                       "sensors[-NAME]")
     except VictimFusionError as exc:
         raise fail(str(exc)) from None
     finally:
