@@ -100,3 +100,26 @@ def test_a_detector_node_started_late_asks_for_the_latched_map(bag):
     late = DetectorNode(bus, cfg)
     late._ask_for_map()
     assert 1 in late._maps and late._maps[1] is not None
+
+
+def test_the_simulator_as_a_node_gives_the_objects_of_victimfusion_run():
+    from victimfusion.bus.nodes import SimulatorNode
+    from victimfusion.sim.commands import run_scenario
+    from victimfusion.sim.scenario import load_scenario
+
+    cfg = load_config()
+    bus = LocalBus()
+    world = WorldNode(bus, cfg, until_end=True)
+    sim = SimulatorNode(bus, cfg, "ideal", rate=None)
+    thread = threading.Thread(target=sim.run, args=(world.stop,),
+                              kwargs={"wait_for": ["world"]})
+    thread.start()
+    try:
+        stats = world.run()
+    finally:
+        world.stop.set()
+        thread.join(timeout=60)
+    reference = run_scenario(load_scenario("ideal"), cfg)
+    assert stats.accepted == len(reference.sim.messages) and stats.skipped == 0
+    assert world.world.objects_document() == reference.objects
+    assert "frames_incomplete" not in world.status.counts

@@ -255,3 +255,19 @@ def test_two_robots_into_one_world_model_give_each_victim_once(bag, tmp_path):
     assert [o["type"] for o in near_face] == ["victim"]  # seen by both, one victim
     tracks = json.loads((out / "tracks.json").read_text())["tracks"]
     assert len({t["id"] for t in tracks}) == len(tracks)
+
+
+def test_the_simulator_on_zenoh_gives_the_objects_of_victimfusion_run(tmp_path):
+    from victimfusion.config import load_config
+    from victimfusion.sim.commands import run_scenario
+    from victimfusion.sim.scenario import load_scenario
+
+    out = tmp_path / "world"
+    with graph(tmp_path) as g:
+        world = g.start(0, "node", "world", "--until-end", "--out", str(out), log="world")
+        sim = g.start(1, "node", "simulator", "--scenario", "ideal", "--rate", "60",
+                      "--wait-for", "world", log="simulator")
+        assert sim.wait(timeout=120) == 0, g.log("simulator")
+        assert world.wait(timeout=60) == 0, g.log("world")
+    reference = run_scenario(load_scenario("ideal"), load_config())
+    assert json.loads((out / "objects.json").read_text()) == reference.objects

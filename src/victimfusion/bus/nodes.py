@@ -41,7 +41,9 @@ from . import codec, topics
 from .status import NodeStatus, StatusBoard
 from .transport import Bus, Request
 
-__all__ = ["DetectorNode", "SensorNode", "WorldNode", "caster_for", "occlusion_for"]
+__all__ = [
+    "DetectorNode", "SensorNode", "SimulatorNode", "WorldNode", "caster_for", "occlusion_for",
+]
 
 KINDS = ("color", "depth", "thermal")
 
@@ -189,6 +191,88 @@ class SensorNode:
                         break
             self.bus.publish(topics.end(self.robot), json.dumps(
                 {"run": self.run_id, "frames": self.fseq}).encode())
+        finally:
+            self.status.stop()
+
+
+class SimulatorNode:
+    """The simulator (thesis 5.6) as the sensors and detectors of a robot: its FeatureBatch
+    stream, grouped into frames by stamp and sensor, and its map on ``world/map``.
+
+    Args:
+        bus: Where to publish.
+        config: The config (its ``bus.robot``).
+        scenario: A built-in scenario name or a scenario file.
+        rate: Play at this multiple of stream time; None: as fast as possible.
+        seed: The simulator's seed (None: the scenario's).
+        name: The node's name.
+
+    Raises:
+        ScenarioError: an unknown or invalid scenario.
+    """
+
+    kind = "detector"  # it stands in for the detector nodes of its robot
+
+    def __init__(self, bus: Bus, config: Config, scenario: str, rate: float | None = 1.0,
+                 seed: int | None = None, name: str = "simulator") -> None:
+        from ..sim.scenario import load_scenario
+
+        self.bus, self.config, self.rate, self.seed = bus, config, rate, seed
+        self.scenario = load_scenario(scenario)
+        self.robot = config.bus.robot
+        self.name = name
+        self.status = NodeStatus(bus, name, self.kind)
+        self.status.extra.update(cameras=None, robot=self.robot)
+        self.run_id = uuid.uuid4().hex[:12]
+        self._sensors = SensorNode.__new__(SensorNode)  # only its latched map
+        self._sensors.bus, self._sensors.robot, self._sensors.map_seq = bus, self.robot, 0
+        self._sensors._map = None
+        bus.serve(topics.WORLD_MAP, self._sensors._serve_map)
+
+    def _frames(self, messages: list[dict[str, Any]]) -> Iterator[list[dict[str, Any]]]:
+        group: list[dict[str, Any]] = []
+        for m in messages:
+            key = (m["stamp"], m.get("sensor", {}).get("frame"))
+            if group and key != (group[0]["stamp"], group[0].get("sensor", {}).get("frame")):
+                yield group
+                group = []
+            group.append(m)
+        if group:
+            yield group
+
+    def run(self, stop: threading.Event, wait_for: Sequence[str] = ()) -> None:
+        """Simulate, then publish the stream (paced) until its end or ``stop``."""
+        from ..runtime.pacing import paced
+        from ..sim.simulator import simulate
+
+        self.status.start()
+        try:
+            board = StatusBoard(self.bus, self.config.bus.stale_after_s)
+            while wait_for and not all(board.live(n) for n in wait_for):
+                if stop.wait(0.05):
+                    return
+            sim = simulate(self.scenario, seed=self.seed, config=self.config)
+            SensorNode.publish_map(self._sensors, sim.grid, 0.0)
+            frames = [Input(f"{self.scenario.name}@{g[0]['stamp']:.3f}s", message=g[0],
+                            data={"group": g}) for g in self._frames(sim.messages)]
+            items = frames if self.rate is None else paced(frames, self.rate)
+            for fseq, item in enumerate(items):
+                group = item.data["group"]
+                meta = {"run": self.run_id, "fseq": fseq, "stamp": group[0]["stamp"],
+                        "sensor": group[0].get("sensor", {}).get("frame", "sim"),
+                        "map_seq": 1}
+                for index, batch in enumerate(group):
+                    att = {"run": self.run_id, "fseq": fseq, "index": index,
+                           "count": len(group), "node": self.name, "meta": meta}
+                    self.bus.publish(topics.features(self.robot, batch["feature_type"]),
+                                     json.dumps(batch).encode(), json.dumps(att).encode())
+                self.bus.publish(topics.detections(self.robot, meta["sensor"]), json.dumps(
+                    {**meta, "batches": len(group), "node": self.name}).encode())
+                self.status.counts["frames_out"] += 1
+                if stop.is_set():
+                    break
+            self.bus.publish(topics.end(self.robot), json.dumps(
+                {"run": self.run_id, "frames": self.status.counts["frames_out"]}).encode())
         finally:
             self.status.stop()
 
@@ -429,7 +513,7 @@ class _Inbox:
 
     def get(self, timeout: float) -> tuple[str, Any] | None:
         with self.cond:
-            if not self.items:
+            if not self.items and timeout > 0:
                 self.cond.wait(timeout)
             return self.items.popleft() if self.items else None
 
@@ -498,6 +582,8 @@ class _BusSource:
             slot = stream.slot(att)
             if slot is not None:
                 slot.batches[int(att["index"])] = (payload, att)
+                if slot.meta is None and isinstance(att.get("meta"), dict):
+                    slot.meta = att["meta"]  # a source without camera info (the simulator)
         elif kind == "done" and stream is not None:
             slot = stream.slot(value)
             if slot is not None:
@@ -610,9 +696,12 @@ class _BusSource:
                 n, node.inbox.dropped_unreported = node.inbox.dropped_unreported, 0
                 yield Input("world inbox", error=f"queue full ({node.inbox.limit}): {n} "
                             "messages dropped (counted in nodes/world/status)")
-            if got is not None:
+            taken = 0
+            while got is not None:  # what arrived first, then judge who is stale
                 kind, (robot, value) = got
                 yield from self._take(kind, robot, value)
+                taken += 1
+                got = node.inbox.get(0.0) if taken < 1000 else None
             for robot, stream in self.streams.items():
                 yield from self._ready(robot, stream)
             node.status.extra["waiting_frames"] = sum(len(s.slots) for s in

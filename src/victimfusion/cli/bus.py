@@ -77,6 +77,9 @@ def live(
     config: Path | None = CONFIG_OPTION,
     recording: Path | None = typer.Option(
         None, "--recording", help="Play this ROS 1/2 bag or MCAP as the sensors."),
+    scenario: str | None = typer.Option(
+        None, "--scenario", help="Or simulate this scenario (ideal, long-distance, "
+        "moving-robot, or a file) as the robot's sensors and detectors."),
     rate: float = typer.Option(
         1.0, "--rate", min=0.001, max=1000.0,
         help="Play the recording at this multiple of its speed (detectors keep the newest "
@@ -91,20 +94,23 @@ def live(
 ) -> None:
     """Run the whole graph in one process: sensors -> detectors -> world model (no bus to
     start). Ends with the recording, or on Ctrl-C; the objects are flushed and written."""
-    from ..bus.nodes import DetectorNode, SensorNode, WorldNode
+    from ..bus.nodes import DetectorNode, SensorNode, SimulatorNode, WorldNode
     from ..bus.transport import LocalBus
 
-    if recording is None:
-        raise fail("live needs a source: --recording BAG (a camera driver node is not "
-                   "built yet; the simulator runs with `victimfusion run`)")
+    if (recording is None) == (scenario is None):
+        raise fail("live needs one source: --recording BAG or --scenario NAME")
     cfg = load_config_or_exit(config)
     options = viz.VizOptions(mcap, mcap is None, foxglove, foxglove_host, foxglove_port, False)
     bus = LocalBus()
     try:
         world = WorldNode(bus, cfg, _world_sinks(out_dir, options), until_end=True,
                           report=say)
-        detectors = DetectorNode(bus, cfg)
-        sensors = SensorNode(bus, cfg, recording, rate=rate)
+        if scenario is not None:
+            sensors = SimulatorNode(bus, cfg, scenario, rate=rate)
+            detectors = None
+        else:
+            detectors = DetectorNode(bus, cfg)
+            sensors = SensorNode(bus, cfg, recording, rate=rate)
     except VictimFusionError as exc:
         raise fail(str(exc)) from None
     _stop_on_signals(world.stop)
@@ -112,13 +118,16 @@ def live(
 
     def play() -> None:
         try:
-            sensors.run(world.stop, wait_for=["detectors", "world"])
+            sensors.run(world.stop, wait_for=["world"] if detectors is None
+                        else ["detectors", "world"])
         except VictimFusionError as exc:
             errors.append(str(exc))
             world.stop.set()
 
-    threads = [threading.Thread(target=detectors.run, args=(world.stop,), daemon=True),
-               threading.Thread(target=play, daemon=True)]
+    threads = [threading.Thread(target=play, daemon=True)]
+    if detectors is not None:
+        threads.append(threading.Thread(target=detectors.run, args=(world.stop,),
+                                        daemon=True))
     for t in threads:
         t.start()
     try:
@@ -131,16 +140,18 @@ def live(
         raise fail(errors[0])
     if not quiet:
         out.print(objects_table(world.world.objects(), title="Objects"))
-        drops = {**detectors.status.dropped, **world.status.dropped}
+        drops = {**(detectors.status.dropped if detectors else {}),
+                 **world.status.dropped}
         out.print(f"{stats.summary()}; dropped: {drops or 'nothing'}", highlight=False,
                   markup=False)
 
 
 def node(
     name: str = typer.Argument(
-        ..., help="world, detectors (or detectors-NAME), sensors (or sensors-NAME)."),
+        ..., help="world, detectors[-NAME], sensors[-NAME], simulator[-NAME]."),
     config: Path | None = CONFIG_OPTION,
     recording: Path | None = typer.Option(None, "--recording", help="sensors: the recording."),
+    scenario: str | None = typer.Option(None, "--scenario", help="simulator: the scenario."),
     rate: float | None = typer.Option(
         1.0, "--rate", min=0.001, max=1000.0, help="sensors: multiple of the recording's "
         "speed."),
@@ -163,12 +174,12 @@ def node(
     robot: str | None = ROBOT_OPTION,
 ) -> None:
     """Run one node as its own process on the bus (Zenoh). Ctrl-C/SIGTERM stops it cleanly."""
-    from ..bus.nodes import DetectorNode, SensorNode, WorldNode
+    from ..bus.nodes import DetectorNode, SensorNode, SimulatorNode, WorldNode
     from ..bus.transport import ZenohBus
 
-    if name != "world" and not name.startswith(("detector", "sensors")):
+    if name != "world" and not name.startswith(("detector", "sensors", "simulator")):
         raise fail(f"node {name!r}: unknown; accepted: world, detectors[-NAME], "
-                   "sensors[-NAME]")
+                   "sensors[-NAME], simulator[-NAME]")
     cfg = _config(config, listen, connect, robot)
     stop = threading.Event()
     _stop_on_signals(stop)
@@ -188,6 +199,11 @@ def node(
             say(f"world: {stats.summary()}; {len(world.world.objects())} objects")
         elif name.startswith("detector"):
             DetectorNode(bus, cfg, cameras=camera or None, name=name).run(stop)
+        elif name.startswith("simulator"):
+            if scenario is None:
+                raise fail("node simulator needs --scenario NAME")
+            SimulatorNode(bus, cfg, scenario, rate=rate, name=name).run(
+                stop, wait_for=wait_for or ())
         elif name.startswith("sensors"):
             if recording is None:
                 raise fail("node sensors needs --recording BAG")
