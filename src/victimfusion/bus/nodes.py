@@ -673,6 +673,8 @@ class _BusSource:
                     return
                 if serving is None and waited < cfg.stale_after_s:
                     return
+                if serving is False and self.node.inbox.items and waited < cfg.stale_after_s:
+                    return  # what a node sent before it stopped is still to be taken
                 if serving is False and (robot, cam) not in self.stale_said:
                     self.stale_said.add((robot, cam))
                     self.node.report(f"world: the detectors of {robot}/{cam} are stale; "
