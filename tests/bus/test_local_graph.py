@@ -123,3 +123,16 @@ def test_the_simulator_as_a_node_gives_the_objects_of_victimfusion_run():
     assert stats.accepted == len(reference.sim.messages) and stats.skipped == 0
     assert world.world.objects_document() == reference.objects
     assert "frames_incomplete" not in world.status.counts
+
+
+def test_a_full_world_model_queue_counts_and_reports_every_dropped_batch():
+    cfg = _config(feature_queue=5)
+    bus = LocalBus()
+    reports: list[str] = []
+    world = WorldNode(bus, cfg, report=reports.append)
+    for k in range(12):  # nobody takes them yet: 5 wait, 7 are dropped
+        bus.publish("robot/features/face", b"{}", b'{"run": "r", "fseq": %d, "index": 0}' % k)
+    assert world.status.dropped["batch"] == 7
+    threading.Timer(0.5, world.stop.set).start()
+    world.run()
+    assert any("queue full (5): 7 messages dropped" in line for line in reports)
