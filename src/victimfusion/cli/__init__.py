@@ -4,6 +4,7 @@ victimfusion track [INPUT.jsonl|-] [--out DIR] [--config FILE]   (track.py)
 victimfusion replay RECORDING [--out DIR] [--config FILE]        (replay.py)
 victimfusion detect [--color IMG] [--depth IMG] [--thermal IMG]  (detect.py)
 victimfusion config show|check                                   (config_cmd.py)
+victimfusion live|node|nodes, victimfusion detector start|stop    (bus.py)
 victimfusion run [SCENARIO], victimfusion evaluate --run DIR     (victimfusion.sim.commands)
 victimfusion console [SOURCE] [--resume DIR], export RUN_DIR     (console_cmd.py)
 """
@@ -12,6 +13,7 @@ from __future__ import annotations
 
 import typer
 
+from .bus import detector_app, live, node, nodes
 from .config_cmd import config_app
 from .console_cmd import console, export
 from .detect import detect
@@ -31,6 +33,10 @@ app.command()(replay)
 app.command()(detect)
 app.command()(console)
 app.command()(export)
+app.command()(live)
+app.command()(node)
+app.command()(nodes)
+app.add_typer(detector_app, name="detector")
 
 
 def _register_subsystem_commands() -> None:
