@@ -74,7 +74,7 @@ def child(mode: str, minutes: float, run_dir: str) -> None:
     from victimfusion.console import ConsoleOptions, ConsoleSession
     from victimfusion.console.export import config_from_meta
     from victimfusion.runtime import run
-    from victimfusion.sim.commands import replay_config, simulator_inputs
+    from victimfusion.sim.runs import replay_config, simulator_inputs
     from victimfusion.sim.simulator import simulate
     from victimfusion.world import WorldModel
 
@@ -187,7 +187,7 @@ def browser_figures(rate: float, reloads: int) -> None:
     from victimfusion.console.export import config_from_meta
     from victimfusion.runtime import run
     from victimfusion.sim import load_scenario
-    from victimfusion.sim.commands import replay_config, simulator_inputs
+    from victimfusion.sim.runs import replay_config, simulator_inputs
     from victimfusion.sim.simulator import simulate
     from victimfusion.world import WorldModel
 

@@ -34,7 +34,7 @@ from victimfusion.config import load_config
 from victimfusion.messages import ObjectSnapshot, TrackSnapshot
 from victimfusion.runtime import ResultFiles, Sink
 from victimfusion.runtime.mcap_out import McapWriter
-from victimfusion.sim.commands import run_scenario, write_run
+from victimfusion.sim.runs import run_scenario, write_run
 from victimfusion.sim.scenario import load_scenario
 from victimfusion.world import WorldModel
 

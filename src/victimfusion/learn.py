@@ -26,14 +26,12 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from .config import Config, config_from_mapping, load_config
 from .errors import VictimFusionError
 from .evaluation import match_objects
 from .world import WorldModel
 
-__all__ = ["learn_rates", "register"]
+__all__ = ["learn_rates"]
 
 
 def _presence_threshold(d: float, f: float) -> float:
@@ -123,32 +121,3 @@ def learn_rates(run_dirs: Sequence[Path], config: Config | None = None) -> dict[
 
 def _clamp(rate: float) -> float:
     return round(min(max(rate, 0.005), 0.995), 4)
-
-
-def register(app: Any) -> None:
-    """Add ``learn`` to the ``victimfusion`` command line."""
-    import typer
-
-    @app.command("learn")
-    def learn_command(
-        run_dirs: list[Path] = typer.Argument(..., metavar="RUN_DIR...", help="Run folders."),
-        config: Path | None = typer.Option(None, "--config", "-c", help="YAML config file."),
-        out_file: Path | None = typer.Option(
-            None, "--out", "-o", help="Config fragment to write (default: print it)."
-        ),
-    ) -> None:
-        """Estimate the rates of the contrary-evidence classifier from labelled runs."""
-        try:
-            cfg = load_config(config)
-            fragment = learn_rates(run_dirs, cfg)
-        except VictimFusionError as exc:
-            typer.echo(f"error: {exc}", err=True)
-            raise typer.Exit(2) from None
-        text = (
-            f"# victimfusion learn: rates of eq. E1 from {len(run_dirs)} labelled run(s)\n"
-            + yaml.safe_dump(fragment, sort_keys=False)
-        )
-        if out_file is None:
-            typer.echo(text, nl=False)
-        else:
-            out_file.write_text(text, encoding="utf-8")

@@ -104,7 +104,7 @@ def test_a_detector_node_started_late_asks_for_the_latched_map(bag):
 
 def test_the_simulator_as_a_node_gives_the_objects_of_victimfusion_run():
     from victimfusion.bus.nodes import SimulatorNode
-    from victimfusion.sim.commands import run_scenario
+    from victimfusion.sim.runs import run_scenario
     from victimfusion.sim.scenario import load_scenario
 
     cfg = load_config()

@@ -259,7 +259,7 @@ def test_two_robots_into_one_world_model_give_each_victim_once(bag, tmp_path):
 
 def test_the_simulator_on_zenoh_gives_the_objects_of_victimfusion_run(tmp_path):
     from victimfusion.config import load_config
-    from victimfusion.sim.commands import run_scenario
+    from victimfusion.sim.runs import run_scenario
     from victimfusion.sim.scenario import load_scenario
 
     out = tmp_path / "world"

@@ -10,8 +10,8 @@ import pytest
 import typer
 from typer.testing import CliRunner
 
+from victimfusion.cli import app as victimfusion_app
 from victimfusion.geometry.grid import OccupancyGrid
-from victimfusion.sim.commands import register
 
 pytest.importorskip("foxglove", reason="needs the viz extra")
 pytest.importorskip("mcap_protobuf", reason="needs mcap-protobuf-support (test extra)")
@@ -20,14 +20,7 @@ from .mcap_read import read_mcap  # noqa: E402
 
 
 def _app() -> typer.Typer:
-    app = typer.Typer()
-    register(app)
-
-    @app.command("noop", hidden=True)
-    def _noop() -> None:  # a second command keeps typer's sub-command mode
-        pass
-
-    return app
+    return victimfusion_app
 
 
 def _run(*args: str):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from victimfusion.sim import load_scenario
-from victimfusion.sim.commands import run_scenario
+from victimfusion.sim.runs import run_scenario
 
 
 @pytest.fixture(scope="session")

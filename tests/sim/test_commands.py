@@ -13,7 +13,7 @@ import pytest
 import typer
 from typer.testing import CliRunner
 
-from victimfusion.sim.commands import register
+from victimfusion.cli import app as victimfusion_app
 
 EXE = Path(sys.executable).with_name("victimfusion")
 CMD = [str(EXE)] if EXE.exists() else [sys.executable, "-m", "victimfusion"]
@@ -32,14 +32,7 @@ RUN_FILES = (
 
 
 def _app() -> typer.Typer:
-    app = typer.Typer()
-    register(app)
-
-    @app.command("noop", hidden=True)
-    def _noop() -> None:  # a second command keeps typer's sub-command mode
-        pass
-
-    return app
+    return victimfusion_app
 
 
 @pytest.fixture(scope="module")
@@ -96,12 +89,6 @@ def test_bad_scenario_exits_2_naming_the_key(tmp_path):
     assert not (tmp_path / "o").exists()
 
 
-def _registered() -> bool:
-    cli = Path(__file__).resolve().parents[2] / "src" / "victimfusion" / "cli.py"
-    return cli.is_file() and "sim.commands" in cli.read_text()
-
-
-@pytest.mark.skipif(not _registered(), reason="cli.py does not register the sim commands yet")
 def test_victimfusion_run_end_to_end_and_replay_with_track(tmp_path):
     out = tmp_path / "run"
     proc = subprocess.run(
@@ -200,7 +187,7 @@ def test_report_renders_in_headless_chromium(ideal_dir, tmp_path):
 def test_evaluate_a_run_whose_ground_truth_has_no_frames(tmp_path):
     import json
 
-    from victimfusion.sim.commands import evaluate_folder, run_scenario, write_run
+    from victimfusion.sim.runs import evaluate_folder, run_scenario, write_run
     from victimfusion.sim.scenario import load_scenario
 
     run_dir = tmp_path / "run"

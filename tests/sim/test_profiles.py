@@ -7,7 +7,7 @@ import pytest
 
 from victimfusion.config import load_config
 from victimfusion.sim import load_scenario
-from victimfusion.sim.commands import run_scenario
+from victimfusion.sim.runs import run_scenario
 
 # (correct, false, missing, wrong type) per object type and (correct, false, missing) per
 # simulated feature type, with the thesis profile and each scenario's own seed: the

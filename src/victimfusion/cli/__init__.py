@@ -5,7 +5,8 @@ victimfusion replay RECORDING [--out DIR] [--config FILE]        (replay.py)
 victimfusion detect [--color IMG] [--depth IMG] [--thermal IMG]  (detect.py)
 victimfusion config show|check                                   (config_cmd.py)
 victimfusion live|node|nodes, victimfusion detector start|stop    (bus.py)
-victimfusion run [SCENARIO], victimfusion evaluate --run DIR     (victimfusion.sim.commands)
+victimfusion run [SCENARIO], evaluate --run DIR, sim generate    (sim.py)
+victimfusion learn RUN_DIR...                                    (learn_cmd.py)
 victimfusion console [SOURCE] [--resume DIR], export RUN_DIR     (console_cmd.py)
 """
 
@@ -17,7 +18,9 @@ from .bus import detector_app, live, node, nodes
 from .config_cmd import config_app
 from .console_cmd import console, export
 from .detect import detect
+from .learn_cmd import learn
 from .replay import replay
+from .sim import evaluate_command, run_command, sim_app
 from .track import track
 
 app = typer.Typer(
@@ -37,18 +40,12 @@ app.command()(live)
 app.command()(node)
 app.command()(nodes)
 app.add_typer(detector_app, name="detector")
+app.command("run")(run_command)
+app.command("evaluate")(evaluate_command)
+app.add_typer(sim_app, name="sim")
+app.command()(learn)
 
 
-def _register_subsystem_commands() -> None:
-    """Commands that live beside their subsystem: run, evaluate, sim generate (sim), learn."""
-    from ..learn import register as register_learn
-    from ..sim.commands import register as register_sim
-
-    register_sim(app)
-    register_learn(app)
-
-
-_register_subsystem_commands()
 
 
 def main() -> None:  # pragma: no cover - the console script

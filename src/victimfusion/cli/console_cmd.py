@@ -92,7 +92,7 @@ def serve_scenario(
     from ..console.export import config_from_meta
     from ..runtime import ResultFiles, run
     from ..runtime.journal import read_meta
-    from ..sim.commands import RunOutput, replay_config, simulator_inputs, write_run
+    from ..sim.runs import RunOutput, replay_config, simulator_inputs, write_run
     from ..sim.scenario import load_scenario
     from ..sim.simulator import simulate
     from ..world import WorldModel

@@ -2,7 +2,7 @@
 
 * :func:`run` — the loop, with the skip-bad-input-and-report policy.
 * Sources yield :class:`Input`: :class:`JsonlSource` (JSON lines), the
-  simulator (:func:`victimfusion.sim.commands.simulator_inputs`), recordings
+  simulator (:func:`victimfusion.sim.runs.simulator_inputs`), recordings
   (:class:`victimfusion.runtime.recording.RecordingSource`, needs
   ``victimfusion[ros]``); :func:`victimfusion.runtime.pacing.paced` plays any
   of them at a multiple of real time.

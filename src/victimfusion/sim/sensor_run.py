@@ -1,12 +1,12 @@
 """``victimfusion run SCENARIO --sensor-level``: render, detect, track, fuse, evaluate (no I/O).
 
-The sensor-level twin of :func:`victimfusion.sim.commands.run_scenario`: the
+The sensor-level twin of :func:`victimfusion.sim.runs.run_scenario`: the
 stream comes from :class:`~victimfusion.sim.sensor_level.SensorLevelSim`
 (rendered frames through the real detectors) and goes through the one
 runtime loop (:func:`victimfusion.runtime.run`) into a world model with the
 occlusion test of the run's map; the evaluation is the same chapter-6
 evaluation, with the ground truth of the arena. The result is a
-:class:`~victimfusion.sim.commands.RunOutput`, so ``write_run`` writes the
+:class:`~victimfusion.sim.runs.RunOutput`, so ``write_run`` writes the
 same run folder (features.jsonl, tracks.json, objects.json, ground_truth.json,
 evaluation.json/.md, report.html, map.yaml, config.yaml).
 """
@@ -25,7 +25,7 @@ from ..geometry.visibility import OcclusionTest
 from ..runtime import Input, Sink, run
 from ..runtime.pacing import paced
 from ..world import Update, WorldModel
-from .commands import RunOutput
+from .runs import RunOutput
 from .scenario import Scenario
 from .sensor_level import SensorLevelSim
 

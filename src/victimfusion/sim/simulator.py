@@ -18,7 +18,7 @@ P_seen/P_unseen. The ground truth records the objects and, for every emitted
 feature, whether it was true (and of which object) or false.
 
 The core has no I/O and no clock: the result is data (message dicts and a
-ground-truth dict); :mod:`victimfusion.sim.commands` writes the files.
+ground-truth dict); :mod:`victimfusion.sim.runs` writes the files.
 """
 
 from __future__ import annotations
