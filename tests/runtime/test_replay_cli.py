@@ -181,3 +181,32 @@ def test_a_damaged_recording_stops_with_exit_2_and_keeps_what_was_read(bags, tmp
     assert "the recording is damaged after" in result.stderr and "Traceback" not in result.stderr
     assert json.loads((out / "tracks.json").read_text())["tracks"]  # read up to there
     assert (out / "features.jsonl").is_file()
+
+
+def test_sigterm_stops_a_replay_and_writes_what_was_replayed(bags, replays, tmp_path):
+    import signal
+    import time
+
+    out = tmp_path / "run"
+    env = {**os.environ, "PYTHONPATH": str(SRC)}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "victimfusion", "replay", str(bags["ros1"][0]), "--out", str(out),
+         "--rate", "0.5", "--no-mcap"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while not (out / "features.jsonl.part").is_file() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        time.sleep(1.0)  # a second of the recording's eight (4 s at half speed)
+        proc.send_signal(signal.SIGTERM)
+        _, stderr = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, stderr
+    assert "interrupted" in stderr
+    assert json.loads((out / "objects.json").read_text())["objects"] is not None
+    assert (out / "features.jsonl").is_file() and not (out / "features.jsonl.part").exists()
+    manifest = json.loads((out / "manifest.json").read_text())
+    written = (out / "features.jsonl").read_text().splitlines()
+    assert 0 < manifest["messages"] == len(written) < len(replays["ros1"].batches)  # stopped early

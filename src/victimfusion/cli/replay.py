@@ -30,7 +30,15 @@ from ..runtime import Input, JsonlWriter, ResultFiles, RunStats, Sink, atomic_wr
 from ..runtime.pacing import paced
 from ..world import Update, WorldModel
 from . import viz
-from .common import err, fail, load_config_or_exit, objects_table, out, say
+from .common import (
+    err,
+    fail,
+    load_config_or_exit,
+    objects_table,
+    out,
+    say,
+    terminate_as_interrupt,
+)
 
 __all__ = ["replay"]
 
@@ -166,7 +174,8 @@ def replay(
 
     The config's `sensors:` section says which topics feed which detector input
     (`victimfusion replay --list RECORDING` shows it). Messages that cannot be used
-    are reported with their topic and stamp and skipped. The run folder also gets
+    are reported with their topic and stamp and skipped. Ctrl-C or SIGTERM stops the
+    replay and writes the results so far (exit 130). The run folder also gets
     run.mcap (map, tf, tracks, objects, the detectors' annotated images; open it in
     Foxglove) and evidence/ (the best view of each object); --foxglove serves it live.
     """
@@ -211,7 +220,12 @@ def replay(
             raise fail(f"{out_dir}: cannot write output: {exc}") from None
     finally:
         rec.__exit__(None, None, None)
+    stopped = stats.interrupted and not console  # Ctrl-C is how a console session ends
+    if stopped:
+        say(f"interrupted: the results so far are in {out_dir}")
     _summary(source, world, stats, out_dir, quiet, viz.written_files(scene))
+    if stopped:
+        raise typer.Exit(130)
     viz.finish_scene(scene)
 
 
@@ -223,7 +237,7 @@ def _run(source, world, out_dir: Path, quiet: bool, checkpoint: float | None,
         *scene,
     ]
     inputs = source if rate is None else paced(source, rate)
-    with Progress(
+    with terminate_as_interrupt(), Progress(
         TextColumn("[bold]replaying[/] {task.description}"),
         BarColumn(),
         TextColumn("{task.fields[stream]}"),
