@@ -236,7 +236,7 @@ def _run(source, world, out_dir: Path, quiet: bool, checkpoint: float | None,
         ResultFiles(out_dir, checkpoint_every=checkpoint),
         *scene,
     ]
-    inputs = source if rate is None else paced(source, rate)
+    inputs = paced(source, rate)
     with terminate_as_interrupt(), Progress(
         TextColumn("[bold]replaying[/] {task.description}"),
         BarColumn(),

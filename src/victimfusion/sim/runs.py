@@ -119,12 +119,8 @@ def run_scenario(
     problems: list[str] = []
     loop_sinks = [] if progress is None else [_Progress(progress, len(sim.messages))]
     loop_sinks.extend(sinks)
-    source: Iterable[Input] = itertools.chain(
-        [Input(f"{scenario.name} map", data={"map": sim.grid})], simulator_inputs(sim)
-    )
-    if rate is not None:
-        source = paced(source, rate)
-    run(source, wm, loop_sinks, report=problems.append)
+    run(scenario_source(scenario, sim.grid, simulator_inputs(sim), rate), wm, loop_sinks,
+        report=problems.append)
     if problems:  # the simulator made a message the world model rejects: a bug, not input
         raise VictimFusionError(f"simulated stream rejected: {problems[0]}")
     tracks, objects = wm.tracks_document(), wm.objects_document()
@@ -154,6 +150,16 @@ def check_scenario_probabilities(scenario: Scenario, config: Config) -> None:
                             f"of {detector} = {p}: outside the band [{lo}, {hi}] the world "
                             "model accepts (messages.probability_band of the config)"
                         )
+
+
+def scenario_source(
+    scenario: Scenario, grid: OccupancyGrid, inputs: Iterable[Input], rate: float | None
+) -> Iterable[Input]:
+    """A simulated stream for the loop: the map first (for the sinks), then ``inputs``,
+    played at ``rate`` x real time (None: as fast as possible)."""
+    return paced(
+        itertools.chain([Input(f"{scenario.name} map", data={"map": grid})], inputs), rate
+    )
 
 
 def simulator_inputs(sim: SimResult) -> Iterator[Input]:

@@ -13,9 +13,8 @@ evaluation.json/.md, report.html, map.yaml, config.yaml).
 
 from __future__ import annotations
 
-import itertools
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from ..config import Config, load_config
@@ -23,9 +22,8 @@ from ..errors import VictimFusionError
 from ..evaluation import evaluate_run
 from ..geometry.visibility import OcclusionTest
 from ..runtime import Input, Sink, run
-from ..runtime.pacing import paced
 from ..world import Update, WorldModel
-from .runs import RunOutput
+from .runs import RunOutput, scenario_source
 from .scenario import Scenario
 from .sensor_level import SensorLevelSim
 
@@ -97,11 +95,7 @@ def run_sensor_scenario(
     problems: list[str] = []
     loop_sinks: list[Sink] = [] if progress is None else [_Progress(progress)]
     loop_sinks.extend(sinks)
-    source: Iterable[Input] = itertools.chain(
-        [Input(f"{scenario.name} map", data={"map": sim.grid})], sim.inputs()
-    )
-    if rate is not None:
-        source = paced(source, rate)
+    source = scenario_source(scenario, sim.grid, sim.inputs(), rate)
     t0 = time.perf_counter()
     try:
         run(source, world, loop_sinks, report=problems.append)
