@@ -83,7 +83,7 @@ def test_build_detectors_from_a_config_mapping():
     ("config", "message"),
     [
         ({"x": {"type": "colour"}}, "robot.yaml: detectors.x.type = \"colour\": unknown detector "
-                                    "type; known: color, face"),
+                                    "type; known: co2, color, face"),
         ({"x": {"hue_min_deg": 1}}, "detectors.x.type: missing"),
         ({"x": {**RED, "hue_mim_deg": 3}}, "detectors.x.hue_mim_deg: unknown key; accepted keys: "),
         ({"x": {**RED, "frame_rate": -1}}, "detectors.x.frame_rate = -1"),

@@ -11,7 +11,15 @@ type        detector                        image      placement
 ``motion``  :class:`MotionDetector` (4.2.4)  depth      depth
 ``qr``      :class:`QrDetector` (4.2.5)      colour     depth, else ray cast
 ``heat``    :class:`HeatDetector` (4.2.6)    thermal    ray cast (4.1.2)
+``co2``     :class:`Co2Detector` (7.1)       CO2 ppm    at the sensor (sphere)
+``sound``   :class:`SoundDetector` (7.1)     audio      ray cast (2 mics), else
+                                                       at the sensor (sphere)
 ==========  ==============================  =========  ====================
+
+Detectors of sensors that are not cameras take a
+:class:`~victimfusion.detectors.sample.ScalarSample` or an
+:class:`~victimfusion.detectors.sample.AudioBlock` instead of a Frame
+(:class:`SampleDetector`); a new sensor is one module registered by name.
 
 Shared pieces: :mod:`.frame` (the input), :mod:`.base` (Table 5.1 settings,
 frame-rate gating, scaling, the registry), :mod:`.blobs` (mask → blobs),
@@ -34,12 +42,15 @@ from .base import (
     Detector,
     DetectorSettings,
     PlacementSettings,
+    SampleDetector,
+    SensorSettings,
     detector_class,
     detector_types,
     register_detector,
 )
 from .blobs import Blob, clean_mask, mask_to_blobs
 from .camera_motion import CameraMotionGate
+from .co2 import Co2Detector, Co2Settings
 from .color import ColorDetector, ColorSettings, hsv_mask
 from .face import FaceDetector, FaceSettings, available_cascades
 from .frame import Frame
@@ -47,6 +58,8 @@ from .heat import HeatDetector, HeatSettings, temperature_mask
 from .hole import HoleDetector, HoleSettings, find_holes
 from .motion import MotionDetector, MotionSettings
 from .qr import QrDetector, QrSettings, read_codes
+from .sample import AudioBlock, ScalarSample
+from .sound import SoundDetector, SoundSettings
 from .run import (
     build_detector,
     build_detectors,
@@ -62,9 +75,12 @@ from .run import (
 )
 
 __all__ = [
+    "AudioBlock",
     "Blob",
     "BlobSettings",
     "CameraMotionGate",
+    "Co2Detector",
+    "Co2Settings",
     "ColorDetector",
     "ColorSettings",
     "Detection",
@@ -82,6 +98,11 @@ __all__ = [
     "PlacementSettings",
     "QrDetector",
     "QrSettings",
+    "SampleDetector",
+    "ScalarSample",
+    "SensorSettings",
+    "SoundDetector",
+    "SoundSettings",
     "available_cascades",
     "build_detector",
     "build_detectors",

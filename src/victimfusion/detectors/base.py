@@ -18,6 +18,12 @@ detector's previous depth image, the motion gate.
 
 Types register by name with :func:`register_detector`; :func:`detector_types`
 lists them.
+
+Detectors of sensors that are not cameras (thesis 7.1: CO2, microphones)
+subclass :class:`SampleDetector` with :class:`SensorSettings`: they take any
+sample with ``stamp``, ``sensor``, ``pose`` and ``has(kind)``
+(:mod:`~victimfusion.detectors.sample`) and say which kinds they read
+(``inputs``); the runtime, the CLI and the simulators need no change for them.
 """
 
 from __future__ import annotations
@@ -25,14 +31,15 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import ClassVar, Literal
+from collections.abc import Sequence
+from typing import Any, ClassVar, Literal
 
 import cv2
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from ..errors import DetectorError
-from ..messages import TYPE_NAME_PATTERN, Feature, FeatureBatch
+from ..messages import TYPE_NAME_PATTERN, Feature, FeatureBatch, SensorView
 from .blobs import Blob, mask_to_blobs, rescale_blobs
 from .camera_motion import CameraMotionGate
 from .frame import Frame
@@ -44,6 +51,8 @@ __all__ = [
     "Detector",
     "DetectorSettings",
     "PlacementSettings",
+    "SampleDetector",
+    "SensorSettings",
     "detector_class",
     "detector_types",
     "register_detector",
@@ -55,28 +64,21 @@ DETECTOR_NAME_PATTERN = TYPE_NAME_PATTERN
 BGR = tuple[int, int, int]
 
 
-class DetectorSettings(BaseModel):
-    """The settings every detector shares (Table 5.1 and the FeatureBatch it sends).
+class SensorSettings(BaseModel):
+    """The settings every detector shares, whatever its sensor (Table 5.1, the FeatureBatch).
 
     Attributes:
         name: The instance's name (``FeatureBatch.detector``, ``--detector NAME``).
-        type: The detector type (the registry key: ``color``, ``face``, ...).
+        type: The detector type (the registry key: ``color``, ``face``, ``co2``, ...).
         feature_type: The feature type it publishes (``face``, ``heat``, ...);
             Table 5.1's "name of the detected feature".
-        frame_rate: Runs at most this often, in Hz, by the frames' stamps;
-            frames that come faster are skipped. None runs on every frame.
-        use_scaling: Run on an image downscaled by ``scaling_factor`` (faster,
-            misses small things); results are in full-resolution pixels.
-        scaling_factor: The downscaling factor used with ``use_scaling``.
+        frame_rate: Runs at most this often, in Hz, by the samples' stamps;
+            samples that come faster are skipped. None runs on every sample.
         probability_seen: P_seen of the sensor model (eq. 4.19).
         probability_unseen: P_unseen of the sensor model (eq. 4.20).
         min_range_m: Near plane of the field of view in the batch (4.3.2).
         max_range_m: Far plane of the field of view: the farthest a feature
-            of this detector can be found.
-        max_camera_speed_m_s: Skip frames while a point 1 m in front of the
-            camera moves faster than this (``CameraMotionDetector``, 5.2);
-            None never skips.
-        camera_still_time_s: ... and for this long after it last did.
+            of this detector can be found (for a ``sphere`` view its radius).
         annotation_color_bgr: Colour of the ellipses in the annotated image
             (Figures 4.7-4.15).
     """
@@ -87,18 +89,14 @@ class DetectorSettings(BaseModel):
     name: str = Field(pattern=DETECTOR_NAME_PATTERN)
     feature_type: str = Field(pattern=TYPE_NAME_PATTERN)
     frame_rate: float | None = Field(default=None, gt=0.0)
-    use_scaling: bool = False
-    scaling_factor: float = Field(default=0.5, gt=0.0, le=1.0)
     probability_seen: float = Field(default=0.7, gt=0.0, lt=1.0)
     probability_unseen: float = Field(default=0.4, gt=0.0, lt=1.0)
     min_range_m: float = Field(default=0.5, ge=0.0)
     max_range_m: float = Field(default=4.0, gt=0.0)
-    max_camera_speed_m_s: float | None = Field(default=None, ge=0.0)
-    camera_still_time_s: float = Field(default=0.5, ge=0.0)
     annotation_color_bgr: BGR = (255, 255, 255)
 
     @model_validator(mode="after")
-    def _shared_consistent(self) -> DetectorSettings:
+    def _shared_consistent(self) -> SensorSettings:
         if not self.probability_seen > self.probability_unseen:
             raise ValueError(
                 f"probability_seen ({self.probability_seen}) must be greater than "
@@ -115,6 +113,28 @@ class DetectorSettings(BaseModel):
                 f"annotation_color_bgr must be three values 0-255, got {self.annotation_color_bgr}"
             )
         return self
+
+
+class DetectorSettings(SensorSettings):
+    """The settings every image detector shares (Table 5.1 and the FeatureBatch it sends).
+
+    Attributes:
+        use_scaling: Run on an image downscaled by ``scaling_factor`` (faster,
+            misses small things); results are in full-resolution pixels.
+        scaling_factor: The downscaling factor used with ``use_scaling``.
+        max_camera_speed_m_s: Skip frames while a point 1 m in front of the
+            camera moves faster than this (``CameraMotionDetector``, 5.2);
+            None never skips.
+        camera_still_time_s: ... and for this long after it last did.
+
+    The rest (``name``, ``type``, ``feature_type``, ``frame_rate``, the
+    probabilities, the ranges, the colour) are those of :class:`SensorSettings`.
+    """
+
+    use_scaling: bool = False
+    scaling_factor: float = Field(default=0.5, gt=0.0, le=1.0)
+    max_camera_speed_m_s: float | None = Field(default=None, ge=0.0)
+    camera_still_time_s: float = Field(default=0.5, ge=0.0)
 
 
 class BlobSettings(BaseModel):
@@ -170,13 +190,15 @@ class Detection:
     batch: FeatureBatch
     blobs: tuple[Blob, ...]
     color_bgr: BGR
-    image: str  # the image the blobs were found in: "color", "depth" or "thermal"
+    # The image the blobs were found in: "color", "depth" or "thermal"; None for
+    # samples that are not images (a CO2 reading, an audio block): nothing to draw.
+    image: str | None
 
 
-_REGISTRY: dict[str, type[Detector]] = {}
+_REGISTRY: dict[str, type[SampleDetector]] = {}
 
 
-def register_detector(cls: type[Detector]) -> type[Detector]:
+def register_detector(cls: type[SampleDetector]) -> type[SampleDetector]:
     """Class decorator: register a detector under its ``type_name``."""
     name = cls.type_name
     if name in _REGISTRY and _REGISTRY[name] is not cls:
@@ -185,12 +207,12 @@ def register_detector(cls: type[Detector]) -> type[Detector]:
     return cls
 
 
-def detector_types() -> dict[str, type[Detector]]:
+def detector_types() -> dict[str, type[SampleDetector]]:
     """The registered detector types by name."""
     return dict(_REGISTRY)
 
 
-def detector_class(type_name: str) -> type[Detector]:
+def detector_class(type_name: str) -> type[SampleDetector]:
     """The detector class registered as ``type_name``.
 
     Raises:
@@ -204,19 +226,27 @@ def detector_class(type_name: str) -> type[Detector]:
         ) from None
 
 
-class Detector(ABC):
-    """Base of all detectors: frame-rate and motion gating, scaling, placement, the batch.
+class SampleDetector(ABC):
+    """Base of every detector, whatever its sensor: settings, frame-rate gating, the registry.
 
-    Subclasses set ``type_name``, ``settings_model`` and ``image`` (the image
-    they search) and implement :meth:`find_blobs`.
+    A detector takes one *sample* of its sensor: an image
+    :class:`~victimfusion.detectors.frame.Frame`, a
+    :class:`~victimfusion.detectors.sample.ScalarSample` (a CO2 reading), an
+    :class:`~victimfusion.detectors.sample.AudioBlock`, or anything with
+    ``stamp``, ``sensor``, ``pose`` and ``has(kind)``. :meth:`needs` names the
+    kinds of data it reads; the runtime hands it only samples that have them.
+    A new sensor is one module: a settings model, a subclass that implements
+    :meth:`process`, and ``@register_detector``.
+
+    Subclasses set ``type_name`` and ``settings_model``.
     """
 
     type_name: ClassVar[str]
-    settings_model: ClassVar[type[DetectorSettings]]
-    #: The image the detector searches (and draws on).
-    image: ClassVar[str] = "color"
+    settings_model: ClassVar[type[SensorSettings]]
+    #: The kinds of data a sample must hold for this detector.
+    inputs: ClassVar[tuple[str, ...]] = ()
 
-    def __init__(self, settings: DetectorSettings) -> None:
+    def __init__(self, settings: SensorSettings) -> None:
         if not isinstance(settings, self.settings_model):
             raise TypeError(
                 f"{type(self).__name__} needs {self.settings_model.__name__}, "
@@ -224,12 +254,6 @@ class Detector(ABC):
             )
         self.settings = settings
         self._last_run: float | None = None
-        s = settings
-        self._gate = (
-            CameraMotionGate(s.max_camera_speed_m_s, s.camera_still_time_s)
-            if s.max_camera_speed_m_s is not None
-            else None
-        )
 
     @property
     def name(self) -> str:
@@ -238,6 +262,85 @@ class Detector(ABC):
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(name={self.name!r})"
+
+    def needs(self) -> tuple[str, ...]:
+        """The kinds of data a sample must hold for this detector."""
+        return self.inputs
+
+    def missing_inputs(self, sample: Any) -> list[str]:
+        """The kinds this detector needs that ``sample`` lacks (empty: it can run)."""
+        return [k for k in self.needs() if not sample.has(k)]
+
+    def reset(self) -> None:
+        """Forget all state (the last run and what the algorithm keeps)."""
+        self._last_run = None
+
+    def _due(self, stamp: float) -> bool:
+        """Table 5.1 ``frame_rate``: whether enough time passed since the last run."""
+        rate = self.settings.frame_rate
+        last = self._last_run
+        if rate is None or last is None or stamp < last:
+            return True
+        period = 1.0 / rate
+        # Allow 1% jitter so a 30 Hz camera gives exactly 10 runs/s at 10 Hz.
+        return stamp - last >= 0.99 * period - 1e-9
+
+    def detect(self, sample: Any) -> FeatureBatch | None:
+        """Detect features in ``sample``.
+
+        Returns:
+            A FeatureBatch in ``map`` (empty features when nothing was found),
+            or None when the sample was skipped (``frame_rate``, warming up, ...).
+
+        Raises:
+            DetectorError: the sample lacks data the detector needs or is unusable.
+        """
+        result = self.process(sample)
+        return None if result is None else result.batch
+
+    @abstractmethod
+    def process(self, sample: Any) -> Detection | None:
+        """Like :meth:`detect`, and also return what to draw (image detectors' blobs)."""
+
+    def batch(self, sample: Any, fov: Any, features: Sequence[Feature]) -> FeatureBatch:
+        """The FeatureBatch of one run: the sample's pose, ``fov`` and ``features``."""
+        s = self.settings
+        return FeatureBatch(
+            stamp=float(sample.stamp),
+            detector=s.name,
+            feature_type=s.feature_type,
+            sensor=SensorView(
+                frame=sample.sensor,
+                position=tuple(float(c) for c in sample.pose.position),
+                orientation=tuple(float(c) for c in sample.pose.orientation),
+                fov=fov,
+            ),
+            p_seen=s.probability_seen,
+            p_unseen=s.probability_unseen,
+            features=tuple(features),
+        )
+
+
+class Detector(SampleDetector):
+    """Base of the image detectors: frame-rate and motion gating, scaling, placement, the batch.
+
+    Subclasses set ``type_name``, ``settings_model`` and ``image`` (the image
+    they search) and implement :meth:`find_blobs`.
+    """
+
+    settings_model: ClassVar[type[DetectorSettings]]
+    settings: DetectorSettings
+    #: The image the detector searches (and draws on).
+    image: ClassVar[str] = "color"
+
+    def __init__(self, settings: DetectorSettings) -> None:
+        super().__init__(settings)
+        s = settings
+        self._gate = (
+            CameraMotionGate(s.max_camera_speed_m_s, s.camera_still_time_s)
+            if s.max_camera_speed_m_s is not None
+            else None
+        )
 
     # ------------------------------------------------------------------ inputs
     @property
@@ -252,40 +355,12 @@ class Detector(ABC):
             needed.append("depth")
         return tuple(needed)
 
-    def missing_inputs(self, frame: Frame) -> list[str]:
-        """The images this detector needs that ``frame`` lacks (empty: it can run)."""
-        return [k for k in self.needs() if not frame.has(k)]
-
     # ----------------------------------------------------------------- running
     def reset(self) -> None:
         """Forget all state (last run, previous images, camera motion)."""
-        self._last_run = None
+        super().reset()
         if self._gate is not None:
             self._gate.reset()
-
-    def _due(self, stamp: float) -> bool:
-        """Table 5.1 ``frame_rate``: whether enough time passed since the last run."""
-        rate = self.settings.frame_rate
-        last = self._last_run
-        if rate is None or last is None or stamp < last:
-            return True
-        period = 1.0 / rate
-        # Allow 1% jitter so a 30 Hz camera gives exactly 10 runs/s at 10 Hz.
-        return stamp - last >= 0.99 * period - 1e-9
-
-    def detect(self, frame: Frame) -> FeatureBatch | None:
-        """Detect features in ``frame``.
-
-        Returns:
-            A FeatureBatch in ``map`` (empty features when nothing was found),
-            or None when the frame was skipped (``frame_rate``, camera moving,
-            no reference yet).
-
-        Raises:
-            DetectorError: the frame lacks an image the detector needs.
-        """
-        result = self.process(frame)
-        return None if result is None else result.batch
 
     def process(self, frame: Frame) -> Detection | None:
         """Like :meth:`detect`, and also return the image-space blobs for drawing."""

@@ -36,6 +36,7 @@ __all__ = [
     "HIT_KINDS",
     "RayCaster",
     "blob_radius_m",
+    "place_along_rays",
     "place_with_depth",
     "place_with_rays",
     "region_depth",
@@ -169,6 +170,38 @@ def place_with_rays(
         point = start + direction * distance  # eq. 4.8
         z = distance / float(norm)  # distance along the optical axis (the ray has z = 1)
         out.append(_feature(point, blob, camera, z))
+    return out
+
+
+def place_along_rays(
+    start: np.ndarray,
+    directions: np.ndarray,
+    raycaster: RayCaster | None,
+    max_range_m: float,
+    default_distance_m: float | None,
+) -> list[tuple[np.ndarray, float] | None]:
+    """Points along rays from ``start`` in ``map`` by ray casting (eq. 4.8), for any sensor.
+
+    The same cast as :func:`place_with_rays` for rays that do not come from a
+    pixel (a microphone array's bearing, 7.1): the first obstacle, floor or
+    ceiling within ``max_range_m`` places the point; where the cast fails,
+    ``default_distance_m`` does (None: no point).
+
+    Returns:
+        One entry per ray: (point, distance), or None.
+    """
+    start = np.asarray(start, dtype=float)
+    directions = np.asarray(directions, dtype=float).reshape(-1, 3)
+    directions = directions / np.linalg.norm(directions, axis=1)[:, None]
+    out: list[tuple[np.ndarray, float] | None] = []
+    for direction, hit in zip(
+        directions, _cast_all(raycaster, start, directions, max_range_m), strict=True
+    ):
+        distance = hit if hit is not None else default_distance_m
+        if distance is None or not (math.isfinite(distance) and distance > 0.0):
+            out.append(None)
+            continue
+        out.append((start + direction * distance, float(distance)))  # eq. 4.8
     return out
 
 

@@ -30,7 +30,14 @@ from ..geometry.transforms import Transform
 from ..messages import FeatureBatch
 from ..validation import describe_validation_error
 from .annotate import base_image, draw_detections
-from .base import Detection, Detector, DetectorSettings, detector_class, detector_types
+from .base import (
+    Detection,
+    Detector,
+    SampleDetector,
+    SensorSettings,
+    detector_class,
+    detector_types,
+)
 from .frame import Frame, check_image
 
 __all__ = [
@@ -62,14 +69,14 @@ DEFAULT_THERMAL_H_FOV_DEG = 48.0
 
 def detector_settings(
     data: Mapping[str, Any], name: str | None = None, source: str = "<mapping>"
-) -> DetectorSettings:
+) -> SensorSettings:
     """Validate one detector's settings; ``name`` (e.g. the config key) fills in ``name``.
 
     Raises:
         ConfigError: ``source: detectors.NAME.KEY = VALUE: what is accepted``.
     """
     where = f"{source}: detectors.{name}" if name is not None else f"{source}: detector"
-    if isinstance(data, DetectorSettings):
+    if isinstance(data, SensorSettings):
         return data
     if not isinstance(data, Mapping):
         raise ConfigError(f"{where}: must be a mapping of settings, got {type(data).__name__}")
@@ -103,13 +110,13 @@ def detector_settings(
         ) from None
 
 
-def build_detector(settings: DetectorSettings | Mapping[str, Any]) -> Detector:
+def build_detector(settings: SensorSettings | Mapping[str, Any]) -> SampleDetector:
     """One detector instance from its settings (a model or a mapping with ``type`` and ``name``).
 
     Raises:
         ConfigError: invalid settings (see :func:`detector_settings`).
     """
-    if not isinstance(settings, DetectorSettings):
+    if not isinstance(settings, SensorSettings):
         settings = detector_settings(settings)
     try:
         return detector_class(settings.type)(settings)
@@ -120,7 +127,7 @@ def build_detector(settings: DetectorSettings | Mapping[str, Any]) -> Detector:
 def build_detectors(
     config: Mapping[str, Mapping[str, Any]] | Sequence[Mapping[str, Any]] | None,
     source: str = "<mapping>",
-) -> list[Detector]:
+) -> list[SampleDetector]:
     """Detector instances from a ``detectors:`` config section.
 
     Args:
@@ -136,7 +143,7 @@ def build_detectors(
     Raises:
         ConfigError: an unknown type or key, a bad value, a duplicate name.
     """
-    detectors: list[Detector] = []
+    detectors: list[SampleDetector] = []
     for settings in validate_detectors(config, source):
         try:
             detectors.append(detector_class(settings.type)(settings))
@@ -148,7 +155,7 @@ def build_detectors(
 def validate_detectors(
     config: Mapping[str, Mapping[str, Any]] | Sequence[Mapping[str, Any]] | None,
     source: str = "<mapping>",
-) -> list[DetectorSettings]:
+) -> list[SensorSettings]:
     """Validate a ``detectors:`` config section without building any detector.
 
     Returns:
@@ -168,7 +175,7 @@ def validate_detectors(
         raise ConfigError(
             f"{source}: detectors must be a mapping name -> settings, got {type(config).__name__}"
         )
-    out: list[DetectorSettings] = []
+    out: list[SensorSettings] = []
     seen: set[str] = set()
     for name, data in items:
         settings = detector_settings(data, name, source)
@@ -385,8 +392,10 @@ def load_frames(
 # ----------------------------------------------------------------------------- running
 
 
-def _as_frames(frames: Frame | Iterable[Frame]) -> list[Frame]:
-    return [frames] if isinstance(frames, Frame) else list(frames)
+def _as_frames(frames: Any) -> list[Any]:
+    """One sample (a Frame, a ScalarSample, an AudioBlock, ...) or several, as a list."""
+    single = isinstance(frames, Frame) or (hasattr(frames, "has") and hasattr(frames, "stamp"))
+    return [frames] if single else list(frames)
 
 
 def unrunnable(
@@ -405,7 +414,9 @@ def unrunnable(
     return out
 
 
-def _run_per_frame(detectors: Iterable[Detector], frames: list[Frame]) -> list[list[Detection]]:
+def _run_per_frame(
+    detectors: Iterable[SampleDetector], frames: list[Any]
+) -> list[list[Detection]]:
     detectors = list(detectors)
     per_frame = []
     for frame in frames:
@@ -421,9 +432,12 @@ def _run_per_frame(detectors: Iterable[Detector], frames: list[Frame]) -> list[l
 
 
 def run_detections(
-    detectors: Iterable[Detector], frames: Frame | Iterable[Frame]
+    detectors: Iterable[SampleDetector], frames: Any
 ) -> list[Detection]:
-    """Every detector on every frame it has the images for; skipped runs give nothing."""
+    """Every detector on every sample it has the data for; skipped runs give nothing.
+
+    ``frames`` is one sample or several: image Frames, CO2 readings, audio blocks.
+    """
     return [d for found in _run_per_frame(detectors, _as_frames(frames)) for d in found]
 
 

@@ -19,7 +19,7 @@ from typing import Any
 
 from ..config import Config
 from ..detectors.annotate import base_image, draw_detections
-from ..detectors.base import Detector
+from ..detectors.base import SampleDetector
 from ..detectors.frame import Frame
 from ..detectors.run import build_detectors, detector_colours, run_detections
 from ..errors import ConfigError, DetectorError
@@ -30,7 +30,7 @@ __all__ = ["DetectorStage", "detectors_for"]
 
 def detectors_for(
     config: Config, kinds: Iterable[str], names: Sequence[str] | None = None
-) -> list[Detector]:
+) -> list[SampleDetector]:
     """Fresh detector instances for one camera with images ``kinds``.
 
     Each camera gets its own instances: the motion detector's previous depth
@@ -75,17 +75,18 @@ class DetectorStage:
         seconds: Time spent in each detector (for benchmarks).
     """
 
-    def __init__(self, detectors: Mapping[str, Sequence[Detector]], annotate: bool = False):
+    def __init__(self, detectors: Mapping[str, Sequence[SampleDetector]], annotate: bool = False):
         self.detectors = {k: list(v) for k, v in detectors.items()}
         self.annotate = annotate
         self.counts: dict[str, Counter[str]] = defaultdict(Counter)
         self.seconds: Counter[str] = Counter()
         self.n_features: Counter[str] = Counter()
 
-    def process(self, where: str, frame: Frame, data: Mapping[str, Any] | None = None
+    def process(self, where: str, frame: Frame | Any, data: Mapping[str, Any] | None = None
                 ) -> list[Input]:
-        """The inputs of one frame: a data input (``data`` plus the annotated images, if
-        any), then one input per FeatureBatch, in detector order."""
+        """The inputs of one sample (a camera Frame, a CO2 reading, an audio block): a data
+        input (``data`` plus the annotated images, if any), then one input per
+        FeatureBatch, in detector order. Detectors are looked up by ``frame.sensor``."""
         found = []
         errors = []
         for detector in self.detectors.get(frame.sensor, ()):
@@ -105,9 +106,10 @@ class DetectorStage:
                 self.counts[detector.name]["skipped"] += 1
         out: list[Input] = []
         extra: dict[str, Any] = dict(data or {})
-        if self.annotate and found:
+        drawn = [d for d in found if d.image is not None]  # image detectors only
+        if self.annotate and drawn:
             extra["annotated"] = {
-                d.detector: draw_detections(base_image(frame), [d]) for d in found
+                d.detector: draw_detections(base_image(frame), [d]) for d in drawn
             }
             extra["stamp"] = float(frame.stamp)
             extra["features"] = {  # each drawn feature in map (position) and in the image
@@ -116,7 +118,7 @@ class DetectorStage:
                      "width_px": b.width_px, "height_px": b.height_px}
                     for f, b in zip(d.batch.features, d.blobs, strict=True)
                 ]
-                for d in found
+                for d in drawn
             }
         if extra:
             out.append(Input(where, data=extra))
