@@ -58,8 +58,6 @@ from .heat import HeatDetector, HeatSettings, temperature_mask
 from .hole import HoleDetector, HoleSettings, find_holes
 from .motion import MotionDetector, MotionSettings
 from .qr import QrDetector, QrSettings, read_codes
-from .sample import AudioBlock, ScalarSample
-from .sound import SoundDetector, SoundSettings
 from .run import (
     build_detector,
     build_detectors,
@@ -73,6 +71,8 @@ from .run import (
     select_detectors,
     unrunnable,
 )
+from .sample import AudioBlock, ScalarSample
+from .sound import SoundDetector, SoundSettings
 
 __all__ = [
     "AudioBlock",
