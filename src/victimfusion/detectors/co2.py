@@ -102,7 +102,7 @@ class Co2Detector(SampleDetector):
         """One reading → a batch with one feature at the sensor (or none), or None (skipped).
 
         Raises:
-            DetectorError: the sample holds no ``co2`` reading.
+            DetectorError: the sample holds no ``co2`` reading, or a NaN one.
         """
         if not sample.has("co2"):
             raise DetectorError(
@@ -111,6 +111,11 @@ class Co2Detector(SampleDetector):
             )
         s = self.settings
         t, ppm = float(sample.stamp), float(sample.value)
+        if not (math.isfinite(t) and math.isfinite(ppm)):
+            raise DetectorError(
+                f"detector {self.name!r} (co2): reading {ppm} ppm at stamp {t} of "
+                f"{sample.sensor!r} is not a finite number; accepted: finite ppm and stamp"
+            )
         if self._last_stamp is not None and t < self._last_stamp:
             self.reset()  # the stream went back in time (a new recording)
         dt = 0.0 if self._last_stamp is None else t - self._last_stamp
