@@ -15,9 +15,9 @@ their sensors would deliver, and go through the real detectors
   plus the excess plus Gaussian noise (``noise_ppm``). Walls are ignored
   (gas flows around them and through rubble).
 * **Voice** (:func:`voice_pressure`): while the victim calls (bursts of
-  ``call_length_s`` every ``call_every_s``), a harmonic vowel (fundamental in
-  ``f0_hz``, harmonics up to 3.4 kHz shaped by the formants of an open vowel
-  over a 6 dB per octave fall) modulated by syllables at 4 Hz; silent otherwise. It is a function of time, so each
+  ``call_length_s`` every ``call_every_s``), a harmonic vowel (fundamental
+  in ``f0_hz``, harmonics up to 3.4 kHz shaped by the formants of an open
+  vowel over a 6 dB per octave fall) modulated by syllables at 4 Hz; silent otherwise. It is a function of time, so each
   microphone of an array hears it with its own geometric delay r_i / c
   (exactly, without resampling) and 1/r spreading loss; every microphone adds
   its own white noise (``noise_dbfs``). Walls are ignored here too (sound
@@ -141,7 +141,8 @@ class LifeSensorSpec(_Spec):
 def plume_ppm(distance_m: np.ndarray | float, source: Co2SourceSpec, t_s: float) -> np.ndarray:
     """The CO2 excess (ppm) of one breathing source at ``distance_m`` after ``t_s`` seconds."""
     r = np.maximum(np.asarray(distance_m, dtype=float), R0_M)
-    build = 1.0 if source.rise_time_s == 0.0 else 1.0 - math.exp(-max(t_s, 0.0) / source.rise_time_s)
+    rise = source.rise_time_s
+    build = 1.0 if rise == 0.0 else 1.0 - math.exp(-max(t_s, 0.0) / rise)
     return source.excess_ppm * R0_M / r * np.exp(-(r - R0_M) / source.decay_length_m) * build
 
 
@@ -160,8 +161,8 @@ def _vowel_gain(f_hz: float) -> float:
 def _calls(voice: VoiceSpec, t0: float, t1: float) -> list[tuple[float, float, int]]:
     """(start, end, index) of the calls overlapping [t0, t1)."""
     out = []
-    k0 = max(0, int(math.floor((t0 - voice.first_call_s - voice.call_length_s) / voice.call_every_s)))
-    k = k0
+    first = (t0 - voice.first_call_s - voice.call_length_s) / voice.call_every_s
+    k = max(0, int(math.floor(first)))
     while True:
         start = voice.first_call_s + k * voice.call_every_s
         if start >= t1:
