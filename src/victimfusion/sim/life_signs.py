@@ -18,9 +18,9 @@ their sensors would deliver, and go through the real detectors
   ``call_length_s`` every ``call_every_s``), a harmonic vowel (fundamental
   in ``f0_hz``, harmonics up to 3.4 kHz shaped by the formants of an open
   vowel over a 6 dB per octave fall) modulated by syllables at 4 Hz; silent
-  otherwise. It is a function of time, so each microphone of an array hears it with its own geometric delay r_i / c
-  (exactly, without resampling) and 1/r spreading loss; every microphone adds
-  its own white noise (``noise_dbfs``). Walls are ignored here too (sound
+  otherwise. It is a function of time, so each microphone of an array hears
+  it with its own geometric delay r_i / c (exactly, without resampling) and
+  1/r spreading loss; every microphone adds its own white noise (``noise_dbfs``). Walls are ignored here too (sound
   passes through rubble and openings, damped; use a lower ``level_dbfs``).
 
 The scenario's fields are in :class:`LifeSignsSpec` (on a simulated object
