@@ -20,8 +20,9 @@ their sensors would deliver, and go through the real detectors
   vowel over a 6 dB per octave fall) modulated by syllables at 4 Hz; silent
   otherwise. It is a function of time, so each microphone of an array hears
   it with its own geometric delay r_i / c (exactly, without resampling) and
-  1/r spreading loss; every microphone adds its own white noise (``noise_dbfs``). Walls are ignored here too (sound
-  passes through rubble and openings, damped; use a lower ``level_dbfs``).
+  1/r spreading loss; every microphone adds its own white noise
+  (``noise_dbfs``). Walls are ignored here too (sound passes through rubble
+  and openings, damped; use a lower ``level_dbfs``).
 
 The scenario's fields are in :class:`LifeSignsSpec` (on a simulated object
 type) and :class:`LifeSensorSpec` (on a robot), all bounded and validated.
