@@ -59,12 +59,16 @@ def test_thesis_profile_reproduces_the_thesis():
 def test_the_default_profile_is_the_thesis_with_the_improvements(tmp_path):
     thesis, default = load_config(profile="thesis"), load_config()
     assert default.profile == "default"
-    assert list(default.feature_types) == list(thesis.feature_types)
+    # The default adds the life signs that are not images (7.1) after the thesis' types.
+    life = ["co2", "sound"]
+    assert list(default.feature_types) == list(thesis.feature_types) + life
     # Lone motion is a `motion` object, not a victim.
     assert "motion" in default.object_types and "motion" not in thesis.object_types
-    # Table 4.1's rows stay as they are in both profiles.
+    # Table 4.1's rows stay as they are in both profiles, with weights for co2 and sound added.
     for name, obj in thesis.object_types.items():
-        assert default.object_types[name].weights == obj.weights
+        weights = default.object_types[name].weights
+        assert {k: w for k, w in weights.items() if k not in life} == obj.weights
+    assert default.object_types["victim"].weights["co2"] > 0.0
     # A file picks its profile; the argument overrides the file; the run folder's
     # stand-alone config keeps its label.
     path = write(tmp_path, "profile: thesis\nfusion: {penalty_no_feature: 0.4}\n")

@@ -25,6 +25,20 @@ feature_types:
   hole: {merge: {max_score: 1.5, min_duration: 1.0}, detection_rate: 0.4}
   motion: {merge: {max_score: 1.5, min_duration: 1.0}}
   qr: {merge: {max_score: 1.5, min_duration: 1.0}}
+  # Life signs that are not images (thesis 7.1; detectors co2 and sound below).
+  # A CO2 feature sits at the sensor with the sensor's range as its radius (it
+  # has no direction); a sound feature lies on the bearing of a microphone
+  # pair, cast through the map like heat, or at the sensor with one
+  # microphone. d_X / f_X: inside a victim's plume most CO2 readings are
+  # high, and other people, engines and fire raise it too; a victim calls now
+  # and then (a 0.25 s block hears a voice in about a third of the looks), and
+  # a rescuer's voice or a radio is heard sometimes where no victim is.
+  # new_track_score 0.3: CO2 features 1.5 m apart (0.3 x their summed 2.5 m
+  # radii) are different places; with 1.5 one track would average a whole corridor.
+  co2: {detection_rate: 0.7, false_alarm_rate: 0.05, shared: true, fusion_weight: 0.2,
+        new_track_score: 0.3, color: [0.6, 0.6, 0.6]}
+  sound: {detection_rate: 0.3, false_alarm_rate: 0.03, shared: true, fusion_weight: 0.5,
+          color: [1.0, 0.75, 0.0]}
 
 # Fusion with the tracks' extent: tracks of two types share an object only
 # while d / (r_a + r_b) <= max_pair_score (the eq. 4.9 score), besides
@@ -42,18 +56,52 @@ object_types:
   # two kinds of evidence (a heated hole, a victim) starts at half the prior
   # of the others, so a hole no thermal camera has looked at is a hole, and a
   # face no thermal camera has looked at is a face (as eq. 4.29 has it).
-  face:         {presence: {face: 0.9,  heat: 0.05, hole: 0.05, motion: 0.05, qr: 0.05}}
-  heat_source:  {presence: {face: 0.05, heat: 0.9,  hole: 0.05, motion: 0.05, qr: 0.05}}
-  heated_hole:  {presence: {face: 0.05, heat: 0.9,  hole: 0.9,  motion: 0.05, qr: 0.05},
-                 prior: 0.5}
-  hole:         {presence: {face: 0.05, heat: 0.05, hole: 0.9,  motion: 0.05, qr: 0.05}}
-  victim:       {presence: {face: 0.7,  heat: 0.9,  hole: 0.3,  motion: 0.5,  qr: 0.05},
-                 prior: 0.5}
-  qr_code:      {presence: {face: 0.05, heat: 0.05, hole: 0.05, motion: 0.05, qr: 0.9}}
+  face:         {presence: {face: 0.9,  heat: 0.05, hole: 0.05, motion: 0.05, qr: 0.05,
+                            co2: 0.05, sound: 0.05}}
+  heat_source:  {presence: {face: 0.05, heat: 0.9,  hole: 0.05, motion: 0.05, qr: 0.05,
+                            co2: 0.1, sound: 0.05},
+                 weights: {co2: -1.0, sound: -1.0}}
+  heated_hole:  {presence: {face: 0.05, heat: 0.9,  hole: 0.9,  motion: 0.05, qr: 0.05,
+                            co2: 0.1, sound: 0.05},
+                 weights: {co2: -1.0, sound: -1.0}, prior: 0.5}
+  hole:         {presence: {face: 0.05, heat: 0.05, hole: 0.9,  motion: 0.05, qr: 0.05,
+                            co2: 0.05, sound: 0.05}}
+  victim:       {presence: {face: 0.7,  heat: 0.9,  hole: 0.3,  motion: 0.5,  qr: 0.05,
+                            co2: 0.6, sound: 0.3},
+                 weights: {co2: 0.5, sound: 0.5}, prior: 0.5}
+  qr_code:      {presence: {face: 0.05, heat: 0.05, hole: 0.05, motion: 0.05, qr: 0.9,
+                            co2: 0.05, sound: 0.05}}
   # Lone motion is not a victim by itself (a curtain, a fan): a motion track
   # without a face or heat is a `motion` object. With eq. 4.29 (method
   # thesis) motion with heat or a face still scores highest as a victim.
   motion:
     weights: {face: -2.0, heat: -2.0, hole: -2.0, motion: 1.0, qr: 0.0, verified_victim: -5.0, false_victim: -5.0}
-    presence: {face: 0.05, heat: 0.05, hole: 0.05, motion: 0.9, qr: 0.05}
+    presence: {face: 0.05, heat: 0.05, hole: 0.05, motion: 0.9, qr: 0.05, co2: 0.1, sound: 0.1}
     color: [0.0, 0.8, 0.2]
+  # Heard or smelled, never seen (behind a wall, under rubble): a
+  # `possible_victim`, reported to the operator with its own type and colour
+  # so a team goes to look, and kept apart from the victims a camera
+  # confirmed (README, "Feature detectors"). A lone CO2 track only says
+  # "someone may be within the sensor's range of here": a `co2_source`, as a
+  # lone heat track is a heat_source. Table 4.1-style weights (eq. 4.29:
+  # method thesis, verified objects) and presence (eq. E1).
+  possible_victim:
+    weights: {face: -2.0, heat: 0.5, hole: 0.0, motion: 0.0, qr: -2.0, co2: 0.5, sound: 1.0,
+              verified_victim: -5.0, false_victim: -5.0}
+    presence: {face: 0.05, heat: 0.3, hole: 0.3, motion: 0.2, qr: 0.05, co2: 0.6, sound: 0.9}
+    prior: 0.5
+    color: [1.0, 0.5, 1.0]
+  co2_source:
+    weights: {face: -2.0, heat: -2.0, hole: -2.0, motion: 0.0, qr: -2.0, co2: 1.0, sound: -2.0,
+              verified_victim: -5.0, false_victim: -5.0}
+    presence: {face: 0.05, heat: 0.05, hole: 0.05, motion: 0.05, qr: 0.05, co2: 0.9, sound: 0.05}
+    color: [0.6, 0.6, 0.6]
+
+# The detectors of the CO2 sensor and the microphones (README, "Feature
+# detectors"). They run only on sensors that deliver their samples (replay's
+# `sensors.co2` / `sensors.audio`, the simulator's life sensors).
+detectors:
+  co2:
+    type: co2
+  microphones:
+    type: sound

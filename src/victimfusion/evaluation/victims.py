@@ -31,8 +31,9 @@ from typing import Any
 
 import numpy as np
 
-#: Object types a rescue team takes for a person.
-VICTIM_TYPES = ("victim", "verified_victim")
+#: Object types a rescue team takes for a person (a possible victim, heard or
+#: smelled but not seen, is a place a team goes to look).
+VICTIM_TYPES = ("victim", "verified_victim", "possible_victim")
 #: Object types the operator has confirmed (never false).
 VERIFIED_TYPES = ("verified_victim",)
 
@@ -82,7 +83,10 @@ def victim_counts(
     pa = np.asarray([o["position"] for o in claimed], dtype=float).reshape(len(claimed), 3)
     pb = np.asarray([t["position"] for t in victims], dtype=float).reshape(len(victims), 3)
     dist = np.linalg.norm(pa[:, None, :] - pb[None, :, :], axis=2)
-    near = dist <= match_distance
+    # An object with a radius beyond the match distance is an area report ("someone
+    # within r of here": a CO2 sensor's sphere, 7.1): a true victim inside it is near.
+    reach = np.array([max(match_distance, float(o.get("radius") or 0.0)) for o in claimed])
+    near = dist <= reach[:, None]
     pairs = match(pa.tolist(), pb.tolist(), match_distance)
     stands_for = {i: j for i, j, _ in pairs}
     found_truth = {j for _, j, _ in pairs}
@@ -95,7 +99,9 @@ def victim_counts(
             verdict[o["id"]] = {"verdict": "false_victim", "truth": None}
         elif i not in stands_for:
             j = int(np.argmin(np.where(near[i], dist[i], np.inf)))
-            verdict[o["id"]] = {"verdict": "duplicate_victim", "truth": victims[j]["name"]}
+            # An area report around a victim found by another object adds no false claim.
+            kind = "area_report" if reach[i] > match_distance else "duplicate_victim"
+            verdict[o["id"]] = {"verdict": kind, "truth": victims[j]["name"]}
     by_found = {e["found"]: e for e in position_errors if e["found"] is not None}
     per_object = []
     for o in objects:

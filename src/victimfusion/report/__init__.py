@@ -33,6 +33,7 @@ VERDICT_LABELS = {
     "false": "false",
     "false_victim": "FALSE VICTIM",
     "duplicate_victim": "duplicate victim",
+    "area_report": "area report",
 }
 VERDICT_COLORS = {
     "correct": "#006400",
@@ -40,6 +41,7 @@ VERDICT_COLORS = {
     "false": "#8b0000",
     "false_victim": "#d00000",
     "duplicate_victim": "#d00000",
+    "area_report": "#b36b00",
 }
 
 #: The map image is reduced to at most this many pixels a side, keeping every

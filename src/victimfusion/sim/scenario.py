@@ -28,6 +28,7 @@ from ..errors import ScenarioError
 from ..messages import TYPE_NAME_PATTERN
 from ..validation import describe_validation_error
 from .arena import ArenaSpec
+from .life_signs import LifeSensorSpec, LifeSignsSpec
 
 __all__ = [
     "BUILTIN_SCENARIOS",
@@ -47,6 +48,7 @@ BUILTIN_SCENARIOS: dict[str, str] = {
     "ideal": "6.1 Test Under Ideal Conditions",
     "long-distance": "6.2 Long Distance Test",
     "moving-robot": "6.3 Moving Robot Test",
+    "hidden-victim": "7.1 A victim behind a wall, heard and smelled (CO2, microphones)",
 }
 
 #: Every number of a scenario is bounded before the simulation starts, so a
@@ -61,6 +63,7 @@ MAX_CLUTTER_RATE = 1000.0  # false features per frame
 #: Frames (sensor ticks) and clutter features a whole scenario may simulate.
 MAX_FRAMES = 1_000_000
 MAX_CLUTTER_FEATURES = 5_000_000
+MAX_AUDIO_SAMPLES = 2.0e8  # about 3.5 h of one 16 kHz microphone
 
 Coord = Annotated[float, Field(ge=-MAX_COORD_M, le=MAX_COORD_M)]
 Size = Annotated[float, Field(ge=0.0, le=MAX_SIZE_M)]
@@ -175,6 +178,8 @@ class SimObjectTypeSpec(_Spec):
 
     type: str = Field(pattern=TYPE_NAME_PATTERN)
     features: tuple[ObjectFeatureSpec, ...] = Field(min_length=1)
+    #: CO2 and a voice for the robots' life sensors (thesis 7.1; sim/life_signs.py).
+    life_signs: LifeSignsSpec | None = None
 
 
 class ObjectSpec(_Spec):
@@ -308,6 +313,8 @@ class RobotSpec(_Spec):
     radius: float = Field(default=0.3, gt=0.0, le=MAX_SIZE_M)
     sensors: tuple[SensorSpec, ...] = Field(min_length=1)
     waypoints: tuple[WaypointSpec, ...] = ()
+    #: CO2 sensors and microphones, read by the real detectors (sim/life_run.py).
+    life_sensors: tuple[LifeSensorSpec, ...] = ()
 
 
 # ------------------------------------------------------------------------------ false features
@@ -437,7 +444,7 @@ class Scenario(_Spec):
                         f"map.floor ({self.map.floor}) and map.ceiling ({self.map.ceiling}), "
                         "or no ray from it can be cast"
                     )
-        names = [s.name for r in self.robots for s in r.sensors]
+        names = [s.name for r in self.robots for s in (*r.sensors, *r.life_sensors)]
         if len(set(names)) != len(names):
             raise ValueError(f"sensor names must be unique across robots, got {names}")
         path_seconds = max(_path_seconds(r) for r in self.robots)
@@ -462,6 +469,15 @@ class Scenario(_Spec):
             raise ValueError(
                 f"{seconds * hz:.6g} sensor frames ({seconds:.6g} s at {hz:g} Hz in all); "
                 f"at most {MAX_FRAMES} are simulated"
+            )
+        audio = sum(
+            seconds * s.rate_hz * s.block_s * s.sample_rate_hz * len(s.mics)
+            for r in self.robots for s in r.life_sensors if s.kind == "microphone"
+        )
+        if audio > MAX_AUDIO_SAMPLES:
+            raise ValueError(
+                f"the microphones would make {audio:.6g} audio samples; at most "
+                f"{MAX_AUDIO_SAMPLES:g} are simulated (lower rate_hz, block_s or the duration)"
             )
         clutter = 0.0
         for spec in self.false_features.clutter:

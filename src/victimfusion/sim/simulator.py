@@ -356,6 +356,17 @@ def simulate(
             messages.append(message_to_dict(batch))
         if progress is not None and k % 50 == 0:
             progress(stamp, duration)
+    if any(r.life_sensors for r in scenario.robots):
+        from .life_run import life_sign_batches
+
+        life_messages, life_frames = life_sign_batches(
+            scenario, config, paths, duration, caster, seed
+        )
+        pairs = sorted(  # stable: the camera stream keeps its order at equal stamps
+            zip(messages + life_messages, frames + life_frames, strict=True),
+            key=lambda mf: mf[0]["stamp"],
+        )
+        messages, frames = [m for m, _ in pairs], [f for _, f in pairs]
     if progress is not None:
         progress(duration, duration)
 
@@ -393,6 +404,10 @@ def simulate(
         ],
         "frames": frames,
     }
+    if any(r.life_sensors for r in scenario.robots):
+        from .life_run import add_life_ground_truth
+
+        add_life_ground_truth(scenario, ground_truth)
     return SimResult(
         scenario=scenario,
         seed=seed,
