@@ -315,6 +315,71 @@ class CameraConfig(_Config):
         }
 
 
+class Co2SensorConfig(_Config):
+    """A CO2 sensor of a recording (``victimfusion replay``, thesis 7.1).
+
+    Accepted messages (README, "Replay"): ``std_msgs/msg/Float32`` (``data``
+    in ``unit``: ppm or percent by volume; it has no header, so ``frame`` is
+    needed and the stamp is the log time) and ``sensor_msgs/msg/FluidPressure``
+    (``fluid_pressure`` read as the CO2 partial pressure in Pa: ppm =
+    fluid_pressure / ambient_pressure_pa · 10⁶; stamp and frame from its header).
+    """
+
+    topic: list[Topic] = Field(min_length=1)
+    # The sensor's tf frame; None: the message's header.frame_id (FluidPressure).
+    frame: str | None = Field(default=None, min_length=1)
+    unit: Literal["ppm", "percent"] = "ppm"
+    ambient_pressure_pa: float = Field(default=101325.0, gt=1000.0, le=1.0e7)
+    # The detectors run on this sensor's readings; None: every co2 detector.
+    detectors: list[str] | None = None
+
+    @model_validator(mode="before")
+    @classmethod
+    def _lists(cls, data: Any) -> Any:
+        return _topic_lists(data, ("topic",))
+
+
+class AudioSensorConfig(_Config):
+    """A microphone (array) of a recording (``audio_common_msgs/msg/AudioData``: ``uint8[] data``).
+
+    The message carries only bytes: the stream's sample rate, sample format
+    and channels (interleaved) are given here, and ``frame`` (its tf frame;
+    the message has no header, the stamp is the log time of the block's
+    message). ``mic_positions`` are the microphones in that frame, metres,
+    one per channel (needed for two or more channels: the bearing, 7.1).
+    """
+
+    topic: list[Topic] = Field(min_length=1)
+    frame: str = Field(min_length=1)
+    sample_rate_hz: int = Field(ge=1000, le=384000)
+    sample_format: Literal["s16le", "s32le", "f32le"] = "s16le"
+    channels: int = Field(default=1, ge=1, le=8)
+    mic_positions: list[tuple[float, float, float]] | None = None
+    detectors: list[str] | None = None
+
+    @model_validator(mode="before")
+    @classmethod
+    def _lists(cls, data: Any) -> Any:
+        return _topic_lists(data, ("topic",))
+
+    @model_validator(mode="after")
+    def _mics(self) -> AudioSensorConfig:
+        mics = self.mic_positions
+        if mics is None and self.channels > 1:
+            raise ValueError(
+                f"mic_positions: needed for {self.channels} channels (one [x, y, z] per "
+                "channel, metres in the sensor's frame)"
+            )
+        if mics is not None and len(mics) != self.channels:
+            raise ValueError(
+                f"mic_positions has {len(mics)} entries for {self.channels} channels; one per "
+                "channel"
+            )
+        if mics is not None and any(abs(c) > 10.0 for m in mics for c in m):
+            raise ValueError("mic_positions: within 10 m of the sensor's frame")
+        return self
+
+
 class SensorsConfig(_Config):
     """Which topics of a recording feed the detectors (``victimfusion replay``, 5.3, 5.4).
 
@@ -326,6 +391,9 @@ class SensorsConfig(_Config):
     """
 
     cameras: dict[str, CameraConfig | None] = Field(default_factory=dict)
+    # Sensors that are not cameras (7.1): CO2 readings and audio blocks.
+    co2: dict[str, Co2SensorConfig | None] = Field(default_factory=dict)
+    audio: dict[str, AudioSensorConfig | None] = Field(default_factory=dict)
     map_frame: str = Field(default="map", min_length=1)
     tf_topics: list[Topic] = Field(default_factory=lambda: ["/tf"])
     tf_static_topics: list[Topic] = Field(default_factory=lambda: ["/tf_static"])

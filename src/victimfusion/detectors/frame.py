@@ -167,8 +167,9 @@ class Frame:
         return depth_to_metres(self.depth)
 
     def has(self, image: str) -> bool:
-        """Whether the frame holds the image ``"color"``, ``"depth"`` or ``"thermal"``."""
-        return getattr(self, image) is not None
+        """Whether the frame holds the image ``"color"``, ``"depth"`` or ``"thermal"``
+        (False for kinds a camera does not deliver: ``co2``, ``audio``)."""
+        return image in _ACCEPTED and getattr(self, image) is not None
 
     def sensor_view(self, min_range_m: float, max_range_m: float) -> SensorView:
         """The camera's pose and field of view, for the FeatureBatch (4.3.2)."""
