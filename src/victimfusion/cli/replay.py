@@ -284,11 +284,12 @@ def _summary(source, world: WorldModel, stats: RunStats, out_dir: Path, quiet: b
              scene_files: list[Path]) -> None:
     counts = source.counts
     frames = {name: s.counts["frames"] for name, s in source.streams.items()}
+    samples = {name: s.counts["samples"] for name, s in getattr(source, "life", {}).items()}
     dropped = {
         k: v for k, v in sorted(counts.items())
-        if k not in ("messages", "maps") and v
+        if k not in ("messages", "maps") and not k.endswith("_readings") and v
     }
-    if sum(frames.values()) == 0:
+    if sum(frames.values()) + sum(samples.values()) == 0:
         why = ", ".join(f"{k} {v}" for k, v in dropped.items()) or "no camera image decoded"
         raise fail(
             f"{source.recording.path}: no camera frame could be made from the recording "
@@ -299,8 +300,12 @@ def _summary(source, world: WorldModel, stats: RunStats, out_dir: Path, quiet: b
     objects = world.objects()
     out.print(objects_table(objects, title=f"Objects after {source.recording.name}"))
     made = ", ".join(f"{n} {name}" for name, n in frames.items())
+    made = f"{made} frames" if frames else ""
+    if samples:  # CO2 readings and audio blocks (7.1)
+        made += (", " if made else "") + ", ".join(f"{n} {name}" for name, n in samples.items())
+        made += " samples"
     out.print(
-        f"{made} frames -> {stats.accepted} feature batches; {len(world.tracks())} tracks, "
+        f"{made} -> {stats.accepted} feature batches; {len(world.tracks())} tracks, "
         f"{len(objects)} objects -> {out_dir}/features.jsonl, tracks.json, objects.json"
         + "".join(f", {p.name}" for p in scene_files),
         highlight=False, markup=False,

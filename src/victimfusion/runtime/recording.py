@@ -45,6 +45,14 @@ from ..geometry.camera import PinholeCamera
 from ..geometry.grid import OccupancyGrid
 from ..geometry.transforms import TransformBuffer
 from .detect_stage import DetectorStage, detectors_for
+from .life_topics import (
+    AUDIO_TYPES,
+    CO2_TYPES,
+    SampleStream,
+    audio_block,
+    co2_ppm,
+    register_life_types,
+)
 from .loop import Input
 from .ros_decode import (
     camera_from_info,
@@ -74,6 +82,8 @@ TYPES = {
     "camera_info": ("sensor_msgs/msg/CameraInfo",),
     "tf": ("tf2_msgs/msg/TFMessage",),
     "map": ("nav_msgs/msg/OccupancyGrid",),
+    "co2": CO2_TYPES,
+    "audio": AUDIO_TYPES,
 }
 #: How many problems of one kind (per topic) are reported; the rest are counted.
 REPORT_FIRST = 3
@@ -123,6 +133,7 @@ class Recording:
         highlevel, typesys = _import_rosbags()
         bag = self._bag_path()
         default = typesys.get_typestore(typesys.Stores.ROS2_HUMBLE)
+        register_life_types(default)  # audio_common_msgs/AudioData from its .msg definition
         try:
             reader = highlevel.AnyReader([bag], default_typestore=default)
             reader.open()
@@ -320,6 +331,9 @@ class TopicPlan:
     tf_static: list[str]
     maps: list[str]
     problems: list[str] = field(default_factory=list)
+    #: Sensors that are not cameras (7.1): sensor name -> its topic.
+    co2: dict[str, str] = field(default_factory=dict)
+    audio: dict[str, str] = field(default_factory=dict)
 
     def feeds(self) -> dict[str, str]:
         """Topic -> what it feeds (``rgbd.color``, ``tf``, ``map``)."""
@@ -335,6 +349,10 @@ class TopicPlan:
             out[topic] = "tf (static)"
         for topic in self.maps:
             out[topic] = "map"
+        for name, topic in self.co2.items():
+            out[topic] = f"{name}.co2"
+        for name, topic in self.audio.items():
+            out[topic] = f"{name}.audio"
         return out
 
     @property
@@ -393,12 +411,22 @@ def plan_topics(config: Config, topics: list[TopicInfo]) -> TopicPlan:
                     problems.append(f"{topic} ({types[topic]}) is not used as {what}")
         return out
 
+    co2 = {}
+    for name, c in sensors.co2.items():
+        if c is not None and (topic := pick(c.topic, f"{name}.co2", TYPES["co2"])) is not None:
+            co2[name] = topic
+    audio = {}
+    for name, a in sensors.audio.items():
+        if a is not None and (topic := pick(a.topic, f"{name}.audio", TYPES["audio"])) is not None:
+            audio[name] = topic
     return TopicPlan(
         cameras,
         present(sensors.tf_topics, "tf", "tf"),
         present(sensors.tf_static_topics, "tf_static", "tf"),
         present(sensors.map_topics, "map", "map"),
         problems,
+        co2,
+        audio,
     )
 
 
@@ -454,7 +482,7 @@ class RecordingSource:
         self.recording = recording
         self.config = config
         self.plan = plan_topics(config, recording.topics())
-        if not self.plan.active:
+        if not (self.plan.active or self.plan.co2 or self.plan.audio):
             images = [t.name for t in recording.topics() if t.msgtype in IMAGE_TYPES]
             raise RecordingError(
                 f"{recording.path}: none of the configured camera topics is in the recording; "
@@ -496,6 +524,19 @@ class RecordingSource:
                 raycaster=lambda: self._caster,
             )
             detectors[name] = detectors_for(config, cam.images, cam.config.detectors)
+        self.life: dict[str, SampleStream] = {}
+        for kind, plan, section in (("co2", self.plan.co2, s.co2), ("audio", self.plan.audio,
+                                                                     s.audio)):
+            for name in plan:
+                cfg: Any = section[name]
+                self.life[name] = SampleStream(
+                    name=name, kind=kind, tf=self.tf, map_frame=s.map_frame,
+                    tf_wait_s=s.tf_wait_s, frame=cfg.frame,
+                    sample_rate_hz=getattr(cfg, "sample_rate_hz", None),
+                    mic_positions=getattr(cfg, "mic_positions", None),
+                    raycaster=lambda: self._caster,
+                )
+                detectors[name] = detectors_for(config, (kind,), cfg.detectors)
         self.stage = DetectorStage(detectors, annotate=annotate)
         used = {d.name for ds in detectors.values() for d in ds}
         self.unused_detectors = {
@@ -515,6 +556,10 @@ class RecordingSource:
             self._routes[topic] = ("tf_static", "", "")
         for topic in self.plan.maps:
             self._routes[topic] = ("map", "", "")
+        for name, topic in self.plan.co2.items():
+            self._routes[topic] = ("co2", name, "")
+        for name, topic in self.plan.audio.items():
+            self._routes[topic] = ("audio", name, "")
         self.decode_seconds = 0.0
         self.stamp: float | None = None
 
@@ -602,6 +647,17 @@ class RecordingSource:
                     self._set_map(grid)
                     self.counts["maps"] += 1
                     yield Input(where, data={"map": grid})
+                elif route in ("co2", "audio"):  # no header: the log time, the config's frame
+                    if stamp is None:
+                        stamp = log_ns * 1e-9
+                    header = getattr(msg, "header", None)
+                    frame = header.frame_id.lstrip("/") if header is not None else ""
+                    cfg = (self.config.sensors.co2 if route == "co2"
+                           else self.config.sensors.audio)[cam]
+                    value = (co2_ppm(msg, msgtype, cfg, where) if route == "co2"
+                             else audio_block(msg, cfg, where))
+                    self.life[cam].add(stamp, value, frame, where)
+                    self.counts[f"{route}_readings"] += 1
             except VictimFusionError as exc:
                 self.decode_seconds += time.perf_counter() - t0
                 text = str(exc).removeprefix(f"{where}: ")
@@ -611,7 +667,7 @@ class RecordingSource:
                     yield item
                 continue
             self.decode_seconds += time.perf_counter() - t0
-            if route == "image":
+            if route in ("image", "co2", "audio"):
                 now = stamp if now is None else max(now, stamp)
                 start = stamp if start is None else min(start, stamp)
             if now is None:
@@ -619,11 +675,16 @@ class RecordingSource:
             self.stamp = now
             for stream in self.streams.values():
                 yield from self._frames(stream.poll(now), tf_pending, start or now, total)
+            for life in self.life.values():
+                yield from self._frames(life.poll(now), tf_pending, start or now, total)
             if len(tf_pending) >= 100:  # no frame for a while: the sinks get the tf anyway
                 yield Input(logged, data={"tf": list(tf_pending)})
                 tf_pending.clear()
         for stream in self.streams.values():
             yield from self._frames(stream.poll(self.stamp or 0.0, final=True), tf_pending,
+                                    start or 0.0, total)
+        for life in self.life.values():
+            yield from self._frames(life.poll(self.stamp or 0.0, final=True), tf_pending,
                                     start or 0.0, total)
         if tf_pending:
             yield Input(f"{self.recording.name}@end", data={"tf": list(tf_pending)})
