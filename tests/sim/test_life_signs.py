@@ -141,3 +141,26 @@ def test_each_microphone_hears_the_voice_with_its_geometric_delay():
     assert got == pytest.approx(expected, abs=1.0 / 16000)
     quiet = mic_block(sensor, mics, [], 0.3, np.random.default_rng(0))
     assert float(np.std(quiet)) < 1e-3 < float(np.std(x))
+
+
+def test_the_sensor_level_run_reads_the_life_sensors_too(tmp_path):
+    from victimfusion.sim.sensor_run import run_sensor_scenario
+
+    data = yaml.safe_load(builtin_path("hidden-victim").read_text("utf-8"))
+    data["duration"] = 12.0
+    out = run_sensor_scenario(load_scenario(write(tmp_path, data, "short.yaml")))
+    messages = out.sim.messages
+    truth = out.sim.ground_truth
+    lines = [f["line"] for f in truth["frames"]]  # one frame per feature type and tick
+    assert lines == sorted(lines) and len(set(lines)) == len(lines)
+    for f in truth["frames"]:
+        assert messages[f["line"]]["feature_type"] == f["feature_type"]
+    heard = [m for m in messages if m["feature_type"] == "sound" and m["features"]]
+    assert len(heard) >= 5 and all(m["sensor"]["fov"]["kind"] == "sphere" for m in heard)
+    # the voice is Person 2's (the arena's object of the same name), never a camera's
+    person2 = next(o for o in truth["objects"] if o["name"] == "Person 2")
+    assert "o1/voice" in {f["id"] for f in person2["features"]}
+    labels = [lab for f in truth["frames"] if f["feature_type"] == "sound" for lab in f["labels"]]
+    assert labels and all(lab["id"] == "o1/voice" for lab in labels)
+    rates = {r["feature"]: r for r in out.evaluation["detection_rates"]}
+    assert rates["voice"]["TP"] == len(labels)

@@ -215,6 +215,7 @@ class SensorLevelSim:
         self.n_rendered = 0
         self._n_clutter = 0
         self._types = self._feature_types()
+        self._life_features: dict[str, tuple[str, dict[str, Any]]] = {}
 
     # ---------------------------------------------------------------- rendering
     def ticks(self) -> list[tuple[float, int, int]]:
@@ -257,10 +258,55 @@ class SensorLevelSim:
         return RenderedFrame(robot.name, sensor, frame, hits)
 
     # ---------------------------------------------------------------- the source
+    def _life_inputs(self) -> list[tuple[float, dict[str, Any], dict[str, Any]]]:
+        """(stamp, message, frame) of the CO2 sensors and microphones (sim/life_run.py)."""
+        if not any(r.life_sensors for r in self.scenario.robots):
+            return []
+        from .life_run import LIFE_FEATURES, life_sign_batches, life_sources
+
+        messages, frames = life_sign_batches(
+            self.scenario, self.config, self.paths, self.duration, self.caster, self.seed
+        )
+        for sim_name, (ftype, label) in LIFE_FEATURES.items():
+            self._types.setdefault(sim_name, {"type": ftype, "label": label})
+        # The life signs belong to the arena's object of the same name (the same person).
+        by_name = {t.name: t for t in self.arena.objects()}
+        owners = {}
+        for src in life_sources(self.scenario):
+            obj = self.scenario.objects[src["object"]]
+            owners[src["id"]] = by_name.get(obj.name or "")
+        self._life_features = {
+            sid: (owner.name, {"id": sid, "feature": sid.rpartition("/")[2],
+                               "feature_type": LIFE_FEATURES[sid.rpartition("/")[2]][0],
+                               "position": [float(c) for c in owner.position], "radius": 0.0,
+                               "probability": None, "text": None})
+            for sid, owner in owners.items() if owner is not None
+        }
+        for frame in frames:  # signs of objects the arena does not have are false features
+            frame["visible"] = [v for v in frame["visible"] if v in self._life_features]
+            for label in frame["labels"]:
+                if label["source"] == "object" and label["id"] not in self._life_features:
+                    label.update(source="clutter", id=None)
+        return [(m["stamp"], m, f) for m, f in zip(messages, frames, strict=True)]
+
     def inputs(self) -> Iterator[Input]:
-        """The runtime source: render each tick, run the detectors, yield their batches."""
+        """The runtime source: render each tick, run the detectors, yield their batches.
+
+        The robots' CO2 sensors and microphones (``life_sensors``) are read by
+        their detectors too; their batches join the stream in stamp order.
+        """
         name = self.scenario.name
+        life = self._life_inputs()
+        k_life = 0
         for stamp, r, s in self.ticks():
+            while k_life < len(life) and life[k_life][0] <= stamp:
+                _, message, frame = life[k_life]
+                k_life += 1
+                frame["line"] = len(self.messages)
+                self.messages.append(message)
+                self.frames.append(frame)
+                yield Input(f"{name}@{message['stamp']:.3f}s {message['detector']}",
+                            message=message)
             t0 = time.perf_counter()
             rendered = self.render_frame(stamp, r, s)
             t1 = time.perf_counter()
@@ -283,6 +329,11 @@ class SensorLevelSim:
                     message=self.messages[line],
                     data=data if k == 0 else {},
                 )
+        for _, message, frame in life[k_life:]:
+            frame["line"] = len(self.messages)
+            self.messages.append(message)
+            self.frames.append(frame)
+            yield Input(f"{name}@{message['stamp']:.3f}s {message['detector']}", message=message)
 
     # ---------------------------------------------------------------- ground truth
     def _feature_types(self) -> dict[str, dict[str, Any]]:
@@ -450,7 +501,9 @@ class SensorLevelSim:
                     "sim_type": t.kind,
                     "type": t.object_type,
                     "position": list(t.position),
-                    "features": [_truth_doc(f) for f in t.features],
+                    "features": [_truth_doc(f) for f in t.features] + [
+                        doc for owner, doc in self._life_features.values() if owner == t.name
+                    ],
                 }
                 for i, t in enumerate(objects)
             ],

@@ -116,3 +116,14 @@ robots:
         sample_rate_hz: 16000
         noise_dbfs: -60.0
         detector: {max_range_m: 6.0, min_radius_m: 0.4}
+
+# The 3D arena of the sensor-level run (`victimfusion run hidden-victim --sensor-level`):
+# the corridor's walls extruded to 1.2 m; two persons, the second behind the wall.
+# The CO2 sensor and the microphones are simulated as above in both runs.
+arena:
+  walls_from_map: 1.2
+  victims:
+    - {name: Person 1, kind: person, position: [2.5, 0.2, 0.4], yaw_deg: 90, skin_c: 34.0,
+       body_c: 36.0}
+    - {name: Person 2, type: possible_victim, kind: person, position: [5.5, 2.65, 0.4],
+       yaw_deg: -90, skin_c: 34.0, body_c: 36.0}
