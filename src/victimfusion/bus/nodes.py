@@ -83,6 +83,11 @@ class _FramePublisher:
         self.node = node
 
     def process(self, where: str, frame: Frame, data: Any = None) -> list[Input]:
+        if not isinstance(frame, Frame):  # a CO2 reading or an audio block (7.1)
+            out = [Input(where, error=f"sensor {frame.sensor!r}: the bus carries camera frames "
+                                      "only; CO2 and audio samples are detected by replay "
+                                      "in one process")]
+            return out + ([Input(where, data=data)] if data else [])
         self.node.publish_frame(frame)
         return [Input(where, data=data)] if data else []
 

@@ -83,9 +83,14 @@ def victim_counts(
     pa = np.asarray([o["position"] for o in claimed], dtype=float).reshape(len(claimed), 3)
     pb = np.asarray([t["position"] for t in victims], dtype=float).reshape(len(victims), 3)
     dist = np.linalg.norm(pa[:, None, :] - pb[None, :, :], axis=2)
-    # An object with a radius beyond the match distance is an area report ("someone
-    # within r of here": a CO2 sensor's sphere, 7.1): a true victim inside it is near.
-    reach = np.array([max(match_distance, float(o.get("radius") or 0.0)) for o in claimed])
+    # A possible victim with a radius beyond the match distance is an area report
+    # ("someone within r of here": a CO2 sensor's sphere, 7.1): a true victim inside it
+    # is near. (Only the default profile has the type: the thesis' counts are unchanged.)
+    reach = np.array([
+        max(match_distance, float(o.get("radius") or 0.0))
+        if o["type"] == "possible_victim" else match_distance
+        for o in claimed
+    ])
     near = dist <= reach[:, None]
     pairs = match(pa.tolist(), pb.tolist(), match_distance)
     stands_for = {i: j for i, j, _ in pairs}
