@@ -159,3 +159,19 @@ def test_the_report_marks_each_object_and_each_missed_object_with_its_id():
     # Person 2 and Person 3 are missed; Hole 1 is matched (by the false victim, as wrong type)
     assert ">missed Person 2<" in page and ">missed Person 3<" in page
     assert ">missed Hole 1<" not in page
+
+
+def test_a_possible_victims_co2_area_around_a_found_victim_is_an_area_report():
+    truth = _truth()
+    found = {"id": "object/1", "type": "victim", "position": [0.05, 0.0, 0.3], "radius": 0.1}
+    area = {"id": "object/2", "type": "possible_victim", "position": [1.5, 0.0, 0.4],
+            "radius": 2.5}  # a CO2 sensor's sphere 1.5 m from Person 1
+    far = {"id": "object/3", "type": "possible_victim", "position": [1.5, 5.0, 0.4],
+           "radius": 2.5}  # nobody within its 2.5 m
+    big_victim = {"id": "object/4", "type": "victim", "position": [1.5, 0.0, 0.4],
+                  "radius": 2.5}  # only possible victims are areas: this one is false
+    v = _counts([found, area, far, big_victim], truth)
+    verdicts = {o["id"]: o["verdict"] for o in v["per_object"]}
+    assert verdicts == {"object/1": "correct", "object/2": "area_report",
+                        "object/3": "false_victim", "object/4": "false_victim"}
+    assert v["false_victims"] == 2 and v["duplicate_victims"] == 0
