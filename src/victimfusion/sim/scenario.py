@@ -515,6 +515,14 @@ class Scenario(_Spec):
                             f"{self.source}: robots.{r}.sensors.{s}.detectors.{d} = {det!r}: "
                             f"not a feature type of {source} ({', '.join(sorted(known))})"
                         )
+            for s, life in enumerate(robot.life_sensors):
+                ftype = life.detector.get("feature_type", life.detector_type)
+                if ftype not in known:
+                    raise ScenarioError(
+                        f"{self.source}: robots.{r}.life_sensors.{s}: feature type {ftype!r} is "
+                        f"not in {source} (the default profile has co2 and sound; the thesis "
+                        "profile has neither)"
+                    )
 
 
 def scenario_from_mapping(
