@@ -33,7 +33,6 @@ from typing import Any, Literal
 
 import numpy as np
 from pydantic import Field, model_validator
-from scipy import signal
 
 from ..errors import DetectorError
 from ..messages import Feature, SphereFov
@@ -104,6 +103,8 @@ def band_levels(
     Powers are mean squares over samples and channels; the mean of each
     channel is removed from the total (a DC offset is no sound).
     """
+    from scipy import signal  # imported when first needed: it takes a second to load
+
     if zi is None:
         zi = np.zeros((sos.shape[0], 2, x.shape[1]))
     y, zf = signal.sosfilt(sos, x, axis=0, zi=zi)
@@ -197,6 +198,8 @@ class SoundDetector(SampleDetector):
                     f"{where}: sample rate {rate} Hz cannot carry the band {lo}-{hi} Hz (the "
                     f"Nyquist frequency is {rate / 2} Hz); accepted: a rate above {2 * hi} Hz"
                 )
+            from scipy import signal
+
             sos = signal.butter(s.filter_order, (lo, hi), btype="bandpass", fs=rate, output="sos")
             self._filter = (rate, channels, sos)
             self._zi = None
