@@ -114,3 +114,15 @@ def test_a_bag_without_message_definitions_reads_audio_data_registered_from_its_
     assert any(b.feature_type == "sound" and b.features for b in batches)
     errors = [i.error for i in inputs if i.error]
     assert len(errors) == 2 and source.counts["bad_message"] == 2
+
+
+def test_an_unknown_detector_of_a_co2_sensor_names_its_section(life_bag, tmp_path):
+    from victimfusion.runtime.recording import Recording, RecordingSource
+
+    bag, _ = life_bag
+    path = tmp_path / "robot.yaml"
+    path.write_text("sensors: {co2: {co2_a: {topic: /co2, frame: co2_link, detectors: [nope]}}}\n",
+                    encoding="utf-8")
+    with Recording(bag) as rec, pytest.raises(ConfigError, match=r"sensors.co2.co2_a: detectors "
+                                                                 r"\['nope'\] are not configured"):
+        RecordingSource(rec, load_config(path))

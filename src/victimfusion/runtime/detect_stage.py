@@ -29,7 +29,8 @@ __all__ = ["DetectorStage", "detectors_for"]
 
 
 def detectors_for(
-    config: Config, kinds: Iterable[str], names: Sequence[str] | None = None
+    config: Config, kinds: Iterable[str], names: Sequence[str] | None = None,
+    where: str = "sensors.cameras",
 ) -> list[SampleDetector]:
     """Fresh detector instances for one camera with images ``kinds``.
 
@@ -42,6 +43,7 @@ def detectors_for(
         kinds: The camera's images (``color``, ``depth``, ``thermal``).
         names: Only these detectors (the camera's ``detectors`` list); None: all
             whose images the camera has.
+        where: The config section ``names`` came from, for the error message.
 
     Raises:
         ConfigError: invalid detector settings, or a name no detector has.
@@ -53,7 +55,7 @@ def detectors_for(
         unknown = [n for n in names if n not in known]
         if unknown:
             raise ConfigError(
-                f"{config.source}: sensors.cameras: detectors {unknown} are not configured; "
+                f"{config.source}: {where}: detectors {unknown} are not configured; "
                 f"known: {', '.join(sorted(known)) or '(none)'}"
             )
         detectors = [d for d in detectors if d.name in names]

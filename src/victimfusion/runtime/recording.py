@@ -536,7 +536,8 @@ class RecordingSource:
                     mic_positions=getattr(cfg, "mic_positions", None),
                     raycaster=lambda: self._caster,
                 )
-                detectors[name] = detectors_for(config, (kind,), cfg.detectors)
+                detectors[name] = detectors_for(config, (kind,), cfg.detectors,
+                                                where=f"sensors.{kind}.{name}")
         self.stage = DetectorStage(detectors, annotate=annotate)
         used = {d.name for ds in detectors.values() for d in ds}
         self.unused_detectors = {
