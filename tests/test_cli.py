@@ -109,12 +109,12 @@ def test_config_show_and_check(tmp_path):
     good.write_text("feature_types:\n  face:\n    assignment: global\n")
     res = run("config", "check", str(good))
     assert res.returncode == 0 and "ok" in res.stdout
-    assert "assignment: global" in run("config", "show", "--config", str(good)).stdout
+    assert "assignment: {method: global}" in run("config", "show", "--config", str(good)).stdout
     bad = tmp_path / "bad.yaml"
     bad.write_text("feature_types:\n  face:\n    assignment: hungarian\n")
     res = run("config", "check", str(bad))
     assert res.returncode == 2
-    assert 'bad.yaml: feature_types.face.assignment = "hungarian"' in res.stderr
+    assert 'bad.yaml: feature_types.face: assignment = "hungarian"' in res.stderr
 
 
 def test_detect_finds_qr_codes_in_an_image(tmp_path):

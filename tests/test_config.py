@@ -132,12 +132,26 @@ object_types:
         ),
         (
             "feature_types:\n  face:\n    position_method: median\n",
-            ['feature_types.face.position_method = "median"', "'static', 'mean' or 'kalman'"],
+            [
+                'feature_types.face.position_method = "median"',
+                "accepted: static, mean, kalman, cv_kalman",
+            ],
+        ),
+        (
+            "feature_types:\n  face:\n    position: {method: cv_kalmann}\n",
+            [
+                'feature_types.face: position.method = "cv_kalmann"',
+                "accepted: static, mean, kalman, cv_kalman",
+            ],
+        ),
+        (
+            "feature_types:\n  face:\n    position: {method: cv_kalman, acceleration_psd: true}\n",
+            ["feature_types.face.position.cv_kalman.acceleration_psd = true"],
         ),
         ("fusion:\n  probability_method: product\n", ["fusion.probability_method"]),
         (
             "feature_types:\n  verified_victim:\n    position_method: mean\n",
-            ['a verification type needs position_method: "static"'],
+            ['a verification type needs position.method: "static"'],
         ),
         (
             "object_types:\n  victim:\n    weights: {smell: 1.0}\n",
@@ -147,7 +161,7 @@ object_types:
             "object_types:\n  ghost:\n    weights: {face: -1.0}\n",
             ["needs at least one positive weight"],
         ),
-        ("feature_types:\n  face:\n    probability_clamp: [0.9, 0.1]\n", ["probability_clamp"]),
+        ("feature_types:\n  face:\n    probability_clamp: [0.9, 0.1]\n", ["probability.clamp"]),
         ("feature_types: [1, 2]\n", ["feature_types"]),
         (
             "feature_types:\n  face: {min_features: 2.5}\n",

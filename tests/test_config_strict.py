@@ -127,7 +127,11 @@ def test_config_check_warns_about_settings_that_never_report_or_never_delete(tmp
     text = "\n".join(warnings)
     assert "feature_types.face.min_features = 100000" in text
     assert "feature_types.hole.deletion_threshold = 0" in text
-    assert "feature_types.heat.probability_clamp = [0.2, 0.9]" in text
+    assert "feature_types.heat.probability.clamp = [0.2, 0.9]" in text
+    # the old key is read, with one message naming the new form
+    deprecated = [w for w in warnings if "probability_clamp is deprecated" in w]
+    assert len(deprecated) == 1
+    assert "write probability: {method: sensor, clamp: [0.2, 0.9]}" in deprecated[0]
     assert "feature_types.motion: initial_probability 0.05 is below deletion_threshold" in text
     assert "object_types.face: none of its positively weighted" in text
     assert config_warnings(load_config()) == []  # the default is fine

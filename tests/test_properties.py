@@ -15,7 +15,7 @@ from victimfusion import MessageError, WorldModel, parse_message
 from victimfusion.fusion.hypothesis import FusionRules, FusionTrack
 from victimfusion.fusion.literal import fuse_literal
 from victimfusion.fusion.search import fuse
-from victimfusion.tracking import tracker as tracker_module
+from victimfusion.tracking import assignment as tracker_module
 from victimfusion.tracking.tracker import FeatureTracker
 
 coord = st.floats(min_value=-1.5, max_value=1.5, allow_nan=False).map(lambda c: round(c, 3))
@@ -202,6 +202,10 @@ def test_global_assignment_reaches_the_minimum_total_score(tracks, features):
         assert len({f for f, _ in pairs}) == len(pairs) == len({r for _, r in pairs})
         return sum(score[f, r] for f, r in pairs) + s_new * (len(features) - len(pairs))
 
+    def assign():
+        pairs = t._candidate_pairs(feats, pos, rad)
+        return t.assignment.assign(*pairs, len(feats), len(t.table), s_new)
+
     # the reference: one dense assignment over all features, all tracks and "new track"
     m, n = score.shape
     cost = np.full((m, n + m), 1e9)
@@ -209,12 +213,12 @@ def test_global_assignment_reaches_the_minimum_total_score(tracks, features):
     cost[np.arange(m), n + np.arange(m)] = s_new
     r_f, r_c = linear_sum_assignment(cost)
     reference = cost[r_f, r_c].sum()
-    assert total(t._assign_global(feats, pos, rad)) == pytest.approx(reference, abs=1e-9)
+    assert total(assign()) == pytest.approx(reference, abs=1e-9)
     # ... also through the split into groups of linked features and tracks (large batches)
     small = tracker_module._SMALL_ASSIGNMENT
     try:
         tracker_module._SMALL_ASSIGNMENT = 0
-        assert total(t._assign_global(feats, pos, rad)) == pytest.approx(reference, abs=1e-9)
+        assert total(assign()) == pytest.approx(reference, abs=1e-9)
     finally:
         tracker_module._SMALL_ASSIGNMENT = small
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import copy
 import json
 import stat
+import warnings
 from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
@@ -22,6 +23,9 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from .errors import ConfigError
 from .messages import TYPE_NAME_PATTERN
+from .tracking.assignment import ASSIGNMENT
+from .tracking.position import POSITION
+from .tracking.probability import PROBABILITY
 from .validation import describe_validation_error
 
 #: Bounds of weights, scores and penalties: with these no sum, product or ratio
@@ -33,9 +37,22 @@ Channel = Annotated[float, Field(ge=0.0, le=1.0)]
 Weight = Annotated[float, Field(ge=-MAX_WEIGHT, le=MAX_WEIGHT)]
 Color = tuple[Channel, Channel, Channel]  # RGB in [0, 1]
 
-PositionMethod = Literal["static", "mean", "kalman"]
-ProbabilityMethod = Literal["static", "detection_rate", "sensor"]
-AssignmentMethod = Literal["greedy", "global"]
+PositionSettings = POSITION.settings_type()
+ProbabilitySettings = PROBABILITY.settings_type()
+AssignmentSettings = ASSIGNMENT.settings_type()
+#: The strategies of a feature type, chosen as ``KEY: {method: NAME, ...}`` (4.3).
+COMPONENT_KEYS = {"position": POSITION, "probability": PROBABILITY, "assignment": ASSIGNMENT}
+#: Flat keys of earlier releases, read with a deprecation message (see migrate_feature_type).
+DEPRECATED_KEYS = (
+    "position_method",
+    "kalman_measurement_variance",
+    "probability_method",
+    "probability_clamp",
+)
+
+
+class ConfigDeprecationWarning(FutureWarning):
+    """A config key of an earlier release was read; the message names the new form."""
 ObjectPositionMethod = Literal["sphere", "weighted", "inverse_radius"]
 ObjectProbabilityMethod = Literal["mean", "max", "combination"]
 
@@ -57,16 +74,93 @@ class MergeConfig(_Config):
     min_duration: float = Field(default=2.0, ge=0.0)
 
 
+def migrate_feature_type(data: Mapping[str, Any]) -> tuple[dict[str, Any], list[str]]:
+    """Rewrite the flat keys of earlier releases of one feature type into the new form.
+
+    ``position_method`` (+ ``kalman_measurement_variance``) becomes
+    ``position: {method: ..., measurement_variance: ...}``, ``probability_method``
+    (+ ``probability_clamp``) becomes ``probability: {method: ..., clamp: ...}``.
+    An old key wins over a new-form entry in the same mapping (a user's old key
+    merged onto the new default); a parameter of a method not chosen (the
+    variance of ``mean``) is dropped, as it was never used.
+
+    Returns:
+        (the rewritten mapping, one note per old key read: the key and the new form).
+    """
+    out = dict(data)
+    notes: list[str] = []
+    if not any(k in out for k in DEPRECATED_KEYS):
+        return out, notes
+    groups = (
+        ("position", "position_method", "kalman_measurement_variance", "kalman",
+         "measurement_variance"),
+        ("probability", "probability_method", "probability_clamp", "sensor", "clamp"),
+    )
+    for key, old_method, old_param, param_method, param in groups:
+        if old_method not in out and old_param not in out:
+            continue
+        current = out.get(key)
+        new = dict(current) if isinstance(current, Mapping) else (
+            {"method": current} if isinstance(current, str) else {}
+        )
+        read = []
+        if old_method in out:
+            method = out.pop(old_method)
+            read.append(old_method)
+            if method not in COMPONENT_KEYS[key]:
+                raise ValueError(
+                    f"{old_method} = {json.dumps(method, default=str)}: unknown {key} method; "
+                    f"accepted: {', '.join(COMPONENT_KEYS[key].names())}"
+                )
+            if new.get("method") != method:
+                new = {"method": method}
+        if old_param in out:
+            value = out.pop(old_param)
+            read.append(old_param)
+            if new.get("method", COMPONENT_KEYS[key].default) == param_method:
+                if value is None:
+                    new.pop(param, None)
+                else:
+                    new[param] = value
+        new = {"method": new.pop("method", COMPONENT_KEYS[key].default), **new}
+        out[key] = new
+        shown = json.dumps(new, default=str).replace('"', "")
+        for old in read:
+            notes.append(f"{old} is deprecated; write {key}: {shown}")
+    return out, notes
+
+
+def _migrate_feature_types(data: Any) -> Any:
+    """The config mapping with every feature type's old keys rewritten (warns once per key)."""
+    if not isinstance(data, Mapping) or not isinstance(data.get("feature_types"), Mapping):
+        return data
+    types = {}
+    for name, ft in data["feature_types"].items():
+        if isinstance(ft, Mapping):
+            try:
+                ft, notes = migrate_feature_type(ft)
+            except ValueError as exc:
+                raise ValueError(f"feature_types.{name}.{exc}") from None
+            for note in notes:
+                warnings.warn(
+                    f"feature_types.{name}.{note} (victimfusion config migrate FILE rewrites "
+                    "a file)",
+                    ConfigDeprecationWarning,
+                    stacklevel=2,
+                )
+        types[name] = ft
+    return {**data, "feature_types": types}
+
+
 class FeatureTypeConfig(_Config):
     """How one feature type is tracked (4.3) and fused (4.4)."""
 
     new_track_score: float = Field(default=1.5, gt=0.0, le=MAX_WEIGHT)
-    assignment: AssignmentMethod = "greedy"
-    position_method: PositionMethod = "mean"
-    kalman_measurement_variance: float = Field(default=0.01, gt=0.0)
-    probability_method: ProbabilityMethod = "sensor"
+    # The strategies (4.3.1, 4.3.2, Algorithm 1), each {method: NAME, ...its parameters}.
+    assignment: AssignmentSettings = Field(default_factory=ASSIGNMENT.default_settings)
+    position: PositionSettings = Field(default_factory=POSITION.default_settings)
+    probability: ProbabilitySettings = Field(default_factory=PROBABILITY.default_settings)
     initial_probability: float = Field(default=0.5, gt=0.0, le=1.0)
-    probability_clamp: tuple[float, float] | None = None
     deletion_threshold: float = Field(default=0.1, ge=0.0, lt=1.0)
     min_features: int = Field(default=3, ge=1, le=1_000_000)
     # Stream seconds a tentative track (min_features not reached) lives without a
@@ -92,31 +186,40 @@ class FeatureTypeConfig(_Config):
     def _verification_defaults(cls, data: Any) -> Any:
         # A verification feature keeps the operator's position, radius and
         # probability 1 and is its own track from the first feature (4.6).
-        if isinstance(data, Mapping) and data.get("verification"):
-            data = dict(data)
-            data.setdefault("position_method", "static")
-            data.setdefault("probability_method", "static")
+        if not isinstance(data, Mapping):
+            return data
+        data, _ = migrate_feature_type(data)
+        if data.get("verification"):
+            data.setdefault("position", "static")
+            data.setdefault("probability", "static")
             data.setdefault("initial_probability", 1.0)
             data.setdefault("min_features", 1)
+        for key, registry in COMPONENT_KEYS.items():
+            if key in data:
+                data[key] = registry.normalise(data[key], key)
         return data
+
+    @property
+    def position_method(self) -> str:
+        """The name of the position estimator (``position.method``)."""
+        return self.position.method
+
+    @property
+    def probability_method(self) -> str:
+        """The name of the probability method (``probability.method``)."""
+        return self.probability.method
 
     @model_validator(mode="after")
     def _consistent(self) -> FeatureTypeConfig:
-        if self.probability_clamp is not None:
-            lo, hi = self.probability_clamp
-            if not 0.0 < lo < hi < 1.0:
-                raise ValueError(
-                    f"probability_clamp must be [min, max] with 0 < min < max < 1, got [{lo}, {hi}]"
-                )
-        if self.probability_method == "sensor" and self.initial_probability >= 1.0:
+        if self.probability.method == "sensor" and self.initial_probability >= 1.0:
             raise ValueError(
-                "initial_probability must be below 1 for probability_method sensor: a track "
+                "initial_probability must be below 1 for probability.method sensor: a track "
                 "starting at 1 could never lose probability nor be deleted"
             )
         if self.verification:
             wrong = {
-                "position_method": (self.position_method, "static"),
-                "probability_method": (self.probability_method, "static"),
+                "position.method": (self.position.method, "static"),
+                "probability.method": (self.probability.method, "static"),
                 "min_features": (self.min_features, 1),
                 "max_per_object": (self.max_per_object, 1),
                 "shared": (self.shared, False),
@@ -395,6 +498,11 @@ class Config(_Config):
     bus: BusConfig = BusConfig()
     source: str = Field(default="<built-in default>", exclude=True)
 
+    @model_validator(mode="before")
+    @classmethod
+    def _deprecated_keys(cls, data: Any) -> Any:
+        return _migrate_feature_types(data)
+
     @model_validator(mode="after")
     def _cross_checks(self) -> Config:
         import re
@@ -479,15 +587,27 @@ def profile_mapping(profile: str, source: str = "<built-in default>") -> dict[st
     return data
 
 
-def _merge(base: Any, override: Any) -> Any:
-    """Merge ``override`` onto ``base``: mappings key by key, ``None`` deletes."""
+def _merge(base: Any, override: Any, path: tuple[str, ...] = ()) -> Any:
+    """Merge ``override`` onto ``base``: mappings key by key, ``None`` deletes.
+
+    A feature type's strategy (``position``, ``probability``, ``assignment``)
+    that names another ``method`` replaces the base's instead: the base's
+    parameters belong to the base's method.
+    """
     if isinstance(base, dict) and isinstance(override, dict):
+        if (
+            len(path) == 3
+            and path[0] == "feature_types"
+            and path[2] in COMPONENT_KEYS
+            and override.get("method", base.get("method")) != base.get("method")
+        ):
+            return copy.deepcopy(override)
         out = copy.deepcopy(base)
         for key, value in override.items():
             if value is None:
                 out.pop(key, None)
             elif key in out:
-                out[key] = _merge(out[key], value)
+                out[key] = _merge(out[key], value, (*path, str(key)))
             else:
                 out[key] = copy.deepcopy(value)
         return out
@@ -759,16 +879,17 @@ def config_warnings(config: Config) -> list[str]:
                 f"features (over {ft.min_features / 30:.0f} s of detections at 30 Hz), so "
                 f"{name} tracks will practically never be fused or reported"
             )
+        clamp = getattr(ft.probability, "clamp", None)
         if ft.probability_method == "static":
             if ft.initial_probability < ft.deletion_threshold:
                 out.append(
                     f"{key}: initial_probability {ft.initial_probability} is below "
-                    f"deletion_threshold {ft.deletion_threshold}: with probability_method static "
+                    f"deletion_threshold {ft.deletion_threshold}: with probability.method static "
                     "every track is deleted as soon as it is made"
                 )
             elif ft.tentative_timeout is None:
                 out.append(
-                    f"{key}: probability_method static never lowers a probability and "
+                    f"{key}: probability.method static never lowers a probability and "
                     "tentative_timeout is null: no track of this type is ever deleted"
                 )
             continue
@@ -783,9 +904,9 @@ def config_warnings(config: Config) -> list[str]:
                 f"{key}.deletion_threshold = 0: a probability never reaches 0, so no counted "
                 f"{name} track is ever deleted (false detections stay forever)"
             )
-        if ft.probability_clamp is not None and ft.probability_clamp[0] >= ft.deletion_threshold:
+        if clamp is not None and clamp[0] >= ft.deletion_threshold:
             out.append(
-                f"{key}.probability_clamp = {list(ft.probability_clamp)}: the lower clamp is not "
+                f"{key}.probability.clamp = {list(clamp)}: the lower clamp is not "
                 f"below deletion_threshold {ft.deletion_threshold}, so no counted {name} track "
                 "is ever deleted"
             )

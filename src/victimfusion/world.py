@@ -397,7 +397,7 @@ class WorldModel:
             rows = tracker.counted_rows()
             columns = zip(
                 t.number[rows].tolist(),
-                t.position[rows].tolist(),
+                tracker.positions_at(rows, self.stamp).tolist(),  # predicted to the fusion stamp
                 t.radius[rows].tolist(),
                 t.probability[rows].tolist(),
                 strict=True,

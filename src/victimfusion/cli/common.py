@@ -7,6 +7,7 @@ import os
 import signal
 import sys
 import tempfile
+import warnings
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -15,7 +16,7 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from ..config import Config, load_config
+from ..config import Config, ConfigDeprecationWarning, load_config
 from ..errors import ConfigError
 from ..messages import ObjectSnapshot
 
@@ -35,6 +36,18 @@ __all__ = [
 # (file names, messages) is never read as rich markup or emoji codes.
 out = Console(soft_wrap=True, width=None if sys.stdout.isatty() else 160, emoji=False)
 err = Console(stderr=True, soft_wrap=True, emoji=False)
+
+_format_warning = warnings.formatwarning
+
+
+def _cli_format_warning(message, category, filename, lineno, line=None) -> str:  # noqa: ANN001
+    """An old config key reads as ``warning: ...`` (once per key), not as a traceback line."""
+    if issubclass(category, ConfigDeprecationWarning):
+        return f"warning: {message}\n"
+    return _format_warning(message, category, filename, lineno, line)
+
+
+warnings.formatwarning = _cli_format_warning
 
 
 def say(line: str) -> None:

@@ -22,22 +22,28 @@ feature_types:
     # global: minimum total score over the batch (linear assignment on the
     # same scores, "new track" as each feature's alternative); 7.1 names the
     # greedy choice as a known weakness when objects are close together.
-    assignment: greedy
-    # static | mean (eq. 4.10/4.11) | kalman (eq. 4.12-4.17)
-    position_method: mean
-    # Measurement noise R of the static Kalman filter, as a variance in m^2
-    # (P_0 = I as in the thesis). Used only by position_method: kalman.
-    kalman_measurement_variance: 0.01
-    # static | detection_rate (eq. 4.18) | sensor (eq. 4.19/4.20)
-    probability_method: sensor
+    assignment: {method: greedy}
+    # The position estimator (4.3.1), {method: NAME, ...its parameters}:
+    #   static
+    #   mean                  eq. 4.10/4.11
+    #   kalman                eq. 4.12-4.17, static state; measurement_variance
+    #                         (R as a variance in m^2, default 0.01; P_0 = I)
+    #   cv_kalman             constant velocity, for moving victims (7.1):
+    #                         acceleration_psd (q, m^2/s^3, 0.1), measurement_sigma
+    #                         (m, null: radius_sigma_ratio 0.5 x the feature's
+    #                         radius), initial_velocity_sigma (m/s, 1.0),
+    #                         max_coast (s, 2.0)
+    position: {method: mean}
+    # The probability method (4.3.2): static | detection_rate (eq. 4.18) |
+    # sensor (eq. 4.19/4.20). sensor takes an optional clamp: [min, max] of
+    # the probability, as OctoMap does, so a track seen for a long time can
+    # still change its mind. Off by default as in the thesis: clamping at
+    # e.g. 0.97 lets a true victim be deleted after about a dozen frames
+    # without detection.
+    probability: {method: sensor}
     # Starting probability: 0.5 for the sensor method (4.3.2); the value a
     # static track keeps.
     initial_probability: 0.5
-    # Optional [min, max] clamp of the sensor probability, as OctoMap does,
-    # so a track seen for a long time can still change its mind. Off by
-    # default as in the thesis: clamping at e.g. 0.97 lets a true victim be
-    # deleted after about a dozen frames without detection.
-    probability_clamp: null
     # Tracks whose probability falls below this are deleted (4.3). The thesis
     # gives no value; 0.1 deletes a single false detection after about eight
     # frames that see nothing there (p_seen 0.7, p_unseen 0.4) and keeps
@@ -83,7 +89,7 @@ feature_types:
   verified_victim:
     # Operator verification (4.6): each one creates its own track with the
     # operator's position and radius and probability 1; deleted only by id.
-    # verification: true sets position_method and probability_method to
+    # verification: true sets position and probability to
     # static, initial_probability to 1 and min_features to 1.
     verification: true
     fusion_weight: 10.0

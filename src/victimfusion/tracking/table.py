@@ -29,6 +29,9 @@ class TrackTable:
             (eq. 4.12-4.17; with P_0 = I, A = H = I, Q = 0 and a diagonal R it stays diagonal).
         text: decoded text of QR-like tracks, else None.
         first_stamp / last_stamp: stamp of the creating feature and of the last assigned one.
+        extra: columns a position estimator adds for its own state, by name (e.g. the
+            ``cv_kalman`` filter's ``velocity`` (n, 3), ``covariance`` (n, 6, 6) and
+            ``state_stamp`` (n,)); appended as zeros, kept and copied like the others.
     """
 
     number: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
@@ -42,6 +45,7 @@ class TrackTable:
     text: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=object))
     first_stamp: np.ndarray = field(default_factory=lambda: np.zeros(0))
     last_stamp: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    extra: dict[str, np.ndarray] = field(default_factory=dict)
 
     _COLUMNS = (
         "number",
@@ -60,17 +64,33 @@ class TrackTable:
     def __len__(self) -> int:
         return len(self.number)
 
+    def add_column(self, name: str, shape: tuple[int, ...]) -> None:
+        """Add an ``extra`` column of per-row ``shape`` (zeros for the rows there are)."""
+        if name not in self.extra:
+            self.extra[name] = np.zeros((len(self), *shape))
+
     def append(self, **columns: np.ndarray) -> np.ndarray:
-        """Append rows (every column must be given); returns the new rows' indices."""
+        """Append rows (every column must be given); returns the new rows' indices.
+
+        The ``extra`` columns get zero rows; their owner fills them.
+        """
         start = len(self)
         for name in self._COLUMNS:
             setattr(self, name, np.concatenate([getattr(self, name), columns[name]]))
+        n = len(self) - start
+        for name, col in self.extra.items():
+            self.extra[name] = np.concatenate([col, np.zeros((n, *col.shape[1:]))])
         return np.arange(start, len(self))
 
     def keep(self, mask: np.ndarray) -> None:
         """Keep only the rows where ``mask`` is True (deletes the others)."""
         for name in self._COLUMNS:
             setattr(self, name, getattr(self, name)[mask])
+        for name, col in self.extra.items():
+            self.extra[name] = col[mask]
 
     def copy(self) -> TrackTable:
-        return TrackTable(**{name: getattr(self, name).copy() for name in self._COLUMNS})
+        return TrackTable(
+            **{name: getattr(self, name).copy() for name in self._COLUMNS},
+            extra={name: col.copy() for name, col in self.extra.items()},
+        )

@@ -6,10 +6,15 @@ The life cycle of a feature track, in one place:
    new one at the feature's position and radius. The creating feature counts
    as the first detection: the probability starts at ``initial_probability``
    (0.5 for the sensor method) and is updated as *seen* in the same batch.
-2. **Assign.** Each batch scores every (feature, track) pair with eq. 4.9,
-   ``d(pos_track, pos_feature) / (radius_track + radius_feature)``, against
+2. **Predict, assign.** A moving position estimator (``cv_kalman``) first
+   predicts every track to the batch's stamp. Each batch then scores every
+   (feature, track) pair with eq. 4.9,
+   ``d(pos_track, pos_feature) / (radius_track + radius_feature)`` (for
+   ``cv_kalman`` on the predicted position, with the predicted uncertainty
+   folded in as a Mahalanobis distance), against
    the type's ``new_track_score`` for "new track" (default 1.5). QR-like
    types (``text_match``) only pair features and tracks with the same text.
+   The assignment strategy (:mod:`~victimfusion.tracking.assignment`):
    ``greedy`` takes the best hypothesis first and drops all others with the
    same feature or track, exactly as Algorithm 1 / Figure 4.17; ``global``
    minimises the batch's total score instead (7.1).
@@ -45,18 +50,16 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from ..config import FeatureTypeConfig
 from ..errors import VictimFusionError
 from ..geometry.fov import points_in_view
 from ..messages import Feature, FeatureBatch, SensorView, TrackSnapshot
+from .assignment import ASSIGNMENT
 from .merge import TrackMerger
-from .position import POSITION_METHODS
-from .probability import PROBABILITY_METHODS, logit
+from .position import POSITION
+from .probability import PROBABILITY, logit
 from .table import TrackTable
 
 #: An occlusion test: which of the given points (n×3, already inside the
@@ -67,8 +70,6 @@ OcclusionTest = Callable[[SensorView, np.ndarray], np.ndarray]
 # Below this many (feature, track) pairs all scores are computed densely;
 # above it a k-d tree finds only the pairs that can beat "new track".
 _DENSE_PAIRS = 4096
-# Up to this many candidate pairs, the global assignment is one linear assignment.
-_SMALL_ASSIGNMENT = 48
 
 
 @dataclass(frozen=True)
@@ -96,8 +97,11 @@ class FeatureTracker:
         self.config = config
         self.table = TrackTable()
         self._next_number = 1
-        self._update_position = POSITION_METHODS[config.position_method]
-        self._observe = PROBABILITY_METHODS[config.probability_method]
+        #: The strategies of this type (4.3.1, 4.3.2, Algorithm 1), built from the config.
+        self.position = POSITION.build(config.position)
+        self.probability = PROBABILITY.build(config.probability)
+        self.assignment = ASSIGNMENT.build(config.assignment)
+        self.position.attach(self.table)
         self._merger = (
             TrackMerger(config.merge, config.text_match)
             if config.merge is not None and not config.verification
@@ -133,6 +137,23 @@ class FeatureTracker:
             text=t.text[row],
         )
 
+    def position_covariance(self, rows: np.ndarray | None = None) -> np.ndarray:
+        """(n, 3, 3) position uncertainty of the rows (all rows by default), m^2.
+
+        ``cv_kalman``: the filter's H P H^T at the state's time (the last
+        batch's stamp, or the end of its coast); ``kalman``: diag(P_k);
+        ``static`` / ``mean``: ``radius^2 * I``. See
+        :meth:`~victimfusion.tracking.position.PositionEstimator.position_covariance`.
+        """
+        rows = np.arange(len(self.table)) if rows is None else np.asarray(rows, dtype=np.int64)
+        return self.position.position_covariance(self.table, rows)
+
+    def positions_at(self, rows: np.ndarray, stamp: float | None) -> np.ndarray:
+        """The rows' positions predicted to ``stamp`` (unchanged for static estimators)."""
+        if stamp is None or not self.position.moving:
+            return self.table.position[rows]
+        return self.position.positions_at(self.table, rows, stamp)
+
     def tracks(self, include_tentative: bool = False) -> list[TrackSnapshot]:
         """Snapshots of the tracks that count (or of all tracks)."""
         rows = range(len(self.table)) if include_tentative else self.counted_rows()
@@ -145,13 +166,16 @@ class FeatureTracker:
         n_old = len(self.table)
         positions = np.array([f.position for f in features], dtype=float).reshape(-1, 3)
         radii = np.array([f.radius for f in features], dtype=float)
+        # 2. predict every track to the batch's stamp (moving estimators only)
+        self.position.predict_to(self.table, batch.stamp)
 
         if self.config.verification or n_old == 0 or not features:
             pairs: list[tuple[int, int]] = []  # each verification feature is its own track (4.6)
-        elif self.config.assignment == "global":
-            pairs = self._assign_global(features, positions, radii)
         else:
-            pairs = self._assign_greedy(features, positions, radii)
+            f_idx, rows, scores = self._candidate_pairs(features, positions, radii)
+            pairs = self.assignment.assign(
+                f_idx, rows, scores, len(features), n_old, self.config.new_track_score
+            )
 
         t = self.table
         assigned_features = np.array([f for f, _ in pairs], dtype=np.int64)
@@ -168,19 +192,15 @@ class FeatureTracker:
             t.n_features[assigned_rows] += 1
             t.n_visible[assigned_rows] += 1
             t.last_stamp[assigned_rows] = batch.stamp
-            self._update_position(
-                t,
-                assigned_rows,
-                positions[assigned_features],
-                radii[assigned_features],
-                self.config.kalman_measurement_variance,
+            self.position.update(
+                t, assigned_rows, positions[assigned_features], radii[assigned_features]
             )
-            self._observe(t, assigned_rows, batch.p_seen, self.config.probability_clamp)
+            self.probability.update(t, assigned_rows, batch.p_seen)
 
         # ... every other visible track: unseen
         if len(unseen_rows):
             t.n_visible[unseen_rows] += 1
-            self._observe(t, unseen_rows, batch.p_unseen, self.config.probability_clamp)
+            self.probability.update(t, unseen_rows, batch.p_unseen)
         unseen = tuple(int(n) for n in t.number[unseen_rows])
 
         # 1. create tracks for the features left over; the creating feature is seen
@@ -273,6 +293,8 @@ class FeatureTracker:
         n_old = len(t)
         if self.config.text_match:
             return self._candidate_pairs_by_text(features, positions, radii)
+        if self.position.moving:
+            return self._candidate_pairs_moving(positions, radii)
         if len(features) * n_old <= _DENSE_PAIRS:
             diff = positions[:, None, :] - t.position[None, :, :]
             dist = np.sqrt(np.einsum("ftk,ftk->ft", diff, diff))
@@ -311,76 +333,35 @@ class FeatureTracker:
             return empty, empty, np.zeros(0)
         f_idx = np.array(f_list, dtype=np.int64)
         rows = np.concatenate(row_list).astype(np.int64)
-        d = np.linalg.norm(positions[f_idx] - t.position[rows], axis=1)
-        scores = d / (t.radius[rows] + radii[f_idx])  # eq. 4.9
+        scores = self.position.pair_scores(t, f_idx, rows, positions, radii)  # eq. 4.9
         keep = scores < self.config.new_track_score
         return f_idx[keep], rows[keep], scores[keep]
 
-    def _assign_greedy(
-        self, features: Sequence[Feature], positions: np.ndarray, radii: np.ndarray
-    ) -> list[tuple[int, int]]:
-        """Algorithm 1: repeatedly take the best hypothesis, drop its feature and track."""
-        f_idx, rows, scores = self._candidate_pairs(features, positions, radii)
-        # Best first; ties by feature order, then by track age (row order).
-        order = np.lexsort((rows, f_idx, scores))
-        feature_free = np.ones(len(features), dtype=bool)
-        row_free = np.ones(len(self.table), dtype=bool)
-        pairs = []
-        for k in order.tolist():
-            f, r = int(f_idx[k]), int(rows[k])
-            if feature_free[f] and row_free[r]:
-                feature_free[f] = row_free[r] = False
-                pairs.append((f, r))
-        # Every feature still free takes its "new track" hypothesis.
-        return pairs
+    def _candidate_pairs_moving(
+        self, positions: np.ndarray, radii: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`_candidate_pairs` with the estimator's own gate score (``cv_kalman``).
 
-    def _assign_global(
-        self, features: Sequence[Feature], positions: np.ndarray, radii: np.ndarray
-    ) -> list[tuple[int, int]]:
-        """Minimum total score: each feature to one track or to a new track of its own.
-
-        Features and tracks fall apart into groups linked by the pairs that beat
-        "new track"; the total is a sum over groups, so each group is solved on
-        its own (exact). A lone pair is simply taken; larger groups go to a
-        linear assignment.
+        A k-d tree over the predicted positions finds the pairs within the
+        widest reach any track's uncertainty allows; the estimator scores them.
         """
-        f_idx, rows, scores = self._candidate_pairs(features, positions, radii)
-        if not len(f_idx):
-            return []
-        if len(f_idx) <= _SMALL_ASSIGNMENT:  # one small assignment beats finding the groups
-            return self._linear_assignment(f_idx, rows, scores)
-        cand_rows, col = np.unique(rows, return_inverse=True)
-        n_f, n_t = len(features), len(cand_rows)
-        links = coo_matrix((np.ones(len(f_idx)), (f_idx, n_f + col)), shape=(n_f + n_t, n_f + n_t))
-        _, label = connected_components(links, directed=False)
-        pair_label = label[f_idx]
-        pairs_in_group = np.bincount(pair_label, minlength=label.max() + 1)
-        lone = pairs_in_group[pair_label] == 1
-        pairs = [(int(f), int(r)) for f, r in zip(f_idx[lone], rows[lone], strict=True)]
-        shared = np.flatnonzero(~lone)
-        if len(shared):
-            order = shared[np.argsort(pair_label[shared], kind="stable")]
-            for group in np.split(order, np.flatnonzero(np.diff(pair_label[order])) + 1):
-                pairs.extend(self._linear_assignment(f_idx[group], rows[group], scores[group]))
-        return sorted(pairs)
-
-    def _linear_assignment(
-        self, f_idx: np.ndarray, rows: np.ndarray, scores: np.ndarray
-    ) -> list[tuple[int, int]]:
-        """Minimum total score over these pairs, each feature's "new track" as its alternative."""
+        t = self.table
         s_new = self.config.new_track_score
-        g_f, g_f_col = np.unique(f_idx, return_inverse=True)
-        g_r, g_r_col = np.unique(rows, return_inverse=True)
-        m, n = len(g_f), len(g_r)
-        cost = np.full((m, n + m), 1e6 * (1.0 + s_new))
-        cost[g_f_col, g_r_col] = scores
-        cost[np.arange(m), n + np.arange(m)] = s_new  # "new track" of feature i only
-        chosen_f, chosen_c = linear_sum_assignment(cost)
-        return [
-            (int(g_f[fi]), int(g_r[c]))
-            for fi, c in zip(chosen_f.tolist(), chosen_c.tolist(), strict=True)
-            if c < n and cost[fi, c] < s_new
-        ]
+        n_f, n_old = len(positions), len(t)
+        if n_f * n_old <= _DENSE_PAIRS:
+            f_idx = np.repeat(np.arange(n_f), n_old)
+            rows = np.tile(np.arange(n_old), n_f)
+        else:
+            tree = cKDTree(t.position)
+            extra = self.position.reach(t)
+            reach = s_new * np.sqrt((radii + t.radius.max()) ** 2 + extra**2)
+            hits = tree.query_ball_point(positions, reach)
+            counts = np.fromiter((len(h) for h in hits), dtype=np.int64, count=len(hits))
+            f_idx = np.repeat(np.arange(n_f), counts)
+            rows = np.fromiter((r for h in hits for r in h), dtype=np.int64, count=counts.sum())
+        scores = self.position.pair_scores(t, f_idx, rows, positions, radii)
+        keep = scores < s_new
+        return f_idx[keep], rows[keep], scores[keep]
 
     # ------------------------------------------------------------ visibility
     def _visible_unassigned(
@@ -397,7 +378,7 @@ class FeatureTracker:
         no track is counted as unseen in this batch: a track must never be
         lost because the map could not answer.
         """
-        if n_old == 0 or sensor.fov is None or self.config.probability_method == "static":
+        if n_old == 0 or sensor.fov is None or not self.probability.observes_unseen:
             return np.zeros(0, dtype=np.int64)
         inside = points_in_view(sensor, self.table.position[:n_old])
         inside[assigned_rows] = False
@@ -444,6 +425,9 @@ class FeatureTracker:
         if self.config.text_match:
             for number, i in zip(numbers.tolist(), new_features.tolist(), strict=True):
                 self._by_text.setdefault(batch.features[i].text, []).append(number)
+        self.position.init(
+            self.table, rows, positions[new_features], radii[new_features], batch.stamp
+        )
         # The creating feature is the track's first detection (DESIGN.md).
-        self._observe(self.table, rows, batch.p_seen, self.config.probability_clamp)
+        self.probability.init(self.table, rows, batch.p_seen)
         return tuple(int(x) for x in numbers)
