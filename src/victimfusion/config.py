@@ -117,11 +117,14 @@ def migrate_feature_type(data: Mapping[str, Any]) -> tuple[dict[str, Any], list[
         if old_param in out:
             value = out.pop(old_param)
             read.append(old_param)
-            if new.get("method", COMPONENT_KEYS[key].default) == param_method:
+            chosen = new.get("method", COMPONENT_KEYS[key].default)
+            if chosen == param_method:
                 if value is None:
                     new.pop(param, None)
                 else:
                     new[param] = value
+            elif value is not None:
+                read[-1] = f"{old_param} (unused by {chosen}, dropped)"
         new = {"method": new.pop("method", COMPONENT_KEYS[key].default), **new}
         out[key] = new
         shown = json.dumps(new, default=str).replace('"', "")
@@ -150,6 +153,35 @@ def _migrate_feature_types(data: Any) -> Any:
                 )
         types[name] = ft
     return {**data, "feature_types": types}
+
+
+def migrate_mapping(data: Mapping[str, Any]) -> tuple[dict[str, Any], list[str]]:
+    """A config file's mapping with every feature type's old flat keys in the new form.
+
+    What ``victimfusion config migrate`` writes; loading either file gives the
+    same config.
+
+    Returns:
+        (the new mapping, notes ``feature_types.<type>.<old key> is deprecated; write ...``).
+
+    Raises:
+        ConfigError: an old key names an unknown method.
+    """
+    out = dict(data)
+    notes: list[str] = []
+    types = out.get("feature_types")
+    if isinstance(types, Mapping):
+        new_types = {}
+        for name, ft in types.items():
+            if isinstance(ft, Mapping):
+                try:
+                    ft, ft_notes = migrate_feature_type(ft)
+                except ValueError as exc:
+                    raise ConfigError(f"feature_types.{name}.{exc}") from None
+                notes.extend(f"feature_types.{name}.{n}" for n in ft_notes)
+            new_types[name] = ft
+        out["feature_types"] = new_types
+    return out, notes
 
 
 class FeatureTypeConfig(_Config):

@@ -1,4 +1,4 @@
-"""``victimfusion config show|check``."""
+"""``victimfusion config show|check|migrate``."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from ..config import check_named_files, config_warnings
+from ..config import _read_yaml, check_named_files, config_warnings, migrate_mapping
 from ..errors import VictimFusionError
 from .common import fail, load_config_or_exit, out, say
 
@@ -52,3 +52,47 @@ def config_check(
         highlight=False,
         markup=False,
     )
+
+
+@config_app.command("migrate")
+def config_migrate(
+    file: Path = typer.Argument(..., help="A config file of an earlier release."),
+    output: Path | None = typer.Option(
+        None, "--output", "-o", help="Write here instead of rewriting FILE (FILE.bak keeps it)."
+    ),
+) -> None:
+    """Rewrite the old flat tracking keys of a config file into the new form.
+
+    ``position_method`` (+ ``kalman_measurement_variance``) becomes
+    ``position: {method: ...}``, ``probability_method`` (+ ``probability_clamp``)
+    becomes ``probability: {method: ..., clamp: ...}``. The file is written as
+    plain YAML (its comments are not kept; the original stays as FILE.bak when
+    FILE is rewritten). Loading the new file gives the same config.
+    """
+    import yaml
+
+    from ..runtime.files import atomic_write_text
+
+    try:
+        data = _read_yaml(file)
+        if data is None:
+            data = {}
+        if not isinstance(data, dict):
+            raise fail(f"{file}: the config must be a YAML mapping, got {type(data).__name__}")
+        new, notes = migrate_mapping(data)
+    except VictimFusionError as exc:
+        raise fail(str(exc)) from None
+    if not notes:
+        say(f"{file}: nothing to migrate")
+        if output is None:
+            return
+    text = yaml.safe_dump(new, sort_keys=False, default_flow_style=None, width=100)
+    target = output if output is not None else file
+    if output is None:
+        atomic_write_text(file.with_name(file.name + ".bak"), file.read_text("utf-8"))
+    atomic_write_text(target, f"# migrated by victimfusion config migrate from {file.name}\n{text}")
+    for note in notes:
+        say(f"migrated: {note.replace(' is deprecated; write', ' ->')}")
+    # the new file must load as the old one did
+    load_config_or_exit(target)
+    say(f"{target}: written ({len(notes)} key(s) migrated)")

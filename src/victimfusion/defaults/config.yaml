@@ -29,10 +29,10 @@ feature_types:
     #   kalman                eq. 4.12-4.17, static state; measurement_variance
     #                         (R as a variance in m^2, default 0.01; P_0 = I)
     #   cv_kalman             constant velocity, for moving victims (7.1):
-    #                         acceleration_psd (q, m^2/s^3, 0.1), measurement_sigma
-    #                         (m, null: radius_sigma_ratio 0.5 x the feature's
+    #                         acceleration_psd (q, m^2/s^3, 0.5), measurement_sigma
+    #                         (m, null: radius_sigma_ratio 1.0 x the feature's
     #                         radius), initial_velocity_sigma (m/s, 1.0),
-    #                         max_coast (s, 2.0)
+    #                         max_coast (s, 1.0)
     position: {method: mean}
     # The probability method (4.3.2): static | detection_rate (eq. 4.18) |
     # sensor (eq. 4.19/4.20). sensor takes an optional clamp: [min, max] of

@@ -39,6 +39,7 @@ import yaml
 from ..config import Config, load_config
 from ..errors import ScenarioError, VictimFusionError
 from ..evaluation import evaluate_run, to_markdown
+from ..evaluation.trajectory import evaluate_moving
 from ..geometry.grid import OccupancyGrid
 from ..geometry.visibility import OcclusionTest
 from ..runtime import (
@@ -52,6 +53,7 @@ from ..runtime import (
 )
 from ..runtime.pacing import paced
 from ..world import Update, WorldModel
+from .motion import MovingRecorder
 from .scenario import Scenario
 from .simulator import SimResult, make_caster, simulate
 from .world import build_grid
@@ -118,6 +120,10 @@ def run_scenario(
     wm = WorldModel(config, occlusion=OcclusionTest(make_caster(scenario, sim.grid)))
     problems: list[str] = []
     loop_sinks = [] if progress is None else [_Progress(progress, len(sim.messages))]
+    moving = None
+    if any(o.motion is not None and o.motion.moves for o in scenario.objects):
+        moving = MovingRecorder(sim.ground_truth["frames"])  # judged by trajectory (7.1)
+        loop_sinks.append(moving)
     loop_sinks.extend(sinks)
     run(scenario_source(scenario, sim.grid, simulator_inputs(sim), rate), wm, loop_sinks,
         report=problems.append)
@@ -128,6 +134,14 @@ def run_scenario(
     evaluation = evaluate_run(
         sim.messages, sim.ground_truth, tracks, objects, config, match_distance, outlier_distance
     )
+    if moving is not None:
+        evaluation["moving"] = evaluate_moving(
+            sim.ground_truth,
+            moving.history,
+            moving.features,
+            match_distance,
+            min(t.min_features for t in config.feature_types.values()),
+        )
     return RunOutput(sim, tracks, objects, evaluation, config, t1 - t0, t2 - t1)
 
 

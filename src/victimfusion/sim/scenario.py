@@ -28,6 +28,7 @@ from ..errors import ScenarioError
 from ..messages import TYPE_NAME_PATTERN
 from ..validation import describe_validation_error
 from .arena import ArenaSpec
+from .motion import MotionSpec
 
 __all__ = [
     "BUILTIN_SCENARIOS",
@@ -47,6 +48,7 @@ BUILTIN_SCENARIOS: dict[str, str] = {
     "ideal": "6.1 Test Under Ideal Conditions",
     "long-distance": "6.2 Long Distance Test",
     "moving-robot": "6.3 Moving Robot Test",
+    "walking-victim": "7.1 Moving victims (a victim walking past the robot)",
 }
 
 #: Every number of a scenario is bounded before the simulation starts, so a
@@ -193,6 +195,8 @@ class ObjectSpec(_Spec):
     facing_deg: float | None = None
     probability: dict[str, float] = Field(default_factory=dict)
     texts: dict[str, str] = Field(default_factory=dict)
+    # A moving victim (7.1): walking/crawling along a path, or waving a limb in place.
+    motion: MotionSpec | None = None
 
     @model_validator(mode="after")
     def _probabilities(self) -> ObjectSpec:
@@ -406,6 +410,12 @@ class Scenario(_Spec):
                     f"{', '.join(self.object_types)}"
                 )
             own = {f.feature for f in self.object_types[obj.type].features}
+            if obj.motion is not None and obj.motion.kind == "waving":
+                if not any(ft[f].type == "motion" for f in own):
+                    raise ValueError(
+                        f"objects.{i}.motion.kind = waving: object type {obj.type!r} has no "
+                        "feature of config type motion (a waving limb is seen as motion)"
+                    )
             for key in (*obj.probability, *obj.texts):
                 if key not in own:
                     raise ValueError(

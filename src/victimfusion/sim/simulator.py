@@ -35,6 +35,7 @@ from ..geometry.fov import points_in_view
 from ..geometry.grid import OccupancyGrid
 from ..geometry.raycast import GridRayCaster
 from ..messages import FeatureBatch, FrustumFov, SensorView, message_to_dict
+from .motion import ObjectPath
 from .scenario import Scenario, SensorSpec
 from .world import RobotPath, build_grid
 
@@ -70,8 +71,12 @@ class TrueFeature:
     range_rates: tuple[tuple[float, float], ...] = ()  # (distance m, factor), sorted
 
 
-def detection_probability(f: TrueFeature, sensor_position: np.ndarray) -> float:
+def detection_probability(
+    f: TrueFeature, sensor_position: np.ndarray, position: np.ndarray | None = None
+) -> float:
     """The feature's detection probability from this sensor position.
+
+    ``position`` is where the feature is now (a moving object's); None: ``f.position``.
 
     ``probability`` times the ``range_rates`` factor at the distance and, for a
     surface with ``facing_deg``, the ``angle_rates`` factor at the view angle
@@ -81,7 +86,7 @@ def detection_probability(f: TrueFeature, sensor_position: np.ndarray) -> float:
     p = f.probability
     if not (f.angle_rates or f.range_rates) or p == 0.0:
         return p
-    offset = sensor_position - np.asarray(f.position)
+    offset = sensor_position - np.asarray(f.position if position is None else position)
     if f.range_rates:
         xs, ys = zip(*f.range_rates, strict=True)
         p *= float(np.interp(float(np.linalg.norm(offset)), xs, ys))
@@ -211,9 +216,13 @@ def _sensor_view(sensor: SensorSpec, pose: tuple[float, float, float]) -> Sensor
 
 
 def _noisy(
-    rng: np.random.Generator, f: TrueFeature, bias: np.ndarray | None = None
+    rng: np.random.Generator,
+    f: TrueFeature,
+    bias: np.ndarray | None = None,
+    position: np.ndarray | None = None,
 ) -> tuple[list[float], float]:
-    pos = np.asarray(f.position) + rng.normal(0.0, 1.0, 3) * np.asarray(f.sigma)
+    base = np.asarray(f.position if position is None else position)
+    pos = base + rng.normal(0.0, 1.0, 3) * np.asarray(f.sigma)
     if bias is not None:
         pos = pos + bias
     radius = max(f.radius + rng.normal(0.0, 1.0) * f.radius_sigma, 0.2 * f.radius)
@@ -261,6 +270,14 @@ def simulate(
     cand_pos = np.array([f.position for f in candidates], dtype=float).reshape(-1, 3)
     cand_type = np.array([f.feature_type for f in candidates], dtype=object)
     n_object_features = len(objects_f)
+    # Moving objects (7.1): their features follow the object's path, offset as placed.
+    obj_paths = [ObjectPath(o.position, o.motion) for o in scenario.objects]
+    moving_idx = np.array(
+        [k for k, f in enumerate(objects_f) if obj_paths[f.object_index].moves], dtype=np.int64
+    )
+    moving_offset = cand_pos[moving_idx] - np.array(
+        [obj_paths[objects_f[k].object_index].start_position for k in moving_idx.tolist()]
+    ).reshape(-1, 3)
 
     paths = [RobotPath(r) for r in scenario.robots]
     duration = scenario.duration
@@ -288,6 +305,10 @@ def simulate(
         sensor = robot.sensors[key % 1000]
         pose = paths[key // 1000].pose(stamp)
         view = _sensor_view(sensor, pose)
+        if len(moving_idx):
+            cand_pos[moving_idx] = moving_offset + np.array(
+                [obj_paths[objects_f[k].object_index].position(stamp) for k in moving_idx.tolist()]
+            )
         visible = np.zeros(len(candidates), dtype=bool)
         relevant = np.isin(cand_type, list(sensor.detectors)) if len(candidates) else visible
         if relevant.any():
@@ -307,8 +328,8 @@ def simulate(
                 f = candidates[i]
                 if i < n_object_features:
                     seen_ids.append(f.id)
-                if rng.random() < detection_probability(f, sensor_pos):
-                    pos, radius = _noisy(rng, f, bias)
+                if rng.random() < detection_probability(f, sensor_pos, cand_pos[i]):
+                    pos, radius = _noisy(rng, f, bias, cand_pos[i])
                     features.append({"position": pos, "radius": radius, "text": f.text})
                     labels.append(
                         {
@@ -375,6 +396,7 @@ def simulate(
                 "type": scenario.object_types[obj.type].type,
                 "position": list(obj.position),
                 "features": [_feature_doc(f) for f in objects_f if f.object_index == i],
+                **_motion_doc(obj, obj_paths[i], duration),
             }
             for i, obj in enumerate(scenario.objects)
         ],
@@ -401,6 +423,25 @@ def simulate(
         ground_truth=ground_truth,
         paths={r.name: p.polyline() for r, p in zip(scenario.robots, paths, strict=True)},
     )
+
+
+def _motion_doc(obj: Any, path: ObjectPath, duration: float) -> dict[str, Any]:
+    """Ground truth of a moving object: its motion, end position and trajectory.
+
+    ``position`` becomes where it is at the end of the run (what the final
+    objects are compared with); ``start`` is where it began; ``trajectory``
+    is ``[[t, x, y, z], ...]``. Static objects get nothing (unchanged ground truth).
+    """
+    if obj.motion is None:
+        return {}
+    if not path.moves:
+        return {"motion": obj.motion.kind}
+    return {
+        "motion": obj.motion.kind,
+        "start": list(obj.position),
+        "position": [float(c) for c in path.position(duration)],
+        "trajectory": path.trajectory(duration),
+    }
 
 
 def _feature_doc(f: TrueFeature) -> dict[str, Any]:

@@ -186,7 +186,7 @@ class CvKalmanSettings(ComponentSettings):
 
     method: Literal["cv_kalman"] = "cv_kalman"
     acceleration_psd: float = Field(
-        default=0.1,
+        default=0.5,
         ge=0.0,
         le=1.0e3,
         strict=True,
@@ -202,7 +202,7 @@ class CvKalmanSettings(ComponentSettings):
         "radius_sigma_ratio * the feature's radius",
     )
     radius_sigma_ratio: float = Field(
-        default=0.5,
+        default=1.0,
         gt=0.0,
         le=100.0,
         strict=True,
@@ -216,7 +216,7 @@ class CvKalmanSettings(ComponentSettings):
         description="standard deviation of a new track's velocity (it starts at 0), m/s",
     )
     max_coast: float = Field(
-        default=2.0,
+        default=1.0,
         gt=0.0,
         le=1.0e6,
         strict=True,
