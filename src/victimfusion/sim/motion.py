@@ -49,7 +49,9 @@ class MotionSpec(BaseModel):
     def _consistent(self) -> MotionSpec:
         for i, point in enumerate(self.path):
             if not all(abs(c) <= _MAX_COORD_M for c in point):
-                raise ValueError(f"path.{i} = {list(point)}: coordinates within ±{_MAX_COORD_M:g} m")
+                raise ValueError(
+                    f"path.{i} = {list(point)}: coordinates within ±{_MAX_COORD_M:g} m"
+                )
         if self.kind == "waving":
             if self.path or self.speed is not None:
                 raise ValueError(

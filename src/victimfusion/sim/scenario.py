@@ -410,12 +410,12 @@ class Scenario(_Spec):
                     f"{', '.join(self.object_types)}"
                 )
             own = {f.feature for f in self.object_types[obj.type].features}
-            if obj.motion is not None and obj.motion.kind == "waving":
-                if not any(ft[f].type == "motion" for f in own):
-                    raise ValueError(
-                        f"objects.{i}.motion.kind = waving: object type {obj.type!r} has no "
-                        "feature of config type motion (a waving limb is seen as motion)"
-                    )
+            waving = obj.motion is not None and obj.motion.kind == "waving"
+            if waving and not any(ft[f].type == "motion" for f in own):
+                raise ValueError(
+                    f"objects.{i}.motion.kind = waving: object type {obj.type!r} has no "
+                    "feature of config type motion (a waving limb is seen as motion)"
+                )
             for key in (*obj.probability, *obj.texts):
                 if key not in own:
                     raise ValueError(

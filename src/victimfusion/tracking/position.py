@@ -105,6 +105,10 @@ class PositionEstimator(Component):
         """Extra search radius (m) a k-d tree must add for :meth:`pair_scores` (0: eq. 4.9)."""
         return 0.0
 
+    def gate_positions(self, table: TrackTable) -> np.ndarray:
+        """(n, 3) the positions :meth:`pair_scores` measures from (the published ones)."""
+        return table.position
+
 
 class StaticSettings(ComponentSettings):
     """``static``: keep the creating feature's position and radius (verification, 4.6)."""
@@ -223,6 +227,22 @@ class CvKalmanSettings(ComponentSettings):
         description="a track not assigned a feature for this many stream seconds stops "
         "being predicted (it stays where it was last predicted), s",
     )
+    motion_gate: float = Field(
+        default=16.27,
+        gt=0.0,
+        le=1.0e6,
+        strict=True,
+        description="a static track starts moving when the filter's position leaves the "
+        "mean of its features: d^T (P_pp + R / n)^-1 d above this (chi^2, 3 degrees of "
+        "freedom; 16.27 = 99.9 %); until then it publishes that mean (eq. 4.10)",
+    )
+    min_speed: float = Field(
+        default=0.15,
+        ge=0.0,
+        le=100.0,
+        strict=True,
+        description="a moving track stays moving while the filter's speed is above this, m/s",
+    )
 
 
 @POSITION.register
@@ -255,6 +275,16 @@ class CvKalman(PositionEstimator):
     feature with ``P_0 = diag(sigma^2 I, initial_velocity_sigma^2 I)`` and
     velocity 0; with q = 0 and initial_velocity_sigma = 0 the filter is the
     mean of eq. 4.10 weighted by 1 / sigma^2 (the mean itself for a constant sigma).
+
+    Published position (the table's ``position``, what fusion and snapshots
+    see): a static track publishes the running mean of the features it got
+    since it last moved (eq. 4.10), which a filter with process noise cannot
+    beat on a static object. It starts moving when the filter's position
+    leaves that mean, ``d = p_filter - mean``, ``d^T (P_pp + R / n)^-1 d >
+    motion_gate``, and stays moving while the filter's speed is above
+    ``min_speed``; a moving track publishes the filter's position (and the
+    mean restarts). The gate and the prediction always use the filter's own
+    position ``extra["filter_position"]``.
     """
 
     name = "cv_kalman"
@@ -262,9 +292,20 @@ class CvKalman(PositionEstimator):
     moving = True
 
     def attach(self, table: TrackTable) -> None:
+        table.add_column("filter_position", (3,))
         table.add_column("velocity", (3,))
         table.add_column("covariance", (6, 6))
         table.add_column("state_stamp", ())
+        table.add_column("mean_position", (3,))  # mean of the features since it last moved
+        table.add_column("mean_count", ())
+        table.add_column("moving", ())  # 1.0 while the velocity is significant
+
+    def _publish(self, table: TrackTable, rows: np.ndarray) -> None:
+        """The table's position: the filter's while moving, else the features' mean."""
+        moving = table.extra["moving"][rows] > 0.0
+        table.position[rows] = np.where(
+            moving[:, None], table.extra["filter_position"][rows], table.extra["mean_position"][rows]
+        )
 
     def _sigma2(self, radii: np.ndarray) -> np.ndarray:
         s: CvKalmanSettings = self.settings  # type: ignore[assignment]
@@ -282,8 +323,12 @@ class CvKalman(PositionEstimator):
         p0[:, idx, idx] = self._sigma2(radii)[:, None]  # position: the feature's sigma^2
         p0[:, idx + 3, idx + 3] = s.initial_velocity_sigma**2  # velocity
         table.extra["covariance"][rows] = p0
+        table.extra["filter_position"][rows] = positions
         table.extra["velocity"][rows] = 0.0
         table.extra["state_stamp"][rows] = stamp
+        table.extra["mean_position"][rows] = positions
+        table.extra["mean_count"][rows] = 1.0
+        table.extra["moving"][rows] = 0.0
 
     def _step(self, table: TrackTable, rows: np.ndarray, stamp: float) -> np.ndarray:
         """dt of each row to ``stamp``, not beyond its last feature + max_coast."""
@@ -295,7 +340,7 @@ class CvKalman(PositionEstimator):
         """x^- = F x, P^- = F P F^T + Q of these rows by their dt (eq. 4.13/4.14)."""
         q = self.settings.acceleration_psd  # type: ignore[attr-defined]
         vel = table.extra["velocity"][rows]
-        table.position[rows] += vel * dt[:, None]  # p^- = p + dt v
+        table.extra["filter_position"][rows] += vel * dt[:, None]  # p^- = p + dt v
         P = table.extra["covariance"][rows]
         # F P F^T blockwise: [[Ppp + dt(Pvp + Ppv) + dt^2 Pvv, Ppv + dt Pvv], [Pvp + dt Pvv, Pvv]]
         d = dt[:, None, None]
@@ -323,6 +368,7 @@ class CvKalman(PositionEstimator):
             rows, dt = rows[moved], dt[moved]
             self.predict(table, rows, dt)
             table.extra["state_stamp"][rows] += dt
+            self._publish(table, rows)
 
     def update(
         self, table: TrackTable, rows: np.ndarray, positions: np.ndarray, radii: np.ndarray
@@ -333,12 +379,33 @@ class CvKalman(PositionEstimator):
         S[:, idx, idx] += self._sigma2(radii)[:, None]
         # K^T = S^-1 H P^-  (S and P symmetric), so K = P^- H^T S^-1   (eq. 4.15)
         K = np.linalg.solve(S, P[:, :3, :]).transpose(0, 2, 1)  # (n, 6, 3)
-        y = positions - table.position[rows]  # innovation z - H x^-
+        y = positions - table.extra["filter_position"][rows]  # innovation z - H x^-
         dx = np.einsum("nij,nj->ni", K, y)  # x = x^- + K y              (eq. 4.16)
-        table.position[rows] += dx[:, :3]
-        table.extra["velocity"][rows] += dx[:, 3:]
+        table.extra["filter_position"][rows] += dx[:, :3]
+        vel = table.extra["velocity"][rows] + dx[:, 3:]
+        table.extra["velocity"][rows] = vel
         P = P - K @ P[:, :3, :]  # P = (I - K H) P^-                        (eq. 4.17)
-        table.extra["covariance"][rows] = 0.5 * (P + P.transpose(0, 2, 1))
+        P = 0.5 * (P + P.transpose(0, 2, 1))
+        table.extra["covariance"][rows] = P
+        s: CvKalmanSettings = self.settings  # type: ignore[assignment]
+        # The mean of the features since the track last moved (eq. 4.10).
+        count = table.extra["mean_count"][rows] + 1.0
+        mean = table.extra["mean_position"][rows]
+        mean += (positions - mean) / count[:, None]
+        # Static -> moving: the filter left that mean (d^T (P_pp + R/n)^-1 d vs chi^2(3));
+        # moving stays moving while the filter's speed is above min_speed.
+        d = table.extra["filter_position"][rows] - mean
+        C = P[:, :3, :3].copy()
+        C[:, idx, idx] += (self._sigma2(radii) / count)[:, None]
+        m2 = np.einsum("ni,ni->n", d, np.linalg.solve(C, d[:, :, None])[:, :, 0])
+        was_moving = table.extra["moving"][rows] > 0.0
+        speed = np.linalg.norm(vel, axis=1)
+        moving = np.where(was_moving, speed > s.min_speed, m2 > s.motion_gate)
+        table.extra["moving"][rows] = moving.astype(float)
+        # While it moves, the mean restarts at each feature (the object's new place).
+        table.extra["mean_position"][rows] = np.where(moving[:, None], positions, mean)
+        table.extra["mean_count"][rows] = np.where(moving, 1.0, count)
+        self._publish(table, rows)
         n = table.n_features[rows].astype(float)
         table.radius[rows] += (radii - table.radius[rows]) / n  # eq. 4.11
         # The measurement is taken as at the state's time; after a coast the state's
@@ -349,7 +416,11 @@ class CvKalman(PositionEstimator):
 
     def positions_at(self, table: TrackTable, rows: np.ndarray, stamp: float) -> np.ndarray:
         dt = self._step(table, rows, stamp)
-        return table.position[rows] + table.extra["velocity"][rows] * dt[:, None]
+        moving = table.extra["moving"][rows] > 0.0
+        predicted = (
+            table.extra["filter_position"][rows] + table.extra["velocity"][rows] * dt[:, None]
+        )
+        return np.where(moving[:, None], predicted, table.position[rows])
 
     def position_covariance(self, table: TrackTable, rows: np.ndarray) -> np.ndarray:
         """H P H^T: the position block of the filter's covariance (at the state's time)."""
@@ -369,9 +440,12 @@ class CvKalman(PositionEstimator):
         G = table.extra["covariance"][rows, :3, :3].copy()
         idx = np.arange(3)
         G[:, idx, idx] += ((table.radius[rows] + radii[f_idx]) ** 2)[:, None]
-        y = positions[f_idx] - table.position[rows]
+        y = positions[f_idx] - table.extra["filter_position"][rows]
         w = np.linalg.solve(G, y[:, :, None])[:, :, 0]
         return np.sqrt(np.maximum(np.einsum("ni,ni->n", y, w), 0.0))
+
+    def gate_positions(self, table: TrackTable) -> np.ndarray:
+        return table.extra["filter_position"]
 
     def reach(self, table: TrackTable) -> float:
         """sqrt(max trace H P H^T): the largest eigenvalue of G is at most

@@ -352,7 +352,7 @@ class FeatureTracker:
             f_idx = np.repeat(np.arange(n_f), n_old)
             rows = np.tile(np.arange(n_old), n_f)
         else:
-            tree = cKDTree(t.position)
+            tree = cKDTree(self.position.gate_positions(t))
             extra = self.position.reach(t)
             reach = s_new * np.sqrt((radii + t.radius.max()) ** 2 + extra**2)
             hits = tree.query_ball_point(positions, reach)
