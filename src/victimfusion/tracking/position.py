@@ -303,8 +303,9 @@ class CvKalman(PositionEstimator):
     def _publish(self, table: TrackTable, rows: np.ndarray) -> None:
         """The table's position: the filter's while moving, else the features' mean."""
         moving = table.extra["moving"][rows] > 0.0
+        x = table.extra
         table.position[rows] = np.where(
-            moving[:, None], table.extra["filter_position"][rows], table.extra["mean_position"][rows]
+            moving[:, None], x["filter_position"][rows], x["mean_position"][rows]
         )
 
     def _sigma2(self, radii: np.ndarray) -> np.ndarray:
