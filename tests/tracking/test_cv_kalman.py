@@ -44,8 +44,8 @@ def feed(t: FeatureTracker, stamp: float, features: list, fov=None):
 def test_predict_and_update_against_a_computation_by_hand():
     q, sigma, v0, dt, z = 0.1, 0.1, 1.0, 0.5, 0.3
     t = tracker(
-        {"method": "cv_kalman", "acceleration_psd": q, "measurement_sigma": sigma,
-         "initial_velocity_sigma": v0, "max_coast": 10.0}
+        {"method": "cv_kalman", "acceleration_psd": q, "static_acceleration_psd": q,
+         "measurement_sigma": sigma, "initial_velocity_sigma": v0, "max_coast": 10.0}
     )
     feed(t, 0.0, [((0.0, 0.0, 0.0), 0.1)])
     P0 = t.table.extra["covariance"][0]
@@ -75,6 +75,21 @@ def test_predict_and_update_against_a_computation_by_hand():
     assert kp == pytest.approx(0.963526, abs=1e-6) and kv == pytest.approx(1.869301, abs=1e-6)
 
 
+def test_a_static_track_predicts_without_process_noise():
+    t = tracker({"method": "cv_kalman", "measurement_sigma": 0.05})
+    feed(t, 0.0, [((0.0, 0.0, 0.0), 0.1)])
+    feed(t, 0.5, [((0.0, 0.0, 0.0), 0.1)])
+    assert t.table.extra["moving"][0] == 0.0
+    before = t.table.extra["covariance"][0].copy()
+    t.position.predict_to(t.table, 1.0)  # 0.5 s without a feature
+    after = t.table.extra["covariance"][0]
+    dt = 0.5
+    # P_pp grows only by the velocity's own uncertainty: F P F^T, Q = 0 while static
+    expected = before[0, 0] + 2 * dt * before[0, 3] + dt**2 * before[3, 3]
+    assert after[0, 0] == pytest.approx(expected, rel=1e-12)
+    assert after[3, 3] == pytest.approx(before[3, 3], rel=1e-12)
+
+
 def test_predict_alone_is_f_p_ft_plus_q():
     est = CvKalman(CvKalmanSettings(acceleration_psd=2.0, measurement_sigma=0.2))
     t = FeatureTracker("face", config("cv_kalman").feature_types["face"]).table
@@ -90,6 +105,7 @@ def test_predict_alone_is_f_p_ft_plus_q():
     P = np.diag([0.04, 0.04, 0.04, 0.3, 0.3, 0.3])
     P[0, 3] = P[3, 0] = 0.01
     t.extra["covariance"][0] = P
+    t.extra["moving"][0] = 1.0  # a moving track: q = acceleration_psd
     dt = 0.25
     est.predict(t, np.array([0]), np.array([dt]))
     F = np.eye(6)

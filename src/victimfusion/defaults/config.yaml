@@ -29,10 +29,12 @@ feature_types:
     #   kalman                eq. 4.12-4.17, static state; measurement_variance
     #                         (R as a variance in m^2, default 0.01; P_0 = I)
     #   cv_kalman             constant velocity, for moving victims (7.1):
-    #                         acceleration_psd (q, m^2/s^3, 0.5), measurement_sigma
+    #                         acceleration_psd (q, m^2/s^3, 0.5; while static:
+    #                         static_acceleration_psd, 0), measurement_sigma
     #                         (m, null: radius_sigma_ratio 1.0 x the feature's
     #                         radius), initial_velocity_sigma (m/s, 1.0),
-    #                         max_coast (s, 1.0)
+    #                         max_coast (s, 1.0), motion_gate (16.27), min_speed
+    #                         (m/s, 0.15); see README "What the world model does"
     position: {method: mean}
     # The probability method (4.3.2): static | detection_rate (eq. 4.18) |
     # sensor (eq. 4.19/4.20). sensor takes an optional clamp: [min, max] of

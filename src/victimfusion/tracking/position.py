@@ -197,6 +197,14 @@ class CvKalmanSettings(ComponentSettings):
         description="q, the spectral density of the white-noise acceleration, m^2/s^3 "
         "(0: constant velocity; a walking person about 0.1-1)",
     )
+    static_acceleration_psd: float = Field(
+        default=0.0,
+        ge=0.0,
+        le=1.0e3,
+        strict=True,
+        description="q while the track is static (not moving), m^2/s^3: a static track's "
+        "gate does not widen while nobody looks at it",
+    )
     measurement_sigma: float | None = Field(
         default=None,
         gt=0.0,
@@ -253,7 +261,9 @@ class CvKalman(PositionEstimator):
     covariance ``P`` (``extra["covariance"]``, 6 x 6), the time of the state
     ``extra["state_stamp"]``. With the 3 x 3 identity I and dt the time step:
 
-    * predict (the thesis' eq. 4.13/4.14 with A = F and Q > 0)::
+    * predict (the thesis' eq. 4.13/4.14 with A = F and Q > 0; q is
+      ``acceleration_psd`` while the track moves, ``static_acceleration_psd``
+      while it is static)::
 
           F = [[I, dt I], [0, I]]
           Q = q [[dt^3/3 I, dt^2/2 I], [dt^2/2 I, dt I]]   (white-noise acceleration,
@@ -339,7 +349,9 @@ class CvKalman(PositionEstimator):
 
     def predict(self, table: TrackTable, rows: np.ndarray, dt: np.ndarray) -> None:
         """x^- = F x, P^- = F P F^T + Q of these rows by their dt (eq. 4.13/4.14)."""
-        q = self.settings.acceleration_psd  # type: ignore[attr-defined]
+        s: CvKalmanSettings = self.settings  # type: ignore[assignment]
+        moving = table.extra["moving"][rows] > 0.0
+        q = np.where(moving, s.acceleration_psd, s.static_acceleration_psd)
         vel = table.extra["velocity"][rows]
         table.extra["filter_position"][rows] += vel * dt[:, None]  # p^- = p + dt v
         P = table.extra["covariance"][rows]
@@ -351,7 +363,7 @@ class CvKalman(PositionEstimator):
         out[:, :3, 3:] = Ppv + d * Pvv
         out[:, 3:, :3] = Pvp + d * Pvv
         out[:, 3:, 3:] = Pvv
-        if q > 0.0:  # + Q (white-noise acceleration)
+        if q.any():  # + Q (white-noise acceleration)
             idx = np.arange(3)
             out[:, idx, idx] += (q * dt**3 / 3.0)[:, None]
             out[:, idx, idx + 3] += (q * dt**2 / 2.0)[:, None]

@@ -1,8 +1,8 @@
 # A victim walking past the robot (thesis 7.1: "track objects that move").
 #
 # The robot stands in a hall and looks east. A conscious victim walks at
-# 0.5 m/s from the south-east corner north, 3 m in front of the robot, across
-# the whole field of view, and stops at the north wall; a second victim lies
+# 0.5 m/s from the south, 3 m in front of the robot, across the whole field
+# of view, and stops at the north wall (6.4 m in 12.8 s); a second victim lies
 # still and waves an arm (motion without displacement). With the static
 # position estimators (`position: {method: mean}`) the walker's tracks lag
 # behind it, every few frames a feature falls outside the eq. 4.9 gate and
@@ -57,7 +57,7 @@ objects:
   - name: Walking Person
     type: walking_person
     position: [4.0, 0.8, 1.5]
-    motion: {kind: walking, speed: 0.5, path: [[4.0, 7.2]], start: 2.0}
+    motion: {kind: walking, speed: 0.5, path: [[4.0, 7.2]], start: 0.0}
   - name: Waving Person
     type: waving_person
     position: [5.5, 3.0, 0.3]
