@@ -64,8 +64,8 @@ def checkpoint_at_least(out: Path, stamp: float):
     return lambda: consistent(out)["stamp"] >= stamp
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
-def test_sigterm_and_sigint_write_the_final_outputs(tmp_path, sig):
+@pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_sigterm_and_sigint_write_the_final_outputs(tmp_path, sig, code):
     out = tmp_path / "out"
     proc = start_track(out, "--checkpoint", "1")
     proc.stdin.write(lines(0, 10))
@@ -73,7 +73,7 @@ def test_sigterm_and_sigint_write_the_final_outputs(tmp_path, sig):
     wait_for(checkpoint_at_least(out, 4.0))  # the replay is running and waiting for input
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err
+    assert proc.returncode == code, err  # 128 + the signal, as a shell reports it
     assert "interrupted: the results so far are in" in err
     manifest = consistent(out)
     assert manifest["stamp"] == 4.5 and manifest["messages"] == 20

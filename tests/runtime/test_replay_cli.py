@@ -203,7 +203,7 @@ def test_sigterm_stops_a_replay_and_writes_what_was_replayed(bags, replays, tmp_
         _, stderr = proc.communicate(timeout=120)
     finally:
         proc.kill()
-    assert proc.returncode == 130, stderr
+    assert proc.returncode == 143, stderr  # 128 + SIGTERM
     assert "interrupted" in stderr
     assert json.loads((out / "objects.json").read_text())["objects"] is not None
     assert (out / "features.jsonl").is_file() and not (out / "features.jsonl.part").exists()

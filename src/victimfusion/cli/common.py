@@ -27,6 +27,7 @@ __all__ = [
     "load_config_or_exit",
     "objects_table",
     "out",
+    "Signals",
     "say",
     "terminate_as_interrupt",
 ]
@@ -87,27 +88,57 @@ def check_writable_file(path: Path, what: str) -> None:
         raise fail(f"{path}: {what}: cannot write there: {exc.strerror}") from None
 
 
-@contextlib.contextmanager
-def terminate_as_interrupt() -> Iterator[None]:
-    """Inside the block, SIGTERM acts as Ctrl-C: the first SIGINT or SIGTERM raises
-    KeyboardInterrupt (the runtime loop stops and finishes its sinks, so the final
-    outputs are written); later ones are ignored, so they cannot cut that writing short.
+class Signals:
+    """The first SIGINT or SIGTERM a command got (see :func:`terminate_as_interrupt`).
+
+    Calling it answers "stop now?" (a ``should_stop`` for the runtime loop or
+    the simulator).
     """
-    raised = False
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+
+    def __call__(self) -> bool:
+        return self.signum is not None
+
+    @property
+    def exit_code(self) -> int:
+        """128 + the signal's number, as a shell reports it: 130 for SIGINT, 143 for SIGTERM."""
+        return 128 + (self.signum if self.signum is not None else signal.SIGINT)
+
+
+@contextlib.contextmanager
+def terminate_as_interrupt(
+    raise_interrupt: bool = True, signals: Signals | None = None
+) -> Iterator[Signals]:
+    """Inside the block, SIGTERM acts as Ctrl-C.
+
+    The first SIGINT or SIGTERM is recorded in the :class:`Signals` yielded and
+    (with ``raise_interrupt``) raises KeyboardInterrupt, so the runtime loop
+    stops and finishes its sinks and the final outputs are written; without it
+    only the flag is set, for work that polls it (the simulator, the loop's
+    ``should_stop``). Later signals are ignored, so they cannot cut that
+    writing short. Exit with ``signals.exit_code`` (130 or 143) afterwards.
+
+    Args:
+        raise_interrupt: Raise KeyboardInterrupt at the first signal (else only record it).
+        signals: Record into this object (default: a new one).
+    """
+    signals = signals if signals is not None else Signals()
 
     def _interrupt(signum: int, frame: object) -> None:
-        nonlocal raised
-        if not raised:
-            raised = True
-            raise KeyboardInterrupt
+        if signals.signum is None:
+            signals.signum = signum
+            if raise_interrupt:
+                raise KeyboardInterrupt
 
     try:
         previous = {s: signal.signal(s, _interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
     except ValueError:  # not the main thread: leave signals alone
-        yield
+        yield signals
         return
     try:
-        yield
+        yield signals
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)

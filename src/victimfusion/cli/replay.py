@@ -31,6 +31,7 @@ from ..runtime.pacing import paced
 from ..world import Update, WorldModel
 from . import viz
 from .common import (
+    Signals,
     err,
     fail,
     load_config_or_exit,
@@ -175,7 +176,7 @@ def replay(
     The config's `sensors:` section says which topics feed which detector input
     (`victimfusion replay --list RECORDING` shows it). Messages that cannot be used
     are reported with their topic and stamp and skipped. Ctrl-C or SIGTERM stops the
-    replay and writes the results so far (exit 130). The run folder also gets
+    replay and writes the results so far (exit 130, or 143 for SIGTERM). The run folder also gets
     run.mcap (map, tf, tracks, objects, the detectors' annotated images; open it in
     Foxglove) and evidence/ (the best view of each object); --foxglove serves it live.
     """
@@ -183,6 +184,7 @@ def replay(
     from ..runtime.recording import Recording, RecordingSource
 
     cfg = load_config_or_exit(config)
+    signals = Signals()
     rec = Recording(recording)
     try:
         rec.__enter__()
@@ -210,7 +212,7 @@ def replay(
                 source, world, cfg, out_dir, checkpoint, scene, rate, console_host, console_port
             )
         else:
-            stats = _run(source, world, out_dir, quiet, checkpoint, scene, rate)
+            stats = _run(source, world, out_dir, quiet, checkpoint, scene, rate, signals)
         grid = source.grid
         try:
             if grid is not None:
@@ -225,19 +227,19 @@ def replay(
         say(f"interrupted: the results so far are in {out_dir}")
     _summary(source, world, stats, out_dir, quiet, viz.written_files(scene))
     if stopped:
-        raise typer.Exit(130)
+        raise typer.Exit(signals.exit_code)
     viz.finish_scene(scene)
 
 
 def _run(source, world, out_dir: Path, quiet: bool, checkpoint: float | None,
-         scene: list[Sink], rate: float | None) -> RunStats:
+         scene: list[Sink], rate: float | None, signals: Signals) -> RunStats:
     sinks: list[Sink] = [
         JsonlWriter(out_dir / "features.jsonl"),
         ResultFiles(out_dir, checkpoint_every=checkpoint),
         *scene,
     ]
     inputs = paced(source, rate)
-    with terminate_as_interrupt(), Progress(
+    with terminate_as_interrupt(signals=signals), Progress(
         TextColumn("[bold]replaying[/] {task.description}"),
         BarColumn(),
         TextColumn("{task.fields[stream]}"),

@@ -32,7 +32,7 @@ from ..sim.runs import (
 )
 from ..sim.scenario import BUILTIN_SCENARIOS, Scenario, load_scenario
 from . import viz
-from .common import check_out_dir, err, fail, out
+from .common import check_out_dir, err, fail, out, terminate_as_interrupt
 
 __all__ = ["evaluate_command", "run_command", "sim_app"]
 
@@ -202,24 +202,32 @@ def run_command(
                 done=f"{done:.0f}/{total:.0f} {unit}",
             )
 
-        try:
-            if sensor_level:
-                from ..sim.sensor_run import run_sensor_scenario
+        # SIGINT/SIGTERM only set a flag that the simulator and the loop poll: the
+        # run stops there and what was done is written (exit 130/143), also when the
+        # signal comes while the files are written.
+        with terminate_as_interrupt(raise_interrupt=False) as signals:
+            try:
+                if sensor_level:
+                    from ..sim.sensor_run import run_sensor_scenario
 
-                run = run_sensor_scenario(
-                    sc, cfg, seed, match_distance, progress=progress, bag_dir=write_bag,
-                    sinks=sinks, rate=rate,
-                )
-            else:
-                run = run_scenario(
-                    sc, cfg, seed, match_distance, progress=progress, sinks=sinks, rate=rate
-                )
-        except VictimFusionError as exc:  # also the live view's ServerError (port taken)
-            raise fail(str(exc)) from None
-    try:
-        files = write_run(run, target)
-    except (OSError, VictimFusionError) as exc:
-        raise fail(f"{target}: cannot write the run: {exc}") from None
+                    run = run_sensor_scenario(
+                        sc, cfg, seed, match_distance, progress=progress, bag_dir=write_bag,
+                        sinks=sinks, rate=rate, should_stop=signals,
+                    )
+                else:
+                    run = run_scenario(
+                        sc, cfg, seed, match_distance, progress=progress, sinks=sinks,
+                        rate=rate, should_stop=signals,
+                    )
+            except VictimFusionError as exc:  # also the live view's ServerError (port taken)
+                raise fail(str(exc)) from None
+            try:
+                files = write_run(run, target)
+            except (OSError, VictimFusionError) as exc:
+                raise fail(f"{target}: cannot write the run: {exc}") from None
+    if run.interrupted or signals():
+        err.print(f"interrupted: the run up to {run.sim.ground_truth['duration']:.1f} s "
+                  f"of stream is in {target}", markup=False, highlight=False)
     written = sorted(p.name for p in (*files.values(), *viz.written_files(sinks)))
     if not quiet:
         out.print(_victim_line(run.evaluation), highlight=False)
@@ -234,6 +242,8 @@ def run_command(
             highlight=False,
             markup=False,
         )
+    if signals():  # a stopped run does not keep serving (--foxglove-keep)
+        raise typer.Exit(signals.exit_code)
     viz.finish_scene(sinks, note=lambda line: err.print(line, markup=False))
 
 sim_app = typer.Typer(help="The simulator's own tools (thesis 5.6 and beyond).",

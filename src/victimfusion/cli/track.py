@@ -54,7 +54,7 @@ def track(
 
     A line that is not a valid message is reported with its line number and
     skipped; the replay goes on. A file with no valid message at all exits 2.
-    Ctrl-C or SIGTERM stops the replay and writes the results so far (exit 130).
+    Ctrl-C or SIGTERM stops the replay and writes the results so far (exit 130 or 143).
     """
     cfg = load_config_or_exit(config)
     try:
@@ -67,7 +67,7 @@ def track(
         with JsonlSource(input) as source:
             check_out_dir(out_dir)  # after the input is known to be readable
             big = source.size is not None and source.size > 1_000_000
-            with terminate_as_interrupt(), Progress(
+            with terminate_as_interrupt() as signals, Progress(
                 TextColumn("replaying {task.description}", markup=False),
                 BarColumn(),
                 TextColumn("{task.percentage:>3.0f}%"),
@@ -102,4 +102,4 @@ def track(
             markup=False,
         )
     if stats.interrupted:
-        raise typer.Exit(130)
+        raise typer.Exit(signals.exit_code)

@@ -30,7 +30,7 @@ import itertools
 import json
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -64,6 +64,7 @@ __all__ = [
     "read_document",
     "run_scenario",
     "simulator_inputs",
+    "stopped_at",
     "write_run",
 ]
 
@@ -81,6 +82,7 @@ class RunOutput:
     config: Config
     sim_seconds: float
     world_seconds: float
+    interrupted: bool = False
 
 
 def run_scenario(
@@ -92,6 +94,7 @@ def run_scenario(
     progress: Callable[[str, float, float], None] | None = None,
     sinks: Sequence[Sink] = (),
     rate: float | None = None,
+    should_stop: Callable[[], bool] | None = None,
 ) -> RunOutput:
     """Simulate ``scenario``, run the world model over the stream and evaluate.
 
@@ -105,6 +108,10 @@ def run_scenario(
         rate: Feed the loop at ``rate`` x stream time (1.0 = real time, for a
             live view); None is as fast as possible. Only the wall-clock time
             changes, never the result.
+        should_stop: Polled during the simulation and after each message (a
+            signal): True stops the run there; the result (``interrupted``) is
+            the stream up to the last message the world model took, so the
+            run folder stays consistent (see :func:`stopped_at`).
     """
     config = config if config is not None else load_config()
     t0 = time.perf_counter()
@@ -113,22 +120,41 @@ def run_scenario(
         seed=seed,
         config=config,
         progress=None if progress is None else (lambda t, d: progress("simulation", t, d)),
+        should_stop=should_stop,
     )
     t1 = time.perf_counter()
     wm = WorldModel(config, occlusion=OcclusionTest(make_caster(scenario, sim.grid)))
     problems: list[str] = []
     loop_sinks = [] if progress is None else [_Progress(progress, len(sim.messages))]
     loop_sinks.extend(sinks)
-    run(scenario_source(scenario, sim.grid, simulator_inputs(sim), rate), wm, loop_sinks,
-        report=problems.append)
+    stats = run(scenario_source(scenario, sim.grid, simulator_inputs(sim), rate), wm,
+                loop_sinks, report=problems.append, should_stop=should_stop)
     if problems:  # the simulator made a message the world model rejects: a bug, not input
         raise VictimFusionError(f"simulated stream rejected: {problems[0]}")
+    if stats.interrupted:
+        sim = stopped_at(sim, stats.messages)
     tracks, objects = wm.tracks_document(), wm.objects_document()
     t2 = time.perf_counter()
     evaluation = evaluate_run(
         sim.messages, sim.ground_truth, tracks, objects, config, match_distance, outlier_distance
     )
-    return RunOutput(sim, tracks, objects, evaluation, config, t1 - t0, t2 - t1)
+    return RunOutput(sim, tracks, objects, evaluation, config, t1 - t0, t2 - t1,
+                     interrupted=stats.interrupted)
+
+
+def stopped_at(sim: SimResult, n_messages: int) -> SimResult:
+    """The simulation cut to its first ``n_messages`` (those the world model took).
+
+    The ground truth keeps the frames of those messages and its ``duration``
+    ends at the last one's stamp, so features.jsonl, tracks, objects and the
+    evaluation of an interrupted run describe the same stream.
+    """
+    messages = sim.messages[:n_messages]
+    truth = dict(sim.ground_truth)
+    truth["frames"] = [f for f in truth.get("frames", ()) if f.get("line", 0) < n_messages]
+    truth["duration"] = float(messages[-1]["stamp"]) if messages else 0.0
+    truth["interrupted"] = True
+    return replace(sim, messages=messages, ground_truth=truth)
 
 
 def check_scenario_probabilities(scenario: Scenario, config: Config) -> None:

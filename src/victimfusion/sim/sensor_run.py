@@ -23,7 +23,7 @@ from ..evaluation import evaluate_run
 from ..geometry.visibility import OcclusionTest
 from ..runtime import Input, Sink, run
 from ..world import Update, WorldModel
-from .runs import RunOutput, scenario_source
+from .runs import RunOutput, scenario_source, stopped_at
 from .scenario import Scenario
 from .sensor_level import SensorLevelSim
 
@@ -57,6 +57,7 @@ def run_sensor_scenario(
     backend: str | None = None,
     sinks: Sequence[Sink] = (),
     rate: float | None = None,
+    should_stop: Callable[[], bool] | None = None,
 ) -> RunOutput:
     """Render ``scenario``'s arena, run the detectors, the world model and the evaluation.
 
@@ -74,6 +75,8 @@ def run_sensor_scenario(
         sinks: More sinks of the loop (MCAP writer, Foxglove server, ...); the
             stream starts with the arena's map as ``data["map"]``.
         rate: Feed the loop at ``rate`` x stream time (None: as fast as possible).
+        should_stop: Polled after each input (a signal): True ends the run
+            there, with the stream up to the last message the world model took.
 
     Returns:
         A RunOutput; ``sim_seconds`` is the rendering and detector time,
@@ -98,7 +101,8 @@ def run_sensor_scenario(
     source = scenario_source(scenario, sim.grid, sim.inputs(), rate)
     t0 = time.perf_counter()
     try:
-        run(source, world, loop_sinks, report=problems.append)
+        stats = run(source, world, loop_sinks, report=problems.append,
+                    should_stop=should_stop)
     finally:
         if writer is not None:
             writer.close()
@@ -108,6 +112,8 @@ def run_sensor_scenario(
         raise VictimFusionError(f"rendered stream rejected: {rejected[0]}")
     tracks, objects = world.tracks_document(), world.objects_document()
     result = sim.result()
+    if stats.interrupted:
+        result = stopped_at(result, stats.messages)
     evaluation = evaluate_run(
         result.messages, result.ground_truth, tracks, objects, config, match_distance,
         outlier_distance,
@@ -120,4 +126,4 @@ def run_sensor_scenario(
     }
     sim_seconds = sim.render_seconds + sim.detect_seconds
     return RunOutput(result, tracks, objects, evaluation, config, sim_seconds,
-                     max(elapsed - sim_seconds, 0.0))
+                     max(elapsed - sim_seconds, 0.0), interrupted=stats.interrupted)

@@ -225,6 +225,7 @@ def simulate(
     seed: int | None = None,
     config: Config | None = None,
     progress: Callable[[float, float], None] | None = None,
+    should_stop: Callable[[], bool] | None = None,
 ) -> SimResult:
     """Run a scenario and return the FeatureBatch stream and the ground truth.
 
@@ -236,6 +237,9 @@ def simulate(
             scenario may use and which of them carry a text (``text_match``);
             None loads the built-in default.
         progress: called as ``progress(stamp, duration)`` every few ticks.
+        should_stop: polled before each tick; True ends the simulation there
+            (a signal): the result is the scenario up to that stamp, and its
+            ground truth's ``duration`` says so.
 
     Returns:
         A :class:`SimResult`. ``ground_truth`` holds ``objects`` (each with its
@@ -284,6 +288,9 @@ def simulate(
     frames: list[dict[str, Any]] = []
     n_clutter = 0
     for k, (stamp, _, key) in enumerate(ticks):
+        if should_stop is not None and should_stop():
+            duration = stamp
+            break
         robot = scenario.robots[key // 1000]
         sensor = robot.sensors[key % 1000]
         pose = paths[key // 1000].pose(stamp)
