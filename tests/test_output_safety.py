@@ -6,6 +6,7 @@ import contextlib
 import hashlib
 import json
 import os
+import random
 import signal
 import subprocess
 import sys
@@ -41,12 +42,20 @@ def lines(t0: int, t1: int) -> str:
 
 
 def consistent(out: Path) -> dict:
-    """The manifest, after checking that both files are strict JSON and match its hashes."""
-    manifest = json.loads((out / "manifest.json").read_text())
+    """The manifest of the current set, after checking that the set is whole and not mixed.
+
+    ``current`` is resolved once (as a reader does); both files of that set are
+    strict JSON and match its manifest's hashes, and the top-level names lead
+    into the same set.
+    """
+    folder = out / os.readlink(out / "current")
+    manifest = json.loads((folder / "manifest.json").read_text())
     for name in ("tracks.json", "objects.json"):
-        data = (out / name).read_bytes()
+        data = (folder / name).read_bytes()
         assert hashlib.sha256(data).hexdigest() == manifest["sha256"][name], name
         json.loads(data, parse_constant=lambda c: pytest.fail(f"{c} in a result file"))
+        assert os.readlink(out / name) == f"current/{name}"
+    assert manifest["checkpoint"] == folder.name
     return manifest
 
 
@@ -67,10 +76,11 @@ def checkpoint_at_least(out: Path, stamp: float):
 @pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
 def test_sigterm_and_sigint_write_the_final_outputs(tmp_path, sig, code):
     out = tmp_path / "out"
-    proc = start_track(out, "--checkpoint", "1")
+    proc = start_track(out, "--checkpoint", "0")  # a set after every message
     proc.stdin.write(lines(0, 10))
     proc.stdin.flush()
-    wait_for(checkpoint_at_least(out, 4.0))  # the replay is running and waiting for input
+    # all 20 messages taken: the replay is running and waiting for input
+    wait_for(lambda: consistent(out)["messages"] == 20)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == code, err  # 128 + the signal, as a shell reports it
@@ -95,31 +105,91 @@ def test_sigkill_leaves_the_files_of_the_last_checkpoint(tmp_path):
     assert before["stamp"] >= 3.0
 
 
-def test_sigkill_at_any_time_during_a_long_replay_leaves_no_half_written_file(tmp_path):
+def test_sigkill_at_any_time_during_a_long_track_leaves_the_last_checkpoint(tmp_path):
     stream = tmp_path / "long.jsonl"
     stream.write_text(lines(0, 4000))
     env = {**os.environ, "PYTHONPATH": str(SRC)}
-    for k, delay in enumerate((0.0, 0.23, 0.61)):
+    rng = random.Random(9)
+    for k in range(6):
         out = tmp_path / f"out{k}"
         proc = subprocess.Popen(
             [sys.executable, "-m", "victimfusion", "track", str(stream), "--out", str(out),
-             "-q", "--checkpoint", "1"],
+             "-q", "--checkpoint", "0"],  # a set after every message: kills land mid-write
             env=env,
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
         )
-        wait_for(lambda out=out: (out / "manifest.json").exists())  # checkpoints under way
-        time.sleep(delay)
+        wait_for(lambda out=out: (out / "current").is_symlink())  # checkpoints under way
+        time.sleep(rng.uniform(0.0, 0.4))
         proc.kill()
         proc.wait(timeout=30)
-        # every file is complete strict JSON, never half of one (the three renames of a
-        # checkpoint follow each other within microseconds; the manifest's hashes
-        # reveal a kill that falls between them)
-        for name in ("tracks.json", "objects.json", "manifest.json"):
-            if (out / name).exists():
-                json.loads((out / name).read_text(), parse_constant=pytest.fail)
-        assert not [p.name for p in out.iterdir() if not p.name.endswith(".json")
-                    and not p.name.endswith(".tmp")]
+        newest = max(int(p.name) for p in (out / "checkpoints").iterdir()
+                     if not p.name.startswith("."))
+        manifest = consistent(out)
+        # the last complete set is current: a newer folder exists only as a whole set
+        # that the kill kept from being swapped in
+        assert int(manifest["checkpoint"]) in (newest, newest - 1)
+        assert manifest["messages"] >= 1
+
+
+def _write_sets_until_killed(out: Path, seed: int) -> None:  # the child of a fork
+    from victimfusion.runtime.files import write_result_set
+
+    rng = random.Random(seed)
+    n = 0
+    while True:
+        n += 1
+        tracks = {"stamp": float(n), "tracks": [{"id": f"face/{i}"} for i in range(n % 50)]}
+        objects = {"stamp": float(n), "objects": [{"id": f"object/{rng.random()}"}] * (n % 7)}
+        write_result_set(out, tracks, objects, n)
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs fork")
+def test_sigkill_at_hundreds_of_random_moments_never_leaves_a_mixed_set(tmp_path):
+    from victimfusion.runtime.files import read_result_set
+
+    rng = random.Random(5)
+    out = tmp_path / "out"
+    kills, seen = 0, set()
+    deadline = time.monotonic() + 20.0
+    while kills < 150 and time.monotonic() < deadline:
+        pid = os.fork()
+        if pid == 0:  # pragma: no cover - the child never returns
+            try:
+                _write_sets_until_killed(out, kills)
+            finally:
+                os._exit(1)
+        time.sleep(rng.uniform(0.0, 0.08))  # a set takes ~20 ms (three fsyncs)
+        os.kill(pid, signal.SIGKILL)
+        os.waitpid(pid, 0)
+        kills += 1
+        if not (out / "current").is_symlink():
+            continue  # killed before the first set
+        manifest = consistent(out)
+        result = read_result_set(out)
+        n = manifest["messages"]
+        assert result["tracks"]["stamp"] == result["objects"]["stamp"] == float(n)
+        assert len(result["tracks"]["tracks"]) == n % 50
+        seen.add(int(manifest["checkpoint"]))
+        leftovers = [p for p in (out / "checkpoints").iterdir() if not p.name.startswith(".")]
+        assert len(leftovers) <= 3  # old sets are pruned
+    assert kills >= 50 and len(seen) >= 10
+
+
+def test_a_folder_of_plain_files_and_a_mixed_one_are_read_or_refused(tmp_path):
+    from victimfusion.errors import VictimFusionError
+    from victimfusion.runtime.files import read_result_set
+
+    (tmp_path / "tracks.json").write_text('{"stamp": 1.0, "tracks": []}')
+    (tmp_path / "objects.json").write_text('{"stamp": 1.0, "objects": []}')
+    assert read_result_set(tmp_path)["manifest"] is None  # the layout before result sets
+    digest = hashlib.sha256(b'{"stamp": 2.0, "tracks": []}').hexdigest()
+    (tmp_path / "manifest.json").write_text(json.dumps(
+        {"sha256": {"tracks.json": digest, "objects.json": digest}}))
+    with pytest.raises(VictimFusionError, match="a set mixed from two writes"):
+        read_result_set(tmp_path)
+    with pytest.raises(VictimFusionError, match="no tracks.json"):
+        read_result_set(tmp_path / "nothing")
 
 
 @pytest.fixture
@@ -162,4 +232,5 @@ def test_a_full_disk_leaves_the_previous_good_files_and_says_so(tmp_path, tiny_d
     assert "the files of the last complete write (if any) are intact" in res.stderr
     manifest = consistent(out)
     assert 0 < manifest["messages"] < 60
+    assert not [p.name for p in (out / "checkpoints").iterdir() if p.name.endswith(".tmp")]
     assert not [p.name for p in out.iterdir() if p.name.endswith(".tmp")]

@@ -210,3 +210,39 @@ def test_sigterm_stops_a_replay_and_writes_what_was_replayed(bags, replays, tmp_
     manifest = json.loads((out / "manifest.json").read_text())
     written = (out / "features.jsonl").read_text().splitlines()
     assert 0 < manifest["messages"] == len(written) < len(replays["ros1"].batches)  # stopped early
+
+
+def test_sigkill_at_random_moments_of_a_replay_leaves_a_consistent_last_checkpoint(
+    bags, tmp_path
+):
+    import hashlib
+    import random
+    import time
+
+    from victimfusion.runtime.files import read_result_set
+
+    env = {**os.environ, "PYTHONPATH": str(SRC)}
+    rng = random.Random(3)
+    for k in range(4):
+        out = tmp_path / f"run{k}"
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "victimfusion", "replay", str(bags["ros1"][0]), "--out",
+             str(out), "--rate", "2", "--no-mcap", "--checkpoint", "0"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env,
+        )
+        try:
+            deadline = time.monotonic() + 120
+            while not (out / "current").is_symlink() and time.monotonic() < deadline:
+                time.sleep(0.02)
+            time.sleep(rng.uniform(0.0, 2.0))
+        finally:
+            proc.kill()
+            proc.wait(timeout=30)
+        folder = out / os.readlink(out / "current")
+        manifest = json.loads((folder / "manifest.json").read_text())
+        for name in ("tracks.json", "objects.json"):
+            digest = hashlib.sha256((folder / name).read_bytes()).hexdigest()
+            assert digest == manifest["sha256"][name]
+        result = read_result_set(out)
+        assert result["objects"]["stamp"] == result["tracks"]["stamp"] == manifest["stamp"]
+        assert manifest["messages"] >= 1

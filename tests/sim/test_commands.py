@@ -201,8 +201,15 @@ def test_evaluate_a_run_whose_ground_truth_has_no_frames(tmp_path):
     (run_dir / "ground_truth.json").write_text(json.dumps(truth))
     evaluation, _, _ = evaluate_folder(run_dir)
     assert evaluation["objects"]  # objects are still matched against the ground truth
-    (run_dir / "tracks.json").write_text("{broken")
+    (run_dir / "tracks.json").write_text("{broken")  # into the current set
     from victimfusion import VictimFusionError
 
+    with pytest.raises(VictimFusionError, match=r"tracks.json: does not match .*manifest"):
+        evaluate_folder(run_dir)
+    objects = (run_dir / "objects.json").read_text()
+    for name in ("current", "tracks.json", "objects.json", "manifest.json"):
+        (run_dir / name).unlink()
+    (run_dir / "objects.json").write_text(objects)  # the layout of plain files
+    (run_dir / "tracks.json").write_text("{broken")
     with pytest.raises(VictimFusionError, match=r"tracks.json: cannot be read as JSON"):
         evaluate_folder(run_dir)

@@ -6,7 +6,6 @@ The simulation, the world model and the evaluation are in
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +21,7 @@ from ..evaluation import to_markdown
 from ..geometry.grid import OccupancyGrid
 from ..output import default_run_dir
 from ..runtime import atomic_write_json, atomic_write_text
+from ..runtime.files import read_result_set
 from ..sim.runs import (
     DEFAULT_SCENARIO,
     check_scenario_probabilities,
@@ -301,8 +301,8 @@ def evaluate_command(
     if grid is not None:
         from ..report import render_report
 
-        tracks = json.loads((run_dir / "tracks.json").read_text("utf-8"))
-        objects = json.loads((run_dir / "objects.json").read_text("utf-8"))
+        results = read_result_set(run_dir)  # the set evaluate_folder read
+        tracks, objects = results["tracks"], results["objects"]
         coverage = None
         if (run_dir / "coverage.json").is_file():
             coverage = read_document(run_dir / "coverage.json", ("looks", "shape"))

@@ -1,34 +1,216 @@
 """Result files written so that an interrupted run never leaves a corrupt or mixed set.
 
-Every file is written atomically (:mod:`victimfusion.output`). :class:`ResultFiles`
-writes ``tracks.json`` and ``objects.json`` and then ``manifest.json`` with
-the stamp and the SHA-256 of both: a set whose hashes do not match the
-manifest was mixed from two writes.
+The files that belong together (``tracks.json``, ``objects.json`` and
+``manifest.json`` with the stamp and their SHA-256) are written as one *set*:
+each write goes into a new folder ``checkpoints/NNNNNN/`` (written and synced
+under a temporary name, then renamed), and then one symlink, ``current``, is
+swapped to it with a single atomic rename::
+
+    out/
+      current -> checkpoints/000007     the last complete set (one rename swaps it)
+      checkpoints/000006/               the set before (kept for a reader still on it)
+      checkpoints/000007/tracks.json, objects.json, manifest.json
+      tracks.json -> current/tracks.json       for users and tools: always a whole file
+      objects.json -> current/objects.json
+      manifest.json -> current/manifest.json
+
+A kill at any moment leaves ``current`` on the last complete set, a full disk
+leaves it where it was. A reader that needs files of one set resolves
+``current`` once and reads from that folder (:func:`read_result_set`); opening
+the top-level names one after the other could straddle a swap. A folder
+written before this layout (plain files) is still read, and its manifest
+checked.
 """
 
 from __future__ import annotations
 
 import contextlib
 import hashlib
+import json
 import math
 import os
+import re
+import shutil
+import tempfile
 from pathlib import Path
+from typing import Any
 
+from ..errors import VictimFusionError
 from ..output import (
     atomic_write_bytes,
     atomic_write_json,
     atomic_write_text,
     json_document,
-    write_temp,
 )
 from ..world import Update, WorldModel
 from .loop import Input, RunStats, Sink
 
-__all__ = ["ResultFiles", "atomic_write_bytes", "atomic_write_json", "atomic_write_text"]
+__all__ = [
+    "CHECKPOINTS",
+    "CURRENT",
+    "RESULT_FILES",
+    "ResultFiles",
+    "atomic_write_bytes",
+    "atomic_write_json",
+    "atomic_write_text",
+    "read_result_set",
+    "write_result_set",
+]
+
+#: The files of one set, in the order they are written (manifest last).
+RESULT_FILES = ("tracks.json", "objects.json", "manifest.json")
+CHECKPOINTS = "checkpoints"
+CURRENT = "current"
+KEEP_SETS = 2  # the current set and the one before, for a reader that resolved it
+_SET_NAME = re.compile(r"[0-9]{6,}")
+
+
+def write_result_set(
+    out_dir: str | Path, tracks: dict[str, Any], objects: dict[str, Any], messages: int
+) -> Path:
+    """Write one complete set and make it ``current`` (see the module doc).
+
+    Args:
+        out_dir: The run folder (created if missing).
+        tracks: The ``tracks.json`` document.
+        objects: The ``objects.json`` document (its ``stamp`` is the set's).
+        messages: The messages the world model had taken (for the manifest).
+
+    Returns:
+        The new set's folder.
+
+    Raises:
+        OSError: the disk is full, the folder is gone, ...; ``current`` still
+            names the previous complete set and no partial set is left.
+        ValueError: a document holds NaN or infinity (never written).
+    """
+    out = Path(out_dir)
+    data = {"tracks.json": json_document(tracks), "objects.json": json_document(objects)}
+    manifest = {
+        "stamp": objects.get("stamp"),
+        "messages": messages,
+        "sha256": {name: hashlib.sha256(b).hexdigest() for name, b in data.items()},
+    }
+    sets = out / CHECKPOINTS
+    sets.mkdir(parents=True, exist_ok=True)
+    numbers = _set_numbers(sets)
+    name = f"{(numbers[-1] + 1) if numbers else 1:06d}"
+    manifest["checkpoint"] = name
+    data["manifest.json"] = json_document(manifest)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{name}.", suffix=".tmp", dir=sets))
+    try:
+        for file, content in data.items():
+            with open(tmp / file, "wb") as fh:
+                fh.write(content)
+                fh.flush()
+                os.fsync(fh.fileno())
+        os.rename(tmp, sets / name)  # the set is complete under its name ...
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    _point(out / CURRENT, f"{CHECKPOINTS}/{name}")  # ... and current swaps to it at once
+    for file in RESULT_FILES:
+        link = out / file
+        if not (link.is_symlink() and os.readlink(link) == f"{CURRENT}/{file}"):
+            _point(link, f"{CURRENT}/{file}")
+    _prune(sets, keep=name)
+    return sets / name
+
+
+def _set_numbers(sets: Path) -> list[int]:
+    return sorted(int(p) for p in os.listdir(sets) if _SET_NAME.fullmatch(p))
+
+
+def _point(link: Path, target: str) -> None:
+    """Make ``link`` a symlink to ``target`` with one atomic rename (over whatever was there)."""
+    tmp = link.with_name(f".{link.name}.{os.getpid()}.tmp")
+    with contextlib.suppress(FileNotFoundError):
+        os.unlink(tmp)
+    os.symlink(target, tmp)
+    try:
+        os.replace(tmp, link)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+def _prune(sets: Path, keep: str) -> None:
+    """Remove all but the last KEEP_SETS sets, and sets a killed write left half-made."""
+    numbers = _set_numbers(sets)
+    for n in numbers[:-KEEP_SETS]:
+        gone = sets / f".{n:06d}.old.tmp"  # renamed first: a kill never leaves half a set
+        with contextlib.suppress(FileNotFoundError):
+            os.rename(sets / f"{n:06d}", gone)
+        shutil.rmtree(gone, ignore_errors=True)
+    for p in os.listdir(sets):
+        if p.startswith(".") and p.endswith(".tmp") and not p.startswith(f".{keep}."):
+            shutil.rmtree(sets / p, ignore_errors=True)
+
+
+def read_result_set(run_dir: str | Path) -> dict[str, Any]:
+    """The ``tracks``, ``objects`` and ``manifest`` documents of one set of a run folder.
+
+    Resolves ``current`` once and reads the three files of that set (again,
+    if a writer removed it meanwhile); a folder of the older layout (plain
+    files, ``manifest.json`` optional) is read as it is.
+
+    Returns:
+        ``{"tracks": ..., "objects": ..., "manifest": ... or None, "folder": Path}``.
+
+    Raises:
+        VictimFusionError: no results, a file that is not JSON, or files that
+            do not match their manifest (a set mixed from two writes).
+    """
+    run_dir = Path(run_dir)
+    for _ in range(10):
+        current = run_dir / CURRENT
+        folder = run_dir / os.readlink(current) if current.is_symlink() else run_dir
+        try:
+            return _read_set(folder, required_manifest=folder != run_dir)
+        except FileNotFoundError:
+            if folder == run_dir:
+                break
+            continue  # the set was pruned after we resolved it: resolve again
+    missing = [n for n in RESULT_FILES[:2] if not (run_dir / n).is_file()]
+    raise VictimFusionError(
+        f"{run_dir}: no {' or '.join(missing) or 'complete result set'}; "
+        "is this the folder of a run?"
+    )
+
+
+def _read_set(folder: Path, required_manifest: bool) -> dict[str, Any]:
+    raw = {name: (folder / name).read_bytes() for name in RESULT_FILES[:2]}
+    manifest = None
+    if required_manifest or (folder / "manifest.json").exists():
+        raw_manifest = (folder / "manifest.json").read_bytes()
+        manifest = _parse(folder / "manifest.json", raw_manifest)
+        sha = manifest.get("sha256") if isinstance(manifest, dict) else None
+        for name, content in raw.items():
+            if not isinstance(sha, dict) or sha.get(name) != hashlib.sha256(content).hexdigest():
+                raise VictimFusionError(
+                    f"{folder / name}: does not match {folder / 'manifest.json'} (edited "
+                    "since, or a set mixed from two writes by a run stopped meanwhile)"
+                )
+    out: dict[str, Any] = {
+        name.removesuffix(".json"): _parse(folder / name, b) for name, b in raw.items()
+    }
+    out["manifest"], out["folder"] = manifest, folder
+    return out
+
+
+def _parse(path: Path, data: bytes) -> Any:
+    def no_constant(c: str) -> None:
+        raise ValueError(f"{c} is not JSON")
+
+    try:
+        return json.loads(data.decode("utf-8"), parse_constant=no_constant)
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise VictimFusionError(f"{path}: cannot be read as JSON: {exc}") from None
 
 
 class ResultFiles(Sink):
-    """``tracks.json``, ``objects.json`` and ``manifest.json`` of a run folder.
+    """The result set (``tracks.json``, ``objects.json``, ``manifest.json``) of a run folder.
 
     Args:
         out_dir: The run folder (created if missing).
@@ -59,37 +241,13 @@ class ResultFiles(Sink):
         self.write(world)
 
     def write(self, world: WorldModel) -> None:
-        """Write the three files for the world model's current state.
-
-        All three are written and synced under temporary names first, then
-        renamed one right after the other, manifest last: a failure while
-        writing (a full disk) leaves the previous set as it was, and a kill
-        can only fall between two renames, which the manifest's hashes reveal.
+        """Write a new set for the world model's current state and make it current.
 
         Raises:
             OSError: the disk is full, the folder is gone, ...; the previous
-                files are intact.
+                set is intact and still current.
         """
-        documents = {
-            "tracks.json": world.tracks_document(),
-            "objects.json": world.objects_document(),
-        }
-        data = {name: json_document(doc) for name, doc in documents.items()}
-        manifest = {
-            "stamp": world.stamp,
-            "messages": world.n_handled,
-            "sha256": {name: hashlib.sha256(b).hexdigest() for name, b in data.items()},
-        }
-        data["manifest.json"] = json_document(manifest)
-        temps: dict[str, str] = {}
-        try:
-            for name, content in data.items():
-                temps[name] = write_temp(self.out_dir / name, content)
-            for name, tmp in temps.items():
-                os.replace(tmp, self.out_dir / name)
-        except BaseException:
-            for tmp in temps.values():
-                with contextlib.suppress(FileNotFoundError):
-                    os.unlink(tmp)
-            raise
+        write_result_set(
+            self.out_dir, world.tracks_document(), world.objects_document(), world.n_handled
+        )
         self.n_written += 1

@@ -50,6 +50,7 @@ from ..runtime import (
     read_messages,
     run,
 )
+from ..runtime.files import read_result_set, write_result_set
 from ..runtime.pacing import paced
 from ..world import Update, WorldModel
 from .scenario import Scenario
@@ -245,8 +246,8 @@ def write_run(run: RunOutput, out_dir: Path) -> dict[str, Path]:
         files["features.jsonl"],
         "".join(jsonl_line(m) for m in run.sim.messages),
     )
-    atomic_write_json(files["tracks.json"], run.tracks)
-    atomic_write_json(files["objects.json"], run.objects)
+    # tracks.json + objects.json (+ manifest.json) as one set: never mixed from two writes
+    write_result_set(out_dir, run.tracks, run.objects, len(run.sim.messages))
     coverage = run_coverage(run)
     atomic_write_json(files["coverage.json"], coverage)
     atomic_write_json(files["ground_truth.json"], run.sim.ground_truth)
@@ -305,16 +306,17 @@ def evaluate_folder(
         VictimFusionError: a file is missing or invalid (a ScenarioError or MessageError).
     """
     config = config if config is not None else load_config()
-    for name in ("features.jsonl", "tracks.json", "objects.json"):
-        if not (run_dir / name).is_file():
-            raise VictimFusionError(f"{run_dir}: no {name}; is this the folder of a run?")
+    if not (run_dir / "features.jsonl").is_file():
+        raise VictimFusionError(f"{run_dir}: no features.jsonl; is this the folder of a run?")
+    results = read_result_set(run_dir)  # tracks and objects of one set, never mixed
     messages = read_messages(run_dir / "features.jsonl")
     if not messages:
         raise VictimFusionError(
             f"{run_dir / 'features.jsonl'}: holds no message; nothing to evaluate"
         )
-    tracks = read_document(run_dir / "tracks.json", ("tracks",))
-    objects = read_document(run_dir / "objects.json", ("objects",))
+    folder = results["folder"]
+    tracks = _with_keys(results["tracks"], folder / "tracks.json", ("tracks",))
+    objects = _with_keys(results["objects"], folder / "objects.json", ("objects",))
     gt_path = run_dir / "ground_truth.json"
     grid = None
     if gt_path.is_file():
@@ -349,6 +351,10 @@ def read_document(path: Path, keys: tuple[str, ...]) -> dict[str, Any]:
         document = json.loads(path.read_text("utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise VictimFusionError(f"{path}: cannot be read as JSON: {exc}") from None
+    return _with_keys(document, path, keys)
+
+
+def _with_keys(document: Any, path: Path, keys: tuple[str, ...]) -> dict[str, Any]:
     if not isinstance(document, dict):
         raise VictimFusionError(f"{path}: must be a JSON object")
     missing = [k for k in keys if k not in document]
