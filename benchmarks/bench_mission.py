@@ -94,6 +94,11 @@ class _FullFusionWorld(WorldModel):
 
 
 def replay(messages, config, occlusion, baseline: bool):
+    """Feed the stream; one row per simulated minute.
+
+    Row: (minute, stream s per wall s, live tracks, counted tracks, objects, RSS MB,
+    mean and worst wall ms of the fusion cycles of that minute).
+    """
     if baseline:
         data = config.model_dump(mode="json")
         for ft in data["feature_types"].values():
@@ -102,13 +107,19 @@ def replay(messages, config, occlusion, baseline: bool):
     wm = (_FullFusionWorld if baseline else WorldModel)(config, occlusion=occlusion)
     rows = []
     minute, t_minute, start = 1, time.perf_counter(), messages[0]["stamp"]
+    cycles: list[float] = []
     for msg in messages:
         while msg["stamp"] - start >= 60.0 * minute:
             now = time.perf_counter()
             rows.append((minute, 60.0 / max(now - t_minute, 1e-9),
-                         len(wm.tracks(include_tentative=True)), len(wm.objects()), rss_mb()))
-            minute, t_minute = minute + 1, now
-        wm.handle(msg)
+                         len(wm.tracks(include_tentative=True)), len(wm.tracks()),
+                         len(wm.objects()), rss_mb(),
+                         1e3 * sum(cycles) / max(len(cycles), 1), 1e3 * max(cycles, default=0.0)))
+            minute, t_minute, cycles = minute + 1, time.perf_counter(), []
+        t0 = time.perf_counter()
+        update = wm.handle(msg)
+        if update.fused:
+            cycles.append(time.perf_counter() - t0)
     wm.flush()
     return rows, wm
 
@@ -119,6 +130,8 @@ def main() -> None:
     parser.add_argument("--speed", type=float, default=1.0, help="m/s")
     parser.add_argument("--factors", type=float, nargs="+", default=[1.0, 10.0])
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--no-baseline", action="store_true",
+                        help="Only the world model as it is now.")
     args = parser.parse_args()
     config = load_config()
     for factor in args.factors:
@@ -130,19 +143,25 @@ def main() -> None:
               f"simulated in {time.perf_counter() - t0:.1f} s")
         occlusion = OcclusionTest(make_caster(scenario, sim.grid))
         results = {}
-        for label, baseline in (("now", False), ("baseline", True)):
+        runs = (("now", False),) if args.no_baseline else (("now", False), ("baseline", True))
+        for label, baseline in runs:
             rows, wm = replay(sim.messages, config, occlusion, baseline)
             results[label] = rows
-            print(f"-- {label}: minute, stream s / wall s, live tracks, objects, RSS MB")
-            for minute, rate, tracks, objects, mem in rows:
-                print(f"   {minute:3d}  {rate:8.1f}  {tracks:7d}  {objects:5d}  {mem:7.1f}")
+            print(f"-- {label}: minute, stream s / wall s, live tracks, counted tracks, "
+                  "objects, RSS MB, fusion cycle mean / worst ms")
+            for minute, rate, live, counted, objects, mem, mean, worst in rows:
+                print(f"   {minute:3d}  {rate:8.1f}  {live:7d}  {counted:7d}  {objects:5d}  "
+                      f"{mem:7.1f}  {mean:7.2f}  {worst:7.2f}")
             print(f"   end: {len(wm.tracks(include_tentative=True))} live tracks, "
                   f"{len(wm.tracks())} counted, {len(wm.objects())} objects")
         for label, rows in results.items():
             rates = [r[1] for r in rows]
             if rates:
                 print(f"   {label:8s}: stream s per wall s mean {sum(rates) / len(rates):.1f}, "
-                      f"worst minute {min(rates):.1f}; live tracks at the end {rows[-1][2]}")
+                      f"worst minute {min(rates):.1f}; live tracks at the end {rows[-1][2]}, "
+                      f"counted {rows[-1][3]}; fusion cycle mean "
+                      f"{sum(r[6] for r in rows) / len(rows):.2f} ms, worst "
+                      f"{max(r[7] for r in rows):.2f} ms; RSS {rows[-1][5]:.0f} MB")
 
 
 if __name__ == "__main__":

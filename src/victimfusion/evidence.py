@@ -44,7 +44,8 @@ class EvidenceCounter:
         self._counts: dict[str, dict[str, list[int]]] = {}
         self._batches = 0
         self._view_key: tuple | None = None
-        self._view_cache: dict[tuple, bool] = {}
+        # the view's answers so far: (track keys sorted, their places, visible)
+        self._view_cache: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def counts(self, track_id: str) -> dict[str, Counts]:
         """The (looks, sightings) per other feature type at this track's place."""
@@ -59,21 +60,24 @@ class EvidenceCounter:
         """Count one look (and maybe a sighting) of ``batch.feature_type`` per visible track."""
         if batch.sensor.fov is None:
             return
-        ids: list[str] = []
+        others: list[FeatureTracker] = []
         places: list[np.ndarray] = []
         radii: list[np.ndarray] = []
-        for name, tracker in trackers.items():
+        keys: list[np.ndarray] = []
+        for k, (name, tracker) in enumerate(trackers.items()):
             if name == batch.feature_type or tracker.config.verification or not len(tracker):
                 continue
             t = tracker.table
-            ids.extend(tracker.track_id(int(n)) for n in t.number.tolist())
+            others.append(tracker)
             places.append(t.position)
             radii.append(t.radius)
-        if not ids:
+            keys.append((np.int64(k) << np.int64(40)) | t.number.astype(np.int64))
+        if not others:
             return
         points = np.concatenate(places)
         radius = np.concatenate(radii)
-        inside = self._visible(batch, ids, points, occlusion)
+        key = np.concatenate(keys)  # type index << 40 | track number: one int per track
+        inside = self._visible(batch, key, points, occlusion)
         if inside is None:
             return  # the map cannot answer: this batch counts as no look at all
         if len(inside):
@@ -85,8 +89,11 @@ class EvidenceCounter:
                 score = d / (radius[inside][:, None] + f_radius[None, :])  # eq. 4.9
                 seen = (score < self.score).any(axis=1)
             ftype = batch.feature_type
-            for k, hit in zip(inside.tolist(), seen.tolist(), strict=True):
-                c = self._counts.setdefault(ids[k], {}).setdefault(ftype, [0, 0])
+            names = list(trackers)
+            mask = np.int64((1 << 40) - 1)
+            for k, hit in zip(key[inside].tolist(), seen.tolist(), strict=True):
+                track_id = f"{names[k >> 40]}/{k & mask}"  # FeatureTracker.track_id
+                c = self._counts.setdefault(track_id, {}).setdefault(ftype, [0, 0])
                 c[0] += 1
                 c[1] += int(hit)
         self._batches += 1
@@ -96,18 +103,18 @@ class EvidenceCounter:
     def _visible(
         self,
         batch: FeatureBatch,
-        ids: list[str],
+        key: np.ndarray,
         points: np.ndarray,
         occlusion: OcclusionTest | None,
     ) -> np.ndarray | None:
         """Indices of ``points`` the batch's sensor could see (field of view, then occlusion).
 
         The detectors of one sensor send one batch each from the same view
-        (one tick), so the answers are kept for the view and reused for the
-        tracks that have not moved since.
+        (one tick), so the answers are kept for the view (by track ``key``
+        and place) and reused for the tracks that have not moved since.
         """
         sensor = batch.sensor
-        key = (
+        view = (
             batch.stamp,
             sensor.frame,
             sensor.position,
@@ -115,23 +122,36 @@ class EvidenceCounter:
             sensor.fov,
             id(occlusion),
         )
-        if key != self._view_key:
-            self._view_key, self._view_cache = key, {}
-        cache = self._view_cache
-        places = [(tid, tuple(p)) for tid, p in zip(ids, points.tolist(), strict=True)]
-        todo = [i for i, place in enumerate(places) if place not in cache]
-        if todo:
+        if view != self._view_key:
+            self._view_key, self._view_cache = view, None
+        visible = np.zeros(len(key), dtype=bool)
+        todo = np.ones(len(key), dtype=bool)
+        if self._view_cache is not None:
+            c_key, c_points, c_visible = self._view_cache
+            at = np.minimum(np.searchsorted(c_key, key), len(c_key) - 1)
+            known = (c_key[at] == key) & (c_points[at] == points).all(axis=1)
+            visible[known] = c_visible[at[known]]
+            todo = ~known
+        if todo.any():
             sub = points[todo]
-            visible = points_in_view(sensor, sub)
-            idx = np.flatnonzero(visible)
+            answer = points_in_view(sensor, sub)
+            idx = np.flatnonzero(answer)
             if occlusion is not None and len(idx):
                 try:
-                    visible[idx] = np.asarray(occlusion(sensor, sub[idx]), dtype=bool)
+                    answer[idx] = np.asarray(occlusion(sensor, sub[idx]), dtype=bool)
                 except VictimFusionError:
                     return None
-            for i, v in zip(todo, visible.tolist(), strict=True):
-                cache[places[i]] = v
-        return np.array([i for i, place in enumerate(places) if cache[place]], dtype=np.int64)
+            visible[todo] = answer
+            if self._view_cache is None:
+                all_key, all_points, all_visible = key[todo], sub, answer
+            else:
+                c_key, c_points, c_visible = self._view_cache
+                all_key = np.concatenate([c_key, key[todo]])
+                all_points = np.concatenate([c_points, sub])
+                all_visible = np.concatenate([c_visible, answer])
+            order = np.argsort(all_key, kind="stable")
+            self._view_cache = (all_key[order], all_points[order], all_visible[order])
+        return np.flatnonzero(visible).astype(np.int64)
 
     def _prune(self, trackers: Mapping[str, FeatureTracker]) -> None:
         """Forget the counts of deleted tracks."""
@@ -157,6 +177,7 @@ def object_evidence(
     track_ids: Sequence[str],
     trackers: Mapping[str, FeatureTracker],
     counter: EvidenceCounter,
+    rows: Mapping[str, Mapping[int, int]] | None = None,
 ) -> dict[str, Counts]:
     """(looks, sightings) per feature type for one object made of ``track_ids``.
 
@@ -164,6 +185,11 @@ def object_evidence(
     (``n_visible``, ``n_features``; its most looked-at track). A type it has
     no track of takes the counts at the place of the object's track that the
     type's sensors looked at most.
+
+    Args:
+        rows: Optional: feature type -> track number -> table row
+            (:func:`track_rows`), so that a fusion cycle's many objects
+            find their tracks without a search of the table each.
     """
     own: dict[str, Counts] = {}
     for tid in track_ids:
@@ -171,10 +197,16 @@ def object_evidence(
         tracker = trackers.get(ftype)
         if tracker is None or tracker.config.verification:
             continue
-        rows = np.flatnonzero(tracker.table.number == int(number))
-        if not len(rows):
-            continue
-        r = int(rows[0])
+        if rows is not None:
+            row = rows[ftype].get(int(number))
+            if row is None:
+                continue
+            r = row
+        else:
+            found = np.flatnonzero(tracker.table.number == int(number))
+            if not len(found):
+                continue
+            r = int(found[0])
         c = (int(tracker.table.n_visible[r]), int(tracker.table.n_features[r]))
         if ftype not in own or c[0] > own[ftype][0]:
             own[ftype] = c
@@ -186,3 +218,11 @@ def object_evidence(
             if ftype not in out or c[0] > out[ftype][0]:
                 out[ftype] = c
     return out
+
+
+def track_rows(trackers: Mapping[str, FeatureTracker]) -> dict[str, dict[int, int]]:
+    """Feature type -> track number -> row of its table (for :func:`object_evidence`)."""
+    return {
+        name: dict(zip(t.table.number.tolist(), range(len(t.table)), strict=True))
+        for name, t in trackers.items()
+    }

@@ -27,10 +27,12 @@ from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from .classify import classify, classify_evidence
 from .config import Config, MapConfig, load_config
 from .errors import ConfigError, MessageError, VictimFusionError
-from .evidence import EvidenceCounter, object_evidence
+from .evidence import EvidenceCounter, object_evidence, track_rows
 from .fusion.hypothesis import FusionRules, FusionTrack, Hypothesis
 from .fusion.objects import (
     OBJECT_POSITION_METHODS,
@@ -388,13 +390,25 @@ class WorldModel:
 
     # ------------------------------------------------------------------ fusion
     def fusion_tracks(self) -> list[FusionTrack]:
-        """The tracks that count, as the object fusion sees them (type order, then age)."""
+        """The tracks that count, as the object fusion sees them (type order, then age).
+
+        Keys are ``type index << 40 | track number`` when every table is in
+        number order (rows are appended with rising numbers and deleted in
+        place, so they are): the same order as 0, 1, 2, ... (so the same
+        fusion), but a track keeps its key from cycle to cycle, so the
+        clusters that did not change are reused as they are (FusionCache).
+        """
         method = self.config.fusion.position_method
         out: list[FusionTrack] = []
+        counted = [tracker.counted_rows() for tracker in self.trackers.values()]
+        stable = all(
+            bool((np.diff(tracker.table.number[rows]) > 0).all())
+            for tracker, rows in zip(self.trackers.values(), counted, strict=True)
+        )
         for k, tracker in enumerate(self.trackers.values()):
             t = tracker.table
             weight = tracker.config.fusion_weight
-            rows = tracker.counted_rows()
+            rows = counted[k]
             columns = zip(
                 t.number[rows].tolist(),
                 t.position[rows].tolist(),
@@ -405,7 +419,7 @@ class WorldModel:
             for number, position, radius, probability in columns:
                 out.append(
                     FusionTrack(
-                        key=len(out),
+                        key=(k << 40) + number if stable else len(out),
                         id=tracker.track_id(number),
                         type_index=k,
                         position=tuple(position),  # type: ignore[arg-type]
@@ -418,20 +432,23 @@ class WorldModel:
 
     def _fuse(self) -> tuple[ObjectSnapshot, ...]:
         chosen = fuse(self._rules, self.fusion_tracks(), self._fusion_cache)
-        cache: dict = {}
+        sigs: list = []
         objects = []
+        rows = track_rows(self.trackers) if self._evidence is not None else None
         for h in chosen:
             sig: tuple = signature(h.tracks, ordered=True)
             if self._evidence is not None:  # the class depends on looks and sightings too
-                evidence = object_evidence([t.id for t in h.tracks], self.trackers, self._evidence)
+                evidence = object_evidence(
+                    [t.id for t in h.tracks], self.trackers, self._evidence, rows
+                )
                 sig = (sig, tuple(sorted((k, tuple(v)) for k, v in evidence.items())))
             obj = self._object_cache.get(sig)
-            cache[sig] = obj = obj if obj is not None else self._make_object(h)
-            objects.append(obj)
-        self._object_cache = cache
-        self._objects = sorted(
-            self._assign_ids(objects), key=lambda o: int(o.id.rpartition("/")[2])
-        )
+            objects.append(obj if obj is not None else self._make_object(h))
+            sigs.append(sig)
+        objects = self._assign_ids(objects)
+        # kept with their ids: an object that keeps its id is reused as it is
+        self._object_cache = dict(zip(sigs, objects, strict=True))
+        self._objects = sorted(objects, key=lambda o: int(o.id.rpartition("/")[2]))
         self._dirty = False
         self._last_fusion_stamp = self.stamp
         self.n_fusions += 1

@@ -217,21 +217,25 @@ class FusionCache:
     """
 
     def __init__(self) -> None:
-        self._chosen: dict[Signature, list[Hypothesis]] = {}
+        # signature -> (the cluster's keys, its chosen hypotheses)
+        self._chosen: dict[Signature, tuple[tuple[int, ...], list[Hypothesis]]] = {}
         self.hits = 0
         self.misses = 0
 
     def cluster(self, rules: FusionRules, group: list[FusionTrack], keep: dict) -> list[Hypothesis]:
         sig = signature(group)
+        keys = tuple(sorted(t.key for t in group))
         cached = self._chosen.get(sig)
         if cached is None:
             self.misses += 1
             chosen = _ClusterSearch(rules, group).select()
         else:
             self.hits += 1
-            by_id = {t.id: t for t in group}  # the same tracks, with this cycle's keys
-            chosen = [replace(h, tracks=tuple(by_id[t.id] for t in h.tracks)) for h in cached]
-        keep[sig] = chosen
+            old_keys, chosen = cached
+            if old_keys != keys:  # the same tracks under new keys: re-key the hypotheses
+                by_id = {t.id: t for t in group}
+                chosen = [replace(h, tracks=tuple(by_id[t.id] for t in h.tracks)) for h in chosen]
+        keep[sig] = (keys, chosen)
         return chosen
 
     def replace_with(self, keep: dict) -> None:

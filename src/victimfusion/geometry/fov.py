@@ -10,10 +10,22 @@ sensor. Occlusion by walls is a separate test layered on top of this one.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ..messages import FrustumFov, SensorView, SphereFov
+
+
+@functools.lru_cache(maxsize=256)
+def _to_sensor(orientation: tuple[float, ...]) -> np.ndarray:
+    """The rotation matrix from ``map`` into the sensor's frame (kept: a robot's
+    sensors send many batches from the same orientation, and building it with
+    scipy costs more than the test itself)."""
+    matrix = Rotation.from_quat(orientation).inv().as_matrix()
+    matrix.setflags(write=False)
+    return matrix
 
 
 def points_in_view(sensor: SensorView, points: np.ndarray) -> np.ndarray:
@@ -30,7 +42,7 @@ def points_in_view(sensor: SensorView, points: np.ndarray) -> np.ndarray:
     if isinstance(fov, SphereFov):
         return np.einsum("ij,ij->i", offset, offset) <= fov.radius * fov.radius
     assert isinstance(fov, FrustumFov)
-    local = Rotation.from_quat(sensor.orientation).inv().apply(offset)
+    local = offset @ _to_sensor(tuple(sensor.orientation)).T
     x, y, z = local[:, 0], local[:, 1], local[:, 2]
     half_h = np.radians(fov.h_fov_deg / 2.0)
     half_v = np.radians(fov.v_fov_deg / 2.0)
