@@ -3,6 +3,7 @@ always equals a full fusion (property-tested over sequences of cycles)."""
 
 from __future__ import annotations
 
+import re
 from dataclasses import replace
 
 from hypothesis import HealthCheck, given, settings
@@ -164,3 +165,87 @@ def test_reused_components_and_objects_give_the_objects_of_a_full_fusion_every_c
         assert a.objects == b.objects
     assert fast.flush().objects == full.flush().objects
     assert fast.objects_document() == full.objects_document()
+
+
+class _FullFusionWorld(WorldModel):
+    """Searches every cluster and makes every object again in every cycle, with the
+    tracks numbered 0, 1, 2, ... (the keys of the literal algorithm)."""
+
+    def fusion_tracks(self):
+        return [replace(t, key=i) for i, t in enumerate(super().fusion_tracks())]
+
+    def _fuse(self):
+        self._fusion_cache, self._object_cache = FusionCache(), {}
+        return super()._fuse()
+
+
+@st.composite
+def _streams(draw):
+    """A robot that drives along 8 places (tracks come, are confirmed, decay, merge and
+    are deleted), with empty batches, batches without a field of view and verifications."""
+    kinds = ["face", "heat", "hole", "motion", "qr"]
+    steps = []
+    for i in range(draw(st.integers(5, 60))):
+        stamp = 0.3 * i
+        action = draw(st.sampled_from(["see"] * 6 + ["empty", "verify", "everywhere"]))
+        x = draw(st.integers(0, 7)) * 2.5
+        if action == "verify":
+            steps.append({"stamp": stamp, "verification": {
+                "action": "add", "type": draw(st.sampled_from(["verified_victim", "false_victim"])),
+                "position": [x, 1.0, 0.4], "radius": 0.3}})
+            continue
+        kind = draw(st.sampled_from(kinds))
+        n = 0 if action == "empty" else draw(st.integers(1, 3))
+        feats = []
+        for _ in range(n):
+            dx = draw(st.sampled_from([0.0, 0.05, 0.15, 0.4]))
+            place = (x + dx, 1.0, 0.4)
+            feats.append((place, 0.1, f"sheet {x:g}") if kind == "qr" else (place, 0.1))
+        fov = None if action == "everywhere" else {
+            "kind": "frustum", "h_fov_deg": 58.0, "v_fov_deg": 45.0,
+            "min_range": 0.4, "max_range": 4.0}
+        steps.append(batch(stamp, kind, feats, sensor_position=(x - 1.5, 1.0, 0.4), fov=fov))
+    return steps
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(_streams(), st.sampled_from(["default", "thesis"]))
+def test_the_incremental_world_model_equals_a_full_fusion_after_every_message(stream, profile):
+    from victimfusion.config import load_config
+    from victimfusion.errors import MessageError
+
+    config = load_config(profile=profile)
+    fast, full = WorldModel(config), _FullFusionWorld(config)
+    for msg in stream:
+        try:
+            a = fast.handle(msg)
+        except MessageError as exc:  # e.g. a type the profile lacks: both refuse it
+            import pytest
+
+            with pytest.raises(MessageError, match=re.escape(str(exc))):
+                full.handle(msg)
+            continue
+        b = full.handle(msg)
+        assert a.objects == b.objects
+        assert fast.objects() == full.objects()
+    assert fast.flush().objects == full.flush().objects
+    assert fast.objects_document() == full.objects_document()
+    assert fast.tracks_document() == full.tracks_document()
+    assert fast.objects() or not fast.tracks()  # objects are made whenever tracks count
+
+
+def test_a_cluster_with_the_same_tracks_and_keys_is_reused_as_it_is():
+    wm = WorldModel()
+    for i in range(30):
+        x = 1.0 + (i % 6) * 6.0
+        wm.handle(batch(0.25 * i, "face", [((x, 0.0, 0.4), 0.1)], fov=None))
+    wm.flush()
+    tracks = wm.fusion_tracks()
+    assert [t.key for t in tracks] == sorted(t.key for t in tracks)  # the order of age
+    cache = FusionCache()
+    first = fuse(wm._rules, tracks, cache)
+    again = fuse(wm._rules, wm.fusion_tracks(), cache)
+    assert cache.hits == len(first) and all(a is b for a, b in zip(first, again, strict=True))
+    before = {o.id: o for o in wm.objects()}
+    assert wm.handle(batch(20.0, "hole", [], fov=None)).fused  # nothing changed
+    assert all(o is before[o.id] for o in wm.objects())  # the same objects, not copies
