@@ -10,8 +10,10 @@ random clutter of that scenario (the thesis' false-positive rates) times each
 ``--factors`` entry. The stream is simulated first; then it is fed through
 the world model (with the map's occlusion test) and every simulated minute
 the benchmark prints the stream seconds per wall second of that minute
-(real time = 1), the live tracks (tentative ones included), the objects and
-the process' resident memory.
+(real time = 1) and per CPU second of this process (what the world model
+itself costs, whatever else loads the machine), the live and counted tracks,
+the objects, the process' resident memory, and the mean and worst fusion
+cycle of that minute.
 
 Each factor runs twice in the same process: as the world model is now
 (tentative tracks expire, incremental fusion), and as a baseline with
@@ -96,8 +98,10 @@ class _FullFusionWorld(WorldModel):
 def replay(messages, config, occlusion, baseline: bool):
     """Feed the stream; one row per simulated minute.
 
-    Row: (minute, stream s per wall s, live tracks, counted tracks, objects, RSS MB,
-    mean and worst wall ms of the fusion cycles of that minute).
+    Row: (minute, stream s per wall s, stream s per CPU s of this process, live
+    tracks, counted tracks, objects, RSS MB, the fusion cycles' mean and worst
+    CPU ms, their worst wall ms). CPU time leaves out what other jobs on a
+    loaded machine take; wall time is what a robot sees.
     """
     if baseline:
         data = config.model_dump(mode="json")
@@ -106,20 +110,23 @@ def replay(messages, config, occlusion, baseline: bool):
         config = config_from_mapping(data, "<baseline>")
     wm = (_FullFusionWorld if baseline else WorldModel)(config, occlusion=occlusion)
     rows = []
-    minute, t_minute, start = 1, time.perf_counter(), messages[0]["stamp"]
-    cycles: list[float] = []
+    minute, start = 1, messages[0]["stamp"]
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+    cycles: list[tuple[float, float]] = []  # (cpu, wall) of each fusion cycle
     for msg in messages:
         while msg["stamp"] - start >= 60.0 * minute:
-            now = time.perf_counter()
-            rows.append((minute, 60.0 / max(now - t_minute, 1e-9),
+            wall, cpu = time.perf_counter(), time.process_time()
+            cpu_ms = [1e3 * c for c, _ in cycles] or [0.0]
+            rows.append((minute, 60.0 / max(wall - wall0, 1e-9), 60.0 / max(cpu - cpu0, 1e-9),
                          len(wm.tracks(include_tentative=True)), len(wm.tracks()),
-                         len(wm.objects()), rss_mb(),
-                         1e3 * sum(cycles) / max(len(cycles), 1), 1e3 * max(cycles, default=0.0)))
-            minute, t_minute, cycles = minute + 1, time.perf_counter(), []
-        t0 = time.perf_counter()
+                         len(wm.objects()), rss_mb(), sum(cpu_ms) / len(cpu_ms), max(cpu_ms),
+                         1e3 * max((w for _, w in cycles), default=0.0)))
+            minute, cycles = minute + 1, []
+            wall0, cpu0 = time.perf_counter(), time.process_time()
+        w0, c0 = time.perf_counter(), time.process_time()
         update = wm.handle(msg)
         if update.fused:
-            cycles.append(time.perf_counter() - t0)
+            cycles.append((time.process_time() - c0, time.perf_counter() - w0))
     wm.flush()
     return rows, wm
 
@@ -147,21 +154,24 @@ def main() -> None:
         for label, baseline in runs:
             rows, wm = replay(sim.messages, config, occlusion, baseline)
             results[label] = rows
-            print(f"-- {label}: minute, stream s / wall s, live tracks, counted tracks, "
-                  "objects, RSS MB, fusion cycle mean / worst ms")
-            for minute, rate, live, counted, objects, mem, mean, worst in rows:
-                print(f"   {minute:3d}  {rate:8.1f}  {live:7d}  {counted:7d}  {objects:5d}  "
-                      f"{mem:7.1f}  {mean:7.2f}  {worst:7.2f}")
+            print(f"-- {label}: minute, stream s per wall s, per CPU s, live tracks, counted, "
+                  "objects, RSS MB, fusion cycle CPU ms mean / worst, worst wall ms")
+            for minute, rate, cpu_rate, live, counted, objects, mem, mean, worst, wall in rows:
+                print(f"   {minute:3d}  {rate:7.1f}  {cpu_rate:7.1f}  {live:6d}  {counted:6d}  "
+                      f"{objects:5d}  {mem:6.0f}  {mean:7.2f}  {worst:7.2f}  {wall:8.2f}")
             print(f"   end: {len(wm.tracks(include_tentative=True))} live tracks, "
                   f"{len(wm.tracks())} counted, {len(wm.objects())} objects")
         for label, rows in results.items():
-            rates = [r[1] for r in rows]
-            if rates:
-                print(f"   {label:8s}: stream s per wall s mean {sum(rates) / len(rates):.1f}, "
-                      f"worst minute {min(rates):.1f}; live tracks at the end {rows[-1][2]}, "
-                      f"counted {rows[-1][3]}; fusion cycle mean "
-                      f"{sum(r[6] for r in rows) / len(rows):.2f} ms, worst "
-                      f"{max(r[7] for r in rows):.2f} ms; RSS {rows[-1][5]:.0f} MB")
+            if rows:
+                wall = [r[1] for r in rows]
+                cpu = [r[2] for r in rows]
+                print(f"   {label:8s}: stream s per wall s mean {sum(wall) / len(wall):.1f}, "
+                      f"worst minute {min(wall):.1f}; per CPU s mean {sum(cpu) / len(cpu):.1f}, "
+                      f"worst minute {min(cpu):.1f}; live tracks at the end {rows[-1][3]}, "
+                      f"counted {rows[-1][4]}; fusion cycle CPU mean "
+                      f"{sum(r[7] for r in rows) / len(rows):.2f} ms, worst "
+                      f"{max(r[8] for r in rows):.2f} ms (last minute {rows[-1][7]:.2f} / "
+                      f"{rows[-1][8]:.2f}); RSS {rows[-1][6]:.0f} MB")
 
 
 if __name__ == "__main__":

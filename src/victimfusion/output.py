@@ -21,6 +21,7 @@ __all__ = [
     "atomic_write_text",
     "default_run_dir",
     "json_document",
+    "save_map",
     "write_json",
     "write_temp",
 ]
@@ -92,3 +93,13 @@ def atomic_write_json(path: str | Path, document: Any) -> None:
 
 
 write_json = atomic_write_json
+
+
+def save_map(grid: Any, out_dir: str | Path) -> None:
+    """``map.yaml`` + ``map.pgm`` of an OccupancyGrid, written in a temporary folder
+    and renamed into ``out_dir`` (the image first: the YAML names it)."""
+    out_dir = Path(out_dir)
+    with tempfile.TemporaryDirectory(dir=out_dir, prefix=".map-") as tmp:
+        grid.save(Path(tmp) / "map.yaml")
+        for name in ("map.pgm", "map.yaml"):
+            os.replace(Path(tmp) / name, out_dir / name)

@@ -246,3 +246,13 @@ def test_sigkill_at_random_moments_of_a_replay_leaves_a_consistent_last_checkpoi
         result = read_result_set(out)
         assert result["objects"]["stamp"] == result["tracks"]["stamp"] == manifest["stamp"]
         assert manifest["messages"] >= 1
+
+
+def test_replay_checks_out_before_any_frame_is_replayed(bags, tmp_path):
+    a_file = tmp_path / "file"
+    a_file.write_text("x")
+    for out, fragment in ((a_file, "is a file"), (a_file / "sub", "which is a file"),
+                          (Path("/proc/victimfusion-out"), "cannot write results there")):
+        result = _cli("replay", bags["ros1"][0], "--out", out, "--no-mcap")
+        assert result.returncode == 2 and fragment in result.stderr, result.stderr
+        assert "Traceback" not in result.stderr

@@ -87,3 +87,14 @@ def test_a_signal_while_the_run_plays_writes_the_run_folder_and_exits(tmp_path, 
     assert evaluation["duration"] == truth["duration"]
     for name in ("tracks.json", "objects.json", "report.html", "config.yaml"):
         assert (out / name).is_file(), name
+
+
+def test_the_run_folder_gets_its_map_by_rename_and_no_temporary_is_left(tmp_path):
+    from victimfusion.geometry.grid import OccupancyGrid
+    from victimfusion.sim.runs import write_run
+
+    run = run_scenario(load_scenario("ideal"), load_config(), seed=1)
+    write_run(run, tmp_path)
+    assert not [p.name for p in tmp_path.iterdir() if p.name.startswith(".")]
+    grid = OccupancyGrid.load(tmp_path / "map.yaml")
+    assert (grid.data == run.sim.grid.data).all()

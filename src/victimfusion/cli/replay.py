@@ -14,8 +14,6 @@ Writes a run folder::
 
 from __future__ import annotations
 
-import os
-import tempfile
 import time
 from pathlib import Path
 
@@ -25,13 +23,14 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from ..errors import VictimFusionError
-from ..output import default_run_dir
+from ..output import default_run_dir, save_map
 from ..runtime import Input, JsonlWriter, ResultFiles, RunStats, Sink, atomic_write_text, run
 from ..runtime.pacing import paced
 from ..world import Update, WorldModel
 from . import viz
 from .common import (
     Signals,
+    check_out_dir,
     err,
     fail,
     load_config_or_exit,
@@ -70,14 +69,6 @@ class _ProgressSink(Sink):
         if update.objects is not None:
             self.objects = len(update.objects)
             self.progress.update(self.task, objects=self.objects)
-
-
-def _write_map(grid, out_dir: Path) -> None:
-    """The recording's last map as ``map.yaml`` + ``map.pgm``, each written then renamed."""
-    with tempfile.TemporaryDirectory(dir=out_dir, prefix=".map-") as tmp:
-        grid.save(Path(tmp) / "map.yaml")
-        for name in ("map.pgm", "map.yaml"):  # the image first: the YAML names it
-            os.replace(Path(tmp) / name, out_dir / name)
 
 
 def _config_document(cfg, has_map: bool) -> str:
@@ -195,6 +186,7 @@ def replay(
             _list(rec, cfg)
             return
         out_dir = out_dir or default_run_dir("replay")
+        check_out_dir(out_dir)  # before any frame is decoded, not after the replay
         options = viz.VizOptions(
             mcap, no_mcap, foxglove, foxglove_host, foxglove_port, foxglove_keep
         )
@@ -216,7 +208,7 @@ def replay(
         grid = source.grid
         try:
             if grid is not None:
-                _write_map(grid, out_dir)
+                save_map(grid, out_dir)
             atomic_write_text(out_dir / "config.yaml", _config_document(cfg, grid is not None))
         except (OSError, VictimFusionError) as exc:
             raise fail(f"{out_dir}: cannot write output: {exc}") from None
@@ -254,7 +246,10 @@ def _run(source, world, out_dir: Path, quiet: bool, checkpoint: float | None,
         try:
             return run(inputs, world, sinks, report=say)
         except OSError as exc:
-            raise fail(f"{out_dir}: cannot write output: {exc.strerror}") from None
+            raise fail(
+                f"{out_dir}: cannot write output: {exc.strerror}; the files of the last "
+                "complete write (if any) are intact"
+            ) from None
         except VictimFusionError as exc:  # a damaged recording: what was read is written
             raise fail(f"{exc}; the results up to there are in {out_dir}") from None
 

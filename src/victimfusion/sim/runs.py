@@ -41,6 +41,7 @@ from ..errors import ScenarioError, VictimFusionError
 from ..evaluation import evaluate_run, to_markdown
 from ..geometry.grid import OccupancyGrid
 from ..geometry.visibility import OcclusionTest
+from ..output import save_map
 from ..runtime import (
     Input,
     Sink,
@@ -253,7 +254,7 @@ def write_run(run: RunOutput, out_dir: Path) -> dict[str, Path]:
     atomic_write_json(files["ground_truth.json"], run.sim.ground_truth)
     atomic_write_json(files["evaluation.json"], run.evaluation)
     atomic_write_text(files["evaluation.md"], to_markdown(run.evaluation))
-    run.sim.grid.save(files["map.yaml"])
+    save_map(run.sim.grid, out_dir)
     atomic_write_text(
         files["config.yaml"],
         "# The world model's config of this run; its map is the scenario's world.\n"
