@@ -132,9 +132,7 @@ def test_sigkill_at_any_time_during_a_long_track_leaves_the_last_checkpoint(tmp_
         assert manifest["messages"] >= 1
 
 
-def _write_sets_until_killed(out: Path, seed: int) -> None:  # the child of a fork
-    from victimfusion.runtime.files import write_result_set
-
+def _write_sets_until_killed(out: Path, seed: int, write_result_set) -> None:  # a fork's child
     rng = random.Random(seed)
     n = 0
     while True:
@@ -146,7 +144,7 @@ def _write_sets_until_killed(out: Path, seed: int) -> None:  # the child of a fo
 
 @pytest.mark.skipif(not hasattr(os, "fork"), reason="needs fork")
 def test_sigkill_at_hundreds_of_random_moments_never_leaves_a_mixed_set(tmp_path):
-    from victimfusion.runtime.files import read_result_set
+    from victimfusion.runtime.files import read_result_set, write_result_set
 
     rng = random.Random(5)
     out = tmp_path / "out"
@@ -156,7 +154,7 @@ def test_sigkill_at_hundreds_of_random_moments_never_leaves_a_mixed_set(tmp_path
         pid = os.fork()
         if pid == 0:  # pragma: no cover - the child never returns
             try:
-                _write_sets_until_killed(out, kills)
+                _write_sets_until_killed(out, kills, write_result_set)  # imported before
             finally:
                 os._exit(1)
         time.sleep(rng.uniform(0.0, 0.08))  # a set takes ~20 ms (three fsyncs)
