@@ -203,10 +203,56 @@ def test_sigterm_stops_a_replay_and_writes_what_was_replayed(bags, replays, tmp_
         _, stderr = proc.communicate(timeout=120)
     finally:
         proc.kill()
-    assert proc.returncode == 130, stderr
+    assert proc.returncode == 143, stderr  # 128 + SIGTERM
     assert "interrupted" in stderr
     assert json.loads((out / "objects.json").read_text())["objects"] is not None
     assert (out / "features.jsonl").is_file() and not (out / "features.jsonl.part").exists()
     manifest = json.loads((out / "manifest.json").read_text())
     written = (out / "features.jsonl").read_text().splitlines()
     assert 0 < manifest["messages"] == len(written) < len(replays["ros1"].batches)  # stopped early
+
+
+def test_sigkill_at_random_moments_of_a_replay_leaves_a_consistent_last_checkpoint(
+    bags, tmp_path
+):
+    import hashlib
+    import random
+    import time
+
+    from victimfusion.runtime.files import read_result_set
+
+    env = {**os.environ, "PYTHONPATH": str(SRC)}
+    rng = random.Random(3)
+    for k in range(4):
+        out = tmp_path / f"run{k}"
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "victimfusion", "replay", str(bags["ros1"][0]), "--out",
+             str(out), "--rate", "2", "--no-mcap", "--checkpoint", "0"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env,
+        )
+        try:
+            deadline = time.monotonic() + 120
+            while not (out / "current").is_symlink() and time.monotonic() < deadline:
+                time.sleep(0.02)
+            time.sleep(rng.uniform(0.0, 2.0))
+        finally:
+            proc.kill()
+            proc.wait(timeout=30)
+        folder = out / os.readlink(out / "current")
+        manifest = json.loads((folder / "manifest.json").read_text())
+        for name in ("tracks.json", "objects.json"):
+            digest = hashlib.sha256((folder / name).read_bytes()).hexdigest()
+            assert digest == manifest["sha256"][name]
+        result = read_result_set(out)
+        assert result["objects"]["stamp"] == result["tracks"]["stamp"] == manifest["stamp"]
+        assert manifest["messages"] >= 1
+
+
+def test_replay_checks_out_before_any_frame_is_replayed(bags, tmp_path):
+    a_file = tmp_path / "file"
+    a_file.write_text("x")
+    for out, fragment in ((a_file, "is a file"), (a_file / "sub", "which is a file"),
+                          (Path("/proc/victimfusion-out"), "cannot write results there")):
+        result = _cli("replay", bags["ros1"][0], "--out", out, "--no-mcap")
+        assert result.returncode == 2 and fragment in result.stderr, result.stderr
+        assert "Traceback" not in result.stderr

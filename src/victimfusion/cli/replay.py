@@ -14,8 +14,6 @@ Writes a run folder::
 
 from __future__ import annotations
 
-import os
-import tempfile
 import time
 from pathlib import Path
 
@@ -25,12 +23,14 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from ..errors import VictimFusionError
-from ..output import default_run_dir
+from ..output import default_run_dir, save_map
 from ..runtime import Input, JsonlWriter, ResultFiles, RunStats, Sink, atomic_write_text, run
 from ..runtime.pacing import paced
 from ..world import Update, WorldModel
 from . import viz
 from .common import (
+    Signals,
+    check_out_dir,
     err,
     fail,
     load_config_or_exit,
@@ -69,14 +69,6 @@ class _ProgressSink(Sink):
         if update.objects is not None:
             self.objects = len(update.objects)
             self.progress.update(self.task, objects=self.objects)
-
-
-def _write_map(grid, out_dir: Path) -> None:
-    """The recording's last map as ``map.yaml`` + ``map.pgm``, each written then renamed."""
-    with tempfile.TemporaryDirectory(dir=out_dir, prefix=".map-") as tmp:
-        grid.save(Path(tmp) / "map.yaml")
-        for name in ("map.pgm", "map.yaml"):  # the image first: the YAML names it
-            os.replace(Path(tmp) / name, out_dir / name)
 
 
 def _config_document(cfg, has_map: bool) -> str:
@@ -175,7 +167,7 @@ def replay(
     The config's `sensors:` section says which topics feed which detector input
     (`victimfusion replay --list RECORDING` shows it). Messages that cannot be used
     are reported with their topic and stamp and skipped. Ctrl-C or SIGTERM stops the
-    replay and writes the results so far (exit 130). The run folder also gets
+    replay and writes the results so far (exit 130, or 143 for SIGTERM). The run folder also gets
     run.mcap (map, tf, tracks, objects, the detectors' annotated images; open it in
     Foxglove) and evidence/ (the best view of each object); --foxglove serves it live.
     """
@@ -183,6 +175,7 @@ def replay(
     from ..runtime.recording import Recording, RecordingSource
 
     cfg = load_config_or_exit(config)
+    signals = Signals()
     rec = Recording(recording)
     try:
         rec.__enter__()
@@ -193,6 +186,7 @@ def replay(
             _list(rec, cfg)
             return
         out_dir = out_dir or default_run_dir("replay")
+        check_out_dir(out_dir)  # before any frame is decoded, not after the replay
         options = viz.VizOptions(
             mcap, no_mcap, foxglove, foxglove_host, foxglove_port, foxglove_keep
         )
@@ -210,11 +204,11 @@ def replay(
                 source, world, cfg, out_dir, checkpoint, scene, rate, console_host, console_port
             )
         else:
-            stats = _run(source, world, out_dir, quiet, checkpoint, scene, rate)
+            stats = _run(source, world, out_dir, quiet, checkpoint, scene, rate, signals)
         grid = source.grid
         try:
             if grid is not None:
-                _write_map(grid, out_dir)
+                save_map(grid, out_dir)
             atomic_write_text(out_dir / "config.yaml", _config_document(cfg, grid is not None))
         except (OSError, VictimFusionError) as exc:
             raise fail(f"{out_dir}: cannot write output: {exc}") from None
@@ -225,19 +219,19 @@ def replay(
         say(f"interrupted: the results so far are in {out_dir}")
     _summary(source, world, stats, out_dir, quiet, viz.written_files(scene))
     if stopped:
-        raise typer.Exit(130)
+        raise typer.Exit(signals.exit_code)
     viz.finish_scene(scene)
 
 
 def _run(source, world, out_dir: Path, quiet: bool, checkpoint: float | None,
-         scene: list[Sink], rate: float | None) -> RunStats:
+         scene: list[Sink], rate: float | None, signals: Signals) -> RunStats:
     sinks: list[Sink] = [
         JsonlWriter(out_dir / "features.jsonl"),
         ResultFiles(out_dir, checkpoint_every=checkpoint),
         *scene,
     ]
     inputs = paced(source, rate)
-    with terminate_as_interrupt(), Progress(
+    with terminate_as_interrupt(signals=signals), Progress(
         TextColumn("[bold]replaying[/] {task.description}"),
         BarColumn(),
         TextColumn("{task.fields[stream]}"),
@@ -252,7 +246,10 @@ def _run(source, world, out_dir: Path, quiet: bool, checkpoint: float | None,
         try:
             return run(inputs, world, sinks, report=say)
         except OSError as exc:
-            raise fail(f"{out_dir}: cannot write output: {exc.strerror}") from None
+            raise fail(
+                f"{out_dir}: cannot write output: {exc.strerror}; the files of the last "
+                "complete write (if any) are intact"
+            ) from None
         except VictimFusionError as exc:  # a damaged recording: what was read is written
             raise fail(f"{exc}; the results up to there are in {out_dir}") from None
 

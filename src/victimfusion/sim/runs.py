@@ -30,7 +30,7 @@ import itertools
 import json
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -42,6 +42,7 @@ from ..evaluation import evaluate_run, to_markdown
 from ..evaluation.trajectory import evaluate_moving
 from ..geometry.grid import OccupancyGrid
 from ..geometry.visibility import OcclusionTest
+from ..output import save_map
 from ..runtime import (
     Input,
     Sink,
@@ -51,6 +52,7 @@ from ..runtime import (
     read_messages,
     run,
 )
+from ..runtime.files import read_result_set, write_result_set
 from ..runtime.pacing import paced
 from ..world import Update, WorldModel
 from .motion import MovingRecorder
@@ -66,6 +68,7 @@ __all__ = [
     "read_document",
     "run_scenario",
     "simulator_inputs",
+    "stopped_at",
     "write_run",
 ]
 
@@ -83,6 +86,7 @@ class RunOutput:
     config: Config
     sim_seconds: float
     world_seconds: float
+    interrupted: bool = False
 
 
 def run_scenario(
@@ -94,6 +98,7 @@ def run_scenario(
     progress: Callable[[str, float, float], None] | None = None,
     sinks: Sequence[Sink] = (),
     rate: float | None = None,
+    should_stop: Callable[[], bool] | None = None,
 ) -> RunOutput:
     """Simulate ``scenario``, run the world model over the stream and evaluate.
 
@@ -107,6 +112,10 @@ def run_scenario(
         rate: Feed the loop at ``rate`` x stream time (1.0 = real time, for a
             live view); None is as fast as possible. Only the wall-clock time
             changes, never the result.
+        should_stop: Polled during the simulation and after each message (a
+            signal): True stops the run there; the result (``interrupted``) is
+            the stream up to the last message the world model took, so the
+            run folder stays consistent (see :func:`stopped_at`).
     """
     config = config if config is not None else load_config()
     t0 = time.perf_counter()
@@ -115,6 +124,7 @@ def run_scenario(
         seed=seed,
         config=config,
         progress=None if progress is None else (lambda t, d: progress("simulation", t, d)),
+        should_stop=should_stop,
     )
     t1 = time.perf_counter()
     wm = WorldModel(config, occlusion=OcclusionTest(make_caster(scenario, sim.grid)))
@@ -125,10 +135,12 @@ def run_scenario(
         moving = MovingRecorder(sim.ground_truth["frames"])  # judged by trajectory (7.1)
         loop_sinks.append(moving)
     loop_sinks.extend(sinks)
-    run(scenario_source(scenario, sim.grid, simulator_inputs(sim), rate), wm, loop_sinks,
-        report=problems.append)
+    stats = run(scenario_source(scenario, sim.grid, simulator_inputs(sim), rate), wm,
+                loop_sinks, report=problems.append, should_stop=should_stop)
     if problems:  # the simulator made a message the world model rejects: a bug, not input
         raise VictimFusionError(f"simulated stream rejected: {problems[0]}")
+    if stats.interrupted:
+        sim = stopped_at(sim, stats.messages)
     tracks, objects = wm.tracks_document(), wm.objects_document()
     t2 = time.perf_counter()
     evaluation = evaluate_run(
@@ -142,7 +154,23 @@ def run_scenario(
             match_distance,
             min(t.min_features for t in config.feature_types.values()),
         )
-    return RunOutput(sim, tracks, objects, evaluation, config, t1 - t0, t2 - t1)
+    return RunOutput(sim, tracks, objects, evaluation, config, t1 - t0, t2 - t1,
+                     interrupted=stats.interrupted)
+
+
+def stopped_at(sim: SimResult, n_messages: int) -> SimResult:
+    """The simulation cut to its first ``n_messages`` (those the world model took).
+
+    The ground truth keeps the frames of those messages and its ``duration``
+    ends at the last one's stamp, so features.jsonl, tracks, objects and the
+    evaluation of an interrupted run describe the same stream.
+    """
+    messages = sim.messages[:n_messages]
+    truth = dict(sim.ground_truth)
+    truth["frames"] = [f for f in truth.get("frames", ()) if f.get("line", 0) < n_messages]
+    truth["duration"] = float(messages[-1]["stamp"]) if messages else 0.0
+    truth["interrupted"] = True
+    return replace(sim, messages=messages, ground_truth=truth)
 
 
 def check_scenario_probabilities(scenario: Scenario, config: Config) -> None:
@@ -233,14 +261,14 @@ def write_run(run: RunOutput, out_dir: Path) -> dict[str, Path]:
         files["features.jsonl"],
         "".join(jsonl_line(m) for m in run.sim.messages),
     )
-    atomic_write_json(files["tracks.json"], run.tracks)
-    atomic_write_json(files["objects.json"], run.objects)
+    # tracks.json + objects.json (+ manifest.json) as one set: never mixed from two writes
+    write_result_set(out_dir, run.tracks, run.objects, len(run.sim.messages))
     coverage = run_coverage(run)
     atomic_write_json(files["coverage.json"], coverage)
     atomic_write_json(files["ground_truth.json"], run.sim.ground_truth)
     atomic_write_json(files["evaluation.json"], run.evaluation)
     atomic_write_text(files["evaluation.md"], to_markdown(run.evaluation))
-    run.sim.grid.save(files["map.yaml"])
+    save_map(run.sim.grid, out_dir)
     atomic_write_text(
         files["config.yaml"],
         "# The world model's config of this run; its map is the scenario's world.\n"
@@ -293,16 +321,17 @@ def evaluate_folder(
         VictimFusionError: a file is missing or invalid (a ScenarioError or MessageError).
     """
     config = config if config is not None else load_config()
-    for name in ("features.jsonl", "tracks.json", "objects.json"):
-        if not (run_dir / name).is_file():
-            raise VictimFusionError(f"{run_dir}: no {name}; is this the folder of a run?")
+    if not (run_dir / "features.jsonl").is_file():
+        raise VictimFusionError(f"{run_dir}: no features.jsonl; is this the folder of a run?")
+    results = read_result_set(run_dir)  # tracks and objects of one set, never mixed
     messages = read_messages(run_dir / "features.jsonl")
     if not messages:
         raise VictimFusionError(
             f"{run_dir / 'features.jsonl'}: holds no message; nothing to evaluate"
         )
-    tracks = read_document(run_dir / "tracks.json", ("tracks",))
-    objects = read_document(run_dir / "objects.json", ("objects",))
+    folder = results["folder"]
+    tracks = _with_keys(results["tracks"], folder / "tracks.json", ("tracks",))
+    objects = _with_keys(results["objects"], folder / "objects.json", ("objects",))
     gt_path = run_dir / "ground_truth.json"
     grid = None
     if gt_path.is_file():
@@ -337,6 +366,10 @@ def read_document(path: Path, keys: tuple[str, ...]) -> dict[str, Any]:
         document = json.loads(path.read_text("utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise VictimFusionError(f"{path}: cannot be read as JSON: {exc}") from None
+    return _with_keys(document, path, keys)
+
+
+def _with_keys(document: Any, path: Path, keys: tuple[str, ...]) -> dict[str, Any]:
     if not isinstance(document, dict):
         raise VictimFusionError(f"{path}: must be a JSON object")
     missing = [k for k in keys if k not in document]
