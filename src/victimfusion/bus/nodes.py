@@ -46,6 +46,11 @@ __all__ = [
 ]
 
 KINDS = ("color", "depth", "thermal")
+# The world node sleeps until a message arrives; without one it wakes for its periodic
+# duties after at most IDLE_WAKE_S (nothing waiting: the stop flag, the stale list) or
+# BUSY_WAKE_S (frames waiting for their features: a detector node may go stale).
+IDLE_WAKE_S = 0.5
+BUSY_WAKE_S = 0.25
 
 
 def caster_for(config: Config, grid: Any) -> Any:
@@ -690,10 +695,34 @@ class _BusSource:
     def finished(self) -> bool:
         return all(s.finished() for s in self.streams.values())
 
+    def _wait_s(self, now: float) -> float:
+        """How long the loop may sleep when nothing arrives: until the next periodic duty.
+
+        The loop wakes at once on every arriving message (the inbox's condition); the
+        timeout is only for what no message announces: a frame whose features are late
+        (``frame_timeout_s``), a gap in the frame sequence, a detector node that went
+        silent (``stale_after_s``), the stop flag and the status' stale list.
+        """
+        cfg = self.node.config.bus
+        wait = IDLE_WAKE_S
+        for stream in self.streams.values():
+            if not stream.slots:
+                continue
+            wait = min(wait, BUSY_WAKE_S)  # a detector node may go stale meanwhile
+            head = stream.slots.get(stream.next)
+            if head is not None:
+                due = head.since + min(cfg.frame_timeout_s, cfg.stale_after_s)
+            else:
+                due = (stream.gap_since or now) + cfg.stale_after_s
+            wait = min(wait, max(due - now, 0.0))
+        return wait
+
     def __iter__(self) -> Iterator[Input]:
         node = self.node
+        wait = 0.0
         while not node.stop.is_set():
-            got = node.inbox.get(0.05)
+            got = node.inbox.get(max(wait, 1e-3))  # blocks until a message or a duty
+            node.status.counts["wakeups"] += 1
             if node.inbox.dropped_unreported:
                 n, node.inbox.dropped_unreported = node.inbox.dropped_unreported, 0
                 yield Input("world inbox", error=f"queue full ({node.inbox.limit}): {n} "
@@ -708,12 +737,14 @@ class _BusSource:
                 yield from self._ready(robot, stream)
             node.status.extra["waiting_frames"] = sum(len(s.slots) for s in
                                                       self.streams.values())
-            if time.monotonic() - self._said_stale > 0.1:
-                self._said_stale = time.monotonic()
+            now = time.monotonic()
+            if now - self._said_stale > BUSY_WAKE_S:
+                self._said_stale = now
                 node.status.extra["stale_nodes"] = sorted(
                     n for n, line in node.board.snapshot().items() if line["stale"])
             if node.until_end and self.finished():
                 return
+            wait = self._wait_s(now)
 
 
 class _WorldOutputs(Sink):
@@ -733,8 +764,9 @@ class _WorldOutputs(Sink):
 
         self.objects = json_document(world.objects_document())
         self.tracks = json_document(world.tracks_document())
-        self.node.bus.publish(topics.WORLD_TRACKS, self.tracks)
-        self.node.bus.publish(topics.WORLD_OBJECTS, self.objects)
+        prefix = self.node.prefix
+        self.node.bus.publish(f"{prefix}/tracks", self.tracks)
+        self.node.bus.publish(f"{prefix}/objects", self.objects)
 
     def update(self, item: Input | None, update: Update) -> None:
         if item is not None:
@@ -774,16 +806,21 @@ class WorldNode:
         robots: The robots whose features it takes (default: ``bus.robot``); with
             more than one, each batch's detector and sensor frame get the robot's
             name (``a/kinect_face``) and each robot's frames keep their own order.
+        prefix: Where it publishes and serves ``tracks``, ``objects`` and
+            ``verification``: ``world`` (the team's one world model), or
+            ``<robot>/world`` for a robot's own world model under a merge node
+            (:class:`~victimfusion.bus.team.TeamNode`).
     """
 
     kind = "world"
 
     def __init__(self, bus: Bus, config: Config, sinks: Sequence[Sink] = (),
                  until_end: bool = False, report: Any = None, name: str = "world",
-                 robots: Sequence[str] | None = None) -> None:
+                 robots: Sequence[str] | None = None, prefix: str = "world") -> None:
         from ..runtime.recording import MapOcclusion
 
         self.bus, self.config, self.name = bus, config, name
+        self.prefix = topics.world_prefix(prefix)
         self.robot = config.bus.robot
         self.robots = list(robots) if robots else [self.robot]
         # several robots: their names go into the batches' detector and sensor frame
@@ -807,10 +844,10 @@ class WorldNode:
             bus.subscribe(topics.end(r), self._on_json("end"))
             bus.subscribe(topics.tf(r), self._on_tf)
         bus.subscribe(topics.WORLD_MAP, self._on_map)
-        bus.serve(topics.WORLD_VERIFICATION,
+        bus.serve(f"{self.prefix}/verification",
                   lambda req: self.inbox.put("verification", ("", req)))
-        bus.serve(topics.WORLD_OBJECTS, self._serve(lambda: self.outputs.objects))
-        bus.serve(topics.WORLD_TRACKS, self._serve(lambda: self.outputs.tracks))
+        bus.serve(f"{self.prefix}/objects", self._serve(lambda: self.outputs.objects))
+        bus.serve(f"{self.prefix}/tracks", self._serve(lambda: self.outputs.tracks))
 
     @staticmethod
     def _serve(current: Any) -> Any:

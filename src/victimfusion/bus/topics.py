@@ -9,6 +9,7 @@
 ``<robot>/features/<type>``          FeatureBatch JSON; attachment: frame, index
 ``<robot>/detections/<cam>``         JSON: a frame is done (how many batches)
 ``world/tracks``, ``world/objects``  documents.py JSON; ``world/objects`` latched
+``<robot>/world/...``                a robot's own world model under a merge node (team.py)
 ``world/verification``               request: Verification JSON; reply: new id or error
 ``world/map``                        ``nav_msgs/OccupancyGrid`` CDR, latched
 ``nodes/<name>/status``              the status line (status.py)
@@ -30,6 +31,7 @@ __all__ = [
     "features",
     "image",
     "tf",
+    "world_prefix",
 ]
 
 WORLD_TRACKS = "world/tracks"
@@ -61,3 +63,19 @@ def features(robot: str, feature_type: str) -> str:
 
 def detections(robot: str, camera: str) -> str:
     return f"{robot}/detections/{camera}"
+
+
+def world_prefix(prefix: str) -> str:
+    """``world`` or ``<robot>/world``: where a world model publishes (checked).
+
+    Raises:
+        ConfigError: anything else (a wildcard, an empty chunk).
+    """
+    import re
+
+    from ..errors import ConfigError
+
+    if re.fullmatch(r"(?:[A-Za-z0-9_-]+/)?world", prefix) is None:
+        raise ConfigError(f"world model prefix {prefix!r}: accepted are 'world' and "
+                          "'<robot>/world' (letters, digits, _ and -)")
+    return prefix

@@ -2,6 +2,7 @@
 
 victimfusion live --config robot.yaml --recording BAG   the whole graph, one process
 victimfusion node world|detectors|sensors --config ...  one node, its own process (Zenoh)
+victimfusion node team --robots a,b                      the merge node of the robots' world models
 victimfusion nodes --config ...                          the nodes heard, their status lines
 victimfusion detector stop|start NAME --config ...       switch a detector on a running system
 
@@ -148,7 +149,8 @@ def live(
 
 def node(
     name: str = typer.Argument(
-        ..., help="world, detectors[-NAME], sensors[-NAME], simulator[-NAME]."),
+        ..., help="world[-NAME], team[-NAME], detectors[-NAME], sensors[-NAME], "
+        "simulator[-NAME]."),
     config: Path | None = CONFIG_OPTION,
     recording: Path | None = typer.Option(None, "--recording", help="sensors: the recording."),
     scenario: str | None = typer.Option(None, "--scenario", help="simulator: the scenario."),
@@ -164,7 +166,13 @@ def node(
         False, "--until-end", help="world: stop after the sensors' last frame."),
     robots: str | None = typer.Option(
         None, "--robots", help="world: take the features of these robots (a,b); their "
-        "names go into the batches. Default: bus.robot."),
+        "names go into the batches. Default: bus.robot. team: merge the world models of "
+        "these robots (each a world node with --prefix ROBOT/world)."),
+    prefix: str = typer.Option(
+        "world", "--prefix", help="world: publish tracks/objects and serve verification "
+        "under this (world, or ROBOT/world for a robot's own world model under a team "
+        "merge node)."),
+    seed: int | None = typer.Option(None, "--seed", help="simulator: the simulator's seed."),
     mcap: Path | None = viz.MCAP_OPTION,
     foxglove: bool = viz.FOXGLOVE_OPTION,
     foxglove_host: str = viz.FOXGLOVE_HOST_OPTION,
@@ -177,9 +185,9 @@ def node(
     from ..bus.nodes import DetectorNode, SensorNode, SimulatorNode, WorldNode
     from ..bus.transport import ZenohBus
 
-    if name != "world" and not name.startswith(("detector", "sensors", "simulator")):
-        raise fail(f"node {name!r}: unknown; accepted: world, detectors[-NAME], "
-                   "sensors[-NAME], simulator[-NAME]")
+    if not name.startswith(("world", "team", "detector", "sensors", "simulator")):
+        raise fail(f"node {name!r}: unknown; accepted: world[-NAME], team[-NAME], "
+                   "detectors[-NAME], sensors[-NAME], simulator[-NAME]")
     cfg = _config(config, listen, connect, robot)
     stop = threading.Event()
     _stop_on_signals(stop)
@@ -188,12 +196,20 @@ def node(
     except VictimFusionError as exc:
         raise fail(str(exc)) from None
     try:
-        if name == "world":
+        if name.startswith("team"):
+            from ..bus.team import TeamNode
+
+            names = [r.strip() for r in (robots or "").split(",") if r.strip()]
+            team = TeamNode(bus, cfg, names, out_dir=out_dir, report=say, name=name)
+            team.stop = stop
+            team.run()
+            say(f"{name}: {len(team.model.objects())} objects from {', '.join(names)}")
+        elif name.startswith("world"):
             options = viz.VizOptions(mcap, mcap is None, foxglove, foxglove_host,
                                      foxglove_port, False)
             names = [r.strip() for r in robots.split(",") if r.strip()] if robots else None
             world = WorldNode(bus, cfg, _world_sinks(out_dir, options), until_end=until_end,
-                              report=say, robots=names)
+                              report=say, name=name, robots=names, prefix=prefix)
             world.stop = stop
             stats = world.run()
             say(f"world: {stats.summary()}; {len(world.world.objects())} objects")
@@ -202,7 +218,7 @@ def node(
         elif name.startswith("simulator"):
             if scenario is None:
                 raise fail("node simulator needs --scenario NAME")
-            SimulatorNode(bus, cfg, scenario, rate=rate, name=name).run(
+            SimulatorNode(bus, cfg, scenario, rate=rate, seed=seed, name=name).run(
                 stop, wait_for=wait_for or ())
         elif name.startswith("sensors"):
             if recording is None:
