@@ -271,3 +271,57 @@ def test_the_simulator_on_zenoh_gives_the_objects_of_victimfusion_run(tmp_path):
         assert world.wait(timeout=60) == 0, g.log("world")
     reference = run_scenario(load_scenario("ideal"), load_config())
     assert json.loads((out / "objects.json").read_text()) == reference.objects
+
+
+def test_two_robots_world_models_and_a_merge_node_give_each_victim_once(tmp_path):
+    import threading
+
+    from victimfusion.bus.nodes import SimulatorNode
+    from victimfusion.config import load_config
+    from victimfusion.sim.scenario import load_scenario
+
+    out = tmp_path / "team"
+    scenario = load_scenario("ideal")
+    with graph(tmp_path) as g:
+        team = g.start(0, "node", "team", "--robots", "a,b", "--out", str(out), log="team")
+        worlds = [g.start(1 + k, "node", f"world-{robot}", "--robot", robot, "--prefix",
+                          f"{robot}/world", "--until-end", log=f"world-{robot}")
+                  for k, robot in enumerate(("a", "b"))]
+        obs = g.observer()  # the two robots' simulators run in this process
+        try:
+            cfg = load_config()
+            stop = threading.Event()
+            threads = []
+            for k, robot in enumerate(("a", "b")):
+                rcfg = cfg.model_copy(update={"bus": cfg.bus.model_copy(
+                    update={"robot": robot})})
+                sim = SimulatorNode(obs, rcfg, "ideal", rate=60, seed=k + 1,
+                                    name=f"simulator-{robot}")
+                threads.append(threading.Thread(target=sim.run, args=(stop,), kwargs={
+                    "wait_for": [f"world-{robot}", "team"]}))
+            for t in threads:
+                t.start()
+            for proc, name in zip(worlds, ["world-a", "world-b"], strict=True):
+                assert proc.wait(timeout=120) == 0, g.log(name)
+
+            def merged():
+                path = out / "objects.json"
+                objects = json.loads(path.read_text())["objects"] if path.exists() else []
+                robots = [{t.split("/")[0] for t in o["tracks"]} for o in objects]
+                return objects if len(objects) == len(scenario.objects) and all(
+                    r == {"a", "b"} for r in robots) else None
+
+            objects = _wait(merged, 20, "the team's objects of both robots")
+            (latched,) = obs.request("world/objects")  # a late subscriber: at once
+            assert json.loads(latched)["objects"] == objects
+        finally:
+            stop.set()
+            for t in threads:
+                t.join(timeout=10)
+            obs.close()
+        team.send_signal(signal.SIGTERM)
+        assert team.wait(timeout=20) == 0, g.log("team")
+    for spec in scenario.objects:
+        near = [o for o in objects if sum((a - b) ** 2 for a, b in
+                                          zip(o["position"], spec.position, strict=True)) < 0.01]
+        assert len(near) == 1, (spec.name, objects)
