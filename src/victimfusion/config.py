@@ -345,6 +345,29 @@ class SensorsConfig(_Config):
         return {k: v for k, v in self.cameras.items() if v is not None}
 
 
+class Ros2Config(_Config):
+    """ROS 2 on the bus's wire: rmw_zenoh's keys, CDR and tokens (``victimfusion live --ros2``).
+
+    victimfusion joins a ROS 2 system that runs ``rmw_zenoh_cpp`` as node
+    ``node``: it subscribes to the cameras' topics of ``sensors.cameras``, tf
+    and the map, and publishes ``visualization_msgs/MarkerArray`` and the
+    objects (``std_msgs/String``, objects.json). Its own Zenoh session; set
+    ``connect`` to rmw_zenoh's router (``tcp/localhost:7447``) on a ROS 2 robot.
+    """
+
+    enabled: bool = False
+    # ROS_DOMAIN_ID: the first chunk of every key.
+    domain_id: int = Field(default=0, ge=0, le=232)
+    node: str = Field(default="victimfusion", pattern=r"^[A-Za-z_][A-Za-z0-9_]*$")
+    namespace: str = Field(default="/", pattern=r"^/(?:[A-Za-z_][A-Za-z0-9_]*(?:/[A-Za-z_]"
+                           r"[A-Za-z0-9_]*)*)?$")
+    mode: Literal["peer", "client"] = "peer"
+    listen: list[str] = Field(default_factory=list)
+    connect: list[str] = Field(default_factory=list)
+    markers_topic: str = Field(default="/victimfusion/markers", pattern=r"^(/[A-Za-z0-9_]+)+$")
+    objects_topic: str = Field(default="/victimfusion/objects", pattern=r"^(/[A-Za-z0-9_]+)+$")
+
+
 class BusConfig(_Config):
     """Where the nodes of ``victimfusion live``/``node`` meet (Zenoh, thesis 1.2, 5).
 
@@ -374,6 +397,8 @@ class BusConfig(_Config):
     feature_queue: int = Field(default=10000, ge=1, le=10_000_000)
     # How long the world model waits for a frame's features before going on.
     frame_timeout_s: float = Field(default=10.0, gt=0.0, le=3600.0)
+    # ROS 2 (rmw_zenoh) beside the bus: sensors in, markers and objects out.
+    ros2: Ros2Config = Ros2Config()
 
 
 class Config(_Config):

@@ -1,6 +1,7 @@
 """``victimfusion live``, ``node``, ``nodes``, ``detector start|stop``: the graph on a bus.
 
 victimfusion live --config robot.yaml --recording BAG   the whole graph, one process
+victimfusion live --ros2 --config robot.yaml            a ROS 2 robot (rmw_zenoh) as the sensors
 victimfusion node world|detectors|sensors --config ...  one node, its own process (Zenoh)
 victimfusion node team --robots a,b                      the merge node of the robots' world models
 victimfusion nodes --config ...                          the nodes heard, their status lines
@@ -92,27 +93,54 @@ def live(
     foxglove_host: str = viz.FOXGLOVE_HOST_OPTION,
     foxglove_port: int = viz.FOXGLOVE_PORT_OPTION,
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print only errors."),
+    ros2: bool = typer.Option(
+        False, "--ros2", help="Join a ROS 2 system on rmw_zenoh (bus.ros2): publish the "
+        "markers and objects there; without --recording/--scenario its cameras, tf and map "
+        "are the sensors (runs until Ctrl-C)."),
+    listen: list[str] | None = typer.Option(
+        None, "--ros2-listen", help="Zenoh endpoint of the ROS 2 session (bus.ros2.listen)."),
+    connect: list[str] | None = typer.Option(
+        None, "--ros2-connect", help="Zenoh endpoint of the ROS 2 session, e.g. rmw_zenoh's "
+        "router tcp/localhost:7447 (bus.ros2.connect)."),
 ) -> None:
     """Run the whole graph in one process: sensors -> detectors -> world model (no bus to
     start). Ends with the recording, or on Ctrl-C; the objects are flushed and written."""
     from ..bus.nodes import DetectorNode, SensorNode, SimulatorNode, WorldNode
     from ..bus.transport import LocalBus
 
-    if (recording is None) == (scenario is None):
-        raise fail("live needs one source: --recording BAG or --scenario NAME")
     cfg = load_config_or_exit(config)
+    ros2 = ros2 or cfg.bus.ros2.enabled
+    if (recording is not None and scenario is not None) or (
+            recording is None and scenario is None and not ros2):
+        raise fail("live needs one source: --recording BAG, --scenario NAME or --ros2")
     options = viz.VizOptions(mcap, mcap is None, foxglove, foxglove_host, foxglove_port, False)
     bus = LocalBus()
+    ros = None
     try:
-        world = WorldNode(bus, cfg, _world_sinks(out_dir, options), until_end=True,
-                          report=say)
-        if scenario is not None:
+        sinks = _world_sinks(out_dir, options)
+        if ros2:
+            from ..bus.ros2 import Ros2Outputs, open_ros2
+
+            rcfg = cfg.bus.ros2.model_copy(update={
+                k: list(v) for k, v in (("listen", listen), ("connect", connect)) if v})
+            ros = open_ros2(rcfg)
+            sinks.append(Ros2Outputs(ros, cfg))
+        world = WorldNode(bus, cfg, sinks, until_end=recording is not None or
+                          scenario is not None, report=say)
+        if ros is not None and recording is None and scenario is None:
+            from ..bus.ros2 import Ros2SensorNode
+
+            detectors = DetectorNode(bus, cfg)
+            sensors = Ros2SensorNode(bus, cfg, ros)
+        elif scenario is not None:
             sensors = SimulatorNode(bus, cfg, scenario, rate=rate)
             detectors = None
         else:
             detectors = DetectorNode(bus, cfg)
             sensors = SensorNode(bus, cfg, recording, rate=rate)
     except VictimFusionError as exc:
+        if ros is not None:
+            ros.close()
         raise fail(str(exc)) from None
     _stop_on_signals(world.stop)
     errors: list[str] = []
@@ -137,11 +165,13 @@ def live(
         world.stop.set()
         for t in threads:
             t.join(timeout=10)
+        if ros is not None:
+            ros.close()
     if errors:
         raise fail(errors[0])
     if not quiet:
         out.print(objects_table(world.world.objects(), title="Objects"))
-        drops = {**(detectors.status.dropped if detectors else {}),
+        drops = {**sensors.status.dropped, **(detectors.status.dropped if detectors else {}),
                  **world.status.dropped}
         out.print(f"{stats.summary()}; dropped: {drops or 'nothing'}", highlight=False,
                   markup=False)

@@ -1,0 +1,193 @@
+"""ROS 2 on the same wire: a "ROS 2 robot" publishes as rmw_zenoh does, victimfusion takes it in.
+
+The test process plays the synthetic ROS 2 bag as a robot running rmw_zenoh
+would publish it (each topic on ``<domain>/<topic>/<dds type>/<hash>``, CDR,
+the attachment, an MP token per publisher); ``victimfusion live --ros2`` runs
+as its own process; its MarkerArray and objects are read back from the wire
+and decoded by rosbags. Not a live ROS 2 system (none runs here).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+zenoh = pytest.importorskip("zenoh")
+pytest.importorskip("xxhash")
+
+from victimfusion.bus import rmw_zenoh as rz  # noqa: E402
+from victimfusion.colors import marker_color  # noqa: E402
+from victimfusion.config import load_config  # noqa: E402
+
+SRC = Path(__file__).resolve().parents[2] / "src"
+ENV = {**os.environ, "PYTHONPATH": str(SRC)}
+DOMAIN = 7
+
+
+def _port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _session(listen: int, connect: int | None = None):
+    cfg = zenoh.Config()
+    cfg.insert_json5("mode", '"peer"')
+    cfg.insert_json5("scouting/multicast/enabled", "false")
+    cfg.insert_json5("listen/endpoints", json.dumps([f"tcp/127.0.0.1:{listen}"]))
+    if connect is not None:
+        cfg.insert_json5("connect/endpoints", json.dumps([f"tcp/127.0.0.1:{connect}"]))
+    return zenoh.open(cfg)
+
+
+def _wait(predicate, timeout: float, what: str):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(0.05)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+def _bag_messages(bag):
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([Path(bag)]) as reader:
+        for conn, ns, raw in reader.messages():
+            yield conn.topic, conn.msgtype, ns, bytes(raw)
+
+
+def test_victimfusion_takes_a_ros2_robots_images_and_publishes_markers_rosbags_decodes(
+        bag, tmp_path):
+    from tests.runtime.bagdata import FACE_CENTRE
+
+    mine, theirs = _port(), _port()
+    config = tmp_path / "robot.yaml"
+    config.write_text(
+        "bus:\n  image_queue: 500\n  ros2:\n    enabled: true\n"
+        f"    domain_id: {DOMAIN}\n    listen: [tcp/127.0.0.1:{theirs}]\n"
+        f"    connect: [tcp/127.0.0.1:{mine}]\n")
+    session = _session(mine)
+    tokens: set[str] = set()  # alive now
+    seen: set[str] = set()  # ever declared
+    markers: list[tuple[object, rz.Attachment]] = []
+    objects: list[dict] = []
+    store = rz.typestore()
+
+    def on_token(sample):
+        key = str(sample.key_expr)
+        if sample.kind == zenoh.SampleKind.PUT:
+            tokens.add(key)
+            seen.add(key)
+        else:
+            tokens.discard(key)
+
+    def on_markers(sample):
+        att = rz.decode_attachment(sample.attachment.to_bytes())
+        markers.append((store.deserialize_cdr(sample.payload.to_bytes(),
+                                              "visualization_msgs/msg/MarkerArray"), att))
+
+    def on_objects(sample):
+        objects.append(json.loads(store.deserialize_cdr(sample.payload.to_bytes(),
+                                                        "std_msgs/msg/String").data))
+
+    subs = [
+        session.liveliness().declare_subscriber(f"@ros2_lv/{DOMAIN}/**", on_token,
+                                                history=True),
+        session.declare_subscriber(rz.topic_key(DOMAIN, "/victimfusion/markers",
+                                                "visualization_msgs/msg/MarkerArray"),
+                                   on_markers),
+        session.declare_subscriber(rz.topic_key(DOMAIN, "/victimfusion/objects",
+                                                "std_msgs/msg/String"), on_objects),
+    ]
+    robot = rz.RosNode(session, DOMAIN, "camera_driver")
+    log = tmp_path / "live.log"
+    proc = subprocess.Popen([sys.executable, "-m", "victimfusion", "live", "-c", str(config)],
+                            env=ENV, stdout=log.open("w"),
+                            stderr=subprocess.STDOUT)
+    try:
+        # discovery: victimfusion's node and its subscription to the colour images
+        def subscribed():
+            assert proc.poll() is None, log.read_text()
+            for key in tokens:
+                t = rz.parse_token(key)
+                if t["kind"] == "MS" and t["topic"] == "/camera/color/image_raw":
+                    return t
+            return None
+
+        sub = _wait(subscribed, 15, "victimfusion's MS token of /camera/color/image_raw")
+        assert sub["type"] == "sensor_msgs::msg::dds_::Image_"
+        assert sub["type_hash"] == rz.type_hash("sensor_msgs/msg/Image")
+        assert any(rz.parse_token(k)["kind"] == "NN" and rz.parse_token(k)["node"] ==
+                   "victimfusion" for k in tokens)
+        pubs: dict[str, rz.RosPublisher] = {}
+        t_first = None
+        t0 = time.monotonic()
+        for topic, msgtype, ns, raw in _bag_messages(bag):
+            t_first = ns if t_first is None else t_first
+            delay = (ns - t_first) * 1e-9 / 2.0 - (time.monotonic() - t0)  # twice as fast
+            if delay > 0:
+                time.sleep(delay)
+            if topic not in pubs:
+                pubs[topic] = robot.publisher(topic, msgtype)
+            pubs[topic].publish_cdr(raw, ns)
+        assert any(rz.parse_token(k)["kind"] == "MP" and rz.parse_token(k)["node"] ==
+                   "camera_driver" for k in tokens)
+
+        def victim_found():
+            for doc in objects[::-1]:
+                near = [o for o in doc["objects"] if o["type"] == "victim" and sum(
+                    (a - b) ** 2 for a, b in zip(o["position"], FACE_CENTRE, strict=True))
+                    < 0.04]
+                if near:
+                    return doc
+            return None
+
+        _wait(victim_found, 15, f"a victim in the objects: {log.read_text()[-2000:]}")
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=20) == 0, log.read_text()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        robot.close()
+        for s in subs:
+            s.undeclare()
+        session.close()
+    # the markers: thesis 5.5.4, read back from the wire and decoded by rosbags
+    cfg = load_config()
+    array, _ = next((m, a) for m, a in markers[::-1] if any(
+        mk.ns.startswith("objects/") for mk in m.markers))
+    assert array.markers[0].action == 3  # DELETEALL first
+    spheres = array.markers[1:]
+    assert all(m.type == 2 and m.header.frame_id == "map" for m in spheres)
+    namespaces = {m.ns for m in spheres}
+    assert namespaces <= ({f"tracks/{t}" for t in cfg.feature_types}
+                          | {f"objects/{t}" for t in cfg.object_types})
+    assert "objects/victim" in namespaces and "tracks/face" in namespaces
+    last_doc = objects[-1]
+    by_key = {(m.ns, m.id): m for m in spheres}
+    for o in last_doc["objects"]:
+        m = by_key[(f"objects/{o['type']}", int(o["id"].rpartition("/")[2]))]
+        assert (m.pose.position.x, m.pose.position.y, m.pose.position.z) == pytest.approx(
+            tuple(o["position"]))
+        assert m.scale.x == pytest.approx(2 * o["radius"])
+        want = marker_color(cfg.object_types[o["type"]].color, o["probability"])
+        assert (m.color.r, m.color.g, m.color.b) == pytest.approx(want, abs=1e-6)  # eq. 5.1/5.2
+    # the attachment: sequence numbers count up, the gid is the one of the MP token
+    atts = [a for _, a in markers]
+    assert [a.sequence for a in atts] == list(range(atts[0].sequence,
+                                                     atts[0].sequence + len(atts)))
+    (mp,) = [k for k in seen if rz.parse_token(k)["kind"] == "MP"
+             and rz.parse_token(k)["topic"] == "/victimfusion/markers"]
+    assert rz.entity_gid(mp) == atts[0].gid
+    assert not any(rz.parse_token(k)["node"] == "victimfusion" for k in tokens)  # gone at exit
