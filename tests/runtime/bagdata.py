@@ -325,6 +325,7 @@ def write_recording(
     tf_delay_s: float = 0.0,
     duration_s: float | None = None,
     log_offset_s: float = 0.0,
+    thermal_rate_hz: float | None = None,
 ) -> Truth:
     """Write one synthetic recording.
 
@@ -337,6 +338,8 @@ def write_recording(
         duration_s: Shorter than the full drive + stand.
         log_offset_s: The log times are the header stamps plus this (a recorder
             whose clock differs from the robot's, or sim time).
+        thermal_rate_hz: The thermal camera's own rate; None: one thermal frame
+            20 ms after each RGB-D frame (RATE_HZ).
 
     Returns:
         Where things are and what was written.
@@ -427,12 +430,21 @@ def write_recording(
                 header = np.array([0], "<i4").tobytes() + np.array([0.0, 0.0], "<f4").tobytes()
                 at(stamp, "depth", msgs.compressed(stamp, optical, header + png.tobytes(),
                                                    "16UC1; compressedDepth"))
-        t_stamp = stamp + 0.02  # the thermal camera runs on its own clock
+        if thermal_rate_hz is None:
+            t_stamp = stamp + 0.02  # the thermal camera runs on its own clock
+            at(t_stamp, "thermal_info",
+               msgs.camera_info(t_stamp, "thermal_optical_frame", T_WIDTH, T_HEIGHT, T_H_FOV),
+               -1_000_000)
+            at(t_stamp, "thermal", msgs.image(t_stamp, "thermal_optical_frame",
+                                              render_thermal(t + 0.02), thermal_enc))
+    for k in range(int(round(total * thermal_rate_hz)) if thermal_rate_hz else 0):
+        t = (k + 0.5) / thermal_rate_hz + 0.02
+        t_stamp = T0 + t
         at(t_stamp, "thermal_info",
            msgs.camera_info(t_stamp, "thermal_optical_frame", T_WIDTH, T_HEIGHT, T_H_FOV),
            -1_000_000)
         at(t_stamp, "thermal", msgs.image(t_stamp, "thermal_optical_frame",
-                                          render_thermal(t + 0.02), thermal_enc))
+                                          render_thermal(t), thermal_enc))
     events.sort(key=lambda e: e[0])
     if ros1:
         from rosbags.rosbag1 import Writer as Writer1
