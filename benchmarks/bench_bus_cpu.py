@@ -10,8 +10,8 @@ figure is each process's CPU seconds (user + system, from
 % of one core, with the frames each detector node took and dropped. The
 in-process replay of the same recording (``victimfusion replay``, as fast as
 it goes) is the baseline: its CPU seconds per stream second. Before the
-sensors start, each node's CPU over ``--idle`` seconds with nothing to do is
-measured too (a node that polls shows here; ``--src`` runs another tree's
+sensors start, each node's CPU in the quietest second of ``--idle`` with nothing
+to do is measured too (a node that polls shows here; ``--src`` runs another tree's
 code, e.g. an older commit's, with this same harness).
 
 Run:  python3 benchmarks/bench_bus_cpu.py [--rate 3] [--thermal-hz 120] [--src DIR]
@@ -53,8 +53,9 @@ def main() -> None:
     parser.add_argument("--rate", type=float, default=3.0)
     parser.add_argument("--thermal-hz", type=float, default=120.0,
                         help="the thermal camera's rate as played (the thesis': 120 Hz)")
-    parser.add_argument("--idle", type=float, default=3.0,
-                        help="seconds of idle CPU measured before the sensors start")
+    parser.add_argument("--idle", type=float, default=5.0,
+                        help="seconds before the sensors start; the quietest one is the idle "
+                        "CPU")
     parser.add_argument("--src", type=Path, default=ROOT / "src",
                         help="the victimfusion sources to run (default: this tree's)")
     args = parser.parse_args()
@@ -79,9 +80,11 @@ def main() -> None:
         procs["world"] = start(0, "world", "--until-end")
         procs["detectors"] = start(1, "detectors")
         time.sleep(3.0)  # imports done
-        idle0 = {n: _cpu(p.pid) for n, p in procs.items()}
-        time.sleep(args.idle)
-        idle = {n: (_cpu(p.pid) - idle0[n]) / args.idle for n, p in procs.items()}
+        idle = {n: 1.0 for n in procs}  # the quietest second of --idle (start-up settles)
+        for _ in range(max(int(args.idle), 1)):
+            c0 = {n: _cpu(p.pid) for n, p in procs.items()}
+            time.sleep(1.0)
+            idle = {n: min(idle[n], _cpu(p.pid) - c0[n]) for n, p in procs.items()}
         procs["sensors"] = start(2, "sensors", "--recording", str(bag), "--rate",
                                  str(args.rate), "--wait-for", "world", "--wait-for",
                                  "detectors")
