@@ -3,7 +3,8 @@
 The hashes quoted here: ``std_msgs/msg/String`` from the design document's
 examples (its key expressions and liveliness tokens); the others as ROS 2
 Jazzy's generated type descriptions give them, quoted in public ROS 2 client
-code (``ros2 topic info -v`` prints the Image one). The gid: a token and gid
+code (``ros2 topic info -v`` output quoted there shows the Image and the
+OccupancyGrid ones). The gid: a token and gid
 pair captured from a ROS 2 system, quoted in public client code.
 """
 
@@ -33,6 +34,10 @@ QUOTED = {
         "RIHS01_86cb8800b6fb05b5eff1abd7a56f62a5641d3ae9a1c29e78e67e704f1d067dcf",
     "builtin_interfaces/msg/Time":
         "RIHS01_b106235e25a4c5ed35098aa0a61a3ee9c9b18d197f398b0e4206cea9acf9c197",
+    "sensor_msgs/msg/CompressedImage":
+        "RIHS01_15640771531571185e2efc8a100baf923961a4d15d5569652e6cb6691e8e371a",
+    "nav_msgs/msg/OccupancyGrid":
+        "RIHS01_8d348150c12913a31ee0ec170fbf25089e4745d17035792a1ba94d6f0bc0cfc7",
     "std_msgs/msg/Empty":  # no fields: rosidl's one uint8 member
         "RIHS01_20b625256f32d5dbc0d04fee44f43c41e51c70d3502f84b4a08e7a9c26a96312",
 }
@@ -113,3 +118,10 @@ def test_the_attachment_is_seq_stamp_gid_length_and_gid_little_endian():
         rz.decode_attachment(data[:-1])
     with pytest.raises(MessageError, match="gid length 15"):
         rz.decode_attachment(data[:16] + b"\x0f" + gid)
+
+
+@pytest.mark.parametrize("msgtype", ["geometry_msgs/msg/PoseWithCovarianceStamped",
+                                     "sensor_msgs/msg/PointCloud2", "std_msgs/msg/ColorRGBA",
+                                     "visualization_msgs/msg/Marker"])
+def test_type_hashes_equal_rosbags_own_for_more_types(msgtype):
+    assert rz.type_hash(msgtype) == rz.typestore().hash_rihs01(msgtype)
