@@ -191,3 +191,36 @@ def test_victimfusion_takes_a_ros2_robots_images_and_publishes_markers_rosbags_d
              and rz.parse_token(k)["topic"] == "/victimfusion/markers"]
     assert rz.entity_gid(mp) == atts[0].gid
     assert not any(rz.parse_token(k)["node"] == "victimfusion" for k in tokens)  # gone at exit
+
+
+def test_bytes_that_are_no_image_on_a_ros2_topic_are_counted_and_the_node_keeps_running():
+    import threading
+
+    from victimfusion.bus.ros2 import Ros2SensorNode, open_ros2
+    from victimfusion.bus.transport import LocalBus
+
+    mine, theirs = _port(), _port()
+    cfg = load_config()
+    rcfg = cfg.bus.ros2.model_copy(update={"domain_id": DOMAIN, "listen": [
+        f"tcp/127.0.0.1:{theirs}"], "connect": [f"tcp/127.0.0.1:{mine}"]})
+    session = _session(mine)
+    ros = open_ros2(rcfg)
+    stop = threading.Event()
+    node = Ros2SensorNode(LocalBus(), cfg, ros)
+    thread = threading.Thread(target=node.run, args=(stop,))
+    thread.start()
+    try:
+        key = rz.topic_key(DOMAIN, "/camera/color/image_raw", "sensor_msgs/msg/Image")
+        _wait(lambda: any("%camera%color%image_raw" in str(r.ok.key_expr) for r in
+                          session.liveliness().get(f"@ros2_lv/{DOMAIN}/**", timeout=1.0)
+                          if r.ok is not None), 10, "the subscription's token")
+        for _ in range(3):
+            session.put(key, b"\x00\x01 not an image")
+        _wait(lambda: node.status.counts["errors"] >= 3, 10, "the errors counted")
+        assert "not a sensor_msgs/msg/Image in CDR" in node.status.last_error
+        assert thread.is_alive()
+    finally:
+        stop.set()
+        thread.join(timeout=10)
+        ros.close()
+        session.close()
