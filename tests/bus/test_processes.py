@@ -140,7 +140,9 @@ def test_a_killed_detector_process_stops_only_its_features_and_nothing_is_lost(
             assert reply["ok"] and reply["id"].startswith("verified_victim/"), reply
             (bad,) = obs.request("world/verification", b'{"stamp": 1.0}')
             assert not json.loads(bad)["ok"] and "verification" in json.loads(bad)["error"]
-            sensors = g.start(2, "node", "sensors", "--recording", str(bag), "--rate", "0.5",
+            # slow enough that frames are still coming when the restarted detector node
+            # is up (a Python start-up takes seconds on a loaded machine)
+            sensors = g.start(2, "node", "sensors", "--recording", str(bag), "--rate", "0.35",
                               "--wait-for", "detectors", "--wait-for", "world", log="sensors")
 
             def world_line():
