@@ -28,9 +28,10 @@ the exact same fusion code as a robot's world model:
 
 Operator verifications made at the station stay at the station: the merge
 node answers ``world/verification`` exactly as a world model does (the reply
-has the new verification id); the verification becomes a track of the team
-model's own verification tracker and fuses with the robots' tracks, so it
-applies to the merged object. It is not sent back to the robots: each robot
+has the new verification id, and comes after the objects that include it);
+the verification becomes a track of the team model's own verification
+tracker and fuses with the robots' tracks, so it applies to the merged
+object. It is not sent back to the robots: each robot
 would fuse it again with its own tracks, and the team would count the
 operator's one verification once per robot. A robot's own world model keeps
 taking verifications on ``<robot>/world/verification`` (an operator at that
@@ -330,11 +331,12 @@ class TeamNode:
             try:
                 update = self.model.handle(json.loads(req.payload))
                 answer = {"ok": True, "kind": update.kind, "id": update.track_id}
+                self._fuse()  # the reply comes after the objects that include it
             except (ValueError, VictimFusionError) as exc:
                 answer = {"ok": False, "error": f"world/verification: {exc}"}
             req.reply(json.dumps(answer).encode())
             req.finish()
-            return bool(answer["ok"])
+            return False
         try:
             self.model.set_robot(robot, **{kind: value})
         except MessageError as exc:
@@ -357,6 +359,12 @@ class TeamNode:
             atomic_write_bytes(self.out_dir / "tracks.json", self.tracks)
             atomic_write_bytes(self.out_dir / "objects.json", self.objects)
 
+    def _fuse(self) -> None:
+        t0 = time.perf_counter()
+        self.model.refuse()
+        self.status.extra["fusion_ms"] = round(1000 * (time.perf_counter() - t0), 3)
+        self._publish()
+
     def run(self) -> None:
         """Merge until :attr:`stop`: sleeps until a document or a verification arrives."""
         self.status.start()
@@ -375,10 +383,7 @@ class TeamNode:
                     except queue.Empty:
                         break
                 if again:
-                    t0 = time.perf_counter()
-                    self.model.refuse()
-                    self.status.extra["fusion_ms"] = round(1000 * (time.perf_counter() - t0), 3)
-                    self._publish()
+                    self._fuse()
         finally:
             self._publish()
             while True:  # nobody waits for an answer that never comes
