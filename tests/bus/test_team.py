@@ -92,7 +92,7 @@ def _settled(team, worlds, timeout=20.0):
     raise AssertionError(f"the team never took all {want} tracks: {team.objects[:300]!r}")
 
 
-def test_two_robots_world_models_merged_give_the_arenas_victims_once_each():
+def test_two_robots_world_models_merged_give_the_arenas_victims_once_each_stable_ids():
     bus, team, thread, worlds = _team_run()
     try:
         objects = _settled(team, worlds)
@@ -123,23 +123,16 @@ def test_two_robots_world_models_merged_give_the_arenas_victims_once_each():
                    for w in worlds)
         (bad,) = bus.request("world/verification", b'{"stamp": 1.0}')
         assert not json.loads(bad)["ok"]
+        # the robots' world models publish again (a new cycle): the team's ids stay
+        first = {o["id"]: o["tracks"] for o in after.values()}
+        for world in worlds:
+            world.outputs._publish(world.world)
+        time.sleep(0.3)
+        after = {o["id"]: o for o in _settled(team, worlds)}
+        assert {i: o["tracks"] for i, o in after.items()} == first
         # a late subscriber gets the team's objects at once (latched)
         (latched,) = bus.request("world/objects")
         assert json.loads(latched)["objects"] == list(after.values())
-    finally:
-        team.stop.set()
-        thread.join(timeout=10)
-
-
-def test_the_team_ids_are_stable_when_a_robot_sends_its_objects_again():
-    bus, team, thread, worlds = _team_run()
-    try:
-        first = {o["id"]: o["tracks"] for o in _settled(team, worlds)}
-        for world in worlds:  # each robot's world model publishes again (a new cycle)
-            world.outputs._publish(world.world)
-        time.sleep(0.3)
-        again = {o["id"]: o["tracks"] for o in _settled(team, worlds)}
-        assert again == first
     finally:
         team.stop.set()
         thread.join(timeout=10)
