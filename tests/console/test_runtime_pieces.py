@@ -296,7 +296,7 @@ def test_a_snapshot_and_the_entries_after_it_give_the_state_of_a_full_replay(tmp
     assert resumed_state.sightings.last == state.sightings.last
     assert resumed_state.coverage == state.coverage
     db = sqlite3.connect(tmp_path / "journal.sqlite")
-    assert db.execute("SELECT count(*) FROM snapshots").fetchone()[0] == 2  # the oldest go
+    assert db.execute("SELECT count(*) FROM state_snapshots").fetchone()[0] == 2  # the oldest go
 
 
 @settings(max_examples=40, deadline=None)

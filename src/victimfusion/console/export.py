@@ -28,9 +28,9 @@ from ..runtime.files import atomic_write_bytes, atomic_write_text
 from ..runtime.journal import (
     JournalError,
     journal_inputs,
-    latest_snapshot,
     read_meta,
     restore_world,
+    usable_snapshot,
     verification_records,
 )
 from ..runtime.loop import run
@@ -199,7 +199,7 @@ def export_run(run_dir: str | Path, out_dir: str | Path | None = None) -> dict[s
     grid = map_of(config)
     state = ConsoleState(config, grid)
     world = WorldModel.from_config(config)
-    snapshot = latest_snapshot(run_dir)
+    snapshot = usable_snapshot(run_dir)
     after = 0
     if snapshot is not None:
         after, saved_world, extra = snapshot

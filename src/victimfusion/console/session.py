@@ -27,9 +27,9 @@ from ..runtime.journal import (
     JournalError,
     Snapshots,
     journal_inputs,
-    latest_snapshot,
     restore_world,
     resume_position,
+    usable_snapshot,
 )
 from ..runtime.loop import Input, Sink
 from ..runtime.merge import MergedSource, OperatorInbox, with_operator
@@ -155,7 +155,7 @@ class ConsoleSession:
         self.state.source_done = lambda: self.merged is not None and self.merged.source_done
         if not self.resume:
             return self.merged
-        snapshot = latest_snapshot(self.run_dir)
+        snapshot = usable_snapshot(self.run_dir, self.say)
         after = 0
         if snapshot is not None:
             after = snapshot[0]

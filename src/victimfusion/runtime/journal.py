@@ -19,13 +19,16 @@ Snapshots: replaying an hour-long mission takes minutes (``benchmarks/
 bench_console.py``), so :class:`Snapshots` (a sink after the others) stores the
 world model's state (and, through ``extra``, the console's) every few thousand
 messages; a restart loads the latest and replays only the inputs after it.
-Snapshots are Python pickles: resume only run folders you made yourself.
+A snapshot is a JSON document and a NumPy ``.npz`` archive (:mod:`.statecodec`):
+loading one runs no code it names, so a run folder from someone else is safe to
+resume. A snapshot that does not load (damaged, foreign, another version) is a
+:class:`SnapshotError`; the console then replays the whole journal instead.
+(Older journals' pickled snapshots, in the table ``snapshots``, are never read.)
 """
 
 from __future__ import annotations
 
 import json
-import pickle
 import sqlite3
 import time
 from collections.abc import Callable, Iterator, Mapping
@@ -36,18 +39,21 @@ from ..errors import VictimFusionError
 from ..messages import message_to_dict
 from ..world import Update, WorldModel
 from .loop import Input, RunStats, Sink
+from .statecodec import StateCodecError, decode_state, encode_state
 
 __all__ = [
     "JOURNAL_FILE",
     "JOURNAL_WHERE",
     "Journal",
     "JournalError",
+    "SnapshotError",
     "Snapshots",
     "journal_inputs",
     "latest_snapshot",
     "read_meta",
     "restore_world",
     "resume_position",
+    "usable_snapshot",
     "verification_records",
 ]
 
@@ -58,11 +64,11 @@ JOURNAL_WHERE = "journal#"
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
-CREATE TABLE IF NOT EXISTS snapshots (
+CREATE TABLE IF NOT EXISTS state_snapshots (
     seq INTEGER PRIMARY KEY,
     wall_time REAL NOT NULL,
-    world BLOB NOT NULL,
-    extra BLOB
+    document BLOB NOT NULL,
+    arrays BLOB
 );
 CREATE TABLE IF NOT EXISTS inputs (
     seq INTEGER PRIMARY KEY,
@@ -79,6 +85,10 @@ CREATE TABLE IF NOT EXISTS inputs (
 
 class JournalError(VictimFusionError):
     """A journal that cannot be opened or read (missing, not a journal, corrupt)."""
+
+
+class SnapshotError(JournalError):
+    """A snapshot that cannot be loaded (damaged, foreign, of another version)."""
 
 
 def _connect(path: Path) -> sqlite3.Connection:
@@ -183,25 +193,51 @@ def latest_snapshot(run_dir: str | Path) -> tuple[int, WorldModel, Any] | None:
         None when the journal has no snapshot.
 
     Raises:
-        JournalError: no journal, or not one, or a snapshot that cannot be loaded.
+        JournalError: no journal, or not one.
+        SnapshotError: the snapshot cannot be loaded (the journal itself may still replay).
     """
     path, db = _open_existing(run_dir)
     try:
         row = db.execute(
-            "SELECT seq, world, extra FROM snapshots ORDER BY seq DESC LIMIT 1"
+            "SELECT seq, document, arrays FROM state_snapshots ORDER BY seq DESC LIMIT 1"
         ).fetchone()
     except sqlite3.DatabaseError as exc:
+        if "no such table" in str(exc):  # a journal of before the safe snapshots
+            return None
         raise JournalError(f"{path}: cannot be read: {exc}") from None
     finally:
         db.close()
     if row is None:
         return None
     try:
-        world = pickle.loads(row[1])
-        extra = None if row[2] is None else pickle.loads(row[2])
-    except Exception as exc:  # a truncated or foreign pickle
-        raise JournalError(f"{path}: snapshot at entry {row[0]} cannot be loaded: {exc}") from None
-    return int(row[0]), world, extra
+        saved = decode_state(row[1], row[2])
+    except StateCodecError as exc:
+        raise SnapshotError(f"{path}: snapshot at entry {row[0]} cannot be loaded: {exc}") from None
+    if (not isinstance(saved, dict) or not isinstance(saved.get("world"), WorldModel)):
+        raise SnapshotError(
+            f"{path}: snapshot at entry {row[0]} is not a victimfusion world model's state"
+        )
+    return int(row[0]), saved["world"], saved.get("extra")
+
+
+def usable_snapshot(
+    run_dir: str | Path, report: Callable[[str], None] | None = None
+) -> tuple[int, WorldModel, Any] | None:
+    """:func:`latest_snapshot`, or None (replay the whole journal) when it does not load.
+
+    Args:
+        run_dir: The run folder.
+        report: Gets the :class:`SnapshotError` line when the snapshot is not used.
+
+    Raises:
+        JournalError: no journal, or not one.
+    """
+    try:
+        return latest_snapshot(run_dir)
+    except SnapshotError as exc:
+        if report is not None:
+            report(f"SnapshotError: {exc}; replaying the whole journal instead")
+        return None
 
 
 def restore_world(world: WorldModel, saved: WorldModel) -> None:
@@ -326,7 +362,8 @@ class Snapshots(Sink):
     Args:
         journal: The run's journal (its connection and last entry are used).
         every: Journaled messages between snapshots.
-        extra: Returns more state to store with the world model (picklable), or None.
+        extra: Returns more state to store with the world model (what
+            :func:`~.statecodec.encode_state` takes), or None.
         keep: How many snapshots are kept (the oldest are deleted).
     """
 
@@ -363,18 +400,19 @@ class Snapshots(Sink):
         self.journal._commit()
         occlusion, world.occlusion = world.occlusion, None  # a ray caster is rebuilt, not stored
         try:
-            blob = pickle.dumps(world, protocol=pickle.HIGHEST_PROTOCOL)
+            extra = None if self.extra is None else self.extra()
+            document, arrays = encode_state({"world": world, "extra": extra})
         finally:
             world.occlusion = occlusion
-        extra = None if self.extra is None else pickle.dumps(self.extra(), pickle.HIGHEST_PROTOCOL)
         db.execute("BEGIN")
         db.execute(
-            "INSERT OR REPLACE INTO snapshots (seq, wall_time, world, extra) VALUES (?, ?, ?, ?)",
-            (self.journal.last_seq, time.time(), blob, extra),
+            "INSERT OR REPLACE INTO state_snapshots (seq, wall_time, document, arrays) "
+            "VALUES (?, ?, ?, ?)",
+            (self.journal.last_seq, time.time(), document, arrays),
         )
         db.execute(
-            "DELETE FROM snapshots WHERE seq NOT IN "
-            "(SELECT seq FROM snapshots ORDER BY seq DESC LIMIT ?)",
+            "DELETE FROM state_snapshots WHERE seq NOT IN "
+            "(SELECT seq FROM state_snapshots ORDER BY seq DESC LIMIT ?)",
             (self.keep,),
         )
         db.execute("COMMIT")
