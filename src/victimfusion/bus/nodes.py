@@ -497,7 +497,7 @@ class _Inbox:
 
     def put(self, kind: str, value: Any) -> None:
         with self.cond:
-            if len(self.items) >= self.limit and kind not in ("end",):
+            if len(self.items) >= self.limit and kind not in ("end", "input"):
                 self.status.dropped[kind] += 1
                 self.dropped_unreported += 1
                 if kind == "verification":
@@ -602,6 +602,8 @@ class _BusSource:
             if self.node.namespaced:  # each robot's tf apart
                 value = [(s, f"{robot}/{p}", f"{robot}/{c}", t) for s, p, c, t in value]
             yield Input(f"{robot}/tf", data={"tf": value})
+        elif kind == "input":  # the operator console's (WorldNode.submit)
+            yield value
         elif kind == "verification":
             req: Request = value
             try:
@@ -855,6 +857,14 @@ class WorldNode:
             self.inbox.put("tf", (key.split("/", 1)[0], transforms_from_tf(msg, key)))
         except Exception as exc:
             self.status.error(f"{key}: not a tf2_msgs/TFMessage: {exc}")
+
+    def submit(self, item: Input) -> None:
+        """Give the loop one input from this process (the operator console's verifications).
+
+        It is taken in the order it arrived, like the bus's messages, and never
+        dropped when the queue is full; the console's own sinks answer it.
+        """
+        self.inbox.put("input", ("", item))
 
     def run(self) -> RunStats:
         """The runtime loop over the bus until :attr:`stop` (or the end, with ``until_end``)."""

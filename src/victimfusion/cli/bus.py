@@ -1,6 +1,7 @@
 """``victimfusion live``, ``node``, ``nodes``, ``detector start|stop``: the graph on a bus.
 
 victimfusion live --config robot.yaml --recording BAG   the whole graph, one process
+victimfusion live ... --console                          with the operator's page
 victimfusion node world|detectors|sensors --config ...  one node, its own process (Zenoh)
 victimfusion nodes --config ...                          the nodes heard, their status lines
 victimfusion detector stop|start NAME --config ...       switch a detector on a running system
@@ -73,6 +74,45 @@ def _world_sinks(out_dir: Path | None, options: viz.VizOptions) -> list[Sink]:
     return sinks
 
 
+CONSOLE_OPTION = typer.Option(
+    False, "--console", help="Serve the operator console on the world model (see `victimfusion "
+    "console`); the run goes on until Ctrl-C, the page shows a status line per node.")
+CONSOLE_HOST_OPTION = typer.Option("127.0.0.1", "--host", help="With --console: address.")
+CONSOLE_PORT_OPTION = typer.Option(8080, "--port", min=0, max=65535,
+                                   help="With --console: port (0: any free one).")
+PUBLIC_READ_OPTION = typer.Option(False, "--public-read",
+                                  help="With --console: reads without the token.")
+
+
+def _console_session(cfg: Any, out_dir: Path, host: str, port: int, public_read: bool,
+                     command: str) -> Any:
+    """The console of a bus run (exit 2 without FastAPI, on a busy port or a used folder)."""
+    from .console_cmd import console_options, open_session, require_console
+
+    require_console()
+    document = cfg.model_dump(mode="json")
+    if document.get("map", {}).get("file"):  # the journal's config must load from anywhere
+        document["map"]["file"] = str(Path(document["map"]["file"]).resolve())
+    meta = {"command": command, "source": {"kind": "bus"}, "config": document}
+    return open_session(out_dir, cfg, console_options(host, port, public_read, None), meta,
+                        say=say)
+
+
+def _run_world(world: Any, session: Any) -> Any:
+    """``world.run()``, with the console attached when there is one (its URL printed first)."""
+    if session is None:
+        return world.run()
+    with session:
+        out.print(f"console: {session.url}", highlight=False, markup=False, soft_wrap=True)
+        out.file.flush()
+        if session.options.host not in ("127.0.0.1", "::1", "localhost"):
+            say(f"warning: serving on {session.options.host}, reachable from other machines; "
+                "the token is still required")
+        say(f"run folder: {session.run_dir}  (Ctrl-C ends the run)")
+        session.feed(world.submit, world.stop, nodes=world.board.snapshot)
+        return world.run()
+
+
 def live(
     config: Path | None = CONFIG_OPTION,
     recording: Path | None = typer.Option(
@@ -91,9 +131,14 @@ def live(
     foxglove_host: str = viz.FOXGLOVE_HOST_OPTION,
     foxglove_port: int = viz.FOXGLOVE_PORT_OPTION,
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print only errors."),
+    console: bool = CONSOLE_OPTION,
+    console_host: str = CONSOLE_HOST_OPTION,
+    console_port: int = CONSOLE_PORT_OPTION,
+    public_read: bool = PUBLIC_READ_OPTION,
 ) -> None:
     """Run the whole graph in one process: sensors -> detectors -> world model (no bus to
-    start). Ends with the recording, or on Ctrl-C; the objects are flushed and written."""
+    start). Ends with the recording, or on Ctrl-C; the objects are flushed and written.
+    With --console it goes on after the recording until Ctrl-C (the operator verifies)."""
     from ..bus.nodes import DetectorNode, SensorNode, SimulatorNode, WorldNode
     from ..bus.transport import LocalBus
 
@@ -101,10 +146,17 @@ def live(
         raise fail("live needs one source: --recording BAG or --scenario NAME")
     cfg = load_config_or_exit(config)
     options = viz.VizOptions(mcap, mcap is None, foxglove, foxglove_host, foxglove_port, False)
+    session = None
+    if console:
+        from ..output import default_run_dir
+
+        out_dir = out_dir or default_run_dir("live")
+        session = _console_session(cfg, out_dir, console_host, console_port, public_read, "live")
     bus = LocalBus()
     try:
-        world = WorldNode(bus, cfg, _world_sinks(out_dir, options), until_end=True,
-                          report=say)
+        world = WorldNode(bus, cfg, [*_world_sinks(out_dir, options),
+                                     *(session.sinks() if session else [])],
+                          until_end=session is None, report=say)
         if scenario is not None:
             sensors = SimulatorNode(bus, cfg, scenario, rate=rate)
             detectors = None
@@ -116,13 +168,22 @@ def live(
     _stop_on_signals(world.stop)
     errors: list[str] = []
 
+    played = threading.Event()
+
     def play() -> None:
         try:
             sensors.run(world.stop, wait_for=["world"] if detectors is None
                         else ["detectors", "world"])
+            played.set()
+            if session is not None and not world.stop.is_set():
+                say("the sensors have ended; the console stays open for verifications "
+                    "(Ctrl-C ends)")
         except VictimFusionError as exc:
             errors.append(str(exc))
             world.stop.set()
+
+    if session is not None:
+        session.state.source_done = played.is_set
 
     threads = [threading.Thread(target=play, daemon=True)]
     if detectors is not None:
@@ -131,7 +192,9 @@ def live(
     for t in threads:
         t.start()
     try:
-        stats = world.run()
+        stats = _run_world(world, session)
+    except OSError as exc:
+        raise fail(f"console: {exc}") from None
     finally:
         world.stop.set()
         for t in threads:
@@ -172,15 +235,29 @@ def node(
     listen: list[str] | None = LISTEN_OPTION,
     connect: list[str] | None = CONNECT_OPTION,
     robot: str | None = ROBOT_OPTION,
+    console: bool = CONSOLE_OPTION,
+    console_host: str = CONSOLE_HOST_OPTION,
+    console_port: int = CONSOLE_PORT_OPTION,
+    public_read: bool = PUBLIC_READ_OPTION,
 ) -> None:
-    """Run one node as its own process on the bus (Zenoh). Ctrl-C/SIGTERM stops it cleanly."""
+    """Run one node as its own process on the bus (Zenoh). Ctrl-C/SIGTERM stops it cleanly.
+    ``world --console`` serves the operator console on this world model."""
     from ..bus.nodes import DetectorNode, SensorNode, SimulatorNode, WorldNode
     from ..bus.transport import ZenohBus
 
     if name != "world" and not name.startswith(("detector", "sensors", "simulator")):
         raise fail(f"node {name!r}: unknown; accepted: world, detectors[-NAME], "
                    "sensors[-NAME], simulator[-NAME]")
+    if console and name != "world":
+        raise fail(f"node {name}: --console is for the world node")
     cfg = _config(config, listen, connect, robot)
+    session = None
+    if console:
+        from ..output import default_run_dir
+
+        out_dir = out_dir or default_run_dir("world")
+        session = _console_session(cfg, out_dir, console_host, console_port, public_read,
+                                   "node world")
     stop = threading.Event()
     _stop_on_signals(stop)
     try:
@@ -192,10 +269,14 @@ def node(
             options = viz.VizOptions(mcap, mcap is None, foxglove, foxglove_host,
                                      foxglove_port, False)
             names = [r.strip() for r in robots.split(",") if r.strip()] if robots else None
-            world = WorldNode(bus, cfg, _world_sinks(out_dir, options), until_end=until_end,
-                              report=say, robots=names)
+            world = WorldNode(bus, cfg, [*_world_sinks(out_dir, options),
+                                         *(session.sinks() if session else [])],
+                              until_end=until_end, report=say, robots=names)
             world.stop = stop
-            stats = world.run()
+            try:
+                stats = _run_world(world, session)
+            except OSError as exc:
+                raise fail(f"console: {exc}") from None
             say(f"world: {stats.summary()}; {len(world.world.objects())} objects")
         elif name.startswith("detector"):
             DetectorNode(bus, cfg, cameras=camera or None, name=name).run(stop)

@@ -10,7 +10,7 @@ import numpy as np
 from ..geometry.grid import OccupancyGrid
 from ..report import _map_image
 
-__all__ = ["map_png", "victims_map_png"]
+__all__ = ["map_image_size", "map_png", "victims_map_png"]
 
 
 def map_png(grid: OccupancyGrid) -> bytes:
@@ -26,6 +26,13 @@ def map_png(grid: OccupancyGrid) -> bytes:
     if not ok:  # pragma: no cover - OpenCV encodes any uint8 image
         raise RuntimeError("PNG encoding failed")
     return png.tobytes()
+
+
+def map_image_size(grid: OccupancyGrid) -> tuple[float, float]:
+    """Width and height in metres that :func:`map_png`'s image covers (its cells, padded to
+    whole blocks when the map is reduced), along the map's own axes."""
+    image, (x0, x1, y0, y1) = _map_image(grid)
+    return x1 - x0, y1 - y0
 
 
 def victims_map_png(
@@ -44,8 +51,18 @@ def victims_map_png(
 
     fig, ax = plt.subplots(figsize=(8, 7), dpi=110)
     if grid is not None:
+        from matplotlib.transforms import Affine2D
+
         image, extent = _map_image(grid)
-        ax.imshow(image, cmap="gray", vmin=0, vmax=1, origin="lower", extent=extent)
+        x0, y0, yaw = grid.origin  # the map turned by its yaw about its origin
+        turn = Affine2D().rotate_around(x0, y0, yaw) + ax.transData
+        shown = ax.imshow(image, cmap="gray", vmin=0, vmax=1, origin="lower", extent=extent)
+        shown.set_transform(turn)
+        corners = np.array([[extent[0], extent[2]], [extent[1], extent[2]],
+                            [extent[1], extent[3]], [extent[0], extent[3]]])
+        turned = Affine2D().rotate_around(x0, y0, yaw).transform(corners)
+        ax.update_datalim(turned)
+        ax.autoscale_view()
     for path in (paths or {}).values():
         pts = np.asarray(path, dtype=float).reshape(-1, 2)
         if len(pts):

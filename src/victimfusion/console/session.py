@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import threading
+import time
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -161,6 +163,48 @@ class ConsoleSession:
             after = snapshot[0]
             self._restore.saved = snapshot
         return itertools.chain(journal_inputs(self.run_dir, after=after), self.merged)
+
+    def feed(
+        self,
+        put: Callable[[Input], None],
+        stop: threading.Event,
+        nodes: Callable[[], Mapping[str, Mapping[str, Any]]] | None = None,
+        every_s: float = 0.1,
+        status_every_s: float = 1.0,
+    ) -> threading.Thread:
+        """Hand the operator's inputs to a source this session does not build (the bus).
+
+        The world model of ``victimfusion live`` / ``node world`` reads its own
+        inbox (:meth:`victimfusion.bus.nodes.WorldNode.submit`); a thread moves
+        each verification from the page there, until ``stop`` or :meth:`close`.
+        The replies come back as always, through :meth:`sinks`.
+
+        Args:
+            put: Takes one operator input (``where = operator#N``).
+            stop: Ends the thread.
+            nodes: The bus's status lines (``StatusBoard.snapshot``) for the page;
+                it is redrawn every ``status_every_s`` so a stale node shows.
+            every_s: How long one wait for the page lasts.
+            status_every_s: Seconds between status redraws.
+
+        Returns:
+            The started (daemon) thread.
+        """
+        self.state.nodes_status = nodes
+
+        def pump() -> None:
+            shown = time.monotonic()
+            while not stop.is_set() and not self.inbox.closed:
+                item = self.inbox.get(every_s)
+                if item is not None:
+                    put(item)
+                if nodes is not None and time.monotonic() - shown >= status_every_s:
+                    shown = time.monotonic()
+                    self.state.touch()
+
+        thread = threading.Thread(target=pump, name="console-feed", daemon=True)
+        thread.start()
+        return thread
 
     def _source_done(self) -> None:
         self.say("the stream has ended; the console stays open for verifications (Ctrl-C ends)")

@@ -134,6 +134,7 @@ class ConsoleState(Sink):
         self.grid: OccupancyGrid | None = None
         self.map_version = 0
         self.map_png: bytes | None = None
+        self.map_size: tuple[float, float] = (0.0, 0.0)
         self.paths: dict[str, list[tuple[float, float]]] = {}
         self.poses: dict[str, tuple[float, float, float, float]] = {}  # x, y, z, yaw
         self.covered: set[tuple[int, int]] = set()
@@ -151,6 +152,8 @@ class ConsoleState(Sink):
         self.running = False
         self.finished = False
         self.source_done: Callable[[], bool] | None = None
+        # the bus's status lines (bus.status.StatusBoard.snapshot), when there is a bus
+        self.nodes_status: Callable[[], Mapping[str, Mapping[str, Any]]] | None = None
         self._rates: deque[float] = deque(maxlen=200)
         # detector -> [batches, skipped, recent stream stamps] (the per-detector status line)
         self.detectors: dict[str, list[Any]] = {}
@@ -259,6 +262,36 @@ class ConsoleState(Sink):
             callback = self.on_change
         callback()
 
+    def touch(self) -> None:
+        """Something the page shows changed outside the loop (a node's status line)."""
+        self._changed()
+
+    def node_lines(self) -> list[dict[str, Any]]:
+        """One status line per node heard on the bus (empty without a bus), by name.
+
+        ``state`` is ``alive``, ``stale`` (silent for longer than ``bus.stale_after_s``)
+        or ``stopped``; ``dropped`` sums the dropped messages over topic kinds.
+        """
+        if self.nodes_status is None:
+            return []
+        lines = []
+        for name, line in sorted(self.nodes_status().items()):
+            stopped = line.get("state") == "stopped"
+            dropped = line.get("dropped") or {}
+            lines.append({
+                "name": name,
+                "kind": line.get("kind"),
+                "state": "stopped" if stopped else ("stale" if line.get("stale") else "alive"),
+                "rate_hz": line.get("rate_hz"),
+                "frames_in": line.get("frames_in", 0),
+                "frames_out": line.get("frames_out", 0),
+                "dropped": int(sum(v for v in dropped.values() if isinstance(v, (int, float)))),
+                "dropped_by": dict(dropped),
+                "errors": (line.get("counts") or {}).get("errors", 0),
+                "last_error": line.get("last_error"),
+            })
+        return lines
+
     def signal_taken(self) -> None:
         """The server has seen the change signal; the next change signals again."""
         with self.lock:
@@ -284,10 +317,11 @@ class ConsoleState(Sink):
         return out
 
     def _set_map(self, grid: OccupancyGrid) -> None:
-        from .render import map_png
+        from .render import map_image_size, map_png
 
         self.grid = grid
         self.map_png = map_png(grid)
+        self.map_size = map_image_size(grid)
         self.map_version += 1
 
     def _batch_seen(self, item: Input, update: Update) -> None:
@@ -435,6 +469,7 @@ class ConsoleState(Sink):
     def snapshot(self, path_from: Mapping[str, int] | None = None, cover_from: int = 0) -> dict:
         """Everything the page draws; paths and coverage from the given offsets (deltas)."""
         path_from = path_from or {}
+        nodes = self.node_lines()  # the board has its own lock
         with self.lock:
             tracks = []
             for t in self.tracks:
@@ -462,6 +497,8 @@ class ConsoleState(Sink):
                     "height": grid.height,
                     "resolution": grid.resolution,
                     "origin": list(grid.origin[:2]),
+                    "yaw": grid.origin[2],  # the map turned about its origin (map_server)
+                    "image_size": list(self.map_size),
                 },
                 "poses": {k: list(v) for k, v in self.poses.items()},
                 "paths": {k: p[path_from.get(k, 0) :] for k, p in self.paths.items()},
@@ -479,6 +516,7 @@ class ConsoleState(Sink):
                     "last_error": self.last_error,
                     "detectors": self.detector_status(),
                 },
+                "nodes": nodes,
                 "server_time": time.time(),
             }
 

@@ -102,7 +102,18 @@
       const bad = d.skipped ? ` <span class="bad">${d.skipped} skipped</span>` : "";
       return `${esc(name)} ${rate} Hz, last ${fmt(d.last_stamp, 1)} s${bad}`;
     });
-    document.getElementById("detectors").innerHTML = det.join(" · ");
+    const detEl = document.getElementById("detectors");
+    const nodes = s.nodes || [];
+    if (nodes.length) { // on a bus: a line per node from nodes/<name>/status
+      detEl.innerHTML = nodes.map((n) => {
+        const cls = n.state === "alive" ? "ok" : "bad";
+        const dropped = n.dropped ? `<span class="bad">${n.dropped} dropped</span>` : "0 dropped";
+        const error = n.last_error ? ` · <span class="bad" title="${esc(n.last_error)}">last error: ${esc(n.last_error.slice(0, 60))}</span>` : "";
+        return `<div class="node" data-node="${esc(n.name)}" data-state="${esc(n.state)}"><b>${esc(n.name)}</b> (${esc(n.kind)}): <span class="${cls}">${esc(n.state)}</span> · ${fmt(n.rate_hz, 1)} frames/s · in ${n.frames_in} · out ${n.frames_out} · ${dropped}${error}</div>`;
+      }).join("");
+    } else {
+      detEl.innerHTML = det.join(" · ");
+    }
   }
 
   // ---------------------------------------------------------------- list
@@ -195,11 +206,23 @@
   }
 
   // ---------------------------------------------------------------- map
+  // The map image's corners in map coordinates: map_server's origin [x, y, yaw] is
+  // the pose of the image's lower-left corner, the image turned by yaw about it.
+  function mapCorners(m) {
+    const [x0, y0] = m.origin, yaw = m.yaw || 0;
+    const [w, h] = m.image_size && m.image_size[0] ? m.image_size
+      : [m.width * m.resolution, m.height * m.resolution];
+    const c = Math.cos(yaw), sn = Math.sin(yaw);
+    return [[0, 0], [w, 0], [w, h], [0, h]].map(([u, v]) => [x0 + c * u - sn * v, y0 + sn * u + c * v]);
+  }
+  window.vfMapCorners = () => (S.state && S.state.map ? mapCorners(S.state.map) : null);
+
   function bounds() {
     const s = S.state;
     if (s.map) {
-      const [x0, y0] = s.map.origin;
-      return [x0, y0, x0 + s.map.width * s.map.resolution, y0 + s.map.height * s.map.resolution];
+      const cs = mapCorners(s.map);
+      const xs = cs.map((p) => p[0]), ys = cs.map((p) => p[1]);
+      return [Math.min(...xs), Math.min(...ys), Math.max(...xs), Math.max(...ys)];
     }
     let b = [Infinity, Infinity, -Infinity, -Infinity];
     const add = (x, y) => { b = [Math.min(b[0], x), Math.min(b[1], y), Math.max(b[2], x), Math.max(b[3], y)]; };
@@ -237,21 +260,27 @@
     fitCanvas();
     const s = S.state, v = S.view;
     ctx.clearRect(0, 0, canvas.width, canvas.height);
-    if (S.mapImg && s.map) {
+    // canvas y grows downwards: a map turned by yaw (counter-clockwise) turns by -yaw here
+    function inMapFrame(fn) {
       const [x0, y0] = s.map.origin;
-      const [ax, ay] = toPx(x0, y0 + s.map.height * s.map.resolution);
+      const [w, h] = s.map.image_size && s.map.image_size[0] ? s.map.image_size
+        : [s.map.width * s.map.resolution, s.map.height * s.map.resolution];
+      const [ox, oy] = toPx(x0, y0);
+      ctx.save(); ctx.translate(ox, oy); ctx.rotate(-(s.map.yaw || 0));
+      fn(w * v.scale, h * v.scale);
+      ctx.restore();
+    }
+    if (S.mapImg && s.map) {
       ctx.imageSmoothingEnabled = false;
-      ctx.drawImage(S.mapImg, ax, ay, s.map.width * s.map.resolution * v.scale,
-        s.map.height * s.map.resolution * v.scale);
+      inMapFrame((w, h) => ctx.drawImage(S.mapImg, 0, -h, w, h));
     }
     if (document.getElementById("show-cover").checked) {
       const c = s.cover_cell;
       ctx.save();
-      if (s.map) { // the covered area is clipped to the map
-        const [x0, y0] = s.map.origin;
-        const [ax, ay] = toPx(x0, y0 + s.map.height * s.map.resolution);
+      if (s.map) { // the covered area is clipped to the (turned) map
         ctx.beginPath();
-        ctx.rect(ax, ay, s.map.width * s.map.resolution * v.scale, s.map.height * s.map.resolution * v.scale);
+        mapCorners(s.map).forEach(([x, y], k) => { const [px, py] = toPx(x, y); if (k) ctx.lineTo(px, py); else ctx.moveTo(px, py); });
+        ctx.closePath();
         ctx.clip();
       }
       ctx.fillStyle = "rgba(40, 140, 255, 0.16)";
