@@ -31,7 +31,7 @@ from .classify import classify, classify_evidence
 from .config import Config, MapConfig, load_config
 from .errors import ConfigError, MessageError, VictimFusionError
 from .evidence import EvidenceCounter, object_evidence
-from .fusion.hypothesis import FusionRules, FusionTrack, Hypothesis
+from .fusion.hypothesis import FusionRules, FusionTrack, Hypothesis, type_allowed
 from .fusion.objects import (
     OBJECT_POSITION_METHODS,
     OBJECT_PROBABILITY_METHODS,
@@ -314,6 +314,7 @@ class WorldModel:
                         f"verification.object = {v.object!r}: no such object; "
                         f"objects now: {', '.join(found) or '(none)'}"
                     )
+                self._check_attaches(obj, v.type)
                 position = position if position is not None else obj.position
                 radius = radius if radius is not None else obj.radius
                 held = [t for t in obj.tracks if self._live_verification(t)]
@@ -342,6 +343,31 @@ class WorldModel:
         if not tracker.delete(int(number)):
             raise MessageError(f"verification.id = {v.id!r}: no such verification track")
         return "verification_delete", v.id, (), True
+
+    def _check_attaches(self, obj: ObjectSnapshot, verification_type: str) -> None:
+        """Refuse a verification by object id that the fusion rules would not put on that
+        object (4.4: an exclusive type's objects hold only its tracks, e.g. a QR code's);
+        it would become an object of its own beside it, not the operator's decision on it.
+
+        Raises:
+            MessageError: names the object, its type and why.
+        """
+        rules = self._rules
+        index = {name: k for k, name in enumerate(rules.type_names)}
+        types = frozenset(
+            index[t.rpartition("/")[0]] for t in obj.tracks
+            if t.rpartition("/")[0] in index and not rules.verification[index[t.rpartition("/")[0]]]
+        )
+        if type_allowed(rules, types, index[verification_type]):
+            return
+        why = sorted(rules.type_names[k] for k in types & rules.exclusive_types)
+        raise MessageError(
+            f"verification.object = {obj.id!r}: a {obj.type} object cannot hold a "
+            f"{verification_type} ({', '.join(why) or 'its'} tracks are exclusive: such an "
+            "object holds only tracks of that type, thesis 4.4), so the decision would not be on "
+            "it; it is not a victim claim to confirm or reject (a victim at that place: add a "
+            "verification by position, 'victim here' on the console's map)"
+        )
 
     def _live_verification(self, track_id: str) -> bool:
         feature_type, _, number = track_id.rpartition("/")

@@ -87,13 +87,10 @@ PUBLIC_READ_OPTION = typer.Option(False, "--public-read",
 def _console_session(cfg: Any, out_dir: Path, host: str, port: int, public_read: bool,
                      command: str) -> Any:
     """The console of a bus run (exit 2 without FastAPI, on a busy port or a used folder)."""
-    from .console_cmd import console_options, open_session, require_console
+    from .console_cmd import config_document, console_options, open_session, require_console
 
     require_console()
-    document = cfg.model_dump(mode="json")
-    if document.get("map", {}).get("file"):  # the journal's config must load from anywhere
-        document["map"]["file"] = str(Path(document["map"]["file"]).resolve())
-    meta = {"command": command, "source": {"kind": "bus"}, "config": document}
+    meta = {"command": command, "source": {"kind": "bus"}, "config": config_document(cfg)}
     return open_session(out_dir, cfg, console_options(host, port, public_read, None), meta,
                         say=say)
 

@@ -31,6 +31,14 @@ def console_options(
     )
 
 
+def config_document(cfg: Any) -> dict[str, Any]:
+    """The config as the journal's meta keeps it (a map file by its absolute path)."""
+    document = cfg.model_dump(mode="json")
+    if (document.get("map") or {}).get("file"):
+        document["map"]["file"] = str(Path(document["map"]["file"]).resolve())
+    return document
+
+
 def require_console() -> None:
     try:
         import fastapi  # noqa: F401

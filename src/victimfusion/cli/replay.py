@@ -132,8 +132,9 @@ def _list(rec, cfg) -> None:
 
 
 def replay(
-    recording: Path = typer.Argument(
-        ..., help="A ROS 1 .bag, a ROS 2 bag folder (sqlite3 or MCAP) or an .mcap file."
+    recording: Path | None = typer.Argument(
+        None, help="A ROS 1 .bag, a ROS 2 bag folder (sqlite3 or MCAP) or an .mcap file "
+        "(with --resume: the journaled run's)."
     ),
     out_dir: Path | None = typer.Option(
         None, "--out", "-o", help="Output folder (default: a new folder under runs/)."
@@ -167,6 +168,11 @@ def replay(
     console_port: int = typer.Option(
         8080, "--port", min=0, max=65535, help="With --console: port (0: any free one)."
     ),
+    resume: Path | None = typer.Option(
+        None, "--resume", help="Go on with the console run in this folder: re-read its "
+        "recording, restore the journal's state (snapshot + the entries after it), keep every "
+        "decision, and continue after the last frame it had taken (implies --console)."
+    ),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print only errors."),
 ) -> None:
     """Replay a robot's recording: camera images, CameraInfo, tf and map through the detectors
@@ -182,7 +188,15 @@ def replay(
     from ..errors import RecordingError
     from ..runtime.recording import Recording, RecordingSource
 
-    cfg = load_config_or_exit(config)
+    if resume is not None:  # the journaled run's recording, config, rate and folder
+        recording, cfg, rate = _resumed(resume, recording, config, rate)
+        out_dir, console = resume, True
+        if mcap is None and not no_mcap:  # the first part's run.mcap is kept
+            mcap = resume / "run-resumed.mcap"
+    else:
+        if recording is None:
+            raise fail("replay needs a RECORDING (or --resume RUN_DIR)")
+        cfg = load_config_or_exit(config)
     rec = Recording(recording)
     try:
         rec.__enter__()
@@ -207,7 +221,8 @@ def replay(
                 "recording has them, it does not run")
         if console:
             stats = _run_with_console(
-                source, world, cfg, out_dir, checkpoint, scene, rate, console_host, console_port
+                source, world, cfg, out_dir, checkpoint, scene, rate, console_host, console_port,
+                resume=resume is not None,
             )
         else:
             stats = _run(source, world, out_dir, quiet, checkpoint, scene, rate)
@@ -257,17 +272,56 @@ def _run(source, world, out_dir: Path, quiet: bool, checkpoint: float | None,
             raise fail(f"{exc}; the results up to there are in {out_dir}") from None
 
 
+def _resumed(run_dir: Path, recording: Path | None, config: Path | None,
+             rate: float | None) -> tuple[Path, object, float | None]:
+    """(recording, config, rate) of a journaled replay, to resume it (exit 2 if it is not one)."""
+    from ..console.export import config_from_meta
+    from ..runtime.journal import JournalError, read_meta
+
+    try:
+        meta = read_meta(run_dir)
+        if meta.get("command") != "replay":
+            raise JournalError(f"{run_dir}: not the journal of a replay (it is of "
+                               f"{meta.get('command') or (meta.get('source') or {}).get('kind')!r}"
+                               "); resume it with the command that made it")
+        cfg = (config_from_meta(meta, run_dir) if "config" in meta
+               else load_config_or_exit(config))
+    except VictimFusionError as exc:
+        raise fail(str(exc)) from None
+    if recording is None:
+        recording = Path(meta["recording"])
+    elif recording.resolve() != Path(meta["recording"]).resolve():
+        say(f"note: {run_dir} was a replay of {meta['recording']}; resuming with {recording}")
+    return recording, cfg, rate if rate is not None else meta.get("rate")
+
+
 def _run_with_console(source, world, cfg, out_dir: Path, checkpoint: float | None,
-                      scene: list[Sink], rate: float | None, host: str, port: int) -> RunStats:
-    """The replay with the operator's page: verifications merged into the recording's inputs."""
-    from .console_cmd import console_options, open_session, require_console, serve_console
+                      scene: list[Sink], rate: float | None, host: str, port: int,
+                      resume: bool = False) -> RunStats:
+    """The replay with the operator's page: verifications merged into the recording's inputs.
+
+    With ``resume``: the journal's state first, then the recording after the inputs it took
+    (the detectors see the frames again, so the inputs are the same; only the rest reaches
+    the world model); features.jsonl of the first part is kept, the rest goes to
+    features-resumed.jsonl.
+    """
+    from .console_cmd import (
+        config_document,
+        console_options,
+        open_session,
+        require_console,
+        serve_console,
+    )
 
     require_console()
-    options = console_options(host, port, False, 1.0 if rate is None else rate)
-    session = open_session(out_dir, cfg, options, say=say,
-                       meta={"command": "replay", "recording": str(source.recording.path)})
+    pace = 1.0 if rate is None else rate
+    options = console_options(host, port, False, pace)
+    meta = {"command": "replay", "recording": str(Path(source.recording.path).resolve()),
+            "rate": pace, "config": config_document(cfg)}
+    session = open_session(out_dir, cfg, options, say=say, meta=meta, resume=resume)
+    features = "features-resumed.jsonl" if resume else "features.jsonl"
     sinks: list[Sink] = [
-        JsonlWriter(out_dir / "features.jsonl"),
+        JsonlWriter(out_dir / features),
         ResultFiles(out_dir, checkpoint_every=checkpoint),
         *scene,
     ]

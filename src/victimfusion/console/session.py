@@ -149,7 +149,7 @@ class ConsoleSession:
             unit: What they are (``batches``).
         """
         start = resume_position(self.run_dir) if self.resume else 0
-        live: Iterable[Input] = itertools.islice(inputs, start, None)
+        live: Iterable[Input] = _skip(inputs, start, self.state)
         live = _with_progress(live, start, total, unit)
         self.merged = with_operator(
             live, self.inbox, self.options.rate, start=start, on_source_done=self._source_done
@@ -237,6 +237,16 @@ class ConsoleSession:
     def __exit__(self, *exc: object) -> None:
         self.inbox.close()
         self.server.stop()
+
+
+def _skip(inputs: Iterable[Input], n: int, state: ConsoleState) -> Iterator[Input]:
+    """``inputs`` after the first ``n`` (taken before a restart); the maps among those
+    still reach the page (a recording's map comes with its inputs, not from the journal)."""
+    iterator = iter(inputs)
+    for item in itertools.islice(iterator, n):
+        if "map" in item.data:
+            state.data(Input(item.where, data={"map": item.data["map"]}))
+    yield from iterator
 
 
 def _with_progress(

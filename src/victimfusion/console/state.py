@@ -448,6 +448,8 @@ class ConsoleState(Sink):
         """The objects as the page and the export show them, most urgent first (lock held)."""
         out = []
         verification_types = {n for n, t in self.config.feature_types.items() if t.verification}
+        exclusive = {n for n, t in self.config.feature_types.items()
+                     if t.exclusive and not t.verification}
         for o in self.objects:
             cfg = self.config.object_types.get(o.type)
             base = cfg.color if cfg is not None else (0.5, 0.5, 0.5)
@@ -461,6 +463,8 @@ class ConsoleState(Sink):
                 verifications=[t for t in o.tracks if t.rpartition("/")[0] in verification_types],
                 crops=[t for t in o.tracks if t in self.crops],
                 appeared=self.appeared.get(o.id),
+                # the world model refuses a decision the fusion rules would not put on it
+                undecidable=sorted({t.rpartition("/")[0] for t in o.tracks} & exclusive),
             )
             out.append(d)
         out.sort(key=object_priority)

@@ -32,6 +32,12 @@
     return [(px * rect.width) / canvas.width, (py * rect.height) / canvas.height];
   };
 
+  // The canvas' colour [r, g, b, a] at a map point, for tests.
+  window.vfPixel = (x, y) => {
+    const [px, py] = toPx(x, y);
+    return Array.from(ctx.getImageData(Math.round(px), Math.round(py), 1, 1).data);
+  };
+
   function esc(s) {
     return String(s).replace(/[&<>"']/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;",
       '"': "&quot;", "'": "&#39;" }[c]));
@@ -131,7 +137,8 @@
       <div class="scores">${scores}</div>
       <div class="meta">tracks: ${o.tracks.map(esc).join(", ")}</div>
       <div class="meta">at (${fmt(p[0], 2)}, ${fmt(p[1], 2)}, ${fmt(p[2], 2)}) m · r ${fmt(o.radius, 2)} m · seen ${fmt(o.first_seen, 1)}&ndash;${fmt(o.last_seen, 1)} s</div>
-      ${crops ? `<div class="crops">${crops}</div>` : ""}`;
+      ${crops ? `<div class="crops">${crops}</div>` : ""}
+      ${o.undecidable.length ? `<div class="meta nodecide">${esc(o.type)}: not a victim claim (its ${o.undecidable.map(esc).join(", ")} tracks hold nothing else), nothing to confirm or reject; a victim at this place: <i>Victim here</i> on the map</div>` : ""}`;
   }
 
   function makeItem(id) {
@@ -161,8 +168,9 @@
       it.li.className = (o.type === "victim" ? "urgent" : "") + (S.selected === o.id ? " selected" : "");
       it.li.style.borderLeftColor = o.color;
       const [confirm, reject, undo] = it.buttons.querySelectorAll("button");
-      confirm.disabled = o.type === "verified_victim";
-      reject.disabled = o.type === "false_victim";
+      const fixed = o.undecidable.length > 0; // the server would refuse (fusion rules, 4.4)
+      confirm.disabled = fixed || o.type === "verified_victim";
+      reject.disabled = fixed || o.type === "false_victim";
       undo.disabled = o.verifications.length === 0;
       if (listEl.children[k] !== it.li) listEl.insertBefore(it.li, listEl.children[k] || null);
     });
