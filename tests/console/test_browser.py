@@ -77,15 +77,31 @@ def test_operator_session_survives_reload_and_sigkill(start_console, browser, tm
     with contextlib.suppress(OSError):  # a copy to look at outside the test's folder
         shutil.copyfile(shot, SCREENSHOT_COPY)
 
-    # SIGKILL right after a verification, then --resume: nothing is lost.
-    other = next(o["id"] for o in server.state()["objects"] if o["type"] == "qr_code")
+    # A QR code is no victim claim: "False victim" on it is refused by name (the fusion
+    # rules would not put the decision on it), the page says so and nothing changes.
+    qr = next(o["id"] for o in server.state()["objects"] if o["type"] == "qr_code")
+    assert _li(page, qr).get_by_role("button", name="False victim").is_disabled()
+    assert "not a victim claim" in _li(page, qr).inner_text()
     status, body = server.request(
         "POST",
         "/api/verification",
-        {"verification": {"action": "add", "type": "false_victim", "object": other}},
+        {"verification": {"action": "add", "type": "false_victim", "object": qr}},
+    )
+    assert status == 422 and "a qr_code object cannot hold a false_victim" in body["error"]
+    assert not any(o["type"] == "false_victim" for o in server.state()["objects"])
+
+    # SIGKILL right after a verification, then --resume: nothing is lost. The operator
+    # changes their mind on the placed victim: false_victim replaces verified_victim/3.
+    status, body = server.request(
+        "POST",
+        "/api/verification",
+        {"verification": {"action": "add", "type": "false_victim", "object": here["id"]}},
     )
     assert status == 200, body
     rejected = body["objects"][0]["id"]  # the object that holds false_victim/1
+    holder = next(o for o in server.state()["objects"] if "false_victim/1" in o["tracks"])
+    assert holder["position"][:2] == pytest.approx(here["position"][:2], abs=1e-6)
+    assert not any("verified_victim/3" in o["tracks"] for o in server.state()["objects"])
     assert body["id"] == "false_victim/1" and body["objects"][0]["type"] == "false_victim"
     server.kill()
     page.close()
@@ -97,7 +113,6 @@ def test_operator_session_survives_reload_and_sigkill(start_console, browser, tm
     page = browser.new_page(viewport={"width": 1400, "height": 900})
     page.goto(resumed.url)
     _wait_type(page, victim, "verified_victim")
-    _wait_type(page, here["id"], "verified_victim")
     _wait_type(page, rejected, "false_victim")
     # The resumed run goes on where it stopped and ends with the decisions kept.
     state = resumed.state()
