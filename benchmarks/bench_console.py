@@ -1,6 +1,6 @@
 """Benchmark of the operator console: memory after a long mission, replay time, page figures.
 
-    python benchmarks/bench_console.py [--minutes 60] [--no-browser]
+    python benchmarks/bench_console.py [--minutes 60] [--no-browser] [--only-page]
 
 1. **Memory after a simulated mission** (default one hour): the built-in
    ``moving-robot`` scenario with its search path driven again and again until
@@ -18,6 +18,10 @@
    drawing it (both clocks are this machine's); load is navigation to the
    first state drawn, with the map, path and all objects, over reloads at the
    end of the run. Baseline: the same state fetched by a plain HTTP client.
+4. The same page figures for ``live --console``: the graph on the in-process
+   bus (``SimulatorNode`` -> ``WorldNode``, as ``victimfusion live --scenario
+   moving-robot --console`` runs it), the console on the world node, the page
+   also showing the nodes' status lines.
 """
 
 from __future__ import annotations
@@ -217,41 +221,82 @@ def browser_figures(rate: float, reloads: int) -> None:
                     break
                 time.sleep(0.2)
             time.sleep(1.0)
-            seen = page.evaluate("window.vfStats.seen")
-            latencies = [
-                v["page"] - 1000.0 * v["server"] for v in seen.values() if v["server"] is not None
-            ]
-            loads = []
-            for _ in range(reloads):
-                page.reload()
-                page.wait_for_function("window.vfStats.firstState !== null")
-                page.wait_for_function("document.querySelectorAll('#objects li').length > 0")
-                loads.append(page.evaluate("window.vfStats.firstState - performance.timeOrigin"))
-            plain = []
-            url = session.url.split("/?")[0] + "/api/state"
-            for _ in range(reloads):
-                req = urllib.request.Request(url, headers={"X-Token": session.token})
-                t0 = time.perf_counter()
-                with urllib.request.urlopen(req) as r:
-                    size = len(r.read())
-                plain.append(1000.0 * (time.perf_counter() - t0))
+            _page_figures(page, session, reloads)
             browser.close()
             session.close()
             loop.join(30)
-        print(f"  objects drawn: {len(latencies)}")
-        if latencies:
-            print(
-                f"  update latency (fusion -> drawn): mean {statistics.mean(latencies):6.1f} ms, "
-                f"median {statistics.median(latencies):6.1f} ms, worst {max(latencies):6.1f} ms"
-            )
+
+
+def _page_figures(page, session, reloads: int) -> None:
+    """Latency of the objects drawn so far, then page loads and the plain-client baseline."""
+    seen = page.evaluate("window.vfStats.seen")
+    latencies = [
+        v["page"] - 1000.0 * v["server"] for v in seen.values() if v["server"] is not None
+    ]
+    loads = []
+    for _ in range(reloads):
+        page.reload()
+        page.wait_for_function("window.vfStats.firstState !== null")
+        page.wait_for_function("document.querySelectorAll('#objects li').length > 0")
+        loads.append(page.evaluate("window.vfStats.firstState - performance.timeOrigin"))
+    plain = []
+    url = session.url.split("/?")[0] + "/api/state"
+    for _ in range(reloads):
+        req = urllib.request.Request(url, headers={"X-Token": session.token})
+        t0 = time.perf_counter()
+        with urllib.request.urlopen(req) as r:
+            size = len(r.read())
+        plain.append(1000.0 * (time.perf_counter() - t0))
+    print(f"  objects drawn: {len(latencies)}")
+    if latencies:
         print(
-            f"  page load (navigation -> state drawn, {reloads} reloads): "
-            f"mean {statistics.mean(loads):6.1f} ms, worst {max(loads):6.1f} ms"
+            f"  update latency (fusion -> drawn): mean {statistics.mean(latencies):6.1f} ms, "
+            f"median {statistics.median(latencies):6.1f} ms, worst {max(latencies):6.1f} ms"
         )
-        print(
-            f"  baseline: GET /api/state by a plain client ({size / 1024:.0f} KiB): "
-            f"mean {statistics.mean(plain):6.1f} ms, worst {max(plain):6.1f} ms"
-        )
+    print(
+        f"  page load (navigation -> state drawn, {reloads} reloads): "
+        f"mean {statistics.mean(loads):6.1f} ms, worst {max(loads):6.1f} ms"
+    )
+    print(
+        f"  baseline: GET /api/state by a plain client ({size / 1024:.0f} KiB): "
+        f"mean {statistics.mean(plain):6.1f} ms, worst {max(plain):6.1f} ms"
+    )
+
+
+def live_browser_figures(rate: float, reloads: int) -> None:
+    """Page figures of ``live --console``: the bus graph in one process, the console on its
+    world node (its operator inputs through ``WorldNode.submit``, the status lines shown)."""
+    from playwright.sync_api import sync_playwright
+
+    from victimfusion.bus.nodes import SimulatorNode, WorldNode
+    from victimfusion.bus.transport import LocalBus
+    from victimfusion.config import load_config
+    from victimfusion.console import ConsoleOptions, ConsoleSession
+
+    cfg = load_config()
+    bus = LocalBus()
+    with tempfile.TemporaryDirectory() as tmp:
+        session = ConsoleSession(tmp, cfg, ConsoleOptions(port=0, rate=None), {})
+        world = WorldNode(bus, cfg, session.sinks(), until_end=False)
+        sim = SimulatorNode(bus, cfg, "moving-robot", rate=rate, seed=1)
+        with session, sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+            page = browser.new_page(viewport={"width": 1400, "height": 900})
+            page.goto(session.url)
+            page.wait_for_function("window.vfStats.firstState !== null")
+            session.feed(world.submit, world.stop, nodes=world.board.snapshot)
+            loop = threading.Thread(target=world.run)
+            loop.start()
+            print(f"page figures, live --console: moving-robot on the in-process bus at "
+                  f"{rate:g}x real time ...")
+            sim.run(world.stop, wait_for=["world"])  # until the simulator's last frame
+            time.sleep(1.0)
+            page.wait_for_selector('#detectors .node[data-node="world"]')
+            _page_figures(page, session, reloads)
+            browser.close()
+            world.stop.set()
+            loop.join(30)
+            session.close()
 
 
 def main() -> None:
@@ -260,10 +305,15 @@ def main() -> None:
     parser.add_argument("--rate", type=float, default=10.0, help="pace of the page figures")
     parser.add_argument("--reloads", type=int, default=5)
     parser.add_argument("--no-browser", action="store_true")
+    parser.add_argument("--only-page", action="store_true", help="only the page figures")
     parser.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
         child(args.child[0], float(args.child[1]), args.child[2])
+        return
+    if args.only_page:
+        browser_figures(args.rate, args.reloads)
+        live_browser_figures(args.rate, args.reloads)
         return
     sc, lap = long_mission(args.minutes)
     print(f"mission: moving-robot path ({lap:.0f} s a lap) driven for {args.minutes:g} min")
@@ -304,6 +354,7 @@ def main() -> None:
             print("page figures skipped: no /usr/bin/chromium (apt-get install chromium)")
         else:
             browser_figures(args.rate, args.reloads)
+            live_browser_figures(args.rate, args.reloads)
 
 
 if __name__ == "__main__":
