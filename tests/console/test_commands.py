@@ -114,3 +114,28 @@ def test_replay_with_console_shows_the_recordings_objects_and_takes_a_verificati
     objects = json.loads((out / "objects.json").read_text())["objects"]
     assert any(o["type"] == "verified_victim" and o["id"] == near[0]["id"] for o in objects)
     assert (out / "journal.sqlite").is_file()  # the decision is journaled
+
+
+def test_console_options_on_the_wrong_command_or_journal_exit_2_naming_the_problem(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    from tests.console.conftest import SRC
+    from victimfusion.runtime.journal import Journal
+
+    env = dict(os.environ, PYTHONPATH=str(SRC))
+
+    def cli(*args):
+        return subprocess.run([sys.executable, "-m", "victimfusion", *args],
+                              capture_output=True, text=True, env=env, timeout=120)
+
+    res = cli("node", "detectors", "--console")
+    assert res.returncode == 2 and "--console is for the world node" in res.stderr
+    res = cli("replay")
+    assert res.returncode == 2 and "replay needs a RECORDING (or --resume RUN_DIR)" in res.stderr
+    journal = Journal(tmp_path, {"source": {"kind": "scenario", "name": "ideal"}})
+    journal.start(None)
+    journal.finish(None, None)
+    res = cli("replay", "--resume", str(tmp_path))
+    assert res.returncode == 2 and "not the journal of a replay" in res.stderr
