@@ -75,6 +75,7 @@ def test_what_is_not_data_is_refused_when_saving_with_where_it_sits():
     {"class": "builtins:eval", "attrs": {}},
     {"function": "os:system"},
     {"function": "victimfusion.world:WorldModel"},
+    {"function": "victimfusion.runtime.files:atomic_write_text"},
     {"enum": "subprocess:Popen", "value": 1},
     {"items": [], "kind": "defaultdict", "factory": "eval"},
     {"float": "1e999999"},

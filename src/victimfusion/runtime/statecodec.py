@@ -14,8 +14,8 @@ decoding runs no code the file names: the JSON can only ask for
   without calling their ``__init__``: the object is made with
   ``object.__new__`` and given its saved attributes (a pydantic model gets
   its fields the way pydantic's own ``__setstate__`` does); enumerations by
-  value; victimfusion's module-level functions by name (a method the config
-  chose), looked up, never called while loading.
+  value; the methods a config chooses by name (``position_method`` and the
+  like: the values of those tables only), looked up, never called while loading.
 
 Anything else (a function, a class of another package, a lock) is refused
 when saving (:class:`StateCodecError` names where it sits), so a snapshot
@@ -66,6 +66,18 @@ def _allowed_module(module: str) -> bool:
     return any(module == p or module.startswith(p + ".") for p in ALLOWED_PACKAGES)
 
 
+def _methods() -> frozenset[Any]:
+    """The functions a state may refer to: the methods a config chooses by name
+    (``position_method``, ``probability_method``, the object's)."""
+    from ..fusion.objects import OBJECT_POSITION_METHODS, OBJECT_PROBABILITY_METHODS
+    from ..tracking.position import POSITION_METHODS
+    from ..tracking.probability import PROBABILITY_METHODS
+
+    return frozenset(f for table in (POSITION_METHODS, PROBABILITY_METHODS,
+                                     OBJECT_POSITION_METHODS, OBJECT_PROBABILITY_METHODS)
+                     for f in table.values())
+
+
 def _resolve(module: str, qualname: str) -> Any:
     value: Any = importlib.import_module(module)
     for part in qualname.split("."):
@@ -109,10 +121,9 @@ class _Encoder:
             return {"bytes": base64.b64encode(bytes(obj)).decode("ascii")}
         if isinstance(obj, types.FunctionType):  # a method chosen by the config: its name
             name = f"{obj.__module__}:{obj.__qualname__}"
-            if (not _allowed_module(obj.__module__) or "<" in obj.__qualname__
-                    or _resolve(obj.__module__, obj.__qualname__) is not obj):
-                raise StateCodecError(f"{where}: function {name} cannot be saved (only "
-                                      "victimfusion's module-level functions)")
+            if obj not in _methods() or _resolve(obj.__module__, obj.__qualname__) is not obj:
+                raise StateCodecError(f"{where}: function {name} cannot be saved (only the "
+                                      "methods a config chooses by name)")
             return {"function": name}
         found = self.ref(obj)
         if found is not None:
@@ -236,8 +247,9 @@ class _Decoder:
         except (ImportError, AttributeError) as exc:
             raise StateCodecError(f"{name} does not exist in this version: {exc}") from None
         if function:
-            if not isinstance(value, types.FunctionType):
-                raise StateCodecError(f"{name} is not a function: refused")
+            if not isinstance(value, types.FunctionType) or value not in _methods():
+                raise StateCodecError(f"{name} is not one of the methods a config chooses: "
+                                      "refused")
             return value
         if not isinstance(value, type):
             raise StateCodecError(f"{name} is not a class: refused")
