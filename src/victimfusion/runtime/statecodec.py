@@ -28,6 +28,7 @@ from __future__ import annotations
 import base64
 import collections
 import enum
+import functools
 import importlib
 import io
 import json
@@ -36,6 +37,7 @@ import types
 from typing import Any
 
 import numpy as np
+from pydantic import BaseModel
 
 from ..errors import VictimFusionError
 
@@ -66,6 +68,7 @@ def _allowed_module(module: str) -> bool:
     return any(module == p or module.startswith(p + ".") for p in ALLOWED_PACKAGES)
 
 
+@functools.cache
 def _methods() -> frozenset[Any]:
     """The functions a state may refer to: the methods a config chooses by name
     (``position_method``, ``probability_method``, the object's)."""
@@ -85,6 +88,16 @@ def _resolve(module: str, qualname: str) -> Any:
     return value
 
 
+def _path(where: Any) -> str:
+    """The readable place of a value; ``where`` is a name or (parent, format, value),
+    formatted only for an error message (saving stays fast)."""
+    parts: list[str] = []
+    while isinstance(where, tuple):
+        where, form, value = where
+        parts.append(form.format(value))
+    return str(where) + "".join(reversed(parts))
+
+
 class _Encoder:
     def __init__(self) -> None:
         self.arrays: dict[str, np.ndarray] = {}
@@ -101,7 +114,7 @@ class _Encoder:
         self.keep.append(obj)
         return n
 
-    def enc(self, obj: Any, where: str) -> Any:
+    def enc(self, obj: Any, where: Any) -> Any:
         if obj is None or isinstance(obj, (bool, str)):
             return obj
         if isinstance(obj, int) and type(obj) is int:
@@ -115,14 +128,14 @@ class _Encoder:
                 obj.value, where)}
         if isinstance(obj, np.generic):
             if obj.dtype.kind not in "biufc":
-                raise StateCodecError(f"{where}: a numpy {obj.dtype} cannot be saved")
+                raise StateCodecError(f"{_path(where)}: a numpy {obj.dtype} cannot be saved")
             return {"np": obj.dtype.str, "value": self.enc(obj.item(), where)}
         if isinstance(obj, (bytes, bytearray)):
             return {"bytes": base64.b64encode(bytes(obj)).decode("ascii")}
         if isinstance(obj, types.FunctionType):  # a method chosen by the config: its name
             name = f"{obj.__module__}:{obj.__qualname__}"
             if obj not in _methods() or _resolve(obj.__module__, obj.__qualname__) is not obj:
-                raise StateCodecError(f"{where}: function {name} cannot be saved (only the "
+                raise StateCodecError(f"{_path(where)}: function {name} cannot be saved (only the "
                                       "methods a config chooses by name)")
             return {"function": name}
         found = self.ref(obj)
@@ -130,34 +143,34 @@ class _Encoder:
             return found
         if isinstance(obj, np.ndarray) and obj.dtype == object:  # e.g. decoded QR texts
             n = self.remember(obj)
-            return {"id": n, "objects": [self.enc(v, f"{where}[]") for v in obj.ravel()],
+            return {"id": n, "objects": [self.enc(v, (where, "[]", None)) for v in obj.ravel()],
                     "shape": list(obj.shape)}
         if isinstance(obj, np.ndarray):
             if obj.dtype.kind not in "biufc":
-                raise StateCodecError(f"{where}: an array of {obj.dtype} cannot be saved")
+                raise StateCodecError(f"{_path(where)}: an array of {obj.dtype} cannot be saved")
             n = self.remember(obj)
             name = f"a{len(self.arrays)}"
             self.arrays[name] = obj
             return {"id": n, "array": name}
         if type(obj) is tuple:
-            return {"tuple": [self.enc(v, f"{where}[{i}]") for i, v in enumerate(obj)]}
+            return {"tuple": [self.enc(v, (where, "[{!r}]", i)) for i, v in enumerate(obj)]}
         if type(obj) is frozenset:
-            return {"frozenset": [self.enc(v, f"{where}{{}}") for v in obj]}
+            return {"frozenset": [self.enc(v, (where, "{{}}", None)) for v in obj]}
         if type(obj) is list:
             n = self.remember(obj)
-            return {"id": n, "list": [self.enc(v, f"{where}[{i}]") for i, v in enumerate(obj)]}
+            return {"id": n, "list": [self.enc(v, (where, "[{!r}]", i)) for i, v in enumerate(obj)]}
         if type(obj) is set:
             n = self.remember(obj)
-            return {"id": n, "set": [self.enc(v, f"{where}{{}}") for v in obj]}
+            return {"id": n, "set": [self.enc(v, (where, "{{}}", None)) for v in obj]}
         if type(obj) is collections.deque:
             n = self.remember(obj)
-            return {"id": n, "deque": [self.enc(v, f"{where}[]") for v in obj],
+            return {"id": n, "deque": [self.enc(v, (where, "[]", None)) for v in obj],
                     "maxlen": obj.maxlen}
         if type(obj) in (dict, collections.OrderedDict, collections.Counter,
                          collections.defaultdict):
             n = self.remember(obj)
             out: dict[str, Any] = {"id": n, "items": [
-                [self.enc(k, f"{where} key"), self.enc(v, f"{where}[{k!r}]")]
+                [self.enc(k, (where, " key", None)), self.enc(v, (where, "[{!r}]", k))]
                 for k, v in obj.items()
             ]}
             if type(obj) is not dict:
@@ -166,34 +179,31 @@ class _Encoder:
                 factory = obj.default_factory
                 names = {v: k for k, v in _CONTAINERS.items()}
                 if factory is not None and factory not in names:
-                    raise StateCodecError(f"{where}: defaultdict of {factory!r} cannot be saved")
+                    raise StateCodecError(
+                        f"{_path(where)}: defaultdict of {factory!r} cannot be saved")
                 out["factory"] = None if factory is None else names[factory]
             return out
         return self.instance(obj, where)
 
-    def _check_class(self, cls: type, where: str) -> None:
+    def _check_class(self, cls: type, where: Any) -> None:
         if not _allowed_module(cls.__module__) or "<locals>" in cls.__qualname__:
             raise StateCodecError(
-                f"{where}: a {cls.__module__}.{cls.__qualname__} cannot be saved (only plain "
-                "data and victimfusion's own classes)"
+                f"{_path(where)}: a {cls.__module__}.{cls.__qualname__} cannot be saved "
+                "(only plain data and victimfusion's own classes)"
             )
 
-    def instance(self, obj: Any, where: str) -> Any:
+    def instance(self, obj: Any, where: Any) -> Any:
         cls = type(obj)
         self._check_class(cls, where)
         if callable(obj) and not hasattr(obj, "__dict__"):
-            raise StateCodecError(f"{where}: a callable cannot be saved")
+            raise StateCodecError(f"{_path(where)}: a callable cannot be saved")
         n = self.remember(obj)
         out: dict[str, Any] = {"id": n, "class": f"{cls.__module__}:{cls.__qualname__}"}
-        try:
-            from pydantic import BaseModel
-        except ImportError:  # pragma: no cover - pydantic is a core dependency
-            BaseModel = ()  # type: ignore[assignment,misc]  # noqa: N806
         if isinstance(obj, BaseModel):
-            out["model"] = self.enc(dict(obj.__dict__), f"{where}.__dict__")
+            out["model"] = self.enc(dict(obj.__dict__), (where, ".__dict__", None))
             out["fields_set"] = sorted(obj.__pydantic_fields_set__)
-            out["extra"] = self.enc(obj.__pydantic_extra__, f"{where} extra")
-            out["private"] = self.enc(obj.__pydantic_private__, f"{where} private")
+            out["extra"] = self.enc(obj.__pydantic_extra__, (where, " extra", None))
+            out["private"] = self.enc(obj.__pydantic_private__, (where, " private", None))
             return out
         attrs: dict[str, Any] = {}
         if hasattr(obj, "__dict__"):
@@ -204,7 +214,7 @@ class _Encoder:
                     continue
                 if hasattr(obj, slot):
                     attrs[slot] = getattr(obj, slot)
-        out["attrs"] = {k: self.enc(v, f"{where}.{k}") for k, v in attrs.items()}
+        out["attrs"] = {k: self.enc(v, (where, ".{}", k)) for k, v in attrs.items()}
         return out
 
 
