@@ -139,3 +139,11 @@ def test_console_options_on_the_wrong_command_or_journal_exit_2_naming_the_probl
     journal.finish(None, None)
     res = cli("replay", "--resume", str(tmp_path))
     assert res.returncode == 2 and "not the journal of a replay" in res.stderr
+    for meta, said in (({"command": "replay", "recording": "x.bag"}, "replay --console --resume"),
+                       ({"command": "live", "source": {"kind": "bus"}}, "cannot be resumed")):
+        folder = tmp_path / meta["command"]
+        journal = Journal(folder, meta)
+        journal.start(None)
+        journal.finish(None, None)
+        res = cli("console", "--resume", str(folder))
+        assert res.returncode == 2 and said in res.stderr, res.stderr

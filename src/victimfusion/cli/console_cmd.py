@@ -280,6 +280,13 @@ def console(
             )
         elif src.get("kind") == "jsonl":
             serve_stream(src["path"], config, resume, options, resume=True)
+        elif meta.get("command") == "replay":
+            raise fail(f"{resume}: the journal of a replay; resume it with "
+                       f"victimfusion replay --console --resume {resume}")
+        elif src.get("kind") == "bus":
+            raise fail(f"{resume}: the journal of a run on the bus ({meta.get('command')}); "
+                       "it cannot be resumed (the bus's past frames cannot be asked for "
+                       f"again); victimfusion export {resume} writes its victims")
         else:
             raise fail(f"{resume}: the journal does not say what its source was")
         return
