@@ -2,6 +2,7 @@
 
 victimfusion live --config robot.yaml --recording BAG   the whole graph, one process
 victimfusion live --ros2 --config robot.yaml            a ROS 2 robot (rmw_zenoh) as the sensors
+victimfusion live ... --console                          with the operator's page
 victimfusion node world|detectors|sensors --config ...  one node, its own process (Zenoh)
 victimfusion node team --robots a,b                      the merge node of the robots' world models
 victimfusion nodes --config ...                          the nodes heard, their status lines
@@ -75,6 +76,42 @@ def _world_sinks(out_dir: Path | None, options: viz.VizOptions) -> list[Sink]:
     return sinks
 
 
+CONSOLE_OPTION = typer.Option(
+    False, "--console", help="Serve the operator console on the world model (see `victimfusion "
+    "console`); the run goes on until Ctrl-C, the page shows a status line per node.")
+CONSOLE_HOST_OPTION = typer.Option("127.0.0.1", "--host", help="With --console: address.")
+CONSOLE_PORT_OPTION = typer.Option(8080, "--port", min=0, max=65535,
+                                   help="With --console: port (0: any free one).")
+PUBLIC_READ_OPTION = typer.Option(False, "--public-read",
+                                  help="With --console: reads without the token.")
+
+
+def _console_session(cfg: Any, out_dir: Path, host: str, port: int, public_read: bool,
+                     command: str) -> Any:
+    """The console of a bus run (exit 2 without FastAPI, on a busy port or a used folder)."""
+    from .console_cmd import config_document, console_options, open_session, require_console
+
+    require_console()
+    meta = {"command": command, "source": {"kind": "bus"}, "config": config_document(cfg)}
+    return open_session(out_dir, cfg, console_options(host, port, public_read, None), meta,
+                        say=say)
+
+
+def _run_world(world: Any, session: Any) -> Any:
+    """``world.run()``, with the console attached when there is one (its URL printed first)."""
+    if session is None:
+        return world.run()
+    with session:
+        out.print(f"console: {session.url}", highlight=False, markup=False, soft_wrap=True)
+        out.file.flush()
+        if session.options.host not in ("127.0.0.1", "::1", "localhost"):
+            say(f"warning: serving on {session.options.host}, reachable from other machines; "
+                "the token is still required")
+        say(f"run folder: {session.run_dir}  (Ctrl-C ends the run)")
+        session.feed(world.submit, world.stop, nodes=world.board.snapshot)
+        return world.run()
+
+
 def live(
     config: Path | None = CONFIG_OPTION,
     recording: Path | None = typer.Option(
@@ -102,9 +139,14 @@ def live(
     connect: list[str] | None = typer.Option(
         None, "--ros2-connect", help="Zenoh endpoint of the ROS 2 session, e.g. rmw_zenoh's "
         "router tcp/localhost:7447 (bus.ros2.connect)."),
+    console: bool = CONSOLE_OPTION,
+    console_host: str = CONSOLE_HOST_OPTION,
+    console_port: int = CONSOLE_PORT_OPTION,
+    public_read: bool = PUBLIC_READ_OPTION,
 ) -> None:
     """Run the whole graph in one process: sensors -> detectors -> world model (no bus to
-    start). Ends with the recording, or on Ctrl-C; the objects are flushed and written."""
+    start). Ends with the recording, or on Ctrl-C; the objects are flushed and written.
+    With --console it goes on after the recording until Ctrl-C (the operator verifies)."""
     from ..bus.nodes import DetectorNode, SensorNode, SimulatorNode, WorldNode
     from ..bus.transport import LocalBus
 
@@ -114,10 +156,16 @@ def live(
             recording is None and scenario is None and not ros2):
         raise fail("live needs one source: --recording BAG, --scenario NAME or --ros2")
     options = viz.VizOptions(mcap, mcap is None, foxglove, foxglove_host, foxglove_port, False)
+    session = None
+    if console:
+        from ..output import default_run_dir
+
+        out_dir = out_dir or default_run_dir("live")
+        session = _console_session(cfg, out_dir, console_host, console_port, public_read, "live")
     bus = LocalBus()
     ros = None
     try:
-        sinks = _world_sinks(out_dir, options)
+        sinks = [*_world_sinks(out_dir, options), *(session.sinks() if session else [])]
         if ros2:
             from ..bus.ros2 import Ros2Outputs, open_ros2
 
@@ -125,8 +173,8 @@ def live(
                 k: list(v) for k, v in (("listen", listen), ("connect", connect)) if v})
             ros = open_ros2(rcfg)
             sinks.append(Ros2Outputs(ros, cfg))
-        world = WorldNode(bus, cfg, sinks, until_end=recording is not None or
-                          scenario is not None, report=say)
+        world = WorldNode(bus, cfg, sinks, until_end=session is None and (
+                          recording is not None or scenario is not None), report=say)
         if ros is not None and recording is None and scenario is None:
             from ..bus.ros2 import Ros2SensorNode
 
@@ -145,13 +193,22 @@ def live(
     _stop_on_signals(world.stop)
     errors: list[str] = []
 
+    played = threading.Event()
+
     def play() -> None:
         try:
             sensors.run(world.stop, wait_for=["world"] if detectors is None
                         else ["detectors", "world"])
+            played.set()
+            if session is not None and not world.stop.is_set():
+                say("the sensors have ended; the console stays open for verifications "
+                    "(Ctrl-C ends)")
         except VictimFusionError as exc:
             errors.append(str(exc))
             world.stop.set()
+
+    if session is not None:
+        session.state.source_done = played.is_set
 
     threads = [threading.Thread(target=play, daemon=True)]
     if detectors is not None:
@@ -160,7 +217,9 @@ def live(
     for t in threads:
         t.start()
     try:
-        stats = world.run()
+        stats = _run_world(world, session)
+    except OSError as exc:
+        raise fail(f"console: {exc}") from None
     finally:
         world.stop.set()
         for t in threads:
@@ -210,15 +269,29 @@ def node(
     listen: list[str] | None = LISTEN_OPTION,
     connect: list[str] | None = CONNECT_OPTION,
     robot: str | None = ROBOT_OPTION,
+    console: bool = CONSOLE_OPTION,
+    console_host: str = CONSOLE_HOST_OPTION,
+    console_port: int = CONSOLE_PORT_OPTION,
+    public_read: bool = PUBLIC_READ_OPTION,
 ) -> None:
-    """Run one node as its own process on the bus (Zenoh). Ctrl-C/SIGTERM stops it cleanly."""
+    """Run one node as its own process on the bus (Zenoh). Ctrl-C/SIGTERM stops it cleanly.
+    ``world --console`` serves the operator console on this world model."""
     from ..bus.nodes import DetectorNode, SensorNode, SimulatorNode, WorldNode
     from ..bus.transport import ZenohBus
 
     if not name.startswith(("world", "team", "detector", "sensors", "simulator")):
         raise fail(f"node {name!r}: unknown; accepted: world[-NAME], team[-NAME], "
                    "detectors[-NAME], sensors[-NAME], simulator[-NAME]")
+    if console and not name.startswith("world"):
+        raise fail(f"node {name}: --console is for the world node")
     cfg = _config(config, listen, connect, robot)
+    session = None
+    if console:
+        from ..output import default_run_dir
+
+        out_dir = out_dir or default_run_dir("world")
+        session = _console_session(cfg, out_dir, console_host, console_port, public_read,
+                                   "node world")
     stop = threading.Event()
     _stop_on_signals(stop)
     try:
@@ -238,10 +311,15 @@ def node(
             options = viz.VizOptions(mcap, mcap is None, foxglove, foxglove_host,
                                      foxglove_port, False)
             names = [r.strip() for r in robots.split(",") if r.strip()] if robots else None
-            world = WorldNode(bus, cfg, _world_sinks(out_dir, options), until_end=until_end,
-                              report=say, name=name, robots=names, prefix=prefix)
+            world = WorldNode(bus, cfg, [*_world_sinks(out_dir, options),
+                                         *(session.sinks() if session else [])],
+                              until_end=until_end, report=say, name=name, robots=names,
+                              prefix=prefix)
             world.stop = stop
-            stats = world.run()
+            try:
+                stats = _run_world(world, session)
+            except OSError as exc:
+                raise fail(f"console: {exc}") from None
             say(f"world: {stats.summary()}; {len(world.world.objects())} objects")
         elif name.startswith("detector"):
             DetectorNode(bus, cfg, cameras=camera or None, name=name).run(stop)

@@ -31,6 +31,14 @@ def console_options(
     )
 
 
+def config_document(cfg: Any) -> dict[str, Any]:
+    """The config as the journal's meta keeps it (a map file by its absolute path)."""
+    document = cfg.model_dump(mode="json")
+    if (document.get("map") or {}).get("file"):
+        document["map"]["file"] = str(Path(document["map"]["file"]).resolve())
+    return document
+
+
 def require_console() -> None:
     try:
         import fastapi  # noqa: F401
@@ -272,6 +280,13 @@ def console(
             )
         elif src.get("kind") == "jsonl":
             serve_stream(src["path"], config, resume, options, resume=True)
+        elif meta.get("command") == "replay":
+            raise fail(f"{resume}: the journal of a replay; resume it with "
+                       f"victimfusion replay --console --resume {resume}")
+        elif src.get("kind") == "bus":
+            raise fail(f"{resume}: the journal of a run on the bus ({meta.get('command')}); "
+                       "it cannot be resumed (the bus's past frames cannot be asked for "
+                       f"again); victimfusion export {resume} writes its victims")
         else:
             raise fail(f"{resume}: the journal does not say what its source was")
         return
