@@ -12,6 +12,14 @@ one *look* of X and, when a feature of the batch lies at its place (the eq.
 4.9 score ``d / (radius_track + radius_feature)`` below ``score``, the
 trackers' "same place"), one *sighting* of X.
 
+Each sighting remembers the X track its feature went to (its *owner*). When
+the fusion puts that X track into another object, the sighting is that
+object's evidence, not this one's (:func:`object_evidence`, ``elsewhere``):
+a heat reflection on a wall whose blob spills onto a false face 0.4 m away a
+third of the time is the reflection's heat, and the face, which the fusion
+kept apart from it, is not called a victim on it. Those looks are left out
+(the neighbour hid whatever was there); the other looks still count.
+
 The counter is state of the world model, changed only in ``handle`` (it
 runs right after the batch's tracker).
 """
@@ -42,6 +50,9 @@ class EvidenceCounter:
         self.score = float(score)
         # track id -> feature type -> [looks, sightings]
         self._counts: dict[str, dict[str, list[int]]] = {}
+        # track id -> owner track id -> sightings whose feature went to that owner
+        self._owned: dict[str, dict[str, int]] = {}
+        self._alias: dict[str, str] = {}  # absorbed track id -> the track it merged into
         self._batches = 0
         self._view_key: tuple | None = None
         self._view_cache: dict[tuple, bool] = {}
@@ -50,13 +61,37 @@ class EvidenceCounter:
         """The (looks, sightings) per other feature type at this track's place."""
         return {k: (v[0], v[1]) for k, v in self._counts.get(track_id, {}).items()}
 
+    def owned(self, track_id: str) -> dict[str, int]:
+        """Sightings at this track's place per owner track (the track their feature went to)."""
+        out: dict[str, int] = {}
+        for owner, n in self._owned.get(track_id, {}).items():
+            owner = self._resolve(owner)
+            out[owner] = out.get(owner, 0) + n
+        return out
+
+    def _resolve(self, track_id: str) -> str:
+        seen = set()
+        while track_id in self._alias and track_id not in seen:
+            seen.add(track_id)
+            track_id = self._alias[track_id]
+        return track_id
+
     def observe(
         self,
         batch: FeatureBatch,
         trackers: Mapping[str, FeatureTracker],
         occlusion: OcclusionTest | None,
+        owners: Sequence[str | None] | None = None,
     ) -> None:
-        """Count one look (and maybe a sighting) of ``batch.feature_type`` per visible track."""
+        """Count one look (and maybe a sighting) of ``batch.feature_type`` per visible track.
+
+        Args:
+            batch: the batch, after its tracker handled it.
+            trackers: every feature type's tracker.
+            occlusion: the world model's occlusion test (None: none).
+            owners: optional, per feature of the batch, the id of the track it
+                was assigned to or started (None: no track).
+        """
         if batch.sensor.fov is None:
             return
         ids: list[str] = []
@@ -77,18 +112,26 @@ class EvidenceCounter:
         if inside is None:
             return  # the map cannot answer: this batch counts as no look at all
         if len(inside):
-            seen = np.zeros(len(inside), dtype=bool)
             if batch.features:
                 feats = np.array([f.position for f in batch.features], dtype=float)
                 f_radius = np.array([f.radius for f in batch.features], dtype=float)
                 d = np.linalg.norm(points[inside][:, None, :] - feats[None, :, :], axis=2)
                 score = d / (radius[inside][:, None] + f_radius[None, :])  # eq. 4.9
-                seen = (score < self.score).any(axis=1)
+                near = score < self.score
+                # the feature nearest in score is the one seen at the place
+                nearest = np.where(near.any(axis=1), score.argmin(axis=1), -1)
+            else:
+                nearest = np.full(len(inside), -1)
             ftype = batch.feature_type
-            for k, hit in zip(inside.tolist(), seen.tolist(), strict=True):
+            for k, f in zip(inside.tolist(), nearest.tolist(), strict=True):
                 c = self._counts.setdefault(ids[k], {}).setdefault(ftype, [0, 0])
                 c[0] += 1
-                c[1] += int(hit)
+                if f >= 0:
+                    c[1] += 1
+                    owner = owners[f] if owners is not None else None
+                    if owner is not None:
+                        mine = self._owned.setdefault(ids[k], {})
+                        mine[owner] = mine.get(owner, 0) + 1
         self._batches += 1
         if self._batches % 256 == 0:
             self._prune(trackers)
@@ -140,9 +183,17 @@ class EvidenceCounter:
         }
         for key in [k for k in self._counts if k not in live]:
             del self._counts[key]
+            self._owned.pop(key, None)
+        self._alias = {k: v for k, v in self._alias.items() if self._resolve(v) in live}
 
     def merge(self, kept: str, absorbed: str) -> None:
         """Add the counts of an absorbed track to the track it was merged into."""
+        self._alias[absorbed] = kept
+        owned = self._owned.pop(absorbed, {})
+        if owned:
+            mine_owned = self._owned.setdefault(kept, {})
+            for owner, n in owned.items():
+                mine_owned[owner] = max(mine_owned.get(owner, 0), n)
         gone = self._counts.pop(absorbed, None)
         if not gone:
             return
@@ -157,13 +208,15 @@ def object_evidence(
     track_ids: Sequence[str],
     trackers: Mapping[str, FeatureTracker],
     counter: EvidenceCounter,
+    elsewhere: frozenset[str] | set[str] = frozenset(),
 ) -> dict[str, Counts]:
     """(looks, sightings) per feature type for one object made of ``track_ids``.
 
     A type the object has a track of takes that track's own counts
     (``n_visible``, ``n_features``; its most looked-at track). A type it has
     no track of takes the counts at the place of the object's track that the
-    type's sensors looked at most.
+    type's sensors looked at most, less the looks whose sighting belongs to a
+    track in ``elsewhere`` (the tracks the fusion put into other objects).
     """
     own: dict[str, Counts] = {}
     for tid in track_ids:
@@ -180,9 +233,16 @@ def object_evidence(
             own[ftype] = c
     out = dict(own)
     for tid in track_ids:
+        owned = counter.owned(tid) if elsewhere else {}
         for ftype, c in counter.counts(tid).items():
             if ftype in own:
                 continue
+            other = sum(
+                n for owner, n in owned.items()
+                if owner in elsewhere and owner.rpartition("/")[0] == ftype
+            )
+            if other:
+                c = (c[0] - other, c[1] - other)
             if ftype not in out or c[0] > out[ftype][0]:
                 out[ftype] = c
     return out

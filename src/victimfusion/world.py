@@ -282,7 +282,14 @@ class WorldModel:
             return
         for kept, absorbed in result.merged:
             self._evidence.merge(tracker.track_id(kept), tracker.track_id(absorbed))
-        self._evidence.observe(batch, self.trackers, self.occlusion)
+        owners: list[str | None] = [None] * len(batch.features)
+        for f, number in result.assigned.items():
+            owners[f] = tracker.track_id(number)
+        unassigned = [f for f in range(len(batch.features)) if f not in result.assigned]
+        if len(unassigned) == len(result.created):  # each of them started a track
+            for f, number in zip(unassigned, result.created, strict=True):
+                owners[f] = tracker.track_id(number)
+        self._evidence.observe(batch, self.trackers, self.occlusion, owners)
 
     def _handle_verification(self, msg: Verification) -> tuple[str, str, tuple[str, ...], bool]:
         """Add or delete a verification track (4.6).
@@ -420,13 +427,18 @@ class WorldModel:
         chosen = fuse(self._rules, self.fusion_tracks(), self._fusion_cache)
         cache: dict = {}
         objects = []
+        in_objects = {t.id for h in chosen for t in h.tracks}
         for h in chosen:
             sig: tuple = signature(h.tracks, ordered=True)
+            evidence = None
             if self._evidence is not None:  # the class depends on looks and sightings too
-                evidence = object_evidence([t.id for t in h.tracks], self.trackers, self._evidence)
+                ids = [t.id for t in h.tracks]
+                evidence = object_evidence(
+                    ids, self.trackers, self._evidence, in_objects.difference(ids)
+                )
                 sig = (sig, tuple(sorted((k, tuple(v)) for k, v in evidence.items())))
             obj = self._object_cache.get(sig)
-            cache[sig] = obj = obj if obj is not None else self._make_object(h)
+            cache[sig] = obj = obj if obj is not None else self._make_object(h, evidence)
             objects.append(obj)
         self._object_cache = cache
         self._objects = sorted(
@@ -437,13 +449,15 @@ class WorldModel:
         self.n_fusions += 1
         return tuple(self._objects)
 
-    def _make_object(self, h: Hypothesis) -> ObjectSnapshot:
+    def _make_object(
+        self, h: Hypothesis, evidence: dict[str, tuple[int, int]] | None = None
+    ) -> ObjectSnapshot:
         cfg = self.config.fusion
         position, radius = OBJECT_POSITION_METHODS[cfg.position_method](h.tracks)
         probability = OBJECT_PROBABILITY_METHODS[cfg.probability_method](
             [t.probability for t in h.tracks]
         )
-        object_type, scores = self._classify(h)
+        object_type, scores = self._classify(h, evidence)
         return ObjectSnapshot(
             id="",
             type=object_type,
@@ -465,15 +479,23 @@ class WorldModel:
                 "object evidence is counted only with classify.method: evidence "
                 f"(this config: {self.config.classify.method})"
             )
-        return object_evidence(list(track_ids), self.trackers, self._evidence)
+        elsewhere = {t for o in self._objects for t in o.tracks}.difference(track_ids)
+        return object_evidence(list(track_ids), self.trackers, self._evidence, elsewhere)
 
-    def _classify(self, h: Hypothesis) -> tuple[str, dict[str, float]]:
-        """Eq. 4.29/4.30, or contrary evidence (classify.method: evidence) without verification."""
+    def _classify(
+        self, h: Hypothesis, evidence: dict[str, tuple[int, int]] | None = None
+    ) -> tuple[str, dict[str, float]]:
+        """Eq. 4.29/4.30, or contrary evidence (classify.method: evidence) without verification.
+
+        ``evidence``: the object's (looks, sightings) as :meth:`_fuse` counted them
+        (with the sightings of other objects' tracks left out); counted here if None.
+        """
         names = self._rules.type_names
         types = [names[t.type_index] for t in h.tracks]
         verified = any(self.trackers[n].config.verification for n in types)
         if self._evidence is not None and not verified:
-            evidence = object_evidence([t.id for t in h.tracks], self.trackers, self._evidence)
+            if evidence is None:
+                evidence = object_evidence([t.id for t in h.tracks], self.trackers, self._evidence)
             return classify_evidence(self.config, evidence)
         pairs = zip(types, h.tracks, strict=True)
         return classify(self.config, [(n, t.probability) for n, t in pairs])
