@@ -167,6 +167,28 @@ class ObjectTypeConfig(_Config):
         return self
 
 
+class DistanceCost(_Config):
+    """The thesis' cost of adding a track (eq. 4.21): the distance in metres."""
+
+    method: Literal["distance"] = "distance"
+
+
+class MahalanobisCost(_Config):
+    """Adding a track costs ``penalty_no_feature * d_M / gate`` (not in the thesis).
+
+    ``d_M`` is the distance between the object's position so far and the track
+    in standard deviations of their uncertainty (each track's position
+    variance plus its radius squared), as Hector's object tracker gates; a
+    track ``gate`` sigmas away costs what an empty slot costs (eq. 4.22).
+    """
+
+    method: Literal["mahalanobis"]
+    gate: float = Field(default=2.0, gt=0.0, le=100.0)
+
+
+FusionCost = Annotated[DistanceCost | MahalanobisCost, Field(discriminator="method")]
+
+
 class FusionConfig(_Config):
     """Object fusion (4.4) and the object's position and probability (4.4.1, 4.4.2)."""
 
@@ -193,6 +215,15 @@ class FusionConfig(_Config):
     # Pair gate (not in the thesis): tracks of two types share an object only
     # while d / (r_a + r_b) <= this; None = the thesis' fixed distance alone.
     max_pair_score: float | None = Field(default=None, gt=0.0)
+    # The cost of adding a track (eq. 4.21): {method: distance} (the thesis) or
+    # {method: mahalanobis, gate: 2.0}; see fusion/hypothesis.py, add_cost.
+    cost: FusionCost = DistanceCost()
+    # Per pair of feature types, the distance D (metres) at which adding a track of
+    # one to an object holding the other costs an empty slot: cost = penalty * d / D.
+    # Symmetric ({face: {heat: 0.3}} is also heat-face); overrides `cost` for the pair.
+    pair_distances: dict[str, dict[str, Annotated[float, Field(gt=0.0, le=1000.0)]]] = Field(
+        default_factory=dict
+    )
 
 
 class ClassifyConfig(_Config):
@@ -423,6 +454,17 @@ class Config(_Config):
                 raise ValueError(
                     f"detectors.{name}.feature_type = {ft!r}: not a feature type of this config; "
                     f"known: {', '.join(self.feature_types)} (add it under feature_types)"
+                )
+        for a, row in self.fusion.pair_distances.items():
+            for b in (a, *row):
+                if b not in self.feature_types:
+                    raise ValueError(
+                        f"fusion.pair_distances.{a}: unknown feature type {b!r}; "
+                        f"known: {', '.join(self.feature_types)}"
+                    )
+            if a in row:
+                raise ValueError(
+                    f"fusion.pair_distances.{a}.{a}: a pair needs two feature types"
                 )
         for name, obj in self.object_types.items():
             unknown = sorted(set(obj.weights) - set(self.feature_types))

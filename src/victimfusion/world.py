@@ -27,6 +27,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from .classify import classify, classify_evidence
 from .config import Config, MapConfig, load_config
 from .errors import ConfigError, MessageError, VictimFusionError
@@ -407,9 +409,10 @@ class WorldModel:
                 t.position[rows].tolist(),
                 t.radius[rows].tolist(),
                 t.probability[rows].tolist(),
+                position_variance(tracker, rows).tolist(),
                 strict=True,
             )
-            for number, position, radius, probability in columns:
+            for number, position, radius, probability, variance in columns:
                 out.append(
                     FusionTrack(
                         key=len(out),
@@ -419,6 +422,7 @@ class WorldModel:
                         radius=radius,
                         probability=probability,
                         weight=track_weight(method, weight, radius),
+                        variance=variance,
                     )
                 )
         return out
@@ -531,6 +535,23 @@ class WorldModel:
                 self._next_object += 1
             out.append(obj if obj.id == ids[i] else replace(obj, id=ids[i]))
         return out
+
+
+def position_variance(tracker: FeatureTracker, rows: np.ndarray) -> np.ndarray:
+    """Per-axis variance (m^2) of the position estimate of the tracks in ``rows`` (4.3.1).
+
+    ``kalman``: the filter's P_k of x, y, z (eq. 4.17), mean over the axes.
+    ``mean``: the measurement variance (``kalman_measurement_variance``) over the
+    number of features averaged. ``static``: one measurement's variance.
+    """
+    cfg = tracker.config
+    t = tracker.table
+    r = cfg.kalman_measurement_variance
+    if "kalman" in cfg.position_method:
+        return t.kalman_variance[rows, :3].mean(axis=1) if len(rows) else np.zeros(0)
+    if cfg.position_method == "mean":
+        return r / np.maximum(t.n_features[rows], 1)
+    return np.full(len(rows), float(r))
 
 
 def evidence_counter(config: Config) -> EvidenceCounter | None:

@@ -8,6 +8,11 @@ feature type (tracker) after the other in config order. Its score is
   the earlier types (all empty);
 * eq. 4.21 for adding a track: ``+ d(pos_old, pos_track)``, where ``pos_old``
   is the position of the object the hypothesis' tracks form so far (4.4.1);
+  with ``fusion.cost: {method: mahalanobis}`` (not in the thesis) the metres
+  become ``penalty_no_feature * d_M / gate``, d_M the distance in standard
+  deviations of the two positions' uncertainty (see :func:`add_cost`), and a
+  pair of types with a distance in ``fusion.pair_distances`` costs
+  ``penalty_no_feature * d / D_pair``;
 * eq. 4.22 for leaving a slot empty: ``+ penalty_no_feature``.
 
 A type that allows M tracks per object (``max_per_object``, QR sheets) has M
@@ -49,6 +54,10 @@ class FusionTrack:
         weight: the track's weight in an object's position (4.4.1): 1 for
             ``sphere``, the type's ``fusion_weight`` for ``weighted``, 1/radius
             for ``inverse_radius``.
+        variance: the variance (m^2, per axis) of the track's position
+            estimate (4.3.1): the Kalman P_k of the position, or the
+            measurement variance over the number of features for the mean;
+            0 when unknown. Used only by the ``mahalanobis`` cost.
     """
 
     key: int
@@ -58,6 +67,12 @@ class FusionTrack:
     radius: float
     probability: float
     weight: float
+    variance: float = 0.0
+
+    @property
+    def spread(self) -> float:
+        """sigma^2 of where the track's thing lies: the estimate's variance plus its extent."""
+        return self.variance + self.radius * self.radius
 
 
 @dataclass(frozen=True)
@@ -74,11 +89,29 @@ class FusionRules:
     # Pair gate (not in the thesis): tracks of two types share an object only while
     # d / (r_a + r_b) stays below this; None = no gate (the thesis' fixed distance).
     max_pair_score: float | None = None
+    # Cost of adding a track (eq. 4.21): "distance" (the thesis' metres) or
+    # "mahalanobis" (penalty_no_feature * d_M / mahalanobis_gate).
+    cost_method: str = "distance"
+    mahalanobis_gate: float = 2.0
+    # pair_distance[a][b]: D_ab in metres (adding costs penalty_no_feature * d / D_ab),
+    # None where the config gives no distance for the pair; None: no pair distances.
+    pair_distance: tuple[tuple[float | None, ...], ...] | None = None
 
     @classmethod
     def from_config(cls, config: Config) -> FusionRules:
         names = tuple(config.feature_types)
         ft = [config.feature_types[n] for n in names]
+        cost = config.fusion.cost
+        pairs = config.fusion.pair_distances
+        table = None
+        if pairs:
+            table = tuple(
+                tuple(
+                    pairs.get(a, {}).get(b, pairs.get(b, {}).get(a)) if a != b else None
+                    for b in names
+                )
+                for a in names
+            )
         return cls(
             type_names=names,
             slots=tuple(c.max_per_object for c in ft),
@@ -88,8 +121,29 @@ class FusionRules:
             penalty_no_feature=config.fusion.penalty_no_feature,
             penalty_new_object=config.fusion.penalty_new_object,
             max_pair_score=config.fusion.max_pair_score,
+            cost_method=cost.method,
+            mahalanobis_gate=getattr(cost, "gate", 2.0),
+            pair_distance=table,
         )
 
+    def reach_factor(self, tracks: Sequence[FusionTrack]) -> float:
+        """kappa: every cost of adding one of ``tracks`` is at least (distance / kappa).
+
+        The search bounds distances by costs (clusters, the candidates of a
+        step); with the thesis' metres kappa is 1.
+        """
+        kappa = 1.0
+        if self.cost_method == "mahalanobis" and tracks:
+            # sigma_h^2 of a weighted mean never exceeds the largest track spread
+            top = max(t.spread for t in tracks)
+            pnf = self.penalty_no_feature
+            kappa = math.inf if pnf <= 0.0 else math.sqrt(2.0 * top) * self.mahalanobis_gate / pnf
+        if self.pair_distance is not None:
+            given = [d for row in self.pair_distance for d in row if d is not None]
+            if given:
+                pnf = self.penalty_no_feature
+                kappa = max(kappa, math.inf if pnf <= 0.0 else max(given) / pnf)
+        return kappa
     @cached_property
     def exclusive_types(self) -> frozenset[int]:
         return frozenset(k for k, e in enumerate(self.exclusive) if e)
@@ -133,6 +187,9 @@ class Hypothesis:
     type_closed: bool
     # the feature types (indices) of the tracks
     types: frozenset[int]
+    # sum of w^2 * spread over the tracks: the variance of the weighted mean position
+    # is sum_w2_spread / sum_weight^2 (used by the mahalanobis cost)
+    sum_w2_spread: float = 0.0
 
     @property
     def key(self) -> tuple[int, ...]:
@@ -164,6 +221,7 @@ def new_object(rules: FusionRules, track: FusionTrack) -> Hypothesis:
         sum_weight=w,
         type_closed=False,
         types=frozenset((k,)),
+        sum_w2_spread=w * w * track.spread,
     )
 
 
@@ -182,22 +240,57 @@ def leave_empty(
         sum_weight=h.sum_weight,
         type_closed=closed,
         types=h.types,
+        sum_w2_spread=h.sum_w2_spread,
     )
 
 
-def add_track(h: Hypothesis, track: FusionTrack) -> Hypothesis:
-    """Eq. 4.21: the next slot holds ``track``, at its distance to the hypothesis' position."""
+def add_cost(rules: FusionRules | None, h: Hypothesis, track: FusionTrack) -> float:
+    """The cost of adding ``track`` to ``h`` (eq. 4.21 and its uncertainty-aware forms).
+
+    * ``distance`` (the thesis): d = |pos_h - pos_track| in metres.
+    * a pair distance D_ab for the track's type and one of ``h``'s types (the
+      smallest such D, the strictest): ``penalty_no_feature * d / D_ab``, so a
+      track D_ab away costs what an empty slot costs (eq. 4.22).
+    * ``mahalanobis`` (as Hector's object tracker gates): ``penalty_no_feature *
+      d_M / gate`` with ``d_M = d / sqrt(sigma_h^2 + sigma_track^2)``; sigma^2
+      of a track is its position variance plus its radius squared (where on the
+      thing the feature lies), sigma_h^2 that of the hypothesis' weighted mean
+      (sum w^2 sigma^2 / (sum w)^2). A face and a body's heat 0.2 m apart
+      (radii 0.07, 0.15) are 1.2 sigma apart; a wood-grain face 0.4 m from a
+      heat reflection 2.3 sigma.
+    """
+    d = math.dist(h.position, track.position)
+    if rules is None:
+        return d
+    pnf = rules.penalty_no_feature
+    if rules.pair_distance is not None:
+        row = rules.pair_distance[track.type_index]
+        given = [row[k] for k in sorted(h.types) if row[k] is not None]
+        if given:
+            return pnf * d / min(given)  # type: ignore[type-var]
+    if rules.cost_method == "mahalanobis":
+        var = h.sum_w2_spread / (h.sum_weight * h.sum_weight) + track.spread
+        if var <= 0.0:
+            return 0.0 if d == 0.0 else math.inf
+        return pnf * (d / math.sqrt(var)) / rules.mahalanobis_gate
+    return d
+
+
+def add_track(h: Hypothesis, track: FusionTrack, rules: FusionRules | None = None) -> Hypothesis:
+    """Eq. 4.21: the next slot holds ``track``, at its cost (:func:`add_cost`; metres
+    when ``rules`` is None or its cost method is ``distance``)."""
     p = track.position
     w = track.weight
     s = h.sum_weighted_position
     return Hypothesis(
-        score=h.score + math.dist(h.position, p),
+        score=h.score + add_cost(rules, h, track),
         slot=h.slot + 1,
         tracks=(*h.tracks, track),
         sum_weighted_position=(s[0] + w * p[0], s[1] + w * p[1], s[2] + w * p[2]),
         sum_weight=h.sum_weight + w,
         type_closed=False,
         types=h.types | {track.type_index},
+        sum_w2_spread=h.sum_w2_spread + w * w * track.spread,
     )
 
 

@@ -36,7 +36,7 @@ def enumerate_hypotheses(rules: FusionRules, tracks: Sequence[FusionTrack]) -> l
                 continue
             for t in tracks:  # lines 5-7, eq. 4.21
                 if may_add(rules, h, (k, j), t):
-                    extended.append(add_track(h, t))
+                    extended.append(add_track(h, t, rules))
         if j == 0:
             for t in tracks:  # lines 9-11, eq. 4.23
                 if t.type_index == k:

@@ -58,7 +58,9 @@ def clusters(rules: FusionRules, tracks: Sequence[FusionTrack]) -> list[list[Fus
     n = len(tracks)
     if n <= 1:
         return [list(tracks)] if n else []
-    reach = rules.penalty_no_feature * (rules.total_slots - 1)
+    reach = rules.penalty_no_feature * (rules.total_slots - 1) * rules.reach_factor(tracks)
+    if not np.isfinite(reach):
+        return [list(tracks)]
     # never split on a rounding error: a distance below the scores' rounding
     # step vanishes from them, so allow the slack the bound U has
     reach += 1e-9 * (reach + 1.0 + abs(rules.singleton_score()))
@@ -99,6 +101,7 @@ class _ClusterSearch:
         self.index = {t.key: i for ts in self.by_type.values() for i, t in enumerate(ts)}
         self.count = [len(self.by_type.get(k, ())) for k in range(len(rules.slots))]
         self._forced: dict[tuple, int] = {}  # forced_empty by what it depends on
+        self.kappa = rules.reach_factor(tracks)  # distance <= kappa * cost
 
     def forced_empty(self, h: Hypothesis) -> int:
         """How many of the slots still to decide can only stay empty (a lower bound)."""
@@ -180,17 +183,21 @@ class _ClusterSearch:
                 continue
             candidates = self.by_type[k]
             start = self.index[h.tracks[-1].key] + 1 if j > 0 else 0
-            room = bound - h.score
+            room = (bound - h.score) * self.kappa
             diff = self.positions[k][start:] - np.asarray(h.position)
-            near = np.flatnonzero(np.einsum("ij,ij->i", diff, diff) <= room * room * (1 + 1e-9))
+            if np.isfinite(room):
+                d2 = np.einsum("ij,ij->i", diff, diff)
+                near = np.flatnonzero(d2 <= room * room * (1 + 1e-9))
+            else:
+                near = np.arange(len(diff))
             for i in (near + start).tolist():
                 t = candidates[i]
                 if t.key not in blocked and pair_allowed(rules, h, t):
-                    push(add_track(h, t))
+                    push(add_track(h, t, rules))
         return chosen
 
 
-Signature = tuple[tuple[str, int, tuple[float, float, float], float, float, float], ...]
+Signature = tuple[tuple[str, int, tuple[float, float, float], float, float, float, float], ...]
 
 
 def signature(tracks: Sequence[FusionTrack], ordered: bool = False) -> Signature:
@@ -201,7 +208,7 @@ def signature(tracks: Sequence[FusionTrack], ordered: bool = False) -> Signature
     cycle to the next (type order, then age), whatever happens elsewhere.
     """
     return tuple(
-        (t.id, t.type_index, t.position, t.radius, t.probability, t.weight)
+        (t.id, t.type_index, t.position, t.radius, t.probability, t.weight, t.variance)
         for t in (tracks if ordered else sorted(tracks, key=lambda t: t.key))
     )
 
