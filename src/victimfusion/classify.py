@@ -96,8 +96,21 @@ def feature_log_likelihood(
     return _logaddexp(math.log(presence) + present, math.log1p(-presence) + absent)
 
 
+def attribute_log_likelihood(low: float, high: float, sigma: float, value: float) -> float:
+    """log P(value | object type) up to a constant: 0 inside [low, high], a Gaussian tail outside.
+
+    (E3 of the README.) A heat blob at 60 C against a person's band of
+    26-40 C with sigma 2 C: -0.5 * (20 / 2)^2 = -50, so a radiator is a heat
+    source however often it was seen.
+    """
+    excess = low - value if value < low else value - high if value > high else 0.0
+    return -0.5 * (excess / sigma) ** 2
+
+
 def classify_evidence(
-    config: Config, evidence: Mapping[str, tuple[int, int]]
+    config: Config,
+    evidence: Mapping[str, tuple[int, int]],
+    attributes: Mapping[str, float] | None = None,
 ) -> tuple[str, dict[str, float]]:
     """The object type with the highest posterior from detected and missing evidence.
 
@@ -107,8 +120,10 @@ def classify_evidence(
 
         log P(o | data) = log prior_o + sum_X log P(k_X of n_X | o) - log Z
 
-    over the non-verification feature types X, and the scores are the
-    posteriors (they sum to 1). Ties go to the object type listed first.
+    over the non-verification feature types X, plus, for each measured
+    physical attribute A in ``attributes`` (the object's heat temperature,
+    face size) that the type has a band for, eq. (E3): ``log P(A | o)``. The
+    scores are the posteriors (they sum to 1). Ties go to the type listed first.
 
     Returns:
         (best object type, posterior per object type; 0 for the operator's types).
@@ -125,6 +140,10 @@ def classify_evidence(
             total += feature_log_likelihood(
                 looks, seen, obj.presence_of(ftype), ft.detection_rate, ft.false_alarm_rate
             )
+        for attr, value in (attributes or {}).items():
+            band = obj.attributes.get(attr)  # type: ignore[call-overload]
+            if band is not None:
+                total += attribute_log_likelihood(band.min, band.max, band.sigma, value)
         logp[name] = total
     top = max(logp.values())
     norm = sum(math.exp(v - top) for v in logp.values())

@@ -130,6 +130,24 @@ class FeatureTypeConfig(_Config):
         return self
 
 
+class AttributeBand(_Config):
+    """The values a physical attribute takes for an object type (beyond 4.5).
+
+    Inside ``[min, max]`` the attribute says nothing; outside, its log
+    likelihood falls as a Gaussian tail, ``-0.5 * (excess / sigma)^2``.
+    """
+
+    min: float = Field(ge=-1e4, le=1e4)
+    max: float = Field(ge=-1e4, le=1e4)
+    sigma: float = Field(gt=0.0, le=1e4)
+
+    @model_validator(mode="after")
+    def _ordered(self) -> AttributeBand:
+        if self.max < self.min:
+            raise ValueError(f"max ({self.max}) is below min ({self.min})")
+        return self
+
+
 class ObjectTypeConfig(_Config):
     """One object type and its weight per feature type (Table 4.1)."""
 
@@ -142,6 +160,12 @@ class ObjectTypeConfig(_Config):
     # prior of the type.
     presence: dict[str, Annotated[float, Field(gt=0.0, lt=1.0)]] = Field(default_factory=dict)
     prior: float = Field(default=1.0, gt=0.0)
+    # Physical attributes (classify.method: evidence): the band of each attribute
+    # (temperature_c of its heat, size_m of its face) an object of this type has;
+    # an attribute left out says nothing about the type.
+    attributes: dict[Literal["temperature_c", "size_m"], AttributeBand] = Field(
+        default_factory=dict
+    )
 
     def presence_of(self, feature_type: str) -> float:
         """pi_o,X: the configured presence, or 0.9 / 0.3 / 0.05 by the Table 4.1 weight's sign."""

@@ -147,12 +147,42 @@ class SensorView(_Message):
         return tuple(c / norm for c in scaled)  # type: ignore[return-value]
 
 
+#: Temperatures a thermal image can hold (eq. 4.4: value = C * 10 + 1000 in 16 bits).
+MIN_TEMPERATURE_C = -100.0
+MAX_TEMPERATURE_C = 6453.5
+Temperature = Annotated[
+    float, Field(strict=True, ge=MIN_TEMPERATURE_C, le=MAX_TEMPERATURE_C)
+]
+
+
 class Feature(_Message):
-    """One detected life sign: a position in ``map`` and a radius in metres."""
+    """One detected life sign: a position in ``map`` and a radius in metres.
+
+    Optional physical attributes, where the sensor measures them (absent or
+    null: not measured; the thesis' rules ignore them):
+
+    * ``temperature_c`` / ``temperature_max_c``: mean and maximum temperature
+      over a heat blob's pixels, degrees Celsius (eq. 4.5); max >= mean.
+    * ``size_m``: the metric size of the detected thing (a face's height from
+      its box and its depth), metres.
+    """
 
     position: Vec3
     radius: Length
     text: Annotated[str, Field(strict=True, max_length=MAX_TEXT_LENGTH)] | None = None
+    temperature_c: Temperature | None = None
+    temperature_max_c: Temperature | None = None
+    size_m: Length | None = None
+
+    @model_validator(mode="after")
+    def _max_above_mean(self) -> Feature:
+        t, t_max = self.temperature_c, self.temperature_max_c
+        if t is not None and t_max is not None and t_max < t:
+            raise ValueError(
+                f"temperature_max_c ({t_max}) is below temperature_c ({t}): the maximum "
+                "over a blob is at least its mean"
+            )
+        return self
 
 
 class FeatureBatch(_Message):
@@ -314,8 +344,19 @@ def parse_line(line: str) -> Message:
 
 
 def message_to_dict(message: Message) -> dict[str, Any]:
-    """The JSON form of a message (the inverse of :func:`parse_message`)."""
-    return message.model_dump(mode="json", exclude_none=False)
+    """The JSON form of a message (the inverse of :func:`parse_message`).
+
+    A feature's optional physical attributes appear only where measured.
+    """
+    data = message.model_dump(mode="json", exclude_none=False)
+    for f in data.get("features", ()):
+        for key in _OPTIONAL_FEATURE_KEYS:
+            if f.get(key, 0) is None:
+                del f[key]
+    return data
+
+
+_OPTIONAL_FEATURE_KEYS = ("temperature_c", "temperature_max_c", "size_m")
 
 
 # --------------------------------------------------------------------------- outputs

@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .attributes import AttributeStats, attributes_signature, object_attributes
 from .classify import classify, classify_evidence
 from .config import Config, MapConfig, load_config
 from .errors import ConfigError, MessageError, VictimFusionError
@@ -128,6 +129,8 @@ class WorldModel:
         self.n_handled = 0
         self.n_fusions = 0
         self._evidence = evidence_counter(self.config)
+        # physical attributes per track (temperature, size), with the evidence method
+        self._attributes = AttributeStats() if self._evidence is not None else None
         # (detector, stamp) -> batches accepted with that key, to recognise a re-sent one
         self._recent: OrderedDict[tuple[str, float], list[FeatureBatch]] = OrderedDict()
 
@@ -292,6 +295,15 @@ class WorldModel:
             for f, number in zip(unassigned, result.created, strict=True):
                 owners[f] = tracker.track_id(number)
         self._evidence.observe(batch, self.trackers, self.occlusion, owners)
+        stats = self._attributes
+        if stats is not None:
+            for kept, absorbed in result.merged:
+                stats.merge(tracker.track_id(kept), tracker.track_id(absorbed))
+            stats.observe(batch, owners)
+            if result.deleted or result.merged:
+                trackers = self.trackers.values()
+                live = (tr.track_id(int(n)) for tr in trackers for n in tr.table.number)
+                stats.prune(live)
 
     def _handle_verification(self, msg: Verification) -> tuple[str, str, tuple[str, ...], bool]:
         """Add or delete a verification track (4.6).
@@ -441,8 +453,14 @@ class WorldModel:
                     ids, self.trackers, self._evidence, in_objects.difference(ids)
                 )
                 sig = (sig, tuple(sorted((k, tuple(v)) for k, v in evidence.items())))
+            attributes = None
+            if self._attributes is not None:
+                attributes = object_attributes([t.id for t in h.tracks], self._attributes)
+                sig = (sig, attributes_signature(attributes))
             obj = self._object_cache.get(sig)
-            cache[sig] = obj = obj if obj is not None else self._make_object(h, evidence)
+            if obj is None:
+                obj = self._make_object(h, evidence, attributes)
+            cache[sig] = obj
             objects.append(obj)
         self._object_cache = cache
         self._objects = sorted(
@@ -454,14 +472,17 @@ class WorldModel:
         return tuple(self._objects)
 
     def _make_object(
-        self, h: Hypothesis, evidence: dict[str, tuple[int, int]] | None = None
+        self,
+        h: Hypothesis,
+        evidence: dict[str, tuple[int, int]] | None = None,
+        attributes: dict[str, float] | None = None,
     ) -> ObjectSnapshot:
         cfg = self.config.fusion
         position, radius = OBJECT_POSITION_METHODS[cfg.position_method](h.tracks)
         probability = OBJECT_PROBABILITY_METHODS[cfg.probability_method](
             [t.probability for t in h.tracks]
         )
-        object_type, scores = self._classify(h, evidence)
+        object_type, scores = self._classify(h, evidence, attributes)
         return ObjectSnapshot(
             id="",
             type=object_type,
@@ -487,7 +508,10 @@ class WorldModel:
         return object_evidence(list(track_ids), self.trackers, self._evidence, elsewhere)
 
     def _classify(
-        self, h: Hypothesis, evidence: dict[str, tuple[int, int]] | None = None
+        self,
+        h: Hypothesis,
+        evidence: dict[str, tuple[int, int]] | None = None,
+        attributes: dict[str, float] | None = None,
     ) -> tuple[str, dict[str, float]]:
         """Eq. 4.29/4.30, or contrary evidence (classify.method: evidence) without verification.
 
@@ -500,7 +524,9 @@ class WorldModel:
         if self._evidence is not None and not verified:
             if evidence is None:
                 evidence = object_evidence([t.id for t in h.tracks], self.trackers, self._evidence)
-            return classify_evidence(self.config, evidence)
+            if attributes is None and self._attributes is not None:
+                attributes = object_attributes([t.id for t in h.tracks], self._attributes)
+            return classify_evidence(self.config, evidence, attributes)
         pairs = zip(types, h.tracks, strict=True)
         return classify(self.config, [(n, t.probability) for n, t in pairs])
 

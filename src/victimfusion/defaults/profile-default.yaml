@@ -48,7 +48,12 @@ object_types:
                  prior: 0.5}
   hole:         {presence: {face: 0.05, heat: 0.05, hole: 0.9,  motion: 0.05, qr: 0.05}}
   victim:       {presence: {face: 0.7,  heat: 0.9,  hole: 0.3,  motion: 0.5,  qr: 0.05},
-                 prior: 0.5}
+                 prior: 0.5,
+                 # Physical attributes (E3): a body is 28-38 C at the skin seen through
+                 # clothes (a heating pad up to 41 C), a face (adult or doll) 0.08-0.28 m
+                 # high; a radiator at 60 C or a poster's 0.45 m face is no person.
+                 attributes: {temperature_c: {min: 28.0, max: 41.0, sigma: 2.0},
+                              size_m: {min: 0.08, max: 0.28, sigma: 0.03}}}
   qr_code:      {presence: {face: 0.05, heat: 0.05, hole: 0.05, motion: 0.05, qr: 0.9}}
   # Lone motion is not a victim by itself (a curtain, a fan): a motion track
   # without a face or heat is a `motion` object. With eq. 4.29 (method

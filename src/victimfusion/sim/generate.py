@@ -50,18 +50,30 @@ HOLE_SIGMA = [0.021715, 0.021705, 0.028039]
 QR_SIGMA = [0.029344, 0.019791, 0.014583]
 
 
-def _face(p: float, radius: float = 0.07, offset=(0.0, 0.0, 0.0)) -> dict[str, Any]:
+# Physical attributes (FeatureBatch's optional fields): face height in metres, blob
+# temperature in C. An adult's face 0.2 m, a doll's 0.12 m; skin through clothes
+# 28-38 C, a heating pad in a hole 40-45 C; decoys below.
+ADULT_FACE_M, DOLL_FACE_M = 0.20, 0.12
+
+
+def _face(
+    p: float, radius: float = 0.07, offset=(0.0, 0.0, 0.0), size_m: float = ADULT_FACE_M
+) -> dict[str, Any]:
     return {
         "feature": "face", "probability": p, "radius": radius, "offset": list(offset),
         "sigma": FACE_SIGMA, "radius_sigma": 0.003,
         "angle_rates": FACE_ANGLE, "range_rates": FACE_RANGE,
+        "size_m": size_m, "size_sigma": 0.12 * size_m,
     }  # fmt: skip
 
 
-def _heat(p: float, radius: float = 0.1, offset=(0.0, 0.0, 0.0)) -> dict[str, Any]:
+def _heat(
+    p: float, radius: float = 0.1, offset=(0.0, 0.0, 0.0), temperature_c: float = 33.0
+) -> dict[str, Any]:
     return {
         "feature": "heat", "probability": p, "radius": radius, "offset": list(offset),
         "sigma": HEAT_SIGMA, "radius_sigma": 0.028,
+        "temperature_c": temperature_c, "temperature_sigma": 1.5,
     }  # fmt: skip
 
 
@@ -83,17 +95,24 @@ def _motion(p: float) -> dict[str, Any]:
 # objects stand 0.12 m in front of the wall's centre line (walls are 0.1 m thick).
 OBJECT_TYPES: dict[str, dict[str, Any]] = {
     "adult": {"type": "victim", "features": [_face(0.75), _heat(0.85, 0.15, (0.0, 0.0, -0.2))]},
-    "doll": {"type": "victim", "features": [_face(0.75, 0.05), _heat(0.85, 0.1, (0.0, 0.0, -0.1))]},
+    "doll": {
+        "type": "victim",
+        "features": [_face(0.75, 0.05, size_m=DOLL_FACE_M), _heat(0.85, 0.1, (0.0, 0.0, -0.1))],
+    },
     "victim_in_hole": {
         "type": "victim",
-        "features": [_face(0.7, 0.07, (0.0, 0.0, 0.04)), _heat(0.85), _hole(0.7)],
+        "features": [_face(0.7, 0.07, (0.0, 0.0, 0.04)), _heat(0.85, temperature_c=36.0),
+                     _hole(0.7)],
     },
     "moving_victim": {
         "type": "victim",
         "features": [_face(0.6), _heat(0.85, 0.15, (0.0, 0.0, -0.2)), _motion(0.5)],
     },
-    "cold_doll": {"type": "face", "features": [_face(0.75, 0.05)]},
-    "heated_hole": {"type": "heated_hole", "features": [_hole(0.7), _heat(0.85, 0.1)]},
+    "cold_doll": {"type": "face", "features": [_face(0.75, 0.05, size_m=DOLL_FACE_M)]},
+    "heated_hole": {
+        "type": "heated_hole",
+        "features": [_hole(0.7), _heat(0.85, 0.1, temperature_c=42.0)],
+    },
     "hole": {"type": "hole", "features": [_hole(0.7)]},
     "qr_sheet": {
         "type": "qr_code",
@@ -105,6 +124,15 @@ OBJECT_TYPES: dict[str, dict[str, Any]] = {
         ],
     },
 }
+
+
+# The decoys' attributes: a radiator at 60 C; body heat reflected on a wall, cooler
+# than the body but in its band; a poster's printed face larger than life; a face in
+# the wood grain of any size, often a face's.
+RADIATOR = {"temperature_c": 60.0, "temperature_sigma": 3.0}
+REFLECTION = {"temperature_c": 30.0, "temperature_sigma": 1.5}
+POSTER = {"size_m": 0.45, "size_sigma": 0.05}
+WOOD_GRAIN = {"size_m": 0.22, "size_sigma": 0.08}
 
 
 class _Room:
@@ -194,7 +222,7 @@ def generate_mapping(seed: int) -> dict[str, Any]:
             }
         )
 
-    def decoy(name, feature, x, y, z, p, radius, facing=None, **rates) -> None:
+    def decoy(name, feature, x, y, z, p, radius, facing=None, attributes=None, **rates) -> None:
         d = {
             "name": name, "feature": feature, "position": [round(x, 3), round(y, 3), round(z, 2)],
             "probability": round(p, 2), "radius": radius, "sigma": [0.03, 0.03, 0.03],
@@ -203,6 +231,7 @@ def generate_mapping(seed: int) -> dict[str, Any]:
         if facing is not None:
             d["facing_deg"] = facing
         d.update(rates)
+        d.update(attributes or {})
         decoys.append(d)
 
     counts: dict[str, int] = {}
@@ -227,7 +256,8 @@ def generate_mapping(seed: int) -> dict[str, Any]:
                     add("heated_hole", name_of("Heated Hole"), hx, hy, facing, 0.35)
             if rng.random() < 0.3:  # body heat reflected on the wall beside the victim
                 rx, ry = beside(x, y, facing, 0.6, 1.0)
-                decoy("heat reflection", "heat", rx, ry, 0.6, rng.uniform(0.3, 0.6), 0.15)
+                decoy("heat reflection", "heat", rx, ry, 0.6, rng.uniform(0.3, 0.6), 0.15,
+                      attributes=REFLECTION)  # fmt: skip
         for kind, label, n_max in (
             ("hole", "Hole", 2),
             ("qr_sheet", "QR Code Sheet", 2),
@@ -242,15 +272,15 @@ def generate_mapping(seed: int) -> dict[str, Any]:
                     # a face in the wood grain beside a hole or a heat source
                     fx, fy = beside(x, y, facing, 0.25, 0.45)
                     decoy("wood grain", "face", fx, fy, z + 0.2, rng.uniform(0.3, 0.45), 0.07,
-                          facing, angle_rates=FACE_ANGLE)  # fmt: skip
+                          facing, WOOD_GRAIN, angle_rates=FACE_ANGLE)  # fmt: skip
         # decoys of their own
         if rng.random() < 0.5:
             x, y, facing = place(room, 0.6)
             decoy("poster", "face", x, y, float(rng.uniform(0.8, 1.4)), rng.uniform(0.3, 0.5),
-                  0.09, facing, angle_rates=FACE_ANGLE)  # fmt: skip
+                  0.09, facing, POSTER, angle_rates=FACE_ANGLE)  # fmt: skip
         if rng.random() < 0.4:
             x, y, facing = place(room, 0.6)
-            decoy("radiator", "heat", x, y, 0.4, rng.uniform(0.8, 1.0), 0.25)
+            decoy("radiator", "heat", x, y, 0.4, rng.uniform(0.8, 1.0), 0.25, attributes=RADIATOR)
         if rng.random() < 0.4:
             cx = room.x0 + 0.1 if rng.random() < 0.5 else room.x1 - 0.1
             cy = 0.1 if rng.random() < 0.5 else depth - 0.1

@@ -163,6 +163,14 @@ class ObjectFeatureSpec(_Spec):
     text: str | None = None
     angle_rates: dict[float, Rate] = Field(default_factory=dict)
     range_rates: dict[float, Rate] = Field(default_factory=dict)
+    # Physical attributes the sensor measures (optional, not in the thesis): the
+    # blob's mean temperature in C (a body 28-38, a radiator 60) and the metric
+    # size in metres (a face 0.15-0.22; a poster's print or a wood-grain face
+    # another), each with its per-detection noise.
+    temperature_c: float | None = Field(default=None, ge=-100.0, le=1000.0)
+    temperature_sigma: float = Field(default=0.0, ge=0.0, le=100.0)
+    size_m: float | None = Field(default=None, gt=0.0, le=MAX_SIZE_M)
+    size_sigma: Size = 0.0
 
     @model_validator(mode="after")
     def _sigmas(self) -> ObjectFeatureSpec:
@@ -354,6 +362,14 @@ class FalseFeatureSpec(_Spec):
     facing_deg: float | None = None
     angle_rates: dict[float, Rate] = Field(default_factory=dict)
     range_rates: dict[float, Rate] = Field(default_factory=dict)
+    # Physical attributes the sensor measures (optional, not in the thesis): the
+    # blob's mean temperature in C (a body 28-38, a radiator 60) and the metric
+    # size in metres (a face 0.15-0.22; a poster's print or a wood-grain face
+    # another), each with its per-detection noise.
+    temperature_c: float | None = Field(default=None, ge=-100.0, le=1000.0)
+    temperature_sigma: float = Field(default=0.0, ge=0.0, le=100.0)
+    size_m: float | None = Field(default=None, gt=0.0, le=MAX_SIZE_M)
+    size_sigma: Size = 0.0
 
     @model_validator(mode="after")
     def _sigmas(self) -> FalseFeatureSpec:

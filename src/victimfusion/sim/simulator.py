@@ -68,6 +68,10 @@ class TrueFeature:
     facing_deg: float | None = None  # the surface's direction (map yaw), for angle_rates
     angle_rates: tuple[tuple[float, float], ...] = ()  # (view angle deg, factor), sorted
     range_rates: tuple[tuple[float, float], ...] = ()  # (distance m, factor), sorted
+    temperature_c: float | None = None  # mean over the blob (eq. 4.5), C
+    temperature_sigma: float = 0.0
+    size_m: float | None = None  # metric size (a face's height), m
+    size_sigma: float = 0.0
 
 
 def detection_probability(f: TrueFeature, sensor_position: np.ndarray) -> float:
@@ -166,6 +170,10 @@ def true_features(
                     facing_deg=obj.facing_deg,
                     angle_rates=_rates(f.angle_rates),
                     range_rates=_rates(f.range_rates),
+                    temperature_c=f.temperature_c,
+                    temperature_sigma=f.temperature_sigma,
+                    size_m=f.size_m,
+                    size_sigma=f.size_sigma,
                 )
             )
     false: list[TrueFeature] = []
@@ -187,6 +195,10 @@ def true_features(
                 facing_deg=p.facing_deg,
                 angle_rates=_rates(p.angle_rates),
                 range_rates=_rates(p.range_rates),
+                temperature_c=p.temperature_c,
+                temperature_sigma=p.temperature_sigma,
+                size_m=p.size_m,
+                size_sigma=p.size_sigma,
             )
         )
     return features, false
@@ -208,6 +220,22 @@ def _sensor_view(sensor: SensorSpec, pose: tuple[float, float, float]) -> Sensor
             max_range=sensor.view_distance,
         ),
     )
+
+
+def _attributes(rng: np.random.Generator, f: TrueFeature) -> dict[str, float]:
+    """The physical attributes of one detection of ``f`` (FeatureBatch's optional fields).
+
+    The blob's maximum lies 0.5-3 C above its mean (the warmest skin or the
+    radiator's fins against the blob's cooler rim).
+    """
+    out: dict[str, float] = {}
+    if f.temperature_c is not None:
+        t = f.temperature_c + rng.normal() * f.temperature_sigma
+        out["temperature_c"] = round(float(t), 2)
+        out["temperature_max_c"] = round(float(t + rng.uniform(0.5, 3.0)), 2)
+    if f.size_m is not None:
+        out["size_m"] = round(float(max(f.size_m + rng.normal() * f.size_sigma, 0.2 * f.size_m)), 4)
+    return out
 
 
 def _noisy(
@@ -253,6 +281,8 @@ def simulate(
     scenario.check_config_types(config.feature_types, config.source)
     seed = scenario.seed if seed is None else int(seed)
     rng = np.random.default_rng(seed)
+    # attributes draw from their own stream: the positions stay those of a run without them
+    attr_rng = np.random.default_rng([seed, 45])
     grid = build_grid(scenario.map, scenario.base_dir, scenario.source)
     caster = make_caster(scenario, grid)
     text_types = [n for n, t in config.feature_types.items() if t.text_match]
@@ -309,7 +339,9 @@ def simulate(
                     seen_ids.append(f.id)
                 if rng.random() < detection_probability(f, sensor_pos):
                     pos, radius = _noisy(rng, f, bias)
-                    features.append({"position": pos, "radius": radius, "text": f.text})
+                    feature = {"position": pos, "radius": radius, "text": f.text}
+                    feature.update(_attributes(attr_rng, f))
+                    features.append(feature)
                     labels.append(
                         {
                             "source": "object" if i < n_object_features else "persistent",

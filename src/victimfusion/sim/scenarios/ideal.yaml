@@ -39,10 +39,12 @@ object_types:
     features:
       # Table 6.1 face: TP 228 of P 228.  Table 6.2 face sigma.
       - {feature: face, probability: 1.0, radius: 0.07, offset: [0.0, 0.0, 0.04],
-         sigma: [0.0018686, 0.0019379, 0.0013968], radius_sigma: 0.00070899}
+         sigma: [0.0018686, 0.0019379, 0.0013968], radius_sigma: 0.00070899,
+         size_m: 0.12, size_sigma: 0.015}
       # Table 6.1 heat: never missed.  Table 6.2 heat sigma.
       - {feature: heat, probability: 1.0, radius: 0.10, offset: [0.02, 0.0, 0.0],
-         sigma: [0.0014698, 0.0013266, 0.0049055], radius_sigma: 0.00318}
+         sigma: [0.0014698, 0.0013266, 0.0049055], radius_sigma: 0.00318,
+         temperature_c: 37.0, temperature_sigma: 1.0}
       # Table 6.1 hole: TP 228 of P 228.  Table 6.2 hole sigma.
       - {feature: hole, probability: 1.0, radius: 0.12,
          sigma: [0.0015146, 0.0015270, 0.0011861], radius_sigma: 0.00054422}

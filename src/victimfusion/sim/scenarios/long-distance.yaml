@@ -45,10 +45,12 @@ object_types:
     features:
       # Table 6.5 face: 76 / 279 = 0.2724.  Table 6.6 face sigma.
       - {feature: face, probability: 0.2724, radius: 0.07, offset: [0.0, 0.0, 0.05],
-         sigma: [0.0071628, 0.0025864, 0.0031929], radius_sigma: 0.00054819}
+         sigma: [0.0071628, 0.0025864, 0.0031929], radius_sigma: 0.00054819,
+         size_m: 0.12, size_sigma: 0.015}
       # Table 6.5 heat: never missed.  Table 6.6 heat sigma.
       - {feature: heat, probability: 1.0, radius: 0.10, offset: [0.15, 0.0, -0.10],
-         sigma: [0.0036037, 0.0037221, 0.0038086], radius_sigma: 0.0016632}
+         sigma: [0.0036037, 0.0037221, 0.0038086], radius_sigma: 0.0016632,
+         temperature_c: 37.0, temperature_sigma: 1.0}
   heated_hole:
     type: heated_hole
     features:
@@ -56,7 +58,8 @@ object_types:
       - {feature: hole, probability: 0.9982, radius: 0.12,
          sigma: [0.0106716, 0.0070939, 0.0054066], radius_sigma: 0.0046165}
       - {feature: heat, probability: 1.0, radius: 0.10, offset: [0.03, 0.0, 0.0],
-         sigma: [0.0036037, 0.0037221, 0.0038086], radius_sigma: 0.0016632}
+         sigma: [0.0036037, 0.0037221, 0.0038086], radius_sigma: 0.0016632,
+         temperature_c: 40.0, temperature_sigma: 1.0}
   hole:
     type: hole
     features:

@@ -52,31 +52,37 @@ object_types:
     type: victim
     features:
       - {feature: face, probability: 0.8, radius: 0.07, offset: [0.0, 0.0, 0.05],
-         sigma: [0.066356, 0.044867, 0.032872], radius_sigma: 0.0029309}
+         sigma: [0.066356, 0.044867, 0.032872], radius_sigma: 0.0029309,
+         size_m: 0.12, size_sigma: 0.015}
       # Heat projected on the ground behind the doll, as in 6.2.
       - {feature: heat, probability: 0.85, radius: 0.10, offset: [0.15, 0.0, -0.10],
-         sigma: [0.047901, 0.021553, 0.024331], radius_sigma: 0.028772}
+         sigma: [0.047901, 0.021553, 0.024331], radius_sigma: 0.028772,
+         temperature_c: 37.0, temperature_sigma: 1.0}
   victim_in_hole:
     type: victim
     features:
       - {feature: face, probability: 0.8, radius: 0.07, offset: [0.0, 0.0, 0.04],
-         sigma: [0.066356, 0.044867, 0.032872], radius_sigma: 0.0029309}
+         sigma: [0.066356, 0.044867, 0.032872], radius_sigma: 0.0029309,
+         size_m: 0.12, size_sigma: 0.015}
       - {feature: heat, probability: 0.85, radius: 0.10,
-         sigma: [0.047901, 0.021553, 0.024331], radius_sigma: 0.028772}
+         sigma: [0.047901, 0.021553, 0.024331], radius_sigma: 0.028772,
+         temperature_c: 37.0, temperature_sigma: 1.0}
       - {feature: hole, probability: 0.7, radius: 0.12,
          sigma: [0.021715, 0.021705, 0.028039], radius_sigma: 0.0058677}
   doll:
     type: face
     features:
       - {feature: face, probability: 0.8, radius: 0.07,
-         sigma: [0.066356, 0.044867, 0.032872], radius_sigma: 0.0029309}
+         sigma: [0.066356, 0.044867, 0.032872], radius_sigma: 0.0029309,
+         size_m: 0.12, size_sigma: 0.015}
   heated_hole:
     type: heated_hole
     features:
       - {feature: hole, probability: 0.7, radius: 0.12,
          sigma: [0.021715, 0.021705, 0.028039], radius_sigma: 0.0058677}
       - {feature: heat, probability: 0.85, radius: 0.10, offset: [0.03, 0.0, 0.0],
-         sigma: [0.047901, 0.021553, 0.024331], radius_sigma: 0.028772}
+         sigma: [0.047901, 0.021553, 0.024331], radius_sigma: 0.028772,
+         temperature_c: 40.0, temperature_sigma: 1.0}
   hole:
     type: hole
     features:
@@ -119,17 +125,24 @@ false_features:
   persistent:
     # Figure 6.4(a): an eye chart detected as a face.
     - {name: eye chart, feature: face, position: [0.1, 3.0, 0.9], probability: 0.45,
-       radius: 0.08, sigma: [0.03, 0.03, 0.03], radius_sigma: 0.003}
-    # Figure 6.4(b): faces in the wood grain.
+       radius: 0.08, sigma: [0.03, 0.03, 0.03], radius_sigma: 0.003,
+       size_m: 0.04, size_sigma: 0.01}
+    # Figure 6.4(b): faces in the wood grain (size_m: what the face detector's box
+    # and the depth make of them; not all of them the wrong size).
     - {name: wood grain 1, feature: face, position: [4.1, 2.6, 0.5], probability: 0.35,
-       radius: 0.07, sigma: [0.03, 0.03, 0.03], radius_sigma: 0.003}
+       radius: 0.07, sigma: [0.03, 0.03, 0.03], radius_sigma: 0.003,
+       size_m: 0.30, size_sigma: 0.05}
     - {name: wood grain 2, feature: face, position: [7.9, 3.6, 0.7], probability: 0.35,
-       radius: 0.07, sigma: [0.03, 0.03, 0.03], radius_sigma: 0.003}
+       radius: 0.07, sigma: [0.03, 0.03, 0.03], radius_sigma: 0.003,
+       size_m: 0.09, size_sigma: 0.02}
     - {name: wood grain 3, feature: face, position: [3.9, 0.2, 0.6], probability: 0.35,
-       radius: 0.07, sigma: [0.03, 0.03, 0.03], radius_sigma: 0.003}
-    # A heating pad seen through a hole, projected onto the wall (Figure 4.5(a)).
+       radius: 0.07, sigma: [0.03, 0.03, 0.03], radius_sigma: 0.003,
+       size_m: 0.25, size_sigma: 0.05}
+    # A heating pad seen through a hole, projected onto the wall (Figure 4.5(a));
+    # cooler than the pad, as warm as a body.
     - {name: heat on wall, feature: heat, position: [4.06, 3.2, 0.6], probability: 0.6,
-       radius: 0.15, sigma: [0.02, 0.05, 0.03], radius_sigma: 0.03}
+       radius: 0.15, sigma: [0.02, 0.05, 0.03], radius_sigma: 0.03,
+       temperature_c: 33.0, temperature_sigma: 2.0}
     # Dark places the hole detector takes for holes.
     - {name: dark corner, feature: hole, position: [0.1, 2.0, 0.2], probability: 0.5,
        radius: 0.12, sigma: [0.02, 0.02, 0.03], radius_sigma: 0.006}
@@ -251,7 +264,8 @@ arena:
   decoys:
     # Figure 6.4(a): a face on a poster (the thesis: an eye chart).
     - {name: eye chart, kind: poster, position: [0.01, 3.0, 0.9], yaw_deg: 0}
-    # Figure 6.4(b): faces in the wood grain.
+    # Figure 6.4(b): faces in the wood grain (size_m: what the face detector's box
+    # and the depth make of them; not all of them the wrong size).
     - {name: wood grain 1, kind: wood_face, position: [4.01, 2.6, 0.5], yaw_deg: 0}
     - {name: wood grain 2, kind: wood_face, position: [7.99, 3.6, 0.7], yaw_deg: 180}
     - {name: wood grain 3, kind: wood_face, position: [3.99, 0.2, 0.6], yaw_deg: 180}
