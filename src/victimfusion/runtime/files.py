@@ -1,9 +1,11 @@
 """Result files written so that an interrupted run never leaves a corrupt or mixed set.
 
 Every file is written atomically (:mod:`victimfusion.output`). :class:`ResultFiles`
-writes ``tracks.json`` and ``objects.json`` and then ``manifest.json`` with
-the stamp and the SHA-256 of both: a set whose hashes do not match the
-manifest was mixed from two writes.
+writes ``tracks.json``, ``objects.json`` and their live companion
+``coverage.json`` (where each feature type's sensors looked, counted from the
+accepted batches as they arrive; format in :mod:`victimfusion.coverage`) and
+then ``manifest.json`` with the stamp and the SHA-256 of all three: a set
+whose hashes do not match the manifest was mixed from two writes.
 """
 
 from __future__ import annotations
@@ -14,6 +16,8 @@ import math
 import os
 from pathlib import Path
 
+from ..coverage import CoverageCounter
+from ..messages import FeatureBatch, parse_message
 from ..output import (
     atomic_write_bytes,
     atomic_write_json,
@@ -35,11 +39,20 @@ class ResultFiles(Sink):
         checkpoint_every: Stream seconds between checkpoints while the run
             goes on (a killed run keeps the last one); None writes only at
             the end.
+        coverage: Also count and write ``coverage.json`` (looks per 0.25 m cell
+            and feature type, with the world model's occlusion test); False:
+            only tracks, objects and the manifest.
     """
 
-    def __init__(self, out_dir: str | Path, checkpoint_every: float | None = None) -> None:
+    def __init__(
+        self,
+        out_dir: str | Path,
+        checkpoint_every: float | None = None,
+        coverage: bool = True,
+    ) -> None:
         self.out_dir = Path(out_dir)
         self.checkpoint_every = checkpoint_every
+        self.coverage = CoverageCounter() if coverage else None
         self._last_checkpoint = -math.inf
         self._world: WorldModel | None = None
         self.n_written = 0
@@ -49,6 +62,19 @@ class ResultFiles(Sink):
         self._world = world
 
     def update(self, item: Input | None, update: Update) -> None:
+        if self.coverage is not None and item is not None and update.kind == "batch":
+            message = item.message
+            if isinstance(message, dict) and isinstance(message.get("sensor"), dict):
+                # parse (again) only the views the counter takes (min_interval)
+                sensor = message["sensor"]
+                due = self.coverage.due(
+                    str(sensor.get("frame", "sensor")),
+                    str(message.get("feature_type")),
+                    float(message.get("stamp", 0.0)),
+                )
+                message = parse_message(message) if due else None
+            if isinstance(message, FeatureBatch) and self._world is not None:
+                self.coverage.observe(message, self._world.occlusion)
         if self.checkpoint_every is None or update.stamp is None or self._world is None:
             return
         if update.stamp - self._last_checkpoint >= self.checkpoint_every:
@@ -74,6 +100,8 @@ class ResultFiles(Sink):
             "tracks.json": world.tracks_document(),
             "objects.json": world.objects_document(),
         }
+        if self.coverage is not None:
+            documents["coverage.json"] = self.coverage.document()
         data = {name: json_document(doc) for name, doc in documents.items()}
         manifest = {
             "stamp": world.stamp,
