@@ -85,5 +85,6 @@ def test_result_files_write_coverage_live_beside_objects(tmp_path):
     assert face[i, j] == 5  # the face's cell, looked at by every batch (1 s apart)
     assert x0 > 0.1  # the cells under the sensor (closer than min_range) were never looked at
     assert "heat" not in cov["looks"]
+    (tmp_path / "no").mkdir()
     ResultFiles(tmp_path / "no", coverage=False).write(WorldModel(load_config()))
     assert not (tmp_path / "no" / "coverage.json").exists()
