@@ -68,6 +68,8 @@ def test_face_height_from_depth_picks_the_matching_instance(astronaut, detectors
     tol = 1e-3 if depth_kind == "clean" else 0.01  # mm-rounded, or quantised depth
     assert feature.position[0] == pytest.approx(depth_m, abs=tol)  # ahead
     assert feature.radius == pytest.approx(height_m / 2.0, rel=0.05)
+    # the face's metric size travels with the feature (FeatureBatch size_m)
+    assert feature.size_m == pytest.approx(height_m, rel=0.05)
 
 
 def test_no_face_in_a_blank_image():

@@ -128,3 +128,21 @@ def test_batched_cast_places_every_blob_as_single_casts_do(thermal_camera, pose,
     for a, b in zip(batched.batch.features, single.batch.features, strict=True):
         assert a.position == pytest.approx(b.position, abs=1e-12)
         assert a.radius == pytest.approx(b.radius, abs=1e-12)
+
+
+def test_a_blob_carries_its_mean_and_maximum_temperature_eq_4_5(thermal_camera):
+    # A 60 C radiator and a 34 C body: eq. 4.5 over each blob's pixels in the range
+    image = _thermal([(34.0, 40, 60, 8), (45.0, 120, 60, 8)], blur=False)
+    image[60, 121] = celsius_to_raw(47.5)
+    frame = Frame(stamp=0.0, camera=thermal_camera, pose=POSE, thermal=image)
+    batch = build_detector({"type": "heat", "name": "heat"}).detect(frame)
+    body, warm = sorted(batch.features, key=lambda f: f.position[1], reverse=True)
+    assert body.temperature_c == pytest.approx(34.0) and body.temperature_max_c == 34.0
+    assert warm.temperature_max_c == pytest.approx(47.5)
+    assert warm.temperature_c == pytest.approx((45.0 * 255 + 47.5) / 256, abs=0.01)
+    radiator = _thermal([(60.0, 80, 60, 8)], blur=False)
+    hot = {"type": "heat", "name": "hot", "temperature_max_c": 80.0}
+    (feature,) = build_detector(hot).detect(
+        Frame(stamp=0.0, camera=thermal_camera, pose=POSE, thermal=radiator)
+    ).features
+    assert feature.temperature_c == pytest.approx(60.0)

@@ -306,7 +306,11 @@ class Detector(ABC):
         if blobs is None:
             return None
         features = self.place(frame, blobs)
-        kept = [(b, f) for b, f in zip(blobs, features, strict=True) if f is not None]
+        kept = [
+            (b, f if not (extra := self.attributes(frame, b)) else f.model_copy(update=extra))
+            for b, f in zip(blobs, features, strict=True)
+            if f is not None
+        ]
         s = self.settings
         batch = FeatureBatch(
             stamp=float(frame.stamp),
@@ -327,6 +331,14 @@ class Detector(ABC):
 
     def on_camera_moving(self, frame: Frame) -> None:  # noqa: B027 - an optional hook
         """Called for frames skipped because the camera moves (the motion detector resets)."""
+
+    def attributes(self, frame: Frame, blob: Blob) -> dict[str, float]:
+        """Physical attributes of a placed blob (FeatureBatch's optional fields); none here.
+
+        The heat detector gives the blob's temperature, the face detector the
+        face's metric size.
+        """
+        return {}
 
     @abstractmethod
     def find_blobs(self, frame: Frame) -> list[Blob] | None:

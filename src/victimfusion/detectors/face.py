@@ -171,6 +171,17 @@ class FaceDetector(Detector):
         depth = region_depth(frame.depth_m, blob, fraction=0.5)
         return depth, blob.height_px * depth / frame.camera.fy
 
+    def attributes(self, frame: Frame, blob: Blob) -> dict[str, float]:
+        """``size_m``: the face's height in metres (box height x depth / fy), with depth."""
+        depth = blob.depth_m
+        if depth is None:
+            depth, height = self.face_height_m(frame, blob)
+        else:
+            height = blob.height_px * depth / frame.camera.fy
+        if not (math.isfinite(height) and 1e-6 < height < 1e4):
+            return {}
+        return {"size_m": round(float(height), 4)}
+
     def find_blobs(self, frame: Frame) -> list[Blob]:
         s: FaceSettings = self.settings  # type: ignore[assignment]
         assert frame.color is not None

@@ -18,12 +18,12 @@ import cv2
 import numpy as np
 from pydantic import Field, model_validator
 
-from ..geometry.thermal import celsius_to_raw
+from ..geometry.thermal import celsius_to_raw, raw_to_celsius
 from .base import BlobSettings, Detector, DetectorSettings, PlacementSettings, register_detector
 from .blobs import Blob
 from .frame import Frame
 
-__all__ = ["HeatDetector", "HeatSettings", "temperature_mask"]
+__all__ = ["HeatDetector", "HeatSettings", "blob_temperature", "temperature_mask"]
 
 
 def temperature_mask(thermal: np.ndarray, min_c: float, max_c: float) -> np.ndarray:
@@ -83,3 +83,36 @@ class HeatDetector(Detector):
         small, su, sv = self.downscale(frame.thermal, cv2.INTER_NEAREST)
         mask = temperature_mask(small, s.temperature_min_c, s.temperature_max_c)
         return self.mask_blobs(mask, s, su, sv)
+
+    def attributes(self, frame: Frame, blob: Blob) -> dict[str, float]:
+        """Mean and maximum temperature over the blob's pixels in the range (eq. 4.5)."""
+        s: HeatSettings = self.settings  # type: ignore[assignment]
+        assert frame.thermal is not None
+        return blob_temperature(frame.thermal, blob, s.temperature_min_c, s.temperature_max_c)
+
+
+def blob_temperature(
+    thermal: np.ndarray, blob: Blob, min_c: float, max_c: float
+) -> dict[str, float]:
+    """``temperature_c`` (mean) and ``temperature_max_c`` of the blob's in-range pixels.
+
+    The pixels are those of the blob's box (full resolution) inside the
+    detector's temperature range, converted by eq. 4.5 (C = (value - 1000) / 10).
+
+    Returns:
+        The two attributes, or {} when no pixel of the box is in the range.
+    """
+    rows, cols = thermal.shape[:2]
+    u0 = max(0, int(np.floor(blob.u + 0.5 - blob.width_px / 2.0)))
+    u1 = min(cols, int(np.ceil(blob.u + 0.5 + blob.width_px / 2.0)))
+    v0 = max(0, int(np.floor(blob.v + 0.5 - blob.height_px / 2.0)))
+    v1 = min(rows, int(np.ceil(blob.v + 0.5 + blob.height_px / 2.0)))
+    box = thermal[v0:v1, u0:u1]
+    inside = temperature_mask(box, min_c, max_c) > 0 if box.size else np.zeros(0, dtype=bool)
+    if not inside.any():
+        return {}
+    celsius = raw_to_celsius(box[inside])  # eq. 4.5
+    return {
+        "temperature_c": round(float(celsius.mean()), 2),
+        "temperature_max_c": round(float(celsius.max()), 2),
+    }
