@@ -15,6 +15,15 @@ at which E1 prefers presence (d and f of the current config); then
 * π_o,X = (present cases + 1) / (objects of type o with looks of X + 2)
   (Laplace's rule, so one run never gives 0 or 1).
 
+A run without ground truth is labelled by its operator instead: the
+verifications (``verified_victim`` / ``false_victim``, thesis 4.6) in the
+folder's ``journal.sqlite`` (a console run) or in its ``features.jsonl`` are
+replayed with the features, and every object that ends up holding one is a
+case: a verified victim is a ``victim``; a false victim is *not* one, and is
+booked as the object type the evidence makes most likely apart from
+``victim`` (the operator said what it is not, not what it is). Objects the
+operator did not judge teach nothing.
+
 The result is a config fragment (YAML) to merge onto a profile.
 """
 
@@ -41,11 +50,21 @@ def _presence_threshold(d: float, f: float) -> float:
     return b / (a + b)
 
 
+#: What an operator's verification type says an object is (None: not a victim).
+OPERATOR_LABELS: dict[str, str | None] = {"verified_victim": "victim", "false_victim": None}
+
+
 def _run_evidence(run_dir: Path, base: Config) -> list[tuple[str, dict[str, tuple[int, int]]]]:
-    """(true object type, evidence per feature type) for every matched object of one run."""
-    for name in ("features.jsonl", "ground_truth.json"):
-        if not (run_dir / name).is_file():
-            raise VictimFusionError(f"{run_dir}: no {name}; learn needs the folder of a run")
+    """(true object type, evidence per feature type) for every labelled object of one run."""
+    from .runtime.journal import JOURNAL_FILE
+
+    has_journal = (run_dir / JOURNAL_FILE).is_file()
+    if not (run_dir / "features.jsonl").is_file() and not has_journal:
+        raise VictimFusionError(
+            f"{run_dir}: no features.jsonl (nor {JOURNAL_FILE}); learn needs the folder of a run"
+        )
+    if not (run_dir / "ground_truth.json").is_file():
+        return _operator_evidence(run_dir, base, has_journal)
     config = base
     if (run_dir / "config.yaml").is_file():
         run_cfg = load_config(run_dir / "config.yaml")
@@ -72,6 +91,71 @@ def _run_evidence(run_dir: Path, base: Config) -> list[tuple[str, dict[str, tupl
         o = by_id[e["found"]]
         out.append((e["type"], wm.object_evidence(o["tracks"])))
     return out
+
+
+def _run_config(run_dir: Path, base: Config) -> Config:
+    """The run's own config (its ``config.yaml``) with the evidence method, else ``base``."""
+    if not (run_dir / "config.yaml").is_file():
+        if base.classify.method == "evidence":
+            return base
+        data = base.model_dump(mode="json")
+        data["classify"] = {**data.get("classify", {}), "method": "evidence"}
+        return config_from_mapping(data, base.source)
+    run_cfg = load_config(run_dir / "config.yaml")
+    data = run_cfg.model_dump(mode="json")
+    data["classify"] = {**data.get("classify", {}), "method": "evidence"}
+    return config_from_mapping(data, str(run_dir / "config.yaml"))
+
+
+def _operator_evidence(
+    run_dir: Path, base: Config, has_journal: bool
+) -> list[tuple[str, dict[str, tuple[int, int]]]]:
+    """The cases an operator labelled: objects holding a verified_victim or false_victim track."""
+    from .classify import classify_evidence
+    from .runtime.journal import journal_inputs
+
+    config = _run_config(run_dir, base)
+    wm = WorldModel.from_config(config)
+    n_verifications = 0
+    if has_journal:
+        messages = (item.message for item in journal_inputs(run_dir))
+    else:
+        messages = _jsonl_messages(run_dir / "features.jsonl")
+    for message in messages:
+        if isinstance(message, dict) and "verification" in message:
+            n_verifications += 1
+        wm.handle(message)
+    wm.flush()
+    out = []
+    for obj in wm.objects():
+        kinds = {t.rpartition("/")[0] for t in obj.tracks} & set(OPERATOR_LABELS)
+        if len(kinds) != 1:
+            continue
+        (kind,) = kinds
+        own = [t for t in obj.tracks if t.rpartition("/")[0] not in OPERATOR_LABELS]
+        if not own:
+            continue  # a verification at a place where nothing was detected
+        evidence = wm.object_evidence(own)
+        label = OPERATOR_LABELS[kind]
+        if label is None:  # not a victim: the most likely of the other types
+            _, scores = classify_evidence(config, evidence)
+            others = {k: v for k, v in scores.items() if k != "victim" and k in config.object_types}
+            others = {k: v for k, v in others.items() if k not in OPERATOR_LABELS}
+            label = max(others, key=lambda k: others[k])
+        out.append((label, evidence))
+    if not n_verifications:
+        raise VictimFusionError(
+            f"{run_dir}: no ground_truth.json and no operator verification "
+            "(verified_victim / false_victim) in it; learn needs labelled runs"
+        )
+    return out
+
+
+def _jsonl_messages(path: Path):
+    with path.open(encoding="utf-8") as fh:
+        for line in fh:
+            if line.strip():
+                yield json.loads(line)
 
 
 def learn_rates(run_dirs: Sequence[Path], config: Config | None = None) -> dict[str, Any]:
