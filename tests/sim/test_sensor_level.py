@@ -218,9 +218,7 @@ def test_moving_parts_move():
 def test_run_sensor_level_end_to_end_with_a_bag(tmp_path):
     out, bag = tmp_path / "run", tmp_path / "bag"
     proc = subprocess.run(
-        # the thesis' rules: on this 1 s arena the default profile's evidence classifier has
-        # too few looks (it splits the victim's face from the heat the thermal camera puts
-        # on the wall behind it, and scores the QR sheet as a heat source as much as a QR code)
+        # the thesis' rules (the default profile: the next test)
         [*CMD, "run", str(MINI), "--sensor-level", "--out", str(out), "--write-bag", str(bag),
          "--profile", "thesis"],
         capture_output=True, text=True, timeout=300, cwd=tmp_path,
@@ -250,6 +248,31 @@ def test_run_sensor_level_end_to_end_with_a_bag(tmp_path):
         assert (msg.width, msg.height, msg.encoding) == (640, 480, "16UC1")
         depth = np.frombuffer(msg.data, np.uint16).reshape(480, 640)
         assert 1200 < np.median(depth[depth > 0]) < 2000
+
+
+def test_run_sensor_level_with_the_default_profile_keeps_the_victim_whole(tmp_path):
+    # Regression: the thermal camera puts the person's heat on the wall 0.45 m behind
+    # the face (ray casting, 4.1.2). With one metre value the two were split into a face
+    # and a heat source; the Mahalanobis cost takes the blob's large radius (its
+    # placement's uncertainty) into account and fuses them. The QR sheet is a QR code,
+    # not a heat source: the heat seen at its place belongs to the person's blob.
+    out = tmp_path / "run"
+    proc = subprocess.run(
+        [*CMD, "run", str(MINI), "--sensor-level", "--out", str(out), "-q"],
+        capture_output=True, text=True, timeout=300, cwd=tmp_path,
+    )
+    assert proc.returncode == 0, proc.stderr
+    objects = json.loads((out / "objects.json").read_text())["objects"]
+    types = sorted(o["type"] for o in objects)
+    assert types == ["heated_hole", "qr_code", "victim"], objects
+    (victim,) = [o for o in objects if o["type"] == "victim"]
+    assert {t.rpartition("/")[0] for t in victim["tracks"]} == {"face", "heat"}
+    assert math.dist(victim["position"], (1.3, 0.0, 0.55)) < 0.2
+    (sheet,) = [o for o in objects if o["type"] == "qr_code"]
+    assert sheet["scores"]["qr_code"] > 0.8
+    evaluation = json.loads((out / "evaluation.json").read_text())
+    assert evaluation["victims"]["false_victims"] == 0
+    assert evaluation["victims"]["missed_victims"] == 0
 
 
 def test_run_sensor_level_of_a_scenario_without_arena_fails_cleanly(tmp_path):

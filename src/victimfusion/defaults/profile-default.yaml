@@ -31,8 +31,17 @@ feature_types:
 # penalty_no_feature. A victim's face and body heat (0.2 m apart, radii 0.07
 # and 0.15: 0.9) fuse; a face in the wood grain 0.3 m from a heated hole's
 # heat blob (radii 0.07 and 0.1: 1.8) does not.
+#
+# Fusion with uncertainty (fusion/hypothesis.py, add_cost): adding a track costs
+# penalty_no_feature * d_M / gate, d_M the distance in standard deviations of
+# the tracks' position variance plus their radius squared (as Hector's object
+# tracker gates), instead of the thesis' metres. A thermal blob placed by ray
+# casting on the wall behind a person (radius 0.35 m, 0.55 m from the face) is
+# 1.5 sigma away and joins the face; a well-placed face 0.55 m from a small
+# blob would be 4 sigma away. `{method: distance}` is the thesis' metres.
 fusion:
   max_pair_score: 1.5
+  cost: {method: mahalanobis, gate: 2.0}
 
 object_types:
   # pi_o,X (eq. E1): the chance that an object of each type carries each
