@@ -84,3 +84,38 @@ def test_invalid_lines(line, fragment):
 def test_quaternion_is_normalised():
     msg = parse_message(batch(0.0, "face", [], orientation=(0.0, 0.0, 0.0, 2.0)))
     assert msg.sensor.orientation == (0.0, 0.0, 0.0, 1.0)
+
+
+def _with_feature(**extra):
+    msg = batch(1.0, "heat", [((2.0, 0.0, 0.4), 0.15)])
+    msg["features"][0].update(extra)
+    return msg
+
+
+def test_physical_attributes_are_optional_declared_and_round_trip():
+    plain = parse_message(batch(1.0, "heat", [((2.0, 0.0, 0.4), 0.15)]))
+    assert plain.features[0].temperature_c is None
+    # a batch without them is written as before: no new keys
+    assert set(message_to_dict(plain)["features"][0]) == {"position", "radius", "text"}
+    warm = parse_message(_with_feature(temperature_c=34.5, temperature_max_c=36.0, size_m=0.2))
+    f = warm.features[0]
+    assert (f.temperature_c, f.temperature_max_c, f.size_m) == (34.5, 36.0, 0.2)
+    assert parse_message(message_to_dict(warm)) == warm
+
+
+@pytest.mark.parametrize(
+    ("extra", "fragment"),
+    [
+        ({"temperature_c": 34.0, "temperature_max_c": 30.0}, "below temperature_c"),
+        ({"temperature_c": -300.0}, "temperature_c"),
+        ({"temperature_c": 1e9}, "temperature_c"),
+        ({"temperature_c": "34"}, "temperature_c"),
+        ({"temperature_c": float("nan")}, "temperature_c"),
+        ({"size_m": -0.1}, "size_m"),
+        ({"size_m": 0.0}, "size_m"),
+        ({"temperature": 34.0}, "temperature"),  # unknown keys stay errors
+    ],
+)
+def test_bad_physical_attributes_are_named_errors(extra, fragment):
+    with pytest.raises(MessageError, match=fragment):
+        parse_message(_with_feature(**extra))
