@@ -160,3 +160,13 @@ def test_every_cost_bounds_the_distance_the_clusters_rely_on(scene):
         if h.score <= rules.singleton_score():
             keys = {t.key for t in h.tracks}
             assert sum(bool(keys & g) for g in groups) == 1
+
+
+def test_the_codes_of_one_qr_sheet_stay_one_object_with_the_mahalanobis_cost():
+    # Regression (ideal, Figure 4.19): two well-observed codes 0.14 m apart on one sheet
+    # are 2.1 sigma apart; they are two things of one object, so the second costs metres.
+    rules = replace(FusionRules.from_config(load_config()), cost_method="mahalanobis")
+    a = track(0, "qr", (1.28, -0.42, 0.4), 0.03, 1e-5)
+    b = track(1, "qr", (1.28, -0.28, 0.4), 0.06, 1e-5)
+    assert add_cost(rules, new_object(rules, a), b) == pytest.approx(0.14)
+    assert both(rules, [a, b]) == [("qr/0", "qr/1")]

@@ -137,7 +137,8 @@ class FusionRules:
             # sigma_h^2 of a weighted mean never exceeds the largest track spread
             top = max(t.spread for t in tracks)
             pnf = self.penalty_no_feature
-            kappa = math.inf if pnf <= 0.0 else math.sqrt(2.0 * top) * self.mahalanobis_gate / pnf
+            scale = math.inf if pnf <= 0.0 else math.sqrt(2.0 * top) * self.mahalanobis_gate / pnf
+            kappa = max(kappa, scale)  # a second track of a type still costs metres
         if self.pair_distance is not None:
             given = [d for row in self.pair_distance for d in row if d is not None]
             if given:
@@ -257,7 +258,9 @@ def add_cost(rules: FusionRules | None, h: Hypothesis, track: FusionTrack) -> fl
       thing the feature lies), sigma_h^2 that of the hypothesis' weighted mean
       (sum w^2 sigma^2 / (sum w)^2). A face and a body's heat 0.2 m apart
       (radii 0.07, 0.15) are 1.2 sigma apart; a wood-grain face 0.4 m from a
-      heat reflection 2.3 sigma.
+      heat reflection 2.3 sigma. A second track of a type the object holds
+      already (the codes of one QR sheet, Figure 4.19) is another thing, not
+      another measurement of the same one: it costs the thesis' metres.
     """
     d = math.dist(h.position, track.position)
     if rules is None:
@@ -268,7 +271,7 @@ def add_cost(rules: FusionRules | None, h: Hypothesis, track: FusionTrack) -> fl
         given = [row[k] for k in sorted(h.types) if row[k] is not None]
         if given:
             return pnf * d / min(given)  # type: ignore[type-var]
-    if rules.cost_method == "mahalanobis":
+    if rules.cost_method == "mahalanobis" and track.type_index not in h.types:
         var = h.sum_w2_spread / (h.sum_weight * h.sum_weight) + track.spread
         if var <= 0.0:
             return 0.0 if d == 0.0 else math.inf
