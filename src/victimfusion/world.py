@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .attributes import AttributeStats, attributes_signature, object_attributes
 from .classify import classify, classify_evidence
 from .config import Config, MapConfig, load_config
 from .errors import ConfigError, MessageError, VictimFusionError
@@ -128,6 +129,8 @@ class WorldModel:
         self.n_handled = 0
         self.n_fusions = 0
         self._evidence = evidence_counter(self.config)
+        # physical attributes per track (temperature, size), with the evidence method
+        self._attributes = AttributeStats() if self._evidence is not None else None
         # (detector, stamp) -> batches accepted with that key, to recognise a re-sent one
         self._recent: OrderedDict[tuple[str, float], list[FeatureBatch]] = OrderedDict()
 
@@ -284,7 +287,23 @@ class WorldModel:
             return
         for kept, absorbed in result.merged:
             self._evidence.merge(tracker.track_id(kept), tracker.track_id(absorbed))
-        self._evidence.observe(batch, self.trackers, self.occlusion)
+        owners: list[str | None] = [None] * len(batch.features)
+        for f, number in result.assigned.items():
+            owners[f] = tracker.track_id(number)
+        unassigned = [f for f in range(len(batch.features)) if f not in result.assigned]
+        if len(unassigned) == len(result.created):  # each of them started a track
+            for f, number in zip(unassigned, result.created, strict=True):
+                owners[f] = tracker.track_id(number)
+        self._evidence.observe(batch, self.trackers, self.occlusion, owners)
+        stats = self._attributes
+        if stats is not None:
+            for kept, absorbed in result.merged:
+                stats.merge(tracker.track_id(kept), tracker.track_id(absorbed))
+            stats.observe(batch, owners)
+            if result.deleted or result.merged:
+                trackers = self.trackers.values()
+                live = (tr.track_id(int(n)) for tr in trackers for n in tr.table.number)
+                stats.prune(live)
 
     def _handle_verification(self, msg: Verification) -> tuple[str, str, tuple[str, ...], bool]:
         """Add or delete a verification track (4.6).
@@ -440,9 +459,10 @@ class WorldModel:
                 tracker.positions_at(rows, self.stamp).tolist(),  # predicted to the fusion stamp
                 t.radius[rows].tolist(),
                 t.probability[rows].tolist(),
+                position_variance(tracker, rows).tolist(),
                 strict=True,
             )
-            for number, position, radius, probability in columns:
+            for number, position, radius, probability, variance in columns:
                 out.append(
                     FusionTrack(
                         key=(k << 40) + number if stable else len(out),
@@ -452,6 +472,7 @@ class WorldModel:
                         radius=radius,
                         probability=probability,
                         weight=track_weight(method, weight, radius),
+                        variance=variance,
                     )
                 )
         return out
@@ -461,15 +482,24 @@ class WorldModel:
         sigs: list = []
         objects = []
         rows = track_rows(self.trackers) if self._evidence is not None else None
+        in_objects = {t.id for h in chosen for t in h.tracks}
         for h in chosen:
             sig: tuple = signature(h.tracks, ordered=True)
+            evidence = None
             if self._evidence is not None:  # the class depends on looks and sightings too
+                ids = [t.id for t in h.tracks]
                 evidence = object_evidence(
-                    [t.id for t in h.tracks], self.trackers, self._evidence, rows
+                    ids, self.trackers, self._evidence, rows, in_objects.difference(ids)
                 )
                 sig = (sig, tuple(sorted((k, tuple(v)) for k, v in evidence.items())))
+            attributes = None
+            if self._attributes is not None:
+                attributes = object_attributes([t.id for t in h.tracks], self._attributes)
+                sig = (sig, attributes_signature(attributes))
             obj = self._object_cache.get(sig)
-            objects.append(obj if obj is not None else self._make_object(h))
+            if obj is None:
+                obj = self._make_object(h, evidence, attributes)
+            objects.append(obj)
             sigs.append(sig)
         objects = self._assign_ids(objects)
         # kept with their ids: an object that keeps its id is reused as it is
@@ -480,13 +510,18 @@ class WorldModel:
         self.n_fusions += 1
         return tuple(self._objects)
 
-    def _make_object(self, h: Hypothesis) -> ObjectSnapshot:
+    def _make_object(
+        self,
+        h: Hypothesis,
+        evidence: dict[str, tuple[int, int]] | None = None,
+        attributes: dict[str, float] | None = None,
+    ) -> ObjectSnapshot:
         cfg = self.config.fusion
         position, radius = OBJECT_POSITION_METHODS[cfg.position_method](h.tracks)
         probability = OBJECT_PROBABILITY_METHODS[cfg.probability_method](
             [t.probability for t in h.tracks]
         )
-        object_type, scores = self._classify(h)
+        object_type, scores = self._classify(h, evidence, attributes)
         return ObjectSnapshot(
             id="",
             type=object_type,
@@ -508,16 +543,29 @@ class WorldModel:
                 "object evidence is counted only with classify.method: evidence "
                 f"(this config: {self.config.classify.method})"
             )
-        return object_evidence(list(track_ids), self.trackers, self._evidence)
+        elsewhere = {t for o in self._objects for t in o.tracks}.difference(track_ids)
+        return object_evidence(list(track_ids), self.trackers, self._evidence, elsewhere)
 
-    def _classify(self, h: Hypothesis) -> tuple[str, dict[str, float]]:
-        """Eq. 4.29/4.30, or contrary evidence (classify.method: evidence) without verification."""
+    def _classify(
+        self,
+        h: Hypothesis,
+        evidence: dict[str, tuple[int, int]] | None = None,
+        attributes: dict[str, float] | None = None,
+    ) -> tuple[str, dict[str, float]]:
+        """Eq. 4.29/4.30, or contrary evidence (classify.method: evidence) without verification.
+
+        ``evidence``: the object's (looks, sightings) as :meth:`_fuse` counted them
+        (with the sightings of other objects' tracks left out); counted here if None.
+        """
         names = self._rules.type_names
         types = [names[t.type_index] for t in h.tracks]
         verified = any(self.trackers[n].config.verification for n in types)
         if self._evidence is not None and not verified:
-            evidence = object_evidence([t.id for t in h.tracks], self.trackers, self._evidence)
-            return classify_evidence(self.config, evidence)
+            if evidence is None:
+                evidence = object_evidence([t.id for t in h.tracks], self.trackers, self._evidence)
+            if attributes is None and self._attributes is not None:
+                attributes = object_attributes([t.id for t in h.tracks], self._attributes)
+            return classify_evidence(self.config, evidence, attributes)
         pairs = zip(types, h.tracks, strict=True)
         return classify(self.config, [(n, t.probability) for n, t in pairs])
 
@@ -552,6 +600,32 @@ class WorldModel:
                 self._next_object += 1
             out.append(obj if obj.id == ids[i] else replace(obj, id=ids[i]))
         return out
+
+
+def position_variance(tracker: FeatureTracker, rows: np.ndarray) -> np.ndarray:
+    """Per-axis variance (m^2) of the position estimate of the tracks in ``rows`` (4.3.1).
+
+    ``kalman`` / ``cv_kalman``: the filter's position covariance (eq. 4.17; for
+    ``cv_kalman`` H P H^T), mean over the axes. ``mean``: one measurement's
+    variance (0.01 m^2, or the position settings' ``measurement_variance``) over
+    the number of features averaged. ``static``: one measurement's variance.
+    """
+    cfg = tracker.config
+    t = tracker.table
+    r = float(getattr(cfg.position, "measurement_variance", _MEASUREMENT_VARIANCE))
+    if "kalman" in cfg.position_method:
+        if not len(rows):
+            return np.zeros(0)
+        cov = tracker.position_covariance(rows)
+        return np.trace(cov, axis1=1, axis2=2) / 3.0
+    if cfg.position_method == "mean":
+        return r / np.maximum(t.n_features[rows], 1)
+    return np.full(len(rows), r)
+
+
+#: One measurement's position variance (m^2) where the position method names none
+#: (the thesis' Kalman R, 4.3.1).
+_MEASUREMENT_VARIANCE = 0.01
 
 
 def evidence_counter(config: Config) -> EvidenceCounter | None:

@@ -45,8 +45,17 @@ feature_types:
 # penalty_no_feature. A victim's face and body heat (0.2 m apart, radii 0.07
 # and 0.15: 0.9) fuse; a face in the wood grain 0.3 m from a heated hole's
 # heat blob (radii 0.07 and 0.1: 1.8) does not.
+#
+# Fusion with uncertainty (fusion/hypothesis.py, add_cost): adding a track costs
+# penalty_no_feature * d_M / gate, d_M the distance in standard deviations of
+# the tracks' position variance plus their radius squared (as Hector's object
+# tracker gates), instead of the thesis' metres. A thermal blob placed by ray
+# casting on the wall behind a person (radius 0.35 m, 0.55 m from the face) is
+# 1.5 sigma away and joins the face; a well-placed face 0.55 m from a small
+# blob would be 4 sigma away. `{method: distance}` is the thesis' metres.
 fusion:
   max_pair_score: 1.5
+  cost: {method: mahalanobis, gate: 2.0}
 
 object_types:
   # pi_o,X (eq. E1): the chance that an object of each type carries each
@@ -68,7 +77,12 @@ object_types:
                             co2: 0.05, sound: 0.05}}
   victim:       {presence: {face: 0.7,  heat: 0.9,  hole: 0.3,  motion: 0.5,  qr: 0.05,
                             co2: 0.6, sound: 0.3},
-                 weights: {co2: 0.5, sound: 0.5}, prior: 0.5}
+                 weights: {co2: 0.5, sound: 0.5}, prior: 0.5,
+                 # Physical attributes (E3): a body is 28-38 C at the skin seen through
+                 # clothes (a heating pad up to 41 C), a face (adult or doll) 0.08-0.28 m
+                 # high; a radiator at 60 C or a poster's 0.45 m face is no person.
+                 attributes: {temperature_c: {min: 28.0, max: 41.0, sigma: 2.0},
+                              size_m: {min: 0.08, max: 0.28, sigma: 0.03}}}
   qr_code:      {presence: {face: 0.05, heat: 0.05, hole: 0.05, motion: 0.05, qr: 0.9,
                             co2: 0.05, sound: 0.05}}
   # Lone motion is not a victim by itself (a curtain, a fan): a motion track

@@ -20,6 +20,11 @@ leaves it where it was. A reader that needs files of one set resolves
 the top-level names one after the other could straddle a swap. A folder
 written before this layout (plain files) is still read, and its manifest
 checked.
+
+The set also holds ``coverage.json``, the live companion of ``objects.json``
+(where each feature type's sensors looked, counted from the accepted batches as
+they arrive; format in :mod:`victimfusion.coverage`), with its SHA-256 in the
+manifest.
 """
 
 from __future__ import annotations
@@ -36,6 +41,8 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import VictimFusionError
+from ..coverage import CoverageCounter
+from ..messages import FeatureBatch, parse_message
 from ..output import (
     atomic_write_bytes,
     atomic_write_json,
@@ -66,7 +73,11 @@ _SET_NAME = re.compile(r"[0-9]{6,}")
 
 
 def write_result_set(
-    out_dir: str | Path, tracks: dict[str, Any], objects: dict[str, Any], messages: int
+    out_dir: str | Path,
+    tracks: dict[str, Any],
+    objects: dict[str, Any],
+    messages: int,
+    extra: dict[str, Any] | None = None,
 ) -> Path:
     """Write one complete set and make it ``current`` (see the module doc).
 
@@ -75,6 +86,8 @@ def write_result_set(
         tracks: The ``tracks.json`` document.
         objects: The ``objects.json`` document (its ``stamp`` is the set's).
         messages: The messages the world model had taken (for the manifest).
+        extra: More documents of the set by file name (``coverage.json``),
+            hashed in the manifest and linked at the top level like the others.
 
     Returns:
         The new set's folder.
@@ -86,6 +99,8 @@ def write_result_set(
     """
     out = Path(out_dir)
     data = {"tracks.json": json_document(tracks), "objects.json": json_document(objects)}
+    for file, document in (extra or {}).items():
+        data[file] = json_document(document)
     manifest = {
         "stamp": objects.get("stamp"),
         "messages": messages,
@@ -109,7 +124,7 @@ def write_result_set(
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     _point(out / CURRENT, f"{CHECKPOINTS}/{name}")  # ... and current swaps to it at once
-    for file in RESULT_FILES:
+    for file in (*RESULT_FILES, *(extra or {})):
         link = out / file
         if not (link.is_symlink() and os.readlink(link) == f"{CURRENT}/{file}"):
             _point(link, f"{CURRENT}/{file}")
@@ -217,11 +232,20 @@ class ResultFiles(Sink):
         checkpoint_every: Stream seconds between checkpoints while the run
             goes on (a killed run keeps the last one); None writes only at
             the end.
+        coverage: Also count and write ``coverage.json`` (looks per 0.25 m cell
+            and feature type, with the world model's occlusion test); False:
+            only tracks, objects and the manifest.
     """
 
-    def __init__(self, out_dir: str | Path, checkpoint_every: float | None = None) -> None:
+    def __init__(
+        self,
+        out_dir: str | Path,
+        checkpoint_every: float | None = None,
+        coverage: bool = True,
+    ) -> None:
         self.out_dir = Path(out_dir)
         self.checkpoint_every = checkpoint_every
+        self.coverage = CoverageCounter() if coverage else None
         self._last_checkpoint = -math.inf
         self._world: WorldModel | None = None
         self.n_written = 0
@@ -231,6 +255,19 @@ class ResultFiles(Sink):
         self._world = world
 
     def update(self, item: Input | None, update: Update) -> None:
+        if self.coverage is not None and item is not None and update.kind == "batch":
+            message = item.message
+            if isinstance(message, dict) and isinstance(message.get("sensor"), dict):
+                # parse (again) only the views the counter takes (min_interval)
+                sensor = message["sensor"]
+                due = self.coverage.due(
+                    str(sensor.get("frame", "sensor")),
+                    str(message.get("feature_type")),
+                    float(message.get("stamp", 0.0)),
+                )
+                message = parse_message(message) if due else None
+            if isinstance(message, FeatureBatch) and self._world is not None:
+                self.coverage.observe(message, self._world.occlusion)
         if self.checkpoint_every is None or update.stamp is None or self._world is None:
             return
         if update.stamp - self._last_checkpoint >= self.checkpoint_every:
@@ -247,7 +284,9 @@ class ResultFiles(Sink):
             OSError: the disk is full, the folder is gone, ...; the previous
                 set is intact and still current.
         """
+        extra = {} if self.coverage is None else {"coverage.json": self.coverage.document()}
         write_result_set(
-            self.out_dir, world.tracks_document(), world.objects_document(), world.n_handled
+            self.out_dir, world.tracks_document(), world.objects_document(), world.n_handled,
+            extra,
         )
         self.n_written += 1
