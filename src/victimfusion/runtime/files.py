@@ -40,8 +40,8 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from ..errors import VictimFusionError
 from ..coverage import CoverageCounter
+from ..errors import VictimFusionError
 from ..messages import FeatureBatch, parse_message
 from ..output import (
     atomic_write_bytes,
