@@ -71,13 +71,11 @@ def _allowed_module(module: str) -> bool:
 @functools.cache
 def _methods() -> frozenset[Any]:
     """The functions a state may refer to: the methods a config chooses by name
-    (``position_method``, ``probability_method``, the object's)."""
+    (the object's ``position_method`` and ``probability_method``; the tracks'
+    position and probability methods are strategy objects, rebuilt as data)."""
     from ..fusion.objects import OBJECT_POSITION_METHODS, OBJECT_PROBABILITY_METHODS
-    from ..tracking.position import POSITION_METHODS
-    from ..tracking.probability import PROBABILITY_METHODS
 
-    return frozenset(f for table in (POSITION_METHODS, PROBABILITY_METHODS,
-                                     OBJECT_POSITION_METHODS, OBJECT_PROBABILITY_METHODS)
+    return frozenset(f for table in (OBJECT_POSITION_METHODS, OBJECT_PROBABILITY_METHODS)
                      for f in table.values())
 
 
