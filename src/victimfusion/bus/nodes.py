@@ -22,12 +22,13 @@ ZenohBus` each node is its own process (``victimfusion node NAME``).
 
 from __future__ import annotations
 
+import itertools
 import json
 import threading
 import time
 import uuid
 from collections import deque
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -842,6 +843,8 @@ class WorldNode:
         self.occlusion.test = occlusion_for(config, None)
         self.world = WorldModel(config, occlusion=self.occlusion)
         self.source = _BusSource(self)
+        # taken before the bus's inputs: a resumed run's journal (the console's --resume)
+        self.prelude: Iterable[Input] = ()
         self.outputs = _WorldOutputs(self)
         self.sinks = [self.outputs, *sinks]
         for r in self.robots:
@@ -912,7 +915,8 @@ class WorldNode:
         """The runtime loop over the bus until :attr:`stop` (or the end, with ``until_end``)."""
         self.status.start()
         try:
-            return run(self.source, self.world, self.sinks, report=self._report)
+            source = itertools.chain(self.prelude, self.source)
+            return run(source, self.world, self.sinks, report=self._report)
         finally:
             self.status.stop()
 

@@ -87,14 +87,32 @@ PUBLIC_READ_OPTION = typer.Option(False, "--public-read",
 
 
 def _console_session(cfg: Any, out_dir: Path, host: str, port: int, public_read: bool,
-                     command: str) -> Any:
+                     command: str, resume: bool = False) -> Any:
     """The console of a bus run (exit 2 without FastAPI, on a busy port or a used folder)."""
     from .console_cmd import config_document, console_options, open_session, require_console
 
     require_console()
     meta = {"command": command, "source": {"kind": "bus"}, "config": config_document(cfg)}
     return open_session(out_dir, cfg, console_options(host, port, public_read, None), meta,
-                        say=say)
+                        say=say, resume=resume)
+
+
+def _resumed_world_config(run_dir: Path, cfg: Any) -> Any:
+    """The config of the journaled ``node world`` run in ``run_dir``, on today's bus section
+    (exit 2 if the folder holds no journal of a world node on the bus)."""
+    from ..console.export import config_from_meta
+    from ..runtime.journal import read_meta
+
+    try:
+        meta = read_meta(run_dir)
+        if (meta.get("source") or {}).get("kind") != "bus" or meta.get("command") != "node world":
+            raise VictimFusionError(
+                f"{run_dir}: not the journal of a `node world --console` run (it is of "
+                f"{meta.get('command')!r}); resume it with the command that made it")
+        stored = config_from_meta(meta, run_dir)
+    except VictimFusionError as exc:
+        raise fail(str(exc)) from None
+    return stored.model_copy(update={"bus": cfg.bus})
 
 
 def _run_world(world: Any, session: Any) -> Any:
@@ -273,25 +291,33 @@ def node(
     console_host: str = CONSOLE_HOST_OPTION,
     console_port: int = CONSOLE_PORT_OPTION,
     public_read: bool = PUBLIC_READ_OPTION,
+    resume: Path | None = typer.Option(
+        None, "--resume", help="world: go on with the `node world --console` run in this "
+        "folder after a crash or restart: its journal's state and every decision first "
+        "(snapshot + the entries after it), then the bus's new inputs (implies --console)."),
 ) -> None:
     """Run one node as its own process on the bus (Zenoh). Ctrl-C/SIGTERM stops it cleanly.
-    ``world --console`` serves the operator console on this world model."""
+    ``world --console`` serves the operator console on this world model; ``world --resume
+    DIR`` restarts it from its journal."""
     from ..bus.nodes import DetectorNode, SensorNode, SimulatorNode, WorldNode
     from ..bus.transport import ZenohBus
 
     if not name.startswith(("world", "team", "detector", "sensors", "simulator")):
         raise fail(f"node {name!r}: unknown; accepted: world[-NAME], team[-NAME], "
                    "detectors[-NAME], sensors[-NAME], simulator[-NAME]")
-    if console and not name.startswith("world"):
-        raise fail(f"node {name}: --console is for the world node")
+    if (console or resume is not None) and not name.startswith("world"):
+        raise fail(f"node {name}: --console and --resume are for the world node")
     cfg = _config(config, listen, connect, robot)
+    if resume is not None:  # the same run folder, its journal's config and decisions
+        cfg = _resumed_world_config(resume, cfg)
+        out_dir, console = resume, True
     session = None
     if console:
         from ..output import default_run_dir
 
         out_dir = out_dir or default_run_dir("world")
         session = _console_session(cfg, out_dir, console_host, console_port, public_read,
-                                   "node world")
+                                   "node world", resume=resume is not None)
     stop = threading.Event()
     _stop_on_signals(stop)
     try:
@@ -316,6 +342,8 @@ def node(
                               until_end=until_end, report=say, name=name, robots=names,
                               prefix=prefix)
             world.stop = stop
+            if session is not None:
+                world.prelude = session.resumed_inputs()
             try:
                 stats = _run_world(world, session)
             except OSError as exc:

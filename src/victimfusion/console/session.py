@@ -164,6 +164,19 @@ class ConsoleSession:
             self._restore.saved = snapshot
         return itertools.chain(journal_inputs(self.run_dir, after=after), self.merged)
 
+    def resumed_inputs(self) -> Iterable[Input]:
+        """On a resume of a run whose source this session does not build (the bus): the
+        journal's inputs after the latest snapshot that loads (which :meth:`sinks` gives the
+        world model at its start), to take before the source's new inputs."""
+        if not self.resume:
+            return ()
+        snapshot = usable_snapshot(self.run_dir, self.say)
+        after = 0
+        if snapshot is not None:
+            after = snapshot[0]
+            self._restore.saved = snapshot
+        return journal_inputs(self.run_dir, after=after)
+
     def feed(
         self,
         put: Callable[[Input], None],
