@@ -1,7 +1,13 @@
-"""Face detection with a Haar cascade, filtered by the face's height in metres (thesis 4.2.2).
+"""Face detection (Haar cascade or YuNet), filtered by the face's height in metres (thesis 4.2.2).
 
-OpenCV's ``CascadeClassifier`` [VJ01, LM02] runs a search window over the
-grey colour image at several scales. The OpenCV tutorial the thesis follows
+``method: haar`` is the thesis' detector: OpenCV's ``CascadeClassifier``
+[VJ01, LM02] runs a search window over the grey colour image at several
+scales. ``method: yunet`` is OpenCV's small CNN face detector
+(``cv2.FaceDetectorYN``, :mod:`.yunet`, the model bundled and checked by its
+SHA-256): on the same images (``benchmarks/bench_face.py``) it finds more
+faces at every size, turned, rotated, dark and half covered, with fewer
+false ones, at a similar cost. Both give a face box, and the same metric
+height filter applies to both. The OpenCV tutorial the thesis follows
 equalises the histogram first (``equalize_histogram: true``); measured on the
 same faces (``benchmarks/bench_face.py``) that finds fewer small and dark
 faces, more false ones, and makes the cascade slower on low-texture scenes
@@ -32,6 +38,7 @@ from .base import Detector, DetectorSettings, PlacementSettings, register_detect
 from .blobs import Blob
 from .frame import Frame
 from .placement import region_depth
+from .yunet import YUNET_MODEL, YUNET_SHA256, YuNet
 
 __all__ = ["FaceDetector", "FaceSettings", "available_cascades", "cascade_path"]
 
@@ -63,28 +70,41 @@ class FaceSettings(DetectorSettings, PlacementSettings):
     """Settings of the face detector (4.2.2).
 
     Attributes:
-        cascade: A Haar cascade: a file name in ``cv2.data.haarcascades`` or a path.
-        scale_factor: How much the search window grows per scale (> 1; smaller
+        method: ``haar`` (the thesis' cascade) or ``yunet`` (OpenCV's CNN
+            face detector with the bundled model).
+        cascade: (haar) A Haar cascade: a file name in ``cv2.data.haarcascades`` or a path.
+        scale_factor: (haar) How much the search window grows per scale (> 1; smaller
             finds more faces, slower).
-        min_neighbors: Overlapping detections a face needs (higher: fewer false faces).
-        min_size_px: Smallest face searched for, in full-resolution pixels.
-        max_size_px: Largest face searched for, or None for any.
-        equalize_histogram: Equalise the grey image first (the OpenCV tutorial's
+        min_neighbors: (haar) Overlapping detections a face needs (higher: fewer false faces).
+        min_size_px: Smallest face searched for (haar) or kept (yunet), in
+            full-resolution pixels.
+        max_size_px: Largest face searched for or kept, or None for any.
+        equalize_histogram: (haar) Equalise the grey image first (the OpenCV tutorial's
             step, the thesis' behaviour). Off by default: it lost on recall,
             false faces and time in ``benchmarks/bench_face.py``; it helps only
             faces of very low contrast.
+        score_threshold: (yunet) Lowest face score kept (0-1).
+        nms_threshold: (yunet) Overlap (IoU) above which the weaker of two faces is dropped.
+        yunet_model: (yunet) An ONNX model file; None: the bundled one.
+        yunet_sha256: (yunet) The SHA-256 the model file must have; None: not
+            checked. The bundled model is always checked.
         face_height_min_m: Faces shorter than this (in metres) are discarded; None: no limit.
         face_height_max_m: Faces taller than this are discarded; None: no limit.
     """
 
     type: Literal["face"] = "face"
     feature_type: str = Field(default="face", pattern=r"^[a-z][a-z0-9_]*$")
+    method: Literal["haar", "yunet"] = "haar"
     cascade: str = "haarcascade_frontalface_default.xml"
     scale_factor: float = Field(default=1.1, gt=1.0, le=2.0)
     min_neighbors: int = Field(default=4, ge=0)
     min_size_px: int = Field(default=24, ge=1)
     max_size_px: int | None = Field(default=None, ge=1)
     equalize_histogram: bool = False
+    score_threshold: float = Field(default=0.6, gt=0.0, lt=1.0)
+    nms_threshold: float = Field(default=0.3, gt=0.0, le=1.0)
+    yunet_model: str | None = None
+    yunet_sha256: str | None = Field(default=None, pattern=r"^[0-9a-fA-F]{64}$")
     face_height_min_m: float | None = Field(default=0.12, gt=0.0)
     face_height_max_m: float | None = Field(default=0.40, gt=0.0)
     annotation_color_bgr: tuple[int, int, int] = (0, 255, 0)  # green, Figure 4.9
@@ -93,6 +113,13 @@ class FaceSettings(DetectorSettings, PlacementSettings):
     @classmethod
     def _cascade_exists(cls, value: str) -> str:
         cascade_path(value)
+        return value
+
+    @field_validator("yunet_model")
+    @classmethod
+    def _model_exists(cls, value: str | None) -> str | None:
+        if value is not None and not Path(value).expanduser().is_file():
+            raise ValueError(f"yunet_model {value!r} is not a file")
         return value
 
     @model_validator(mode="after")
@@ -124,6 +151,15 @@ class FaceDetector(Detector):
 
     def __init__(self, settings: FaceSettings) -> None:
         super().__init__(settings)
+        self._yunet: YuNet | None = None
+        if settings.method == "yunet":
+            if settings.yunet_model is None:
+                model, sha256 = YUNET_MODEL, YUNET_SHA256
+            else:
+                model, sha256 = Path(settings.yunet_model).expanduser(), settings.yunet_sha256
+            self._model_file = str(model)
+            self._yunet = YuNet(model, sha256, settings.score_threshold, settings.nms_threshold)
+            return
         path = cascade_path(settings.cascade)
         self._cascade_file = str(path)
         try:
@@ -136,7 +172,7 @@ class FaceDetector(Detector):
             raise ValueError(f"cascade {str(path)!r} could not be loaded by OpenCV")
 
     def find_faces_px(self, bgr: np.ndarray, scale: float = 1.0) -> list[Blob]:
-        """The cascade's faces in a BGR image, in its pixels, not filtered by height.
+        """The faces in a BGR image, in its pixels, not filtered by height.
 
         Args:
             bgr: The (possibly downscaled) colour image.
@@ -144,6 +180,10 @@ class FaceDetector(Detector):
                 ``min_size_px``/``max_size_px`` refer to.
         """
         s: FaceSettings = self.settings  # type: ignore[assignment]
+        if self._yunet is not None:
+            lo = s.min_size_px * scale
+            hi = s.max_size_px * scale if s.max_size_px is not None else math.inf
+            return [b for b, _ in self._yunet.faces_px(bgr) if lo <= b.height_px <= hi]
         grey = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
         if s.equalize_histogram:
             grey = cv2.equalizeHist(grey)
@@ -175,10 +215,16 @@ class FaceDetector(Detector):
         s: FaceSettings = self.settings  # type: ignore[assignment]
         assert frame.color is not None
         # Instances that differ only in their height range (persons, dolls) share one run.
-        key = (
-            "face", self._cascade_file, self.scale, s.scale_factor, s.min_neighbors,
-            s.min_size_px, s.max_size_px, s.equalize_histogram,
-        )
+        if self._yunet is not None:
+            key: tuple = (
+                "face", "yunet", self._model_file, self.scale, s.score_threshold,
+                s.nms_threshold, s.min_size_px, s.max_size_px,
+            )
+        else:
+            key = (
+                "face", self._cascade_file, self.scale, s.scale_factor, s.min_neighbors,
+                s.min_size_px, s.max_size_px, s.equalize_histogram,
+            )
         blobs = frame.memo.get(key)
         if blobs is None:
             small, su, sv = self.downscale(frame.color)

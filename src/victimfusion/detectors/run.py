@@ -113,6 +113,8 @@ def build_detector(settings: DetectorSettings | Mapping[str, Any]) -> Detector:
         settings = detector_settings(settings)
     try:
         return detector_class(settings.type)(settings)
+    except DetectorError as exc:  # e.g. a model file that fails its checksum
+        raise DetectorError(f"detectors.{settings.name}: {exc}") from None
     except ValueError as exc:  # e.g. a cascade file OpenCV cannot load
         raise ConfigError(f"detectors.{settings.name}: {exc}") from None
 
@@ -140,6 +142,8 @@ def build_detectors(
     for settings in validate_detectors(config, source):
         try:
             detectors.append(detector_class(settings.type)(settings))
+        except DetectorError as exc:  # e.g. a model file that fails its checksum
+            raise DetectorError(f"{source}: detectors.{settings.name}: {exc}") from None
         except ValueError as exc:  # e.g. a cascade file OpenCV cannot load
             raise ConfigError(f"{source}: detectors.{settings.name}: {exc}") from None
     return detectors
