@@ -61,11 +61,13 @@ from victimfusion.sim.rgbd_scenes import HOLE_FREE, Box, holed_wall, render, sce
 
 try:  # run as a script from the repository root or from benchmarks/
     from hole_baseline import find_holes_loop
+    from hole_vectorised_v1 import find_holes_v1
 except ImportError:  # pragma: no cover
     import sys
 
     sys.path.insert(0, str(Path(__file__).parent))
     from hole_baseline import find_holes_loop
+    from hole_vectorised_v1 import find_holes_v1
 
 RGBD_HZ, THERMAL_HZ = 30.0, 120.0
 CAMERA = PinholeCamera.from_fov(640, 480, 58.0, name="kinect")
@@ -156,6 +158,20 @@ class BaselineHoleDetector(HoleDetector):
         return self.upscale_blobs(blobs, su, sv)
 
 
+class VectorisedV1HoleDetector(HoleDetector):
+    """The vectorised hole detector before its speed-up (``hole_vectorised_v1.py``)."""
+
+    def find_blobs(self, frame: Frame) -> list[Blob]:
+        import victimfusion.detectors.hole as hole_module
+
+        current = hole_module.find_holes
+        hole_module.find_holes = find_holes_v1
+        try:
+            return super().find_blobs(frame)
+        finally:
+            hole_module.find_holes = current
+
+
 def _timed(det, frame) -> tuple[float, object]:
     """CPU milliseconds of one run (this thread's: other load on the machine does not count)."""
     t0 = time.thread_time()
@@ -192,16 +208,19 @@ def _invalid_components(frame: Frame) -> int:
 
 
 def holes(frames: dict[str, list[Frame]]) -> None:
-    print("\n2. Hole detector: before (missing depth = step, loop over areas) and after, "
-          "same frames")
+    print("\n2. Hole detector: before (missing depth = step, loop over areas), the vectorised "
+          "one before its speed-up (v1) and now, same frames")
     print(f"{'scene':12} {'dropout areas':>13} | {'before holes/frame':>18} {'ms med':>7} "
-          f"{'ms max':>7} | {'after holes/frame':>17} {'ms med':>7} {'ms max':>7}")
+          f"{'ms max':>7} | {'v1 ms med':>9} {'ms max':>7} | {'now holes/frame':>15} "
+          f"{'ms med':>7} {'ms max':>7}")
     for scaled in (False, True):
         settings = HoleSettings(name="hole", use_scaling=scaled)
         print(f"-- {'half' if scaled else 'full'} resolution")
         for name, scene_frames in frames.items():
             cells = []
-            for det in (BaselineHoleDetector(settings), HoleDetector(settings)):
+            dets = (BaselineHoleDetector(settings), VectorisedV1HoleDetector(settings),
+                    HoleDetector(settings))
+            for det in dets:
                 det.process(scene_frames[0])
                 counts, times = [], []
                 for frame in scene_frames:
@@ -211,10 +230,11 @@ def holes(frames: dict[str, list[Frame]]) -> None:
                     counts.append(len(result.blobs))
                 cells.append((statistics.mean(counts), statistics.median(times), max(times)))
             areas = statistics.mean(_invalid_components(f) for f in scene_frames)
-            (bc, bm, bx), (ac, am, ax) = cells
+            (bc, bm, bx), (vc, vm, vx), (ac, am, ax) = cells
+            assert vc == ac, f"{name}: v1 found {vc} holes per frame, now {ac}"
             note = " (3 recesses)" if name == "holed_wall" else ""
-            print(f"{name:12} {areas:13.0f} | {bc:18.1f} {bm:7.2f} {bx:7.2f} | {ac:17.1f} "
-                  f"{am:7.2f} {ax:7.2f}{note}")
+            print(f"{name:12} {areas:13.0f} | {bc:18.1f} {bm:7.2f} {bx:7.2f} | {vm:9.2f} "
+                  f"{vx:7.2f} | {ac:15.1f} {am:7.2f} {ax:7.2f}{note}")
 
 
 def schedule(frames: dict[str, list[Frame]], before: bool) -> list[float]:

@@ -16,9 +16,17 @@ per frame are the detector's (grey conversion, optional histogram
 equalisation, the cascade) on those 640x480 frames, one core: median and
 worst.
 
-The DNN alternative (OpenCV's YuNet, ``cv2.FaceDetectorYN``) needs its ONNX
-model, which no package of the package index this project uses ships; it is
-not compared here.
+The DNN alternative is OpenCV's YuNet (``cv2.FaceDetectorYN``, ``method:
+yunet``, the model bundled with victimfusion), on the same images at the
+detector's input size: 640x480 (full) or 320x240 (``use_scaling``). Its ms
+include the downscale.
+
+Then recall over distance with the metric height filter on (the default
+profile's person and doll instances and variants): the faces pasted at the
+pixel height a face of 0.18 m (an adult's face as the detectors frame it) or
+0.10 m (a baby doll's) has at that distance with the 640x480 Kinect's focal
+length (metres = pixels * depth / f_y, 4.2.2), on a depth image at that
+distance. A face counts only when its instance keeps it.
 
 Run:  python3 benchmarks/bench_face.py [--faces N]
 """
@@ -33,20 +41,38 @@ import cv2
 import numpy as np
 import skimage.data
 
-from victimfusion.detectors import build_detector
+from victimfusion.detectors import Frame, build_detector
 from victimfusion.geometry.camera import PinholeCamera
 from victimfusion.sim.rgbd_scenes import HOLE_FREE, render, scene
 
 W, H = 640, 480
 
-#: Settings compared: name -> (use_scaling, scale_factor, equalize_histogram, min_size_px).
+#: Settings compared: name -> face detector settings (besides type and name).
 CONFIGS = {
-    "thesis (full, 1.1, eq)": (False, 1.1, True, 24),
-    "full, 1.2, eq": (False, 1.2, True, 24),
-    "full, 1.2, no eq": (False, 1.2, False, 24),
-    "half, 1.2, eq (old default)": (True, 1.2, True, 24),
-    "half, 1.2, no eq": (True, 1.2, False, 24),
+    "haar thesis (full, 1.1, eq)": {"scale_factor": 1.1, "equalize_histogram": True},
+    "haar full, 1.2, eq": {"scale_factor": 1.2, "equalize_histogram": True},
+    "haar full, 1.2": {"scale_factor": 1.2},
+    "haar half, 1.2, eq (old)": {"use_scaling": True, "scale_factor": 1.2,
+                                 "equalize_histogram": True},
+    "haar half, 1.2 (thesis prof)": {"use_scaling": True, "scale_factor": 1.2},
+    "yunet full 640x480": {"method": "yunet"},
+    "yunet half 320x240": {"method": "yunet", "use_scaling": True},
+    "yunet half, score 0.5": {"method": "yunet", "use_scaling": True, "score_threshold": 0.5},
 }
+
+#: Recall over distance: name -> settings, with the instance's height range.
+DISTANCE_CONFIGS = {
+    "haar half, min 24 (thesis prof)": {"use_scaling": True, "scale_factor": 1.2,
+                                        "min_size_px": 24},
+    "haar full, min 24": {"scale_factor": 1.2, "min_size_px": 24},
+    "yunet full, min 24": {"method": "yunet", "min_size_px": 24},
+    "yunet half, min 24": {"method": "yunet", "use_scaling": True, "min_size_px": 24},
+    "yunet half, min 16": {"method": "yunet", "use_scaling": True, "min_size_px": 16},
+    "yunet full, min 16": {"method": "yunet", "min_size_px": 16},
+}
+#: The default config's instances: (face height in metres, face_height_min_m, _max_m).
+INSTANCES = {"person": (0.18, 0.15, 0.35), "doll": (0.10, 0.06, 0.15)}
+DISTANCES = (1.0, 1.3, 1.6, 2.0, 2.5, 3.0, 3.5, 4.0)
 
 
 def _bgr(image: np.ndarray) -> np.ndarray:
@@ -149,11 +175,9 @@ def _found(detections, boxes) -> int:
     return hit
 
 
-def _detector(use_scaling: bool, scale_factor: float, equalize: bool, min_size: int):
-    return build_detector({"type": "face", "name": "face", "use_scaling": use_scaling,
-                           "scale_factor": scale_factor, "equalize_histogram": equalize,
-                           "min_size_px": min_size, "face_height_min_m": None,
-                           "face_height_max_m": None})
+def _detector(settings: dict, lo: float | None = None, hi: float | None = None):
+    return build_detector({"type": "face", "name": "face", "face_height_min_m": lo,
+                           "face_height_max_m": hi, **settings})
 
 
 def find(det, bgr: np.ndarray):
@@ -168,7 +192,8 @@ def main() -> None:
     cv2.setNumThreads(1)
     crops = faces(args.faces)
     sizes = (20, 30, 45, 70, 100, 150, 200)
-    conditions = ("rotated 10°", "rotated 20°", "rotated 30°", "turned 40°", "turned 60°",
+    conditions = ("rotated 10°", "rotated 20°", "rotated 30°", "rotated 45°", "turned 40°",
+                  "turned 60°",
                   "dark", "bright", "low contrast", "lower half covered", "left half covered")
     scenes = face_free_scenes()
     print(f"OpenCV {cv2.__version__}, one thread; {len(crops)} faces "
@@ -180,7 +205,7 @@ def main() -> None:
           "face-free scenes; ms per 640x480 frame")
     print(header)
     for name, cfg in CONFIGS.items():
-        det = _detector(*cfg)
+        det = _detector(cfg)
         recall = []
         for size in sizes:
             hit = total = 0
@@ -213,6 +238,30 @@ def main() -> None:
             cv2.equalizeHist(g)
         eq_ms.append((time.thread_time() - t0) * 50.0)
     print(f"equalizeHist alone: {statistics.median(eq_ms):.2f} ms per 640x480 grey frame")
+    distance_recall(crops)
+
+
+def distance_recall(crops: list[np.ndarray]) -> None:
+    """Recall of the height-filtered instances over distance (the default config's ranges)."""
+    camera = PinholeCamera.from_fov(W, H, 58.0, name="kinect")
+    print(f"\nrecall (%) over distance with the height filter, f_y = {camera.fy:.0f} px; "
+          "face px at each distance in brackets")
+    for inst, (height_m, lo, hi) in INSTANCES.items():
+        px = [height_m * camera.fy / d for d in DISTANCES]
+        print(f"{inst} ({height_m} m face, kept {lo}-{hi} m)".ljust(34)
+              + " ".join(f"{d:4.1f}m({p:3.0f})" for d, p in zip(DISTANCES, px, strict=True)))
+        for name, cfg in DISTANCE_CONFIGS.items():
+            det = _detector(cfg, lo, hi)
+            row = []
+            for d, size in zip(DISTANCES, px, strict=True):
+                hit = total = 0
+                for img, boxes in canvases(crops, round(size), "upright"):
+                    depth = np.full((H, W), round(d * 1000), np.uint16)
+                    frame = Frame(stamp=0.0, camera=camera, color=img, depth=depth)
+                    hit += _found(det.find_blobs(frame), boxes)
+                    total += len(boxes)
+                row.append(100.0 * hit / max(total, 1))
+            print(f"  {name:32}" + " ".join(f"{r:9.0f}" for r in row))
 
 
 if __name__ == "__main__":

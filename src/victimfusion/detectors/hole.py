@@ -95,12 +95,14 @@ def _gradient_known(depth: np.ndarray, pixel_scale: float) -> tuple[np.ndarray, 
     """The Sobel gradient magnitude (m per full-resolution pixel; meaningless where not
     known) and whether each pixel and its 8 neighbours have readings."""
     valid = np.isfinite(depth)
-    filled = np.where(valid, depth, np.float32(0.0))
+    valid_u8 = valid.view(np.uint8)
+    filled = np.zeros_like(depth)
+    cv2.copyTo(depth, valid_u8, filled)  # no reading: 0 (a masked copy, faster than np.where)
     # The 3x3 Sobel kernel sums to 8 times the central difference per pixel.
     scale = pixel_scale / 8.0
     gx = cv2.Sobel(filled, cv2.CV_32F, 1, 0, ksize=3, scale=scale)
     gy = cv2.Sobel(filled, cv2.CV_32F, 0, 1, ksize=3, scale=scale)
-    known = cv2.erode(valid.view(np.uint8), _SQUARE3, borderType=cv2.BORDER_REPLICATE)
+    known = cv2.erode(valid_u8, _SQUARE3, borderType=cv2.BORDER_REPLICATE)
     return cv2.magnitude(gx, gy), known.view(bool)
 
 
@@ -198,32 +200,61 @@ def find_holes(
     depth = depth_m.astype(np.float32, copy=False)
     h, w = depth.shape
     gradient, known = _gradient_known(depth, pixel_scale)  # known: no missing neighbour
-    step = gradient > gradient_threshold_m_per_px
-    low = (known & ~step).view(np.uint8)
-    n, labels, stats, centroids = cv2.connectedComponentsWithStats(low, connectivity=4)
-    if n <= 1:
+    # The masks with OpenCV's element-wise operations (uint8 0/255): a few times
+    # faster than numpy's boolean arrays on a 640x480 frame.
+    step = cv2.compare(gradient, float(gradient_threshold_m_per_px), cv2.CMP_GT)
+    low = cv2.bitwise_and(known.view(np.uint8), cv2.bitwise_not(step))
+    # Areas touching the image border are never candidates: a one-pixel frame of
+    # low pixels around the image joins them all into one area, the frame's, which
+    # is labelled first (label 1). OpenCV's statistics pass costs more than the
+    # labelling itself and runs over every pixel; the candidates' statistics come
+    # from their own pixels instead, a few percent of the image.
+    padded = cv2.copyMakeBorder(low, 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=1)
+    n, labels_padded = cv2.connectedComponents(padded, connectivity=4, ltype=cv2.CV_32S)
+    labels = labels_padded[1:-1, 1:-1]
+    points = cv2.findNonZero(cv2.compare(labels, 1, cv2.CMP_GT))  # (x, y), row-major order
+    if points is None:
         return []
-    x, y = stats[:, cv2.CC_STAT_LEFT], stats[:, cv2.CC_STAT_TOP]
-    bw, bh = stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT]
-    area = stats[:, cv2.CC_STAT_AREA]
-    keep = (area >= min_area_px) & (x > 0) & (y > 0) & (x + bw < w) & (y + bh < h)
-    keep[0] = False  # label 0: the non-low pixels
+    points = points.reshape(-1, 2)
+    c_rows, c_cols = points[:, 1], points[:, 0]
+    c_lab = labels[c_rows, c_cols].astype(np.intp)
+    area = np.bincount(c_lab, minlength=n)
+    keep = area >= min_area_px
+    keep[:2] = False  # label 0: the non-low pixels; 1: the areas at the border
     if not keep.any():
         return []
+    # Same dtype as the coordinates (int32): ufunc.at has a fast path only then.
+    x = np.full(n, w, c_cols.dtype)
+    y = np.full(n, h, c_cols.dtype)
+    x_end = np.zeros(n, c_cols.dtype)
+    y_end = np.zeros(n, c_cols.dtype)
+    np.minimum.at(x, c_lab, c_cols)
+    np.minimum.at(y, c_lab, c_rows)
+    np.maximum.at(x_end, c_lab, c_cols)
+    np.maximum.at(y_end, c_lab, c_rows)
+    bw, bh = x_end - x + 1, y_end - y + 1
+    with np.errstate(invalid="ignore", divide="ignore"):
+        centroids = np.stack([np.bincount(c_lab, weights=c_cols, minlength=n) / area,
+                              np.bincount(c_lab, weights=c_rows, minlength=n) / area], axis=1)
     # Label image with only the candidates (others 0), for the dilations.
     # uint16 when the labels fit (half the memory to dilate), else float32 (exact to 2^24).
-    lut = np.where(keep, np.arange(n), 0).astype(np.uint16 if n < 65536 else np.float32)
-    cand = np.take(lut, labels)
+    mine = keep[c_lab]
+    c_rows, c_cols, c_lab = c_rows[mine], c_cols[mine], c_lab[mine]
+    cand = np.zeros((h, w), np.uint16 if n < 65536 else np.float32)
+    cand[c_rows, c_cols] = c_lab
     # Mean depth of each candidate (all its pixels are valid readings).
-    inside_px = cand > 0
-    inside_sum = np.bincount(cand[inside_px].astype(np.intp), weights=depth[inside_px],
-                             minlength=n)
+    inside_sum = np.bincount(c_lab, weights=depth[c_rows, c_cols], minlength=n)
     inside = inside_sum / np.maximum(area, 1)
 
     # Everything judged lies around a candidate: one extraction of those pixels.
     width = max(1, int(surround_width_px))
     outer = cv2.dilate(cand, np.ones((2 * width + 5, 2 * width + 5), np.uint8))
-    rows, cols = np.nonzero((outer > 0) & (cand == 0))
+    around = cv2.bitwise_and(cv2.compare(outer, 0, cv2.CMP_GT), cv2.compare(cand, 0, cv2.CMP_EQ))
+    points = cv2.findNonZero(around)  # (x, y) in row-major order, as np.nonzero
+    if points is None:
+        return []
+    points = points.reshape(-1, 2)
+    rows, cols = points[:, 1], points[:, 0]
     lab_outer = outer[rows, cols].astype(np.intp)
     near_depth = depth[rows, cols]
 
