@@ -66,14 +66,16 @@ class YuNet:
         sha256: Its expected SHA-256, or None not to check.
         score_threshold: Lowest face score kept (0-1).
         nms_threshold: IoU above which overlapping faces are suppressed.
-        top_k: Candidates kept before non-maximum suppression.
+        top_k: Candidate boxes kept before non-maximum suppression. Each face
+            gives a few dozen; 5000 as in the model zoo's demo (with 50, a
+            frame of 24 faces loses 10 of them).
 
     Raises:
         DetectorError: the model fails its check or OpenCV cannot load it.
     """
 
     def __init__(self, path: str | Path, sha256: str | None, score_threshold: float,
-                 nms_threshold: float, top_k: int = 50) -> None:
+                 nms_threshold: float, top_k: int = 5000) -> None:
         data = read_verified_model(path, sha256)
         try:
             self._net = cv2.FaceDetectorYN.create(
