@@ -17,13 +17,16 @@ Four tables:
 1. Each detector alone, full resolution and ``use_scaling`` (0.5): median and
    worst ms over all frames, and features per frame.
 2. The hole detector against the one before it (``hole_baseline.py``: missing
-   depth counted as steps, a Python loop over areas) on the same frames:
-   holes per frame in the scenes without holes, recesses found, ms.
+   depth counted as steps, a Python loop over areas) and against its own
+   previous vectorised version (``hole_vectorised_v1.py``, whose holes it
+   must match) on the same frames: holes per frame in the scenes without
+   holes, recesses found, ms.
 3. The default configuration (``victimfusion/defaults/config.yaml``) run as
    the camera delivers frames, each detector at its ``frame_rate``: ms per
    frame (mean, worst), the worst frame on which every detector is due, and
    the share of frames over the budget; before (thesis hole detector, face
-   with ``equalizeHist``, one ray cast per blob) and after.
+   with ``equalizeHist``, one ray cast per blob), the thesis profile now
+   (Haar faces) and the default profile now (YuNet faces).
 4. Heat with a map: runs per second with 5 blobs, one cast per blob against
    one batched cast.
 
@@ -76,6 +79,7 @@ SCENES = (*HOLE_FREE, "holed_wall")
 DETECTORS = {
     "color": {"type": "color", "hue_min_deg": 340, "hue_max_deg": 20},
     "face": {"type": "face"},
+    "face yunet": {"type": "face", "method": "yunet"},
     "hole": {"type": "hole"},
     "motion": {"type": "motion"},
     "qr": {"type": "qr"},
@@ -237,9 +241,10 @@ def holes(frames: dict[str, list[Frame]]) -> None:
                   f"{vx:7.2f} | {ac:15.1f} {am:7.2f} {ax:7.2f}{note}")
 
 
-def schedule(frames: dict[str, list[Frame]], before: bool) -> list[float]:
-    """ms of each RGB-D frame with the default config's camera detectors at their rates."""
-    config = load_config()
+def schedule(frames: dict[str, list[Frame]], before: bool,
+             profile: str | None = None) -> list[float]:
+    """ms of each RGB-D frame with a profile's camera detectors at their rates."""
+    config = load_config(profile=profile)
     specs = {k: v for k, v in config.detectors.items() if k.startswith("kinect")}
     totals: list[float] = []
     all_due: list[float] = []
@@ -273,8 +278,10 @@ def default_config_table(frames: dict[str, list[Frame]]) -> None:
     print(f"\n3. The default config's RGB-D detectors at their frame rates, {RGBD_HZ:.0f} Hz "
           f"frames (budget {budget:.1f} ms)")
     print(f"{'':28} {'mean ms':>8} {'worst ms':>9} {'worst, all due':>15} {'over budget':>12}")
-    for label, before in (("before (thesis hole, eq)", True), ("after", False)):
-        values = schedule(frames, before)
+    rows = (("before (thesis hole, eq)", True, "thesis"), ("thesis profile now", False, "thesis"),
+            ("default profile now", False, "default"))
+    for label, before, profile in rows:
+        values = schedule(frames, before, profile)
         worst_all_due = -values[-1]
         totals = values[:-1]
         over = 100.0 * sum(t > budget for t in totals) / len(totals)
