@@ -57,3 +57,14 @@ object_types:
     weights: {face: -2.0, heat: -2.0, hole: -2.0, motion: 1.0, qr: 0.0, verified_victim: -5.0, false_victim: -5.0}
     presence: {face: 0.05, heat: 0.05, hole: 0.05, motion: 0.9, qr: 0.05}
     color: [0.0, 0.8, 0.2]
+
+# Faces with YuNet (`method: yunet`: OpenCV's CNN face detector, its model
+# bundled): on the same images (benchmarks/bench_face.py) it finds more faces
+# than the Haar cascade at every size, rotated, turned, dark and half covered,
+# with fewer false ones. At half resolution (320x240, ~6 ms a frame on one
+# core) it runs on every 30 Hz frame. min_size_px 20 (10 px in the half-size
+# image, which YuNet still finds): a baby doll's 0.10 m face is 23 px at its
+# 2.5 m range. The thesis profile keeps the cascade at 3 Hz.
+detectors:
+  kinect_face_person: {method: yunet, frame_rate: 30.0, min_size_px: 20}
+  kinect_face_doll: {method: yunet, frame_rate: 30.0, min_size_px: 20}
