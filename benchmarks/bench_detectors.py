@@ -79,7 +79,7 @@ SCENES = (*HOLE_FREE, "holed_wall")
 DETECTORS = {
     "color": {"type": "color", "hue_min_deg": 340, "hue_max_deg": 20},
     "face": {"type": "face"},
-    "face yunet": {"type": "face", "method": "yunet"},
+    "face_yunet": {"type": "face", "method": "yunet"},
     "hole": {"type": "hole"},
     "motion": {"type": "motion"},
     "qr": {"type": "qr"},

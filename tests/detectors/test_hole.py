@@ -210,3 +210,13 @@ def test_dropouts_on_a_plane_never_make_a_hole(z0, tilt_u, tilt_v, n_dropouts, s
         cv2.circle(mask, (int(u), int(v)), int(r), 1, -1)
     depth[mask > 0] = np.nan
     assert find_holes(depth, 288.0, 288.0, 0.03, 0.05, 0.05, 0.8, min_area_px=8) == []
+
+
+def test_a_recess_near_the_border_but_not_touching_it_is_found_with_its_box(kinect, box_on_wall):
+    # Columns 11-50: the wall between it and the image border is a separate area
+    # (which touches the border); the recess's own box and centre are exact.
+    depth = box_on_wall(kinect, wall_m=2.0, box_m=2.3, center_px=(31, 240), half_px=20)
+    (blob,) = _hole_detector().process(Frame(stamp=0.0, camera=kinect, depth=depth)).blobs
+    assert (blob.u, blob.v) == pytest.approx((30.5, 239.5))
+    assert (blob.width_px, blob.height_px) == (40.0, 40.0)
+    assert blob.area_px == 38 * 38  # inside the one-pixel Sobel band of its edge
