@@ -94,14 +94,13 @@ def depth_gradient(depth_m: np.ndarray, pixel_scale: float = 1.0) -> np.ndarray:
 def _gradient_known(depth: np.ndarray, pixel_scale: float) -> tuple[np.ndarray, np.ndarray]:
     """The Sobel gradient magnitude (m per full-resolution pixel; meaningless where not
     known) and whether each pixel and its 8 neighbours have readings."""
-    valid = np.isfinite(depth)
-    valid_u8 = valid.view(np.uint8)
-    filled = np.zeros_like(depth)
-    cv2.copyTo(depth, valid_u8, filled)  # no reading: 0 (a masked copy, faster than np.where)
-    # The 3x3 Sobel kernel sums to 8 times the central difference per pixel.
+    valid_u8 = np.isfinite(depth).view(np.uint8)
+    # The 3x3 Sobel kernel sums to 8 times the central difference per pixel. It
+    # runs on the depth as it is: a missing reading (NaN) spoils only the 3x3
+    # neighbourhood around it, exactly the pixels that are not known.
     scale = pixel_scale / 8.0
-    gx = cv2.Sobel(filled, cv2.CV_32F, 1, 0, ksize=3, scale=scale)
-    gy = cv2.Sobel(filled, cv2.CV_32F, 0, 1, ksize=3, scale=scale)
+    gx = cv2.Sobel(depth, cv2.CV_32F, 1, 0, ksize=3, scale=scale)
+    gy = cv2.Sobel(depth, cv2.CV_32F, 0, 1, ksize=3, scale=scale)
     known = cv2.erode(valid_u8, _SQUARE3, borderType=cv2.BORDER_REPLICATE)
     return cv2.magnitude(gx, gy), known.view(bool)
 
