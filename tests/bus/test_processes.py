@@ -114,7 +114,7 @@ def test_three_processes_give_the_objects_of_the_in_process_replay(bag, referenc
                           "--wait-for", "detectors", "--wait-for", "world", log="sensors")
         assert sensors.wait(timeout=120) == 0, g.log("sensors")
         assert world.wait(timeout=60) == 0, g.log("world")
-    assert "148 messages, 0 skipped" in g.log("world")
+    assert "208 messages, 0 skipped" in g.log("world")  # the default profile: faces at 30 Hz
     assert json.loads((out / "objects.json").read_text()) == reference
 
 
@@ -248,7 +248,7 @@ def test_two_robots_into_one_world_model_give_each_victim_once(bag, tmp_path):
         for proc in sensors:
             assert proc.wait(timeout=180) == 0
         assert world.wait(timeout=60) == 0, g.log("world")
-    assert "296 messages, 0 skipped" in g.log("world")  # both robots' 148 batches
+    assert "416 messages, 0 skipped" in g.log("world")  # both robots' 208 batches
     objects = json.loads((out / "objects.json").read_text())["objects"]
     near_face = [o for o in objects if sum((a - b) ** 2 for a, b in
                                            zip(o["position"], FACE_CENTRE, strict=True)) < 0.04]

@@ -60,11 +60,13 @@ object_types:
 
 # Faces with YuNet (`method: yunet`: OpenCV's CNN face detector, its model
 # bundled): on the same images (benchmarks/bench_face.py) it finds more faces
-# than the Haar cascade at every size, rotated, turned, dark and half covered,
-# with fewer false ones. At half resolution (320x240, ~6 ms a frame on one
-# core) it runs on every 30 Hz frame. min_size_px 20 (10 px in the half-size
-# image, which YuNet still finds): a baby doll's 0.10 m face is 23 px at its
-# 2.5 m range. The thesis profile keeps the cascade at 3 Hz.
+# than the Haar cascade at every size, rotated in the image plane, dark and
+# half covered, with fewer false ones, in a third of the time (~20 ms a
+# 640x480 frame on one core), so it runs on every 30 Hz frame. At full
+# resolution with min_size_px 16 it keeps finding a baby doll's 0.10 m face
+# to 2.5 m (23 px) and an adult's to 3.5 m; at half resolution (6 ms) it loses
+# faces under ~40 px, the doll beyond 1.3 m, as the cascade at half size does.
+# The thesis profile keeps the cascade at 3 Hz.
 detectors:
-  kinect_face_person: {method: yunet, frame_rate: 30.0, min_size_px: 20}
-  kinect_face_doll: {method: yunet, frame_rate: 30.0, min_size_px: 20}
+  kinect_face_person: {method: yunet, use_scaling: false, frame_rate: 30.0, min_size_px: 16}
+  kinect_face_doll: {method: yunet, use_scaling: false, frame_rate: 30.0, min_size_px: 16}
