@@ -28,7 +28,7 @@ pixel height a face of 0.18 m (an adult's face as the detectors frame it) or
 length (metres = pixels * depth / f_y, 4.2.2), on a depth image at that
 distance. A face counts only when its instance keeps it.
 
-Run:  python3 benchmarks/bench_face.py [--faces N]
+Run:  python3 benchmarks/bench_face.py [--faces N] [--only yunet]
 """
 
 from __future__ import annotations
@@ -56,6 +56,7 @@ CONFIGS = {
                                  "equalize_histogram": True},
     "haar half, 1.2 (thesis prof)": {"use_scaling": True, "scale_factor": 1.2},
     "yunet full 640x480": {"method": "yunet"},
+    "yunet 0.75 480x360": {"method": "yunet", "use_scaling": True, "scaling_factor": 0.75},
     "yunet half 320x240": {"method": "yunet", "use_scaling": True},
     "yunet half, score 0.5": {"method": "yunet", "use_scaling": True, "score_threshold": 0.5},
 }
@@ -69,6 +70,8 @@ DISTANCE_CONFIGS = {
     "yunet half, min 24": {"method": "yunet", "use_scaling": True, "min_size_px": 24},
     "yunet half, min 16": {"method": "yunet", "use_scaling": True, "min_size_px": 16},
     "yunet full, min 16": {"method": "yunet", "min_size_px": 16},
+    "yunet 0.75, min 16 (default)": {"method": "yunet", "use_scaling": True,
+                                     "scaling_factor": 0.75, "min_size_px": 16},
 }
 #: The default config's instances: (face height in metres, face_height_min_m, _max_m).
 INSTANCES = {"person": (0.18, 0.15, 0.35), "doll": (0.10, 0.06, 0.15)}
@@ -188,7 +191,11 @@ def find(det, bgr: np.ndarray):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--faces", type=int, default=100, help="LFW faces used (max 100)")
+    parser.add_argument("--only", default="", help="only the settings whose name contains this")
     args = parser.parse_args()
+    for table in (CONFIGS, DISTANCE_CONFIGS):
+        for name in [n for n in table if args.only not in n]:
+            del table[name]
     cv2.setNumThreads(1)
     crops = faces(args.faces)
     sizes = (20, 30, 45, 70, 100, 150, 200)

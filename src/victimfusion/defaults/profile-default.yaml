@@ -61,12 +61,16 @@ object_types:
 # Faces with YuNet (`method: yunet`: OpenCV's CNN face detector, its model
 # bundled): on the same images (benchmarks/bench_face.py) it finds more faces
 # than the Haar cascade at every size, rotated in the image plane, dark and
-# half covered, with fewer false ones, in a third of the time (~20 ms a
-# 640x480 frame on one core), so it runs on every 30 Hz frame. At full
-# resolution with min_size_px 16 it keeps finding a baby doll's 0.10 m face
-# to 2.5 m (23 px) and an adult's to 3.5 m; at half resolution (6 ms) it loses
-# faces under ~40 px, the doll beyond 1.3 m, as the cascade at half size does.
-# The thesis profile keeps the cascade at 3 Hz.
+# half covered, with fewer false ones, in a third of the time. On a 480x360
+# image (scaling_factor 0.75, ~11 ms a frame on one core) with min_size_px
+# 16 it finds an adult's face to 3 m and a baby doll's 0.10 m face to about
+# 2 m (the thesis profile's half-size cascade: 2 m and 1.3 m); at 15 Hz the
+# camera's detectors stay within a 30 Hz frame's 33 ms (bench_detectors.py).
+# Full size finds the doll to 2.5 m but, on every frame, costs ~20 ms; half
+# size (6 ms) loses the doll beyond 1.3 m. The thesis profile keeps the
+# cascade at 3 Hz.
 detectors:
-  kinect_face_person: {method: yunet, use_scaling: false, frame_rate: 30.0, min_size_px: 16}
-  kinect_face_doll: {method: yunet, use_scaling: false, frame_rate: 30.0, min_size_px: 16}
+  kinect_face_person: {method: yunet, use_scaling: true, scaling_factor: 0.75, frame_rate: 15.0,
+                       min_size_px: 16}
+  kinect_face_doll: {method: yunet, use_scaling: true, scaling_factor: 0.75, frame_rate: 15.0,
+                     min_size_px: 16}
