@@ -26,7 +26,8 @@ Four tables:
    frame (mean, worst), the worst frame on which every detector is due, and
    the share of frames over the budget; before (thesis hole detector, face
    with ``equalizeHist``, one ray cast per blob), the thesis profile now
-   (Haar faces) and the default profile now (YuNet faces).
+   (Haar faces), the default profile now (YuNet faces) and the default
+   profile with YuNet at other sizes and rates (``FACE_VARIANTS``).
 4. Heat with a map: runs per second with 5 blobs, one cast per blob against
    one batched cast.
 
@@ -241,11 +242,21 @@ def holes(frames: dict[str, list[Frame]]) -> None:
                   f"{vx:7.2f} | {ac:15.1f} {am:7.2f} {ax:7.2f}{note}")
 
 
+#: Face settings tried in the default profile's schedule (table 3): label -> changes.
+FACE_VARIANTS = {
+    "default, yunet full size 30 Hz": {"use_scaling": False, "frame_rate": 30.0},
+    "default, yunet full size 15 Hz": {"use_scaling": False, "frame_rate": 15.0},
+    "default, yunet 0.75 30 Hz": {"frame_rate": 30.0},
+    "default, yunet half 30 Hz": {"scaling_factor": 0.5, "frame_rate": 30.0},
+}
+
+
 def schedule(frames: dict[str, list[Frame]], before: bool,
-             profile: str | None = None) -> list[float]:
+             profile: str | None = None, face: dict | None = None) -> list[float]:
     """ms of each RGB-D frame with a profile's camera detectors at their rates."""
     config = load_config(profile=profile)
-    specs = {k: v for k, v in config.detectors.items() if k.startswith("kinect")}
+    specs = {k: ({**v, **face} if face and v.get("type") == "face" else v)
+             for k, v in config.detectors.items() if k.startswith("kinect")}
     totals: list[float] = []
     all_due: list[float] = []
     for scene_frames in frames.values():  # each scene a recording of its own
@@ -277,15 +288,17 @@ def default_config_table(frames: dict[str, list[Frame]]) -> None:
     budget = 1000.0 / RGBD_HZ
     print(f"\n3. The default config's RGB-D detectors at their frame rates, {RGBD_HZ:.0f} Hz "
           f"frames (budget {budget:.1f} ms)")
-    print(f"{'':28} {'mean ms':>8} {'worst ms':>9} {'worst, all due':>15} {'over budget':>12}")
-    rows = (("before (thesis hole, eq)", True, "thesis"), ("thesis profile now", False, "thesis"),
-            ("default profile now", False, "default"))
-    for label, before, profile in rows:
-        values = schedule(frames, before, profile)
+    rows = [("before (thesis hole, eq)", True, "thesis", None),
+            ("thesis profile now", False, "thesis", None),
+            ("default profile now", False, "default", None)]
+    rows += [(label, False, "default", face) for label, face in FACE_VARIANTS.items()]
+    print(f"{'':32} {'mean ms':>8} {'worst ms':>9} {'worst, all due':>15} {'over budget':>12}")
+    for label, before, profile, face in rows:
+        values = schedule(frames, before, profile, face)
         worst_all_due = -values[-1]
         totals = values[:-1]
         over = 100.0 * sum(t > budget for t in totals) / len(totals)
-        print(f"{label:28} {statistics.mean(totals):8.2f} {max(totals):9.2f} "
+        print(f"{label:32} {statistics.mean(totals):8.2f} {max(totals):9.2f} "
               f"{worst_all_due:15.2f} {over:11.0f}%")
 
 
