@@ -246,7 +246,7 @@ def holes(frames: dict[str, list[Frame]]) -> None:
 FACE_VARIANTS = {
     "default, yunet full size 30 Hz": {"use_scaling": False, "frame_rate": 30.0},
     "default, yunet full size 15 Hz": {"use_scaling": False, "frame_rate": 15.0},
-    "default, yunet 0.75 30 Hz": {"frame_rate": 30.0},
+    "default, yunet 0.75 15 Hz": {"frame_rate": 15.0},
     "default, yunet half 30 Hz": {"scaling_factor": 0.5, "frame_rate": 30.0},
 }
 

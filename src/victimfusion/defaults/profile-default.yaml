@@ -64,13 +64,13 @@ object_types:
 # half covered, with fewer false ones, in a third of the time. On a 480x360
 # image (scaling_factor 0.75, ~11 ms a frame on one core) with min_size_px
 # 16 it finds an adult's face to 3 m and a baby doll's 0.10 m face to about
-# 2 m (the thesis profile's half-size cascade: 2 m and 1.3 m); at 15 Hz the
-# camera's detectors stay within a 30 Hz frame's 33 ms (bench_detectors.py).
-# Full size finds the doll to 2.5 m but, on every frame, costs ~20 ms; half
-# size (6 ms) loses the doll beyond 1.3 m. The thesis profile keeps the
-# cascade at 3 Hz.
+# 2 m (the thesis profile's half-size cascade: 2 m and 1.3 m), and on every
+# 30 Hz frame the camera's detectors stay within its 33 ms (bench_detectors.py:
+# worst frame 26 ms). Full size finds the doll to 2.5 m but costs ~20 ms a
+# frame (over budget on some frames at 30 Hz); half size (6 ms) loses the doll
+# beyond 1.3 m. The thesis profile keeps the cascade at 3 Hz.
 detectors:
-  kinect_face_person: {method: yunet, use_scaling: true, scaling_factor: 0.75, frame_rate: 15.0,
+  kinect_face_person: {method: yunet, use_scaling: true, scaling_factor: 0.75, frame_rate: 30.0,
                        min_size_px: 16}
-  kinect_face_doll: {method: yunet, use_scaling: true, scaling_factor: 0.75, frame_rate: 15.0,
+  kinect_face_doll: {method: yunet, use_scaling: true, scaling_factor: 0.75, frame_rate: 30.0,
                      min_size_px: 16}
