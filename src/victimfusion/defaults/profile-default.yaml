@@ -66,7 +66,7 @@ object_types:
 # 16 it finds an adult's face to 3 m and a baby doll's 0.10 m face to about
 # 2 m (the thesis profile's half-size cascade: 2 m and 1.3 m), and on every
 # 30 Hz frame the camera's detectors stay within its 33 ms (bench_detectors.py:
-# worst frame 26 ms). Full size finds the doll to 2.5 m but costs ~20 ms a
+# worst frame 27 ms). Full size finds the doll to 2.5 m but costs ~20 ms a
 # frame (over budget on some frames at 30 Hz); half size (6 ms) loses the doll
 # beyond 1.3 m. The thesis profile keeps the cascade at 3 Hz.
 detectors:
