@@ -98,7 +98,7 @@ def test_a_fifo_or_a_device_is_not_read(tmp_path):
 
 
 def test_config_check_loads_the_cascades_and_checks_the_map(tmp_path):
-    face = "detectors:\n  kinect_face_person:\n    cascade: "
+    face = "detectors:\n  kinect_face_person:\n    method: haar\n    cascade: "
     not_a_cascade = write(tmp_path, face + "/etc/hostname\n")
     res = cli("config", "check", str(not_a_cascade))
     assert res.returncode == 2 and "not a Haar cascade" in res.stderr, res.stderr

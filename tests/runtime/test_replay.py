@@ -57,7 +57,8 @@ def test_every_frame_is_made_and_every_detector_runs_at_its_rate(replays, bags, 
     }
     runs = {name: c["runs"] for name, c in source.stage.counts.items()}
     # Table 5.1 frame rates of the default config on a 10 Hz camera over 4 s
-    assert runs["kinect_face_person"] == runs["kinect_face_doll"] == 10  # 3 Hz: every 4th frame
+    # Faces in the default profile: YuNet at 30 Hz, every frame (the thesis profile: 3 Hz)
+    assert runs["kinect_face_person"] == runs["kinect_face_doll"] == 40
     assert runs["kinect_qr"] == runs["kinect_hole"] == runs["thermal_heat"] == 40
 
 
