@@ -60,11 +60,11 @@ object_types:
 
 # Faces with YuNet (`method: yunet`: OpenCV's CNN face detector, its model
 # bundled): on the same images (benchmarks/bench_face.py) it finds more faces
-# than the Haar cascade at every size, rotated in the image plane, dark and
+# than the Haar cascade at every size from 30 px, rotated in the plane, dark and
 # half covered, with fewer false ones, in a third of the time. On a 480x360
-# image (scaling_factor 0.75, ~11 ms a frame on one core) with min_size_px
+# image (scaling_factor 0.75, ~15 ms a frame on one core) with min_size_px
 # 16 it finds an adult's face to 3 m and a baby doll's 0.10 m face to about
-# 2 m (the thesis profile's half-size cascade: 2 m and 1.3 m), and on every
+# 2 m (the thesis profile's half-size cascade: 2 m and 1 m), and on every
 # 30 Hz frame the camera's detectors stay within its 33 ms (bench_detectors.py:
 # worst frame 27 ms). Full size finds the doll to 2.5 m but costs ~20 ms a
 # frame (over budget on some frames at 30 Hz); half size (6 ms) loses the doll
