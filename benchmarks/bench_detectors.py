@@ -17,13 +17,17 @@ Four tables:
 1. Each detector alone, full resolution and ``use_scaling`` (0.5): median and
    worst ms over all frames, and features per frame.
 2. The hole detector against the one before it (``hole_baseline.py``: missing
-   depth counted as steps, a Python loop over areas) on the same frames:
-   holes per frame in the scenes without holes, recesses found, ms.
+   depth counted as steps, a Python loop over areas) and against its own
+   previous vectorised version (``hole_vectorised_v1.py``, whose holes it
+   must match) on the same frames: holes per frame in the scenes without
+   holes, recesses found, ms.
 3. The default configuration (``victimfusion/defaults/config.yaml``) run as
    the camera delivers frames, each detector at its ``frame_rate``: ms per
    frame (mean, worst), the worst frame on which every detector is due, and
    the share of frames over the budget; before (thesis hole detector, face
-   with ``equalizeHist``, one ray cast per blob) and after.
+   with ``equalizeHist``, one ray cast per blob), the thesis profile now
+   (Haar faces), the default profile now (YuNet faces) and the default
+   profile with YuNet at other sizes and rates (``FACE_VARIANTS``).
 4. Heat with a map: runs per second with 5 blobs, one cast per blob against
    one batched cast.
 
@@ -61,11 +65,13 @@ from victimfusion.sim.rgbd_scenes import HOLE_FREE, Box, holed_wall, render, sce
 
 try:  # run as a script from the repository root or from benchmarks/
     from hole_baseline import find_holes_loop
+    from hole_vectorised_v1 import find_holes_v1
 except ImportError:  # pragma: no cover
     import sys
 
     sys.path.insert(0, str(Path(__file__).parent))
     from hole_baseline import find_holes_loop
+    from hole_vectorised_v1 import find_holes_v1
 
 RGBD_HZ, THERMAL_HZ = 30.0, 120.0
 CAMERA = PinholeCamera.from_fov(640, 480, 58.0, name="kinect")
@@ -74,6 +80,7 @@ SCENES = (*HOLE_FREE, "holed_wall")
 DETECTORS = {
     "color": {"type": "color", "hue_min_deg": 340, "hue_max_deg": 20},
     "face": {"type": "face"},
+    "face_yunet": {"type": "face", "method": "yunet"},
     "hole": {"type": "hole"},
     "motion": {"type": "motion"},
     "qr": {"type": "qr"},
@@ -156,6 +163,20 @@ class BaselineHoleDetector(HoleDetector):
         return self.upscale_blobs(blobs, su, sv)
 
 
+class VectorisedV1HoleDetector(HoleDetector):
+    """The vectorised hole detector before its speed-up (``hole_vectorised_v1.py``)."""
+
+    def find_blobs(self, frame: Frame) -> list[Blob]:
+        import victimfusion.detectors.hole as hole_module
+
+        current = hole_module.find_holes
+        hole_module.find_holes = find_holes_v1
+        try:
+            return super().find_blobs(frame)
+        finally:
+            hole_module.find_holes = current
+
+
 def _timed(det, frame) -> tuple[float, object]:
     """CPU milliseconds of one run (this thread's: other load on the machine does not count)."""
     t0 = time.thread_time()
@@ -192,16 +213,19 @@ def _invalid_components(frame: Frame) -> int:
 
 
 def holes(frames: dict[str, list[Frame]]) -> None:
-    print("\n2. Hole detector: before (missing depth = step, loop over areas) and after, "
-          "same frames")
+    print("\n2. Hole detector: before (missing depth = step, loop over areas), the vectorised "
+          "one before its speed-up (v1) and now, same frames")
     print(f"{'scene':12} {'dropout areas':>13} | {'before holes/frame':>18} {'ms med':>7} "
-          f"{'ms max':>7} | {'after holes/frame':>17} {'ms med':>7} {'ms max':>7}")
+          f"{'ms max':>7} | {'v1 ms med':>9} {'ms max':>7} | {'now holes/frame':>15} "
+          f"{'ms med':>7} {'ms max':>7}")
     for scaled in (False, True):
         settings = HoleSettings(name="hole", use_scaling=scaled)
         print(f"-- {'half' if scaled else 'full'} resolution")
         for name, scene_frames in frames.items():
             cells = []
-            for det in (BaselineHoleDetector(settings), HoleDetector(settings)):
+            dets = (BaselineHoleDetector(settings), VectorisedV1HoleDetector(settings),
+                    HoleDetector(settings))
+            for det in dets:
                 det.process(scene_frames[0])
                 counts, times = [], []
                 for frame in scene_frames:
@@ -211,16 +235,28 @@ def holes(frames: dict[str, list[Frame]]) -> None:
                     counts.append(len(result.blobs))
                 cells.append((statistics.mean(counts), statistics.median(times), max(times)))
             areas = statistics.mean(_invalid_components(f) for f in scene_frames)
-            (bc, bm, bx), (ac, am, ax) = cells
+            (bc, bm, bx), (vc, vm, vx), (ac, am, ax) = cells
+            assert vc == ac, f"{name}: v1 found {vc} holes per frame, now {ac}"
             note = " (3 recesses)" if name == "holed_wall" else ""
-            print(f"{name:12} {areas:13.0f} | {bc:18.1f} {bm:7.2f} {bx:7.2f} | {ac:17.1f} "
-                  f"{am:7.2f} {ax:7.2f}{note}")
+            print(f"{name:12} {areas:13.0f} | {bc:18.1f} {bm:7.2f} {bx:7.2f} | {vm:9.2f} "
+                  f"{vx:7.2f} | {ac:15.1f} {am:7.2f} {ax:7.2f}{note}")
 
 
-def schedule(frames: dict[str, list[Frame]], before: bool) -> list[float]:
-    """ms of each RGB-D frame with the default config's camera detectors at their rates."""
-    config = load_config()
-    specs = {k: v for k, v in config.detectors.items() if k.startswith("kinect")}
+#: Face settings tried in the default profile's schedule (table 3): label -> changes.
+FACE_VARIANTS = {
+    "default, yunet full size 30 Hz": {"use_scaling": False, "frame_rate": 30.0},
+    "default, yunet full size 15 Hz": {"use_scaling": False, "frame_rate": 15.0},
+    "default, yunet 0.75 15 Hz": {"frame_rate": 15.0},
+    "default, yunet half 30 Hz": {"scaling_factor": 0.5, "frame_rate": 30.0},
+}
+
+
+def schedule(frames: dict[str, list[Frame]], before: bool,
+             profile: str | None = None, face: dict | None = None) -> list[float]:
+    """ms of each RGB-D frame with a profile's camera detectors at their rates."""
+    config = load_config(profile=profile)
+    specs = {k: ({**v, **face} if face and v.get("type") == "face" else v)
+             for k, v in config.detectors.items() if k.startswith("kinect")}
     totals: list[float] = []
     all_due: list[float] = []
     for scene_frames in frames.values():  # each scene a recording of its own
@@ -252,13 +288,17 @@ def default_config_table(frames: dict[str, list[Frame]]) -> None:
     budget = 1000.0 / RGBD_HZ
     print(f"\n3. The default config's RGB-D detectors at their frame rates, {RGBD_HZ:.0f} Hz "
           f"frames (budget {budget:.1f} ms)")
-    print(f"{'':28} {'mean ms':>8} {'worst ms':>9} {'worst, all due':>15} {'over budget':>12}")
-    for label, before in (("before (thesis hole, eq)", True), ("after", False)):
-        values = schedule(frames, before)
+    rows = [("before (thesis hole, eq)", True, "thesis", None),
+            ("thesis profile now", False, "thesis", None),
+            ("default profile now", False, "default", None)]
+    rows += [(label, False, "default", face) for label, face in FACE_VARIANTS.items()]
+    print(f"{'':32} {'mean ms':>8} {'worst ms':>9} {'worst, all due':>15} {'over budget':>12}")
+    for label, before, profile, face in rows:
+        values = schedule(frames, before, profile, face)
         worst_all_due = -values[-1]
         totals = values[:-1]
         over = 100.0 * sum(t > budget for t in totals) / len(totals)
-        print(f"{label:28} {statistics.mean(totals):8.2f} {max(totals):9.2f} "
+        print(f"{label:32} {statistics.mean(totals):8.2f} {max(totals):9.2f} "
               f"{worst_all_due:15.2f} {over:11.0f}%")
 
 
