@@ -207,7 +207,9 @@ class TeamModel(WorldModel):
         return self._fuse()
 
     def fusion_tracks(self) -> list[FusionTrack]:
-        own = super().fusion_tracks()  # the station's verification tracks
+        # the station's verification tracks, then the robots' merged ones; keys are
+        # their places in this list (the world model's own keys may be type << 40 | n)
+        own = [replace(t, key=k) for k, t in enumerate(super().fusion_tracks())]
         order = {name: k for k, name in enumerate(self.config.feature_types)}
         method = self.config.fusion.position_method
         out = list(own)
@@ -219,16 +221,26 @@ class TeamModel(WorldModel):
                 weight=track_weight(method, cfg.fusion_weight, t.radius)))
         return out
 
-    def _make_object(self, h: Hypothesis) -> ObjectSnapshot:
-        obj = super()._make_object(h)
+    def _make_object(
+        self,
+        h: Hypothesis,
+        evidence: dict[str, tuple[int, int]] | None = None,
+        attributes: dict[str, float] | None = None,
+    ) -> ObjectSnapshot:
+        obj = super()._make_object(h, evidence, attributes)
         members = tuple(m for t in h.tracks for m in self._members.get(t.id, (t.id,)))
         return replace(obj, tracks=members)
 
-    def _classify(self, h: Hypothesis) -> tuple[str, dict[str, float]]:
+    def _classify(
+        self,
+        h: Hypothesis,
+        evidence: dict[str, tuple[int, int]] | None = None,
+        attributes: dict[str, float] | None = None,
+    ) -> tuple[str, dict[str, float]]:
         names = self._rules.type_names
         verified = any(self.trackers[names[t.type_index]].config.verification for t in h.tracks)
         if not self.robot_classes or verified:
-            return super()._classify(h)
+            return super()._classify(h, evidence, attributes)
         members = {m for t in h.tracks for m in self._members.get(t.id, (t.id,))}
         best: tuple[int, float, str, dict[str, float]] | None = None
         for robot, doc in sorted(self.robot_objects.items()):
@@ -238,7 +250,7 @@ class TeamModel(WorldModel):
                     best = (shared, float(o["probability"]), str(o["type"]),
                             {k: float(v) for k, v in o.get("scores", {}).items()})
         if best is None:
-            return super()._classify(h)  # eq. 4.29 until a robot's object is heard
+            return super()._classify(h, evidence, attributes)  # eq. 4.29 until one is heard
         return best[2], best[3]
 
     def tracks(self, include_tentative: bool = False) -> list[Any]:
