@@ -544,7 +544,7 @@ class WorldModel:
                 f"(this config: {self.config.classify.method})"
             )
         elsewhere = {t for o in self._objects for t in o.tracks}.difference(track_ids)
-        return object_evidence(list(track_ids), self.trackers, self._evidence, elsewhere)
+        return object_evidence(list(track_ids), self.trackers, self._evidence, elsewhere=elsewhere)
 
     def _classify(
         self,

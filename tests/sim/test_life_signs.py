@@ -44,9 +44,14 @@ def test_the_hidden_victim_is_reported_as_a_possible_victim(hidden_run):
     victims = run.evaluation["victims"]
     assert victims["found_victims"] == 2 and victims["false_victims"] == 0
     assert victims["duplicate_victims"] == 0
-    # the CO2 tracks are area reports around the victims (radius = the sensor's range)
+    # the CO2 tracks (spheres of the sensor's range around the robot) join the objects
+    # they surround (the default profile's mahalanobis fusion cost counts their extent);
+    # any left alone would be area reports, never false victims
+    co2 = [t for o in objects.values() for t in o["tracks"] if t.startswith("co2/")]
+    assert co2 and all(any(t in objects[e["found"]]["tracks"] for e in (seen, hidden))
+                       for t in co2)
     areas = [o for o in victims["per_object"] if o["verdict"] == "area_report"]
-    assert areas and all(objects[o["id"]]["radius"] == pytest.approx(2.5) for o in areas)
+    assert all(objects[o["id"]]["radius"] == pytest.approx(2.5) for o in areas)
 
 
 def test_no_camera_feature_of_the_hidden_victim_is_ever_emitted(hidden_run):
