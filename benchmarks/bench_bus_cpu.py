@@ -72,7 +72,9 @@ def main() -> None:
                    for x in ("--connect", f"tcp/127.0.0.1:{p}")]
         return subprocess.Popen([sys.executable, "-m", "victimfusion", "node", *a, "-c",
                                  str(config), "--listen", f"tcp/127.0.0.1:{ports[slot]}",
-                                 *connect], env=ENV, stdout=subprocess.PIPE,
+                                 *connect], env=ENV,
+                                # a file, not a pipe nobody reads: a full pipe would stall a node
+                                stdout=open(tmp / f"{a[0]}.log", "w"),  # noqa: SIM115
                                 stderr=subprocess.STDOUT, text=True)
 
     procs = {}
