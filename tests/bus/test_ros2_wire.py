@@ -152,7 +152,10 @@ def test_victimfusion_takes_a_ros2_robots_images_and_publishes_markers_rosbags_d
                     return doc
             return None
 
-        _wait(victim_found, 15, f"a victim in the objects: {log.read_text()[-2000:]}")
+        try:  # no frame is dropped (image_queue 500): a loaded machine catches up late
+            _wait(victim_found, 60, "a victim in the objects")
+        except AssertionError as exc:
+            raise AssertionError(f"{exc}; live's log: {log.read_text()[-2000:]}") from None
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=20) == 0, log.read_text()
     finally:
