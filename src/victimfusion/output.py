@@ -21,6 +21,7 @@ __all__ = [
     "atomic_write_text",
     "default_run_dir",
     "json_document",
+    "replace_temp",
     "save_map",
     "write_json",
     "write_temp",
@@ -64,7 +65,15 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
         OSError: the folder is not writable, the disk is full, ...; the old
             file (if any) is left as it was.
     """
-    tmp = write_temp(path, data)
+    replace_temp(write_temp(path, data), path)
+
+
+def replace_temp(tmp: str | Path, path: str | Path) -> None:
+    """Rename the temporary ``tmp`` over ``path`` in one step; on failure ``tmp`` is removed.
+
+    Raises:
+        OSError: the rename failed; ``path`` is left as it was.
+    """
     try:
         os.replace(tmp, path)
     except BaseException:

@@ -48,6 +48,7 @@ from ..output import (
     atomic_write_json,
     atomic_write_text,
     json_document,
+    replace_temp,
 )
 from ..world import Update, WorldModel
 from .loop import Input, RunStats, Sink
@@ -142,12 +143,7 @@ def _point(link: Path, target: str) -> None:
     with contextlib.suppress(FileNotFoundError):
         os.unlink(tmp)
     os.symlink(target, tmp)
-    try:
-        os.replace(tmp, link)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
+    replace_temp(tmp, link)
 
 
 def _prune(sets: Path, keep: str) -> None:
