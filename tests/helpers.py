@@ -2,10 +2,30 @@
 
 from __future__ import annotations
 
-from typing import Any
+import time
+from collections.abc import Callable
+from typing import Any, TypeVar
 
 from victimfusion import load_config
 from victimfusion.config import Config
+
+T = TypeVar("T")
+
+
+def wait_until(predicate: Callable[[], T], timeout: float = 60.0, what: str = "the condition",
+               every: float = 0.05) -> T:
+    """``predicate()``'s first true value within ``timeout`` seconds (polled every ``every``).
+
+    Raises:
+        AssertionError: it never came.
+    """
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(every)
+    raise AssertionError(f"timed out waiting for {what}")
 
 FRUSTUM = {
     "kind": "frustum",

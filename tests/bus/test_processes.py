@@ -12,7 +12,6 @@ import signal
 import socket
 import subprocess
 import sys
-import time
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -20,6 +19,7 @@ import pytest
 
 zenoh = pytest.importorskip("zenoh")
 
+from tests.helpers import wait_until  # noqa: E402
 from victimfusion.bus.status import StatusBoard  # noqa: E402
 from victimfusion.bus.transport import ZenohBus  # noqa: E402
 from victimfusion.config import BusConfig  # noqa: E402
@@ -95,14 +95,7 @@ def graph(tmp: Path, config: str = ""):
         g.kill_all()
 
 
-def _wait(predicate, timeout: float, what: str):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(0.05)
-    raise AssertionError(f"timed out waiting for {what}")
+_wait = wait_until
 
 
 def test_three_processes_give_the_objects_of_the_in_process_replay(bag, reference, tmp_path):

@@ -23,6 +23,7 @@ import pytest
 zenoh = pytest.importorskip("zenoh")
 pytest.importorskip("xxhash")
 
+from tests.helpers import wait_until  # noqa: E402
 from victimfusion.bus import rmw_zenoh as rz  # noqa: E402
 from victimfusion.colors import marker_color  # noqa: E402
 from victimfusion.config import load_config  # noqa: E402
@@ -48,14 +49,7 @@ def _session(listen: int, connect: int | None = None):
     return zenoh.open(cfg)
 
 
-def _wait(predicate, timeout: float, what: str):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(0.05)
-    raise AssertionError(f"timed out waiting for {what}")
+_wait = wait_until
 
 
 def _bag_messages(bag):

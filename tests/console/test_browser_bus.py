@@ -13,26 +13,18 @@ import json
 import math
 import shutil
 import sqlite3
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
 
-from tests.helpers import batch
+from tests.helpers import batch, wait_until
 
 SCREENSHOT_COPY = Path("/work/wt/issue-13-live-screenshot.png")
 
 
-def _wait(check, timeout: float = 60.0):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        got = check()
-        if got:
-            return got
-        time.sleep(0.1)
-    raise AssertionError("timed out")
+_wait = wait_until
 
 
 def test_live_console_shows_a_status_line_per_node_and_takes_a_decision(

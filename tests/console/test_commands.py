@@ -4,19 +4,13 @@ from __future__ import annotations
 
 import json
 import signal
-import time
 
+from tests.helpers import wait_until
 from victimfusion.runtime import EXAMPLE_STREAM
 
 
-def _wait(predicate, seconds: float = 30.0):
-    deadline = time.monotonic() + seconds
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(0.1)
-    raise AssertionError("timed out")
+def _wait(predicate):
+    return wait_until(predicate, 30.0, every=0.1)
 
 
 def test_console_on_a_jsonl_stream_then_ctrl_c_writes_the_results(start_console, tmp_path):
