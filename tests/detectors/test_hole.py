@@ -220,3 +220,41 @@ def test_a_recess_near_the_border_but_not_touching_it_is_found_with_its_box(kine
     assert (blob.u, blob.v) == pytest.approx((30.5, 239.5))
     assert (blob.width_px, blob.height_px) == (40.0, 40.0)
     assert blob.area_px == 38 * 38  # inside the one-pixel Sobel band of its edge
+
+
+def _all_candidates(depth: np.ndarray, backend: str, scale: float = 1.0):
+    """Every area with a valid rim pixel below it, whatever its evidence (all sums compared)."""
+    return find_holes(depth, CAMERA.fx * scale, CAMERA.fy * scale, 0.03, 0.05, 1e-6, 1e6,
+                      min_area_px=max(1, round(30 * scale * scale)),
+                      surround_width_px=max(1, round(6 * scale)), pixel_scale=scale,
+                      min_rim_fraction=1e-9, min_step_fraction=0.0, min_contrast=-1e9,
+                      backend=backend)
+
+
+@pytest.mark.parametrize("model", [KINECT, STEREO], ids=["kinect", "stereo"])
+@pytest.mark.parametrize("name", [*HOLE_FREE, "wall_2.0"])
+def test_the_compiled_hole_sums_equal_the_numpy_ones(name, model):
+    pytest.importorskip("numba")
+    for frame in _noisy_frames(name, model)[:2]:
+        for scale in (1.0, 0.5):
+            depth = frame.depth_m if scale == 1.0 else downscale_depth(frame.depth_m, 320, 240)
+            numpy_holes = _all_candidates(depth, "numpy", scale)
+            assert len(numpy_holes) > 0
+            assert _all_candidates(depth, "numba", scale) == numpy_holes
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), dropout=st.floats(0.0, 0.5))
+def test_the_compiled_hole_sums_equal_the_numpy_ones_on_random_depth(seed, dropout):
+    pytest.importorskip("numba")
+    rng = np.random.default_rng(seed)
+    depth = rng.choice([1.0, 1.5, 2.0, 3.0], size=(6, 8)).repeat(10, 0).repeat(10, 1)
+    depth = (depth + rng.normal(0.0, 0.002, depth.shape)).astype(np.float32)
+    depth[rng.random(depth.shape) < dropout * 0.2] = np.nan
+    assert _all_candidates(depth, "numba") == _all_candidates(depth, "numpy")
+
+
+def test_an_unknown_hole_backend_is_named():
+    with pytest.raises(ValueError, match="accepted: auto, numpy, numba"):
+        find_holes(np.ones((10, 10), np.float32), 500.0, 500.0, 0.03, 0.05, 0.05, 0.8,
+                   backend="cuda")

@@ -27,7 +27,7 @@ MINI = Path(__file__).parent / "data" / "sensor-mini.yaml"
 CMD = [sys.executable, "-m", "victimfusion"]
 CAMERA = PinholeCamera.from_fov(64, 48, 60.0, name="cam")
 BACKENDS = ["numpy"]
-try:  # the compiled path, when victimfusion[fast] is installed
+try:  # the compiled path, when numba is installed (a dependency of victimfusion)
     import numba  # noqa: F401
 
     BACKENDS.append("numba")

@@ -53,6 +53,7 @@ import cv2
 import numpy as np
 from pydantic import Field, model_validator
 
+from ..errors import DetectorError
 from .base import Detector, DetectorSettings, register_detector
 from .blobs import Blob
 from .frame import Frame
@@ -163,6 +164,7 @@ def find_holes(
     min_rim_fraction: float = 0.6,
     min_step_fraction: float = 0.8,
     min_contrast: float = 5.0,
+    backend: str = "auto",
 ) -> list[HoleCandidate]:
     """The holes of a depth image, in its own pixels (4.2.3), vectorised over all areas.
 
@@ -192,9 +194,16 @@ def find_holes(
             test is skipped when fewer than a quarter of the border is left.
         min_contrast: The area's depth below the mean of the ring around it, in
             standard deviations of the ring's depth, must be at least this.
+        backend: How the per-area sums are made: ``numba`` (one compiled pass
+            over the image for the areas, one for the band around them),
+            ``numpy`` (gathers and ``np.bincount``) or ``auto`` (numba when it
+            is installed). Both give the same holes.
 
     Returns:
         The holes, in order of their labels (top to bottom).
+
+    Raises:
+        DetectorError: An unknown backend, or ``numba`` without numba.
     """
     depth = depth_m.astype(np.float32, copy=False)
     h, w = depth.shape
@@ -205,98 +214,31 @@ def find_holes(
     low = cv2.bitwise_and(known.view(np.uint8), cv2.bitwise_not(step))
     # Areas touching the image border are never candidates: a one-pixel frame of
     # low pixels around the image joins them all into one area, the frame's, which
-    # is labelled first (label 1). OpenCV's statistics pass costs more than the
-    # labelling itself and runs over every pixel; the candidates' statistics come
-    # from their own pixels instead, a few percent of the image.
+    # is labelled first (label 1).
     padded = cv2.copyMakeBorder(low, 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=1)
     n, labels_padded = cv2.connectedComponents(padded, connectivity=4, ltype=cv2.CV_32S)
     labels = labels_padded[1:-1, 1:-1]
-    points = cv2.findNonZero(cv2.compare(labels, 1, cv2.CMP_GT))  # (x, y), row-major order
-    if points is None:
-        return []
-    points = points.reshape(-1, 2)
-    c_rows, c_cols = points[:, 1], points[:, 0]
-    c_lab = labels[c_rows, c_cols].astype(np.intp)
-    area = np.bincount(c_lab, minlength=n)
-    keep = area >= min_area_px
-    keep[:2] = False  # label 0: the non-low pixels; 1: the areas at the border
+    kernels = _kernels(backend)
+    stage = _candidates_numpy if kernels is None else kernels.candidates
+    area, x, y, x_end, y_end, sum_u, sum_v, sum_depth, keep, cand = stage(
+        labels, depth, n, float(min_area_px))
     if not keep.any():
         return []
-    # Same dtype as the coordinates (int32): ufunc.at has a fast path only then.
-    x = np.full(n, w, c_cols.dtype)
-    y = np.full(n, h, c_cols.dtype)
-    x_end = np.zeros(n, c_cols.dtype)
-    y_end = np.zeros(n, c_cols.dtype)
-    np.minimum.at(x, c_lab, c_cols)
-    np.minimum.at(y, c_lab, c_rows)
-    np.maximum.at(x_end, c_lab, c_cols)
-    np.maximum.at(y_end, c_lab, c_rows)
     bw, bh = x_end - x + 1, y_end - y + 1
     with np.errstate(invalid="ignore", divide="ignore"):
-        centroids = np.stack([np.bincount(c_lab, weights=c_cols, minlength=n) / area,
-                              np.bincount(c_lab, weights=c_rows, minlength=n) / area], axis=1)
-    # Label image with only the candidates (others 0), for the dilations.
-    # uint16 when the labels fit (half the memory to dilate), else float32 (exact to 2^24).
-    mine = keep[c_lab]
-    c_rows, c_cols, c_lab = c_rows[mine], c_cols[mine], c_lab[mine]
-    cand = np.zeros((h, w), np.uint16 if n < 65536 else np.float32)
-    cand[c_rows, c_cols] = c_lab
-    # Mean depth of each candidate (all its pixels are valid readings).
-    inside_sum = np.bincount(c_lab, weights=depth[c_rows, c_cols], minlength=n)
-    inside = inside_sum / np.maximum(area, 1)
+        centroids = np.stack([sum_u / area, sum_v / area], axis=1)
+        inside = sum_depth / np.maximum(area, 1)  # all pixels of a candidate are readings
 
-    # Everything judged lies around a candidate: one extraction of those pixels.
+    # Everything judged lies around a candidate, inside one dilation of them all.
     width = max(1, int(surround_width_px))
     outer = cv2.dilate(cand, np.ones((2 * width + 5, 2 * width + 5), np.uint8))
-    around = cv2.bitwise_and(cv2.compare(outer, 0, cv2.CMP_GT), cv2.compare(cand, 0, cv2.CMP_EQ))
-    points = cv2.findNonZero(around)  # (x, y) in row-major order, as np.nonzero
-    if points is None:
-        return []
-    points = points.reshape(-1, 2)
-    rows, cols = points[:, 1], points[:, 0]
-    lab_outer = outer[rows, cols].astype(np.intp)
-    near_depth = depth[rows, cols]
+    near3 = cv2.dilate(cand, _SQUARE3)  # the border: next to a candidate
+    near5 = cv2.dilate(cand, _SQUARE5)  # the ring starts outside this
+    args = (labels, cand, outer, near3, near5, low, known, depth, inside,
+            float(min_depth_difference_m), n)
+    rim = (_rim_sums_numpy if kernels is None else kernels.rim_sums)(*args)
+    n_known, n_jump, n_ring, n_down, n_valid, near_sum, ring_sum, ring_sq = rim
 
-    # (1) The border, non-low pixels next to an area: of those whose readings are all
-    # valid, how many are a real discontinuity (a 4-neighbour at least
-    # min_depth_difference_m away)? A steep slope (a floor at a grazing angle, a
-    # ceiling far away) has a strong gradient too, but no jump between neighbours.
-    near3 = cv2.dilate(cand, _SQUARE3)[rows, cols]
-    b = (near3 > 0) & known[rows, cols] & (low[rows, cols] == 0)
-    br, bc, blab = rows[b], cols[b], near3[b].astype(np.intp)
-    # A speck of noisy gradient inside an area (the area on all four sides, 3 px
-    # away) is no part of its border.
-    ry = np.clip(br[:, None] + _SPECK_DR, 0, h - 1)
-    cx = np.clip(bc[:, None] + _SPECK_DC, 0, w - 1)
-    inside_speck = (labels[ry, cx] == blab[:, None]).all(axis=1)
-    br, bc, blab = br[~inside_speck], bc[~inside_speck], blab[~inside_speck]
-    centre = depth[br, bc]
-    jump = np.zeros(len(br), dtype=np.float32)
-    for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1)):  # all valid: these pixels are known
-        jump = np.maximum(jump, np.abs(depth[np.clip(br + dr, 0, h - 1),
-                                             np.clip(bc + dc, 0, w - 1)] - centre))
-    n_known = np.bincount(blab, minlength=n)
-    n_jump = np.bincount(blab, weights=jump >= min_depth_difference_m, minlength=n)
-
-    # (2) The rim: a ring 3 .. 2 + surround_width_px pixels out, past the 2-pixel
-    # Sobel band of a step and the dropouts a real camera leaves along it. How much
-    # of it is a valid surface at least min_depth_difference_m nearer than the area
-    # (a step down into it, not up onto an extrusion, nor a border of no readings)?
-    r = cv2.dilate(cand, _SQUARE5)[rows, cols] == 0
-    lab, ring_depth = lab_outer[r], near_depth[r]
-    with np.errstate(invalid="ignore"):
-        down = inside[lab] - ring_depth >= min_depth_difference_m  # NaN: False
-    n_ring = np.bincount(lab, minlength=n)
-    n_down = np.bincount(lab, weights=down, minlength=n)
-    near_sum = np.bincount(lab, weights=np.where(down, ring_depth, 0.0), minlength=n)
-    # (3) How clearly the area stands out: its depth below the ring's mean in units
-    # of the ring's spread (a flat wall around a hole: large; a slope, or a frame of
-    # near and far things such as a table's legs in front of a floor: small).
-    finite = np.isfinite(ring_depth)
-    ring_lab, ring_valid = lab[finite], ring_depth[finite].astype(np.float64)
-    n_valid = np.bincount(ring_lab, minlength=n)
-    ring_sum = np.bincount(ring_lab, weights=ring_valid, minlength=n)
-    ring_sq = np.bincount(ring_lab, weights=ring_valid * ring_valid, minlength=n)
     with np.errstate(invalid="ignore", divide="ignore"):
         rim_fraction = n_down / n_ring
         # Judged only where enough of the border has readings: along a rim of
@@ -326,6 +268,143 @@ def find_holes(
                                    float(rim_fraction[i]), float(step_fraction[i]),
                                    float(contrast[i])))
     return holes
+
+
+def _kernels(backend: str):
+    """The compiled per-area sums (:mod:`._hole_numba`) for ``backend``, or None for numpy."""
+    if backend not in ("auto", "numpy", "numba"):
+        raise DetectorError(f"hole backend {backend!r} is not known; accepted: auto, numpy, numba")
+    if backend == "numpy":
+        return None
+    try:
+        from . import _hole_numba
+    except ImportError as exc:
+        if backend == "numba":
+            raise DetectorError(f"hole backend 'numba' needs numba ({exc})") from exc
+        return None
+    return _HoleKernels(_hole_numba)
+
+
+class _HoleKernels:
+    """The numba path with the numpy path's signatures."""
+
+    def __init__(self, module) -> None:
+        self._m = module
+
+    def candidates(self, labels: np.ndarray, depth: np.ndarray, n: int, min_area_px: float):
+        area, x, y, x_end, y_end, sum_u, sum_v, sum_depth = self._m.area_sums(labels, depth, n)
+        keep = area >= min_area_px
+        keep[:2] = False
+        cand = self._m.paint(labels, _candidate_values(keep, n))
+        return area, x, y, x_end, y_end, sum_u, sum_v, sum_depth, keep, cand
+
+    def rim_sums(self, *args):
+        return self._m.rim_sums(*args)
+
+
+def _candidate_values(keep: np.ndarray, n: int) -> np.ndarray:
+    """Each label's value in the candidates' label image: itself if kept, else 0.
+
+    uint16 when the labels fit (half the memory to dilate), else float32 (exact to 2^24).
+    """
+    return np.where(keep, np.arange(n), 0).astype(np.uint16 if n < 65536 else np.float32)
+
+
+def _candidates_numpy(labels: np.ndarray, depth: np.ndarray, n: int, min_area_px: float):
+    """Area, box, sums and the candidates' label image, from the candidates' own pixels.
+
+    OpenCV's statistics pass costs more than the labelling itself and runs over
+    every pixel; here the statistics come from the pixels of labels above 1
+    only, a few percent of the image.
+    """
+    h, w = labels.shape
+    points = cv2.findNonZero(cv2.compare(labels, 1, cv2.CMP_GT))  # (x, y), row-major order
+    if points is None:
+        points = np.zeros((0, 2), np.int32)
+    points = points.reshape(-1, 2)
+    c_rows, c_cols = points[:, 1], points[:, 0]
+    c_lab = labels[c_rows, c_cols].astype(np.intp)
+    area = np.bincount(c_lab, minlength=n)
+    keep = area >= min_area_px
+    keep[:2] = False  # label 0: the non-low pixels; 1: the areas at the border
+    # Same dtype as the coordinates (int32): ufunc.at has a fast path only then.
+    x = np.full(n, w, c_cols.dtype)
+    y = np.full(n, h, c_cols.dtype)
+    x_end = np.zeros(n, c_cols.dtype)
+    y_end = np.zeros(n, c_cols.dtype)
+    np.minimum.at(x, c_lab, c_cols)
+    np.minimum.at(y, c_lab, c_rows)
+    np.maximum.at(x_end, c_lab, c_cols)
+    np.maximum.at(y_end, c_lab, c_rows)
+    sum_u = np.bincount(c_lab, weights=c_cols, minlength=n)
+    sum_v = np.bincount(c_lab, weights=c_rows, minlength=n)
+    mine = keep[c_lab]
+    c_rows, c_cols, c_lab = c_rows[mine], c_cols[mine], c_lab[mine]
+    values = _candidate_values(keep, n)
+    cand = np.zeros((h, w), values.dtype)
+    cand[c_rows, c_cols] = values[c_lab]
+    sum_depth = np.bincount(c_lab, weights=depth[c_rows, c_cols], minlength=n)
+    return area, x, y, x_end, y_end, sum_u, sum_v, sum_depth, keep, cand
+
+
+def _rim_sums_numpy(labels, cand, outer, near3_image, near5_image, low, known, depth, inside,
+                    min_depth_difference_m, n):
+    """The border and rim sums of every candidate from the gathered pixels around them.
+
+    See :func:`victimfusion.detectors._hole_numba.rim_sums` for what they are.
+    """
+    h, w = cand.shape
+    around = cv2.bitwise_and(cv2.compare(outer, 0, cv2.CMP_GT), cv2.compare(cand, 0, cv2.CMP_EQ))
+    points = cv2.findNonZero(around)  # (x, y) in row-major order, as np.nonzero
+    if points is None:
+        points = np.zeros((0, 2), np.int32)
+    points = points.reshape(-1, 2)
+    rows, cols = points[:, 1], points[:, 0]
+    lab_outer = outer[rows, cols].astype(np.intp)
+    near_depth = depth[rows, cols]
+
+    # (1) The border, non-low pixels next to an area: of those whose readings are all
+    # valid, how many are a real discontinuity (a 4-neighbour at least
+    # min_depth_difference_m away)? A steep slope (a floor at a grazing angle, a
+    # ceiling far away) has a strong gradient too, but no jump between neighbours.
+    near3 = near3_image[rows, cols]
+    b = (near3 > 0) & known[rows, cols] & (low[rows, cols] == 0)
+    br, bc, blab = rows[b], cols[b], near3[b].astype(np.intp)
+    # A speck of noisy gradient inside an area (the area on all four sides, 3 px
+    # away) is no part of its border.
+    ry = np.clip(br[:, None] + _SPECK_DR, 0, h - 1)
+    cx = np.clip(bc[:, None] + _SPECK_DC, 0, w - 1)
+    inside_speck = (labels[ry, cx] == blab[:, None]).all(axis=1)
+    br, bc, blab = br[~inside_speck], bc[~inside_speck], blab[~inside_speck]
+    centre = depth[br, bc]
+    jump = np.zeros(len(br), dtype=np.float32)
+    for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1)):  # all valid: these pixels are known
+        jump = np.maximum(jump, np.abs(depth[np.clip(br + dr, 0, h - 1),
+                                             np.clip(bc + dc, 0, w - 1)] - centre))
+    n_known = np.bincount(blab, minlength=n)
+    n_jump = np.bincount(blab, weights=jump >= np.float32(min_depth_difference_m), minlength=n)
+
+    # (2) The rim: a ring 3 .. 2 + surround_width_px pixels out, past the 2-pixel
+    # Sobel band of a step and the dropouts a real camera leaves along it. How much
+    # of it is a valid surface at least min_depth_difference_m nearer than the area
+    # (a step down into it, not up onto an extrusion, nor a border of no readings)?
+    r = near5_image[rows, cols] == 0
+    lab, ring_depth = lab_outer[r], near_depth[r]
+    with np.errstate(invalid="ignore"):
+        down = inside[lab] - ring_depth >= min_depth_difference_m  # NaN: False
+    n_ring = np.bincount(lab, minlength=n)
+    n_down = np.bincount(lab, weights=down, minlength=n)
+    near_sum = np.bincount(lab, weights=np.where(down, ring_depth, 0.0), minlength=n)
+    # (3) The ring's valid depths, for how clearly the area stands out: its depth
+    # below the ring's mean in units of the ring's spread (a flat wall around a
+    # hole: large; a slope, or a frame of near and far things such as a table's
+    # legs in front of a floor: small).
+    finite = np.isfinite(ring_depth)
+    ring_lab, ring_valid = lab[finite], ring_depth[finite].astype(np.float64)
+    n_valid = np.bincount(ring_lab, minlength=n)
+    ring_sum = np.bincount(ring_lab, weights=ring_valid, minlength=n)
+    ring_sq = np.bincount(ring_lab, weights=ring_valid * ring_valid, minlength=n)
+    return n_known, n_jump, n_ring, n_down, n_valid, near_sum, ring_sum, ring_sq
 
 
 class HoleSettings(DetectorSettings):

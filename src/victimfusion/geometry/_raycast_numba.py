@@ -3,7 +3,7 @@
 Same loop, same floating-point operations and the same tie rule as
 ``GridRayCaster._walk_one`` (Amanatides–Woo; a tie between a column and a
 row boundary steps the row), so results are identical to the numpy path.
-Install with ``pip install victimfusion[fast]``.
+numba is installed with victimfusion; without it the numpy path runs.
 """
 
 from __future__ import annotations

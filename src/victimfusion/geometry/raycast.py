@@ -305,7 +305,7 @@ def _numba_kernel(backend: str):
     except ImportError as exc:
         if backend == "numba":
             raise GeometryError(
-                f"backend 'numba' needs numba: pip install victimfusion[fast] ({exc})"
+                f"backend 'numba' needs numba (a dependency of victimfusion: pip install numba) ({exc})"
             ) from exc
         return None
     return _raycast_numba.walk_many
@@ -324,7 +324,7 @@ class GridRayCaster(RayCaster):
             obstacles; map_server's default ``occupied_thresh`` is 0.65.
         backend: How :meth:`cast_many` and visibility walk the grid:
             ``numpy`` (lock-step vectorised), ``numba`` (compiled loop,
-            ``pip install victimfusion[fast]``) or ``auto`` (numba when
+            installed with victimfusion) or ``auto`` (numba when
             installed). All give the same results; :meth:`cast` is always a
             plain Python loop.
 

@@ -2,7 +2,7 @@
 
 The same tests and the same order as the numpy path (surfaces in scene
 order, each over its projected bounding box, nearer hits win, strictly), so
-the results agree with it. Install with ``pip install victimfusion[fast]``.
+the results agree with it. numba is installed with victimfusion.
 """
 
 from __future__ import annotations

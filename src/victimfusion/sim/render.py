@@ -15,7 +15,7 @@ Two ways to cast, same results:
   near plane, projected into the image), so a small face costs a few
   thousand rays instead of the whole image. ``cull=False`` tests every pixel
   against every surface (the baseline of ``benchmarks/bench_render.py``).
-* ``numba`` (``pip install victimfusion[fast]``): the same tests in one
+* ``numba`` (installed with victimfusion): the same tests in one
   compiled loop over the same bounding boxes.
 
 The result is geometry only; :mod:`victimfusion.sim.sensors` turns it into
@@ -325,7 +325,7 @@ def render(
         camera: Intrinsics (the image size of the result).
         optical_to_map: The optical frame's pose in ``map`` (z forward).
         layer: :data:`VISIBLE` (colour and depth) or :data:`THERMAL`.
-        backend: ``numpy`` or ``numba`` (needs ``victimfusion[fast]``).
+        backend: ``numpy`` or ``numba`` (numba is installed with victimfusion).
         cull: Test only the pixels inside each surface's projected bounding
             box (False: every pixel against every surface, the baseline).
 
@@ -339,7 +339,7 @@ def render(
             from . import _render_numba
         except ImportError as exc:
             raise GeometryError(
-                f"backend 'numba' needs numba: pip install victimfusion[fast] ({exc})"
+                f"backend 'numba' needs numba (a dependency of victimfusion: pip install numba) ({exc})"
             ) from None
         rays = _render_numba.rotate(_camera_rays(camera), rot)
     elif backend != "numpy":

@@ -70,7 +70,7 @@ _MIN_SHARE = 0.3
 
 
 def default_backend() -> str:
-    """``numba`` when it is installed (``victimfusion[fast]``), else ``numpy``."""
+    """``numba`` when it is installed (installed with victimfusion), else ``numpy``."""
     try:
         import numba  # noqa: F401
     except ImportError:
