@@ -307,10 +307,12 @@ def heat_table() -> None:
     print("\n4. Heat with a map, 160x120, 5 blobs placed by ray casting")
     for label, frames in (("one cast per blob", single), ("one batched cast", batched)):
         det = build_detector({"type": "heat", "name": "heat"})
-        det.process(frames[0])
+        for frame in frames:  # warm: a robot's detector runs for hours, not for one frame
+            det.reset()
+            det.process(frame)
         times = []
         n = 0
-        for frame in frames[1:] * 5:
+        for frame in frames[1:] * 10:
             det.reset()
             ms, result = _timed(det, frame)
             times.append(ms)

@@ -18,12 +18,17 @@ import cv2
 import numpy as np
 from pydantic import Field, model_validator
 
-from ..geometry.thermal import celsius_to_raw, raw_to_celsius
+from ..geometry.thermal import celsius_to_raw
 from .base import BlobSettings, Detector, DetectorSettings, PlacementSettings, register_detector
 from .blobs import Blob
 from .frame import Frame
 
-__all__ = ["HeatDetector", "HeatSettings", "blob_temperature", "temperature_mask"]
+__all__ = ["HeatDetector", "HeatSettings", "blob_temperature", "raw_range", "temperature_mask"]
+
+
+def raw_range(min_c: float, max_c: float) -> tuple[int, int]:
+    """The raw thermal values (eq. 4.4) of the temperature range min_c .. max_c."""
+    return int(celsius_to_raw(min_c)), int(celsius_to_raw(max_c))  # eq. 4.4, 0.1 °C steps
 
 
 def temperature_mask(thermal: np.ndarray, min_c: float, max_c: float) -> np.ndarray:
@@ -32,8 +37,11 @@ def temperature_mask(thermal: np.ndarray, min_c: float, max_c: float) -> np.ndar
     Returns:
         A uint8 mask, 255 inside the range.
     """
-    lo = int(celsius_to_raw(min_c))  # eq. 4.4, in 0.1 °C steps
-    hi = int(celsius_to_raw(max_c))
+    return _raw_mask(thermal, *raw_range(min_c, max_c))
+
+
+def _raw_mask(thermal: np.ndarray, lo: int, hi: int) -> np.ndarray:
+    """255 where lo <= raw value <= hi (one comparison of the raw 16-bit image)."""
     if lo > hi:
         return np.zeros(thermal.shape, dtype=np.uint8)
     return cv2.inRange(thermal, lo, hi)
@@ -77,18 +85,22 @@ class HeatDetector(Detector):
     settings_model = HeatSettings
     image = "thermal"
 
+    def __init__(self, settings: HeatSettings) -> None:
+        super().__init__(settings)
+        # The range in raw units once (eq. 4.4), not at every frame and blob.
+        self._raw_range = raw_range(settings.temperature_min_c, settings.temperature_max_c)
+
     def find_blobs(self, frame: Frame) -> list[Blob]:
         s: HeatSettings = self.settings  # type: ignore[assignment]
         assert frame.thermal is not None
         small, su, sv = self.downscale(frame.thermal, cv2.INTER_NEAREST)
-        mask = temperature_mask(small, s.temperature_min_c, s.temperature_max_c)
+        mask = _raw_mask(small, *self._raw_range)
         return self.mask_blobs(mask, s, su, sv)
 
     def attributes(self, frame: Frame, blob: Blob) -> dict[str, float]:
         """Mean and maximum temperature over the blob's pixels in the range (eq. 4.5)."""
-        s: HeatSettings = self.settings  # type: ignore[assignment]
         assert frame.thermal is not None
-        return blob_temperature(frame.thermal, blob, s.temperature_min_c, s.temperature_max_c)
+        return _blob_temperature_raw(frame.thermal, blob, *self._raw_range)
 
 
 def blob_temperature(
@@ -102,17 +114,25 @@ def blob_temperature(
     Returns:
         The two attributes, or {} when no pixel of the box is in the range.
     """
+    return _blob_temperature_raw(thermal, blob, *raw_range(min_c, max_c))
+
+
+def _blob_temperature_raw(thermal: np.ndarray, blob: Blob, lo: int, hi: int) -> dict[str, float]:
     rows, cols = thermal.shape[:2]
     u0 = max(0, int(np.floor(blob.u + 0.5 - blob.width_px / 2.0)))
     u1 = min(cols, int(np.ceil(blob.u + 0.5 + blob.width_px / 2.0)))
     v0 = max(0, int(np.floor(blob.v + 0.5 - blob.height_px / 2.0)))
     v1 = min(rows, int(np.ceil(blob.v + 0.5 + blob.height_px / 2.0)))
     box = thermal[v0:v1, u0:u1]
-    inside = temperature_mask(box, min_c, max_c) > 0 if box.size else np.zeros(0, dtype=bool)
-    if not inside.any():
+    if box.size == 0:
         return {}
-    celsius = raw_to_celsius(box[inside])  # eq. 4.5
+    inside = _raw_mask(box, lo, hi)
+    if not cv2.countNonZero(inside):
+        return {}
+    # Mean and maximum of the raw values, then eq. 4.5 once: C = (value - 1000) / 10.
+    raw_mean = cv2.mean(box, mask=inside)[0]
+    _, raw_max, _, _ = cv2.minMaxLoc(box, mask=inside)
     return {
-        "temperature_c": round(float(celsius.mean()), 2),
-        "temperature_max_c": round(float(celsius.max()), 2),
+        "temperature_c": round((raw_mean - 1000.0) / 10.0, 2),
+        "temperature_max_c": round((raw_max - 1000.0) / 10.0, 2),
     }

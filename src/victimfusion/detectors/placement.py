@@ -27,6 +27,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from ..errors import GeometryError
+from ..geometry import raycast
 from ..geometry.camera import PinholeCamera, robust_depth
 from ..geometry.transforms import Transform
 from ..messages import Feature
@@ -223,8 +224,7 @@ def _cast_all(
             hits = cast_many(start, directions, max_range_m)
         except GeometryError:
             return [None] * n  # e.g. a camera above the map's ceiling: every cast fails
-        kinds = np.asarray(hits.kinds)
-        ok = np.isin(kinds.astype(str), list(HIT_KINDS))
+        ok = _hits_ok(hits)
         return [float(d) if k else None for d, k in zip(hits.distances, ok, strict=True)]
     out: list[float | None] = []
     for direction in directions:
@@ -234,6 +234,18 @@ def _cast_all(
             hit = None
         out.append(float(hit.distance) if hit is not None and _hit_kind_ok(hit) else None)
     return out
+
+
+#: Per code of the geometry package's casters (raycast.HIT_KINDS): does it place?
+_CODE_PLACES = np.array([kind in HIT_KINDS for kind in raycast.HIT_KINDS])
+
+
+def _hits_ok(hits: Any) -> np.ndarray:
+    """Whether each of a batch's hits places a feature (its kind is in :data:`HIT_KINDS`)."""
+    codes = getattr(hits, "codes", None)
+    if isinstance(hits, raycast.RayHits) and codes is not None:
+        return _CODE_PLACES[np.asarray(codes, dtype=np.intp)]  # no names to compare
+    return np.isin(np.asarray(hits.kinds).astype(str), list(HIT_KINDS))
 
 
 def _feature(point: np.ndarray, blob: Blob, camera: PinholeCamera, depth_m: float) -> Feature:

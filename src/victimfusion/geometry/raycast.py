@@ -141,24 +141,24 @@ def prepare_rays(
     """
     s = _as_rows(starts, "ray start")
     d = _as_rows(directions, "ray direction")
-    try:
-        s, d = np.broadcast_arrays(s, d)
-    except ValueError as exc:
-        raise GeometryError(f"{len(s)} ray starts do not match {len(d)} ray directions") from exc
+    if s.shape != d.shape:
+        try:
+            s, d = np.broadcast_arrays(s, d)
+        except ValueError as exc:
+            raise GeometryError(
+                f"{len(s)} ray starts do not match {len(d)} ray directions") from exc
     for arr, name in ((s, "ray start"), (d, "ray direction")):
-        bad = ~np.isfinite(arr).all(axis=1)
-        if bad.any():
+        if not np.isfinite(arr).all():  # one test for all; the offender is named below
+            bad = ~np.isfinite(arr).all(axis=1)
             i = int(np.argmax(bad))
             raise GeometryError(f"{name} {i} must be finite, got {arr[i].tolist()!r}")
     norm = np.linalg.norm(d, axis=1)
-    zero = norm < 1e-12
-    if zero.any():
-        i = int(np.argmax(zero))
+    if norm.min() < 1e-12:
+        i = int(np.argmax(norm < 1e-12))
         raise GeometryError(f"ray direction {i} has zero length: {d[i].tolist()!r}")
     r = np.broadcast_to(np.asarray(max_range, dtype=float), (len(s),))
-    bad_r = np.isnan(r) | (r <= 0.0)
-    if bad_r.any():
-        i = int(np.argmax(bad_r))
+    if np.isnan(r).any() or (r <= 0.0).any():
+        i = int(np.argmax(np.isnan(r) | (r <= 0.0)))
         raise GeometryError(f"max_range of ray {i} must be > 0, got {r[i]!r}")
     return np.array(s), d / norm[:, None], np.array(r)
 
