@@ -3,10 +3,12 @@
 Faces are the 100 face crops of ``skimage.data.lfw_subset()`` (Labeled Faces in
 the Wild, 25x25 px) and the astronaut's face, pasted at known places onto a
 640x480 textured background (brick), at face heights of 20-200 px and, at
-80 px, rotated in the image plane (10-30°), turned out of the plane
-(foreshortened to cos 40°/60° of their width: a crude stand-in for a head
-turned away), darker, brighter, with low contrast, and half covered (lower
-half: a mask or rubble; left half). A face counts as found when a detection's
+80 px, rotated in the image plane (10-30°), turned out of the plane (20°,
+40°, 60°: the crop wrapped on a cylinder, the usual head model of head-pose
+work, and the cylinder turned about its vertical axis, so the far half of the
+face narrows and its near half widens; no nose or ear stands out of it, so
+this is kinder than a real turned head), darker, brighter, with low
+contrast, and half covered (lower half: a mask or rubble; left half). A face counts as found when a detection's
 centre lies in its box and the detection is 0.5-2x its height. False faces are
 the detections in face-free scenes (the coffee cup, rocket, coins, brick,
 grass, gravel, a microscope slide, the Hubble deep field, a page of text, the
@@ -110,11 +112,7 @@ def _transform(face: np.ndarray, size: int, condition: str) -> np.ndarray:
         m = cv2.getRotationMatrix2D((size / 2 - 0.5, size / 2 - 0.5), angle, 1.0)
         f = cv2.warpAffine(f, m, (size, size), borderMode=cv2.BORDER_REFLECT)
     elif condition.startswith("turned"):
-        angle = float(condition.split()[1].rstrip("°"))
-        narrow = max(4, round(size * np.cos(np.radians(angle))))
-        squeezed = cv2.resize(f, (narrow, size), interpolation=cv2.INTER_AREA)
-        f = np.full_like(f, float(np.median(f)))
-        f[:, (size - narrow) // 2:(size - narrow) // 2 + narrow] = squeezed
+        f = _turned(f, np.radians(float(condition.split()[1].rstrip("°"))))
     elif condition == "dark":
         f = 255.0 * (f / 255.0) ** 2.5
     elif condition == "bright":
@@ -126,6 +124,33 @@ def _transform(face: np.ndarray, size: int, condition: str) -> np.ndarray:
     elif condition == "left half covered":
         f[:, : size // 2] = 90.0
     return np.clip(f, 0, 255).astype(np.uint8)
+
+
+#: The arc of a head (cylinder) that a face crop covers, each side of its centre:
+#: a face ~0.14 m wide on a head of ~0.09 m radius spans about +-50 degrees.
+FACE_ARC = np.radians(50.0)
+
+
+def _turned(face: np.ndarray, angle: float) -> np.ndarray:
+    """``face`` on a cylinder turned by ``angle`` about the vertical, seen from far away.
+
+    The crop is the frontal (orthographic) view of the cylinder: its column x
+    shows the surface at arc angle asin(x / R), with R such that the crop's
+    edges are at +-FACE_ARC. Turned, the column x shows the arc angle
+    asin(x / R) + angle; beyond the face's arc is the side of the head (the
+    crop's median grey).
+    """
+    size = face.shape[1]
+    radius = (size / 2.0) / np.sin(FACE_ARC)
+    x = np.arange(size, dtype=np.float64) - (size - 1) / 2.0
+    arc = np.arcsin(np.clip(x / radius, -1.0, 1.0)) + angle
+    on_face = np.abs(arc) <= FACE_ARC
+    source = radius * np.sin(arc) + (size - 1) / 2.0
+    map_x = np.repeat(np.where(on_face, source, -1.0)[None, :], face.shape[0], 0)
+    map_y = np.repeat(np.arange(face.shape[0], dtype=np.float64)[:, None], size, 1)
+    return cv2.remap(face, map_x.astype(np.float32), map_y.astype(np.float32),
+                     cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
+                     borderValue=float(np.median(face)))
 
 
 def canvases(crops: list[np.ndarray], size: int, condition: str):
@@ -199,8 +224,8 @@ def main() -> None:
     cv2.setNumThreads(1)
     crops = faces(args.faces)
     sizes = (20, 30, 45, 70, 100, 150, 200)
-    conditions = ("rotated 10°", "rotated 20°", "rotated 30°", "rotated 45°", "turned 40°",
-                  "turned 60°",
+    conditions = ("rotated 10°", "rotated 20°", "rotated 30°", "rotated 45°", "turned 20°",
+                  "turned 40°", "turned 60°",
                   "dark", "bright", "low contrast", "lower half covered", "left half covered")
     scenes = face_free_scenes()
     print(f"OpenCV {cv2.__version__}, one thread; {len(crops)} faces "

@@ -23,6 +23,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from .errors import ConfigError
 from .messages import TYPE_NAME_PATTERN
+from .method_settings import method_settings
 from .tracking.assignment import ASSIGNMENT
 from .tracking.position import POSITION
 from .tracking.probability import PROBABILITY
@@ -794,6 +795,14 @@ def _merge(base: Any, override: Any, path: tuple[str, ...] = ()) -> Any:
         ):
             return copy.deepcopy(override)
         out = copy.deepcopy(base)
+        if len(path) == 2 and path[0] == "detectors" and "method" in override:
+            # A detector switched to another method: the base's settings of the old
+            # method mean nothing to the new one (method_settings).
+            kind = override.get("type", base.get("type"))
+            before = method_settings(kind, base.get("method"))
+            if before != method_settings(kind, override["method"]):
+                for key in before - override.keys():
+                    out.pop(key, None)
         for key, value in override.items():
             if value is None:
                 out.pop(key, None)

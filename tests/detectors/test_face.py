@@ -253,3 +253,34 @@ def test_read_verified_model_names_an_unreadable_file(tmp_path):
 def test_bad_face_settings_are_config_errors(settings, message):
     with pytest.raises(ConfigError, match=message):
         build_detectors({"face": {"type": "face", **settings}})
+
+
+@pytest.mark.parametrize(("settings", "named"), [
+    ({"method": "yunet", "cascade": "haarcascade_frontalface_alt.xml"}, "cascade is a setting"),
+    ({"method": "yunet", "scale_factor": 1.2, "min_neighbors": 3},
+     "min_neighbors, scale_factor are settings"),
+    ({"method": "yunet", "equalize_histogram": False}, "equalize_histogram"),
+    ({"score_threshold": 0.7}, "score_threshold is a setting of method 'yunet', not of 'haar'"),
+    ({"method": "haar", "nms_threshold": 0.4}, "nms_threshold"),
+])
+def test_a_setting_of_the_other_face_method_is_an_error_not_ignored(settings, named):
+    with pytest.raises(ConfigError, match=named):
+        build_detectors({"face": {"type": "face", **settings}})
+
+
+def test_an_overlay_that_switches_the_face_method_drops_the_old_methods_settings(tmp_path):
+    from victimfusion import load_config
+
+    # The thesis base has a Haar face detector with cascade, scale_factor, ...;
+    # the default profile switches it to YuNet and loads.
+    default = load_config(profile="default").detectors["kinect_face_person"]
+    assert default["method"] == "yunet" and "cascade" not in default
+    assert "scale_factor" not in default and default["min_size_px"] == 16  # shared: kept
+    # A user file that switches it back gets the cascade's defaults, not YuNet's settings.
+    path = tmp_path / "haar.yaml"
+    path.write_text("detectors:\n  kinect_face_person: {method: haar, score_threshold: 0.5}\n")
+    with pytest.raises(ConfigError, match="score_threshold is a setting of method 'yunet'"):
+        load_config(path)
+    path.write_text("detectors:\n  kinect_face_person: {method: haar}\n")
+    haar = load_config(path).detectors["kinect_face_person"]
+    assert haar["method"] == "haar" and haar["frame_rate"] == 30.0

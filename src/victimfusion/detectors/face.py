@@ -34,6 +34,7 @@ import cv2
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
+from ..method_settings import foreign_settings
 from .base import Detector, DetectorSettings, PlacementSettings, register_detector
 from .blobs import Blob
 from .frame import Frame
@@ -121,6 +122,19 @@ class FaceSettings(DetectorSettings, PlacementSettings):
         if value is not None and not Path(value).expanduser().is_file():
             raise ValueError(f"yunet_model {value!r} is not a file")
         return value
+
+    @model_validator(mode="after")
+    def _one_method(self) -> FaceSettings:
+        foreign = foreign_settings("face", self.method, set(self.model_fields_set))
+        if foreign:
+            keys, methods = list(foreign), sorted(set(foreign.values()))
+            what = f"{keys[0]} is a setting" if len(keys) == 1 else f"{', '.join(keys)} are settings"
+            raise ValueError(
+                f"{what} of method {' and '.join(repr(m) for m in methods)}, not of "
+                f"{self.method!r} (it would have no effect): remove "
+                f"{'it' if len(keys) == 1 else 'them'}, or set method: {methods[0]}"
+            )
+        return self
 
     @model_validator(mode="after")
     def _ranges(self) -> FaceSettings:
