@@ -17,10 +17,11 @@ Four tables:
 1. Each detector alone, full resolution and ``use_scaling`` (0.5): median and
    worst ms over all frames, and features per frame.
 2. The hole detector against the one before it (``hole_baseline.py``: missing
-   depth counted as steps, a Python loop over areas) and against its own
+   depth counted as steps, a Python loop over areas), against its own
    previous vectorised version (``hole_vectorised_v1.py``, whose holes it
-   must match) on the same frames: holes per frame in the scenes without
-   holes, recesses found, ms.
+   must match) and against its own numpy path (no numba; the same holes)
+   on the same frames: holes per frame in the scenes without holes,
+   recesses found, ms.
 3. The default configuration (``victimfusion/defaults/config.yaml``) run as
    the camera delivers frames, each detector at its ``frame_rate``: ms per
    frame (mean, worst), the worst frame on which every detector is due, and
@@ -29,7 +30,8 @@ Four tables:
    (Haar faces), the default profile now (YuNet faces) and the default
    profile with YuNet at other sizes and rates (``FACE_VARIANTS``).
 4. Heat with a map: runs per second with 5 blobs, one cast per blob against
-   one batched cast.
+   one batched cast (numba's walk, and numpy's for an install without numba),
+   measured after a warm-up pass, as a detector runs for hours.
 
 Times are the CPU time of the benchmark's thread (``time.thread_time``), so
 that other processes on a shared machine do not inflate them; with OpenCV on
@@ -41,6 +43,7 @@ Run:  python3 benchmarks/bench_detectors.py [--frames N] [--threads T]
 from __future__ import annotations
 
 import argparse
+import functools
 import statistics
 import time
 from dataclasses import replace as dc_replace
@@ -124,8 +127,9 @@ def rgbd_frames(n_per_scene: int) -> dict[str, list[Frame]]:
     return out
 
 
-def thermal_setup() -> tuple[list[Frame], list[Frame]]:
-    """Thermal frames with 5 warm blobs, with a batched map and a one-ray-at-a-time map."""
+def thermal_setup() -> tuple[list[Frame], list[Frame], list[Frame]]:
+    """Thermal frames with 5 warm blobs: a batched map, a one-ray-at-a-time map, and a
+    batched map that walks with numpy (no numba)."""
     camera = PinholeCamera.from_fov(160, 120, 48.0, name="thermal")
     celsius = np.full((120, 160), 20.0)
     for u, v in ((30, 40), (60, 70), (90, 30), (120, 80), (145, 50)):
@@ -134,7 +138,9 @@ def thermal_setup() -> tuple[list[Frame], list[Frame]]:
     raw = celsius_to_raw(cv2.GaussianBlur(celsius, (5, 5), 1.0))
     data = np.zeros((200, 200), np.int8)
     data[:, 160] = 100  # a wall 3 m ahead
-    caster = GridRayCaster(OccupancyGrid(data, 0.05, (-5.0, -5.0, 0.0)), floor=0.0, ceiling=2.5)
+    grid = OccupancyGrid(data, 0.05, (-5.0, -5.0, 0.0))
+    caster = GridRayCaster(grid, floor=0.0, ceiling=2.5)
+    numpy_caster = GridRayCaster(grid, floor=0.0, ceiling=2.5, backend="numpy")
     pose = Transform([0.0, 0.0, 0.5])
 
     class OneRayAtATime:
@@ -145,7 +151,7 @@ def thermal_setup() -> tuple[list[Frame], list[Frame]]:
         return [Frame(stamp=i / THERMAL_HZ, camera=camera, pose=pose, thermal=raw, raycaster=rc)
                 for i in range(60)]
 
-    return frames(caster), frames(OneRayAtATime())
+    return frames(caster), frames(OneRayAtATime()), frames(numpy_caster)
 
 
 class BaselineHoleDetector(HoleDetector):
@@ -171,6 +177,20 @@ class VectorisedV1HoleDetector(HoleDetector):
 
         current = hole_module.find_holes
         hole_module.find_holes = find_holes_v1
+        try:
+            return super().find_blobs(frame)
+        finally:
+            hole_module.find_holes = current
+
+
+class NumpyPathHoleDetector(HoleDetector):
+    """Today's hole detector without numba: the per-area sums by numpy gathers and bincount."""
+
+    def find_blobs(self, frame: Frame) -> list[Blob]:
+        import victimfusion.detectors.hole as hole_module
+
+        current = hole_module.find_holes
+        hole_module.find_holes = functools.partial(current, backend="numpy")
         try:
             return super().find_blobs(frame)
         finally:
@@ -214,32 +234,35 @@ def _invalid_components(frame: Frame) -> int:
 
 def holes(frames: dict[str, list[Frame]]) -> None:
     print("\n2. Hole detector: before (missing depth = step, loop over areas), the vectorised "
-          "one before its speed-up (v1) and now, same frames")
+          "one before its speed-up (v1), now without numba (numpy path) and now, same frames")
     print(f"{'scene':12} {'dropout areas':>13} | {'before holes/frame':>18} {'ms med':>7} "
-          f"{'ms max':>7} | {'v1 ms med':>9} {'ms max':>7} | {'now holes/frame':>15} "
-          f"{'ms med':>7} {'ms max':>7}")
+          f"{'ms max':>7} | {'v1 ms med':>9} {'ms max':>7} | {'numpy med':>9} {'ms max':>7} | "
+          f"{'now holes/frame':>15} {'ms med':>7} {'ms max':>7}")
     for scaled in (False, True):
         settings = HoleSettings(name="hole", use_scaling=scaled)
         print(f"-- {'half' if scaled else 'full'} resolution")
         for name, scene_frames in frames.items():
             cells = []
             dets = (BaselineHoleDetector(settings), VectorisedV1HoleDetector(settings),
-                    HoleDetector(settings))
+                    NumpyPathHoleDetector(settings), HoleDetector(settings))
             for det in dets:
                 det.process(scene_frames[0])
-                counts, times = [], []
+                counts, times, found = [], [], []
                 for frame in scene_frames:
                     ms, result = _timed(det, frame)
                     det.reset()
                     times.append(ms)
                     counts.append(len(result.blobs))
-                cells.append((statistics.mean(counts), statistics.median(times), max(times)))
+                    found.append(result.blobs)
+                cells.append((statistics.mean(counts), statistics.median(times), max(times),
+                              found))
             areas = statistics.mean(_invalid_components(f) for f in scene_frames)
-            (bc, bm, bx), (vc, vm, vx), (ac, am, ax) = cells
+            (bc, bm, bx, _), (vc, vm, vx, _), (_, nm, nx, n_found), (ac, am, ax, a_found) = cells
             assert vc == ac, f"{name}: v1 found {vc} holes per frame, now {ac}"
+            assert n_found == a_found, f"{name}: the numpy and numba paths found other holes"
             note = " (3 recesses)" if name == "holed_wall" else ""
             print(f"{name:12} {areas:13.0f} | {bc:18.1f} {bm:7.2f} {bx:7.2f} | {vm:9.2f} "
-                  f"{vx:7.2f} | {ac:15.1f} {am:7.2f} {ax:7.2f}{note}")
+                  f"{vx:7.2f} | {nm:9.2f} {nx:7.2f} | {ac:15.1f} {am:7.2f} {ax:7.2f}{note}")
 
 
 #: Face settings tried in the default profile's schedule (table 3): label -> changes.
@@ -303,9 +326,10 @@ def default_config_table(frames: dict[str, list[Frame]]) -> None:
 
 
 def heat_table() -> None:
-    batched, single = thermal_setup()
+    batched, single, numpy_walk = thermal_setup()
     print("\n4. Heat with a map, 160x120, 5 blobs placed by ray casting")
-    for label, frames in (("one cast per blob", single), ("one batched cast", batched)):
+    for label, frames in (("one cast per blob", single), ("batched, numpy walk", numpy_walk),
+                          ("one batched cast", batched)):
         det = build_detector({"type": "heat", "name": "heat"})
         for frame in frames:  # warm: a robot's detector runs for hours, not for one frame
             det.reset()
