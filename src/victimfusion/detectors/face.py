@@ -128,7 +128,8 @@ class FaceSettings(DetectorSettings, PlacementSettings):
         foreign = foreign_settings("face", self.method, set(self.model_fields_set))
         if foreign:
             keys, methods = list(foreign), sorted(set(foreign.values()))
-            what = f"{keys[0]} is a setting" if len(keys) == 1 else f"{', '.join(keys)} are settings"
+            what = (f"{keys[0]} is a setting" if len(keys) == 1
+                    else f"{', '.join(keys)} are settings")
             raise ValueError(
                 f"{what} of method {' and '.join(repr(m) for m in methods)}, not of "
                 f"{self.method!r} (it would have no effect): remove "

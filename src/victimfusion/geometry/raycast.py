@@ -305,7 +305,8 @@ def _numba_kernel(backend: str):
     except ImportError as exc:
         if backend == "numba":
             raise GeometryError(
-                f"backend 'numba' needs numba (a dependency of victimfusion: pip install numba) ({exc})"
+                "backend 'numba' needs numba (a dependency of victimfusion: "
+                f"pip install numba) ({exc})"
             ) from exc
         return None
     return _raycast_numba.walk_many

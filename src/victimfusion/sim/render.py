@@ -339,7 +339,8 @@ def render(
             from . import _render_numba
         except ImportError as exc:
             raise GeometryError(
-                f"backend 'numba' needs numba (a dependency of victimfusion: pip install numba) ({exc})"
+                "backend 'numba' needs numba (a dependency of victimfusion: "
+                f"pip install numba) ({exc})"
             ) from None
         rays = _render_numba.rotate(_camera_rays(camera), rot)
     elif backend != "numpy":
