@@ -9,8 +9,8 @@ work, and the cylinder turned about its vertical axis, so the far half of the
 face narrows and its near half widens; no nose or ear stands out of it, so
 this is kinder than a real turned head), darker, brighter, with low
 contrast, and half covered (lower half: a mask or rubble; left half). A
-face counts as found when a detection's centre lies in its box and the detection is 0.5-2x its height. False faces are
-the detections in face-free scenes (the coffee cup, rocket, coins, brick,
+face counts as found when a detection's centre lies in its box and the
+detection is 0.5-2x its height. False faces are the detections in face-free scenes (the coffee cup, rocket, coins, brick,
 grass, gravel, a microscope slide, the Hubble deep field, a page of text, the
 horse, the moon, the clock, the cat, the 100 non-face crops of the LFW subset
 tiled, and the four rendered RGB-D scenes), each resized to 640x480. The ms
