@@ -1,22 +1,22 @@
 """Face detector settings compared on the same images: recall, false faces, ms per frame.
 
-Faces are the 100 face crops of ``skimage.data.lfw_subset()`` (Labeled Faces in
-the Wild, 25x25 px) and the astronaut's face, pasted at known places onto a
-640x480 textured background (brick), at face heights of 20-200 px and, at
-80 px, rotated in the image plane (10-30°), turned out of the plane (20°,
-40°, 60°: the crop wrapped on a cylinder, the usual head model of head-pose
-work, and the cylinder turned about its vertical axis, so the far half of the
-face narrows and its near half widens; no nose or ear stands out of it, so
-this is kinder than a real turned head), darker, brighter, with low
-contrast, and half covered (lower half: a mask or rubble; left half). A
-face counts as found when a detection's centre lies in its box and the
-detection is 0.5-2x its height. False faces are the detections in face-free scenes (the coffee cup, rocket, coins, brick,
-grass, gravel, a microscope slide, the Hubble deep field, a page of text, the
-horse, the moon, the clock, the cat, the 100 non-face crops of the LFW subset
-tiled, and the four rendered RGB-D scenes), each resized to 640x480. The ms
-per frame are the detector's (grey conversion, optional histogram
-equalisation, the cascade) on those 640x480 frames, one core: median and
-worst.
+Faces are the 100 face crops of ``skimage.data.lfw_subset()`` (Labeled Faces
+in the Wild, 25x25 px) and the astronaut's face, pasted at known places onto a
+640x480 textured background (brick), at face heights of 20-200 px and, at 80
+px, rotated in the image plane (10-30°), turned out of the plane (20°, 40°,
+60°: the crop wrapped on a cylinder, the usual head model of head-pose work,
+and the cylinder turned about its vertical axis, so the far half of the face
+narrows and its near half widens; no nose or ear stands out of it, so this is
+kinder than a real turned head), darker, brighter, with low contrast, and half
+covered (lower half: a mask or rubble; left half). A face counts as found when
+a detection's centre lies in its box and the detection is 0.5-2x its height.
+False faces are the detections in face-free scenes (the coffee cup, rocket,
+coins, brick, grass, gravel, a microscope slide, the Hubble deep field, a page
+of text, the horse, the moon, the clock, the cat, the 100 non-face crops of
+the LFW subset tiled, and the four rendered RGB-D scenes), each resized to
+640x480. The ms per frame are the detector's (grey conversion, optional
+histogram equalisation, the cascade) on those 640x480 frames, one core: median
+and worst.
 
 The DNN alternative is OpenCV's YuNet (``cv2.FaceDetectorYN``, ``method:
 yunet``, the model bundled with victimfusion), on the same images at the
