@@ -45,6 +45,7 @@ behind it meet the occupancy map) or at the depth of what is seen through it
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, replace
 from typing import Literal
@@ -218,9 +219,8 @@ def find_holes(
     padded = cv2.copyMakeBorder(low, 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=1)
     n, labels_padded = cv2.connectedComponents(padded, connectivity=4, ltype=cv2.CV_32S)
     labels = labels_padded[1:-1, 1:-1]
-    kernels = _kernels(backend)
-    stage = _candidates_numpy if kernels is None else kernels.candidates
-    area, x, y, x_end, y_end, sum_u, sum_v, sum_depth, keep, cand = stage(
+    candidates, rim_sums = _stages(backend)
+    area, x, y, x_end, y_end, sum_u, sum_v, sum_depth, keep, cand = candidates(
         labels, depth, n, float(min_area_px))
     if not keep.any():
         return []
@@ -236,7 +236,7 @@ def find_holes(
     near5 = cv2.dilate(cand, _SQUARE5)  # the ring starts outside this
     args = (labels, cand, outer, near3, near5, low, known, depth, inside,
             float(min_depth_difference_m), n)
-    rim = (_rim_sums_numpy if kernels is None else kernels.rim_sums)(*args)
+    rim = rim_sums(*args)
     n_known, n_jump, n_ring, n_down, n_valid, near_sum, ring_sum, ring_sq = rim
 
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -270,36 +270,34 @@ def find_holes(
     return holes
 
 
-def _kernels(backend: str):
-    """The compiled per-area sums (:mod:`._hole_numba`) for ``backend``, or None for numpy."""
+@functools.cache
+def _stages(backend: str):
+    """The two per-area stages for ``backend``: (candidates, rim sums), numba or numpy."""
     if backend not in ("auto", "numpy", "numba"):
         raise DetectorError(f"hole backend {backend!r} is not known; accepted: auto, numpy, numba")
     if backend == "numpy":
-        return None
+        return _candidates_numpy, _rim_sums_numpy
     try:
         from . import _hole_numba
     except ImportError as exc:
         if backend == "numba":
             raise DetectorError(f"hole backend 'numba' needs numba ({exc})") from exc
-        return None
-    return _HoleKernels(_hole_numba)
+        return _candidates_numpy, _rim_sums_numpy
+
+    def candidates(labels: np.ndarray, depth: np.ndarray, n: int, min_area_px: float):
+        sums = _hole_numba.area_sums(labels, depth, n)
+        keep = _keep(sums[0], min_area_px)
+        return (*sums, keep, _hole_numba.paint(labels, _candidate_values(keep, n)))
+
+    return candidates, _hole_numba.rim_sums
 
 
-class _HoleKernels:
-    """The numba path with the numpy path's signatures."""
-
-    def __init__(self, module) -> None:
-        self._m = module
-
-    def candidates(self, labels: np.ndarray, depth: np.ndarray, n: int, min_area_px: float):
-        area, x, y, x_end, y_end, sum_u, sum_v, sum_depth = self._m.area_sums(labels, depth, n)
-        keep = area >= min_area_px
-        keep[:2] = False
-        cand = self._m.paint(labels, _candidate_values(keep, n))
-        return area, x, y, x_end, y_end, sum_u, sum_v, sum_depth, keep, cand
-
-    def rim_sums(self, *args):
-        return self._m.rim_sums(*args)
+def _keep(area: np.ndarray, min_area_px: float) -> np.ndarray:
+    """The candidates: labels above 1 (0: the non-low pixels; 1: the areas at the
+    border) with at least ``min_area_px`` pixels."""
+    keep = area >= min_area_px
+    keep[:2] = False
+    return keep
 
 
 def _candidate_values(keep: np.ndarray, n: int) -> np.ndarray:
@@ -325,8 +323,7 @@ def _candidates_numpy(labels: np.ndarray, depth: np.ndarray, n: int, min_area_px
     c_rows, c_cols = points[:, 1], points[:, 0]
     c_lab = labels[c_rows, c_cols].astype(np.intp)
     area = np.bincount(c_lab, minlength=n)
-    keep = area >= min_area_px
-    keep[:2] = False  # label 0: the non-low pixels; 1: the areas at the border
+    keep = _keep(area, min_area_px)
     # Same dtype as the coordinates (int32): ufunc.at has a fast path only then.
     x = np.full(n, w, c_cols.dtype)
     y = np.full(n, h, c_cols.dtype)

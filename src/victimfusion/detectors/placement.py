@@ -242,9 +242,8 @@ _CODE_PLACES = np.array([kind in HIT_KINDS for kind in raycast.HIT_KINDS])
 
 def _hits_ok(hits: Any) -> np.ndarray:
     """Whether each of a batch's hits places a feature (its kind is in :data:`HIT_KINDS`)."""
-    codes = getattr(hits, "codes", None)
-    if isinstance(hits, raycast.RayHits) and codes is not None:
-        return _CODE_PLACES[np.asarray(codes, dtype=np.intp)]  # no names to compare
+    if isinstance(hits, raycast.RayHits):
+        return _CODE_PLACES[np.asarray(hits.codes, dtype=np.intp)]  # no names to compare
     return np.isin(np.asarray(hits.kinds).astype(str), list(HIT_KINDS))
 
 
