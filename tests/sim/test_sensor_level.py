@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -248,6 +249,20 @@ def test_run_sensor_level_end_to_end_with_a_bag(tmp_path):
         assert (msg.width, msg.height, msg.encoding) == (640, 480, "16UC1")
         depth = np.frombuffer(msg.data, np.uint16).reshape(480, 640)
         assert 1200 < np.median(depth[depth > 0]) < 2000
+
+    # the simulator's own bag replays with the default config (its topics are defaults),
+    # and its stream, which starts at stamp 0, shows progress from 0 to its end
+    replayed = subprocess.run([*CMD, "replay", str(bag), "--out", str(tmp_path / "replay"),
+                               "--no-mcap"], capture_output=True, text=True, timeout=300)
+    assert replayed.returncode == 0, replayed.stderr
+    assert re.search(r"\b4 rgbd, 8 thermal frames\b", replayed.stdout), replayed.stdout
+    from victimfusion import load_config
+    from victimfusion.runtime.recording import Recording, RecordingSource
+
+    with Recording(bag) as rec:
+        done = [item.data["progress"][0] for item in RecordingSource(rec, load_config())
+                if "progress" in item.data]
+    assert done[0] < 0.5 and done == sorted(done) and done[-1] > 1.0
 
 
 def test_run_sensor_level_with_the_default_profile_keeps_the_victim_whole(tmp_path):

@@ -8,6 +8,7 @@ victimfusion live|node|nodes, victimfusion detector start|stop    (bus.py)
 victimfusion run [SCENARIO], evaluate --run DIR, sim generate    (sim.py)
 victimfusion learn RUN_DIR...                                    (learn_cmd.py)
 victimfusion console [SOURCE] [--resume DIR], export RUN_DIR     (console_cmd.py)
+victimfusion demo [DIR]                                          (demo.py)
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import typer
 from .bus import detector_app, live, node, nodes
 from .config_cmd import config_app
 from .console_cmd import console, export
+from .demo import demo
 from .detect import detect
 from .learn_cmd import learn
 from .replay import replay
@@ -44,6 +46,24 @@ app.command("run")(run_command)
 app.command("evaluate")(evaluate_command)
 app.add_typer(sim_app, name="sim")
 app.command()(learn)
+app.command()(demo)
+
+
+def _version(value: bool) -> None:
+    if value:
+        from .. import __version__
+
+        typer.echo(f"victimfusion {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(
+    version: bool = typer.Option(
+        False, "--version", callback=_version, is_eager=True, help="Print the version and exit."
+    ),
+) -> None:
+    """Victim detection for search-and-rescue robots."""
 
 
 

@@ -166,6 +166,10 @@ def replay(
         "decision, and continue after the last frame it had taken (implies --console)."
     ),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print only errors."),
+    example: bool = typer.Option(
+        False, "--example", help="Replay the demo recording (`victimfusion demo`; written to "
+        "runs/demo-recording/ first if it is not there)."
+    ),
 ) -> None:
     """Replay a robot's recording: camera images, CameraInfo, tf and map through the detectors
     and the world model; write features.jsonl, tracks.json and objects.json.
@@ -186,8 +190,10 @@ def replay(
         if mcap is None and not no_mcap:  # the first part's run.mcap is kept
             mcap = resume / "run-resumed.mcap"
     else:
+        if example:
+            recording = _example_recording(recording)
         if recording is None:
-            raise fail("replay needs a RECORDING (or --resume RUN_DIR)")
+            raise fail("replay needs a RECORDING (or --example, or --resume RUN_DIR)")
         cfg = load_config_or_exit(config)
     signals = Signals()
     rec = Recording(recording)
@@ -233,6 +239,7 @@ def replay(
     if stopped:
         say(f"interrupted: the results so far are in {out_dir}")
     _summary(source, world, stats, out_dir, quiet, viz.written_files(scene))
+    _findings_and_report(cfg, source.grid, out_dir, source.recording.name, quiet)
     if stopped:
         raise typer.Exit(signals.exit_code)
     viz.finish_scene(scene)
@@ -267,6 +274,39 @@ def _run(source, world, out_dir: Path, quiet: bool, checkpoint: float | None,
             ) from None
         except VictimFusionError as exc:  # a damaged recording: what was read is written
             raise fail(f"{exc}; the results up to there are in {out_dir}") from None
+
+
+def _example_recording(recording: Path | None) -> Path:
+    """The demo recording's path (written first when it is not there yet)."""
+    if recording is not None:
+        raise fail("--example replays the demo recording: give no RECORDING with it")
+    from .demo import FORMATS, write_demo
+
+    path = Path("runs/demo-recording") / FORMATS["mcap"][0]
+    if not (path / "metadata.yaml").is_file():
+        say(f"writing the demo recording to {path} (victimfusion demo) ...")
+        write_demo(path.parent, ["mcap"])
+    return path
+
+
+def _findings_and_report(cfg, grid, out_dir: Path, name: str, quiet: bool) -> None:
+    """Print the victims and QR texts found and write report.html (as `run` does)."""
+    import json
+
+    from ..report.recording import findings, findings_lines, write_recording_report
+
+    try:
+        report = write_recording_report(out_dir, cfg, grid, f"victimfusion replay: {name}")
+        tracks = json.loads((out_dir / "tracks.json").read_text())["tracks"]
+        objects = json.loads((out_dir / "objects.json").read_text())["objects"]
+    except (OSError, ValueError, KeyError) as exc:
+        say(f"warning: {out_dir}: no report.html: {exc}")
+        return
+    if quiet:
+        return
+    for line in findings_lines(findings(objects, tracks)):
+        out.print(line, highlight=False, markup=False)
+    out.print(f"report: {report} (open it in a browser)", highlight=False, markup=False)
 
 
 def _resumed(run_dir: Path, recording: Path | None, config: Path | None,

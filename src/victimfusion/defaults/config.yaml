@@ -277,6 +277,8 @@ sensors:
         - /camera/rgb/image_color/compressed
         - /kinect/rgb/image_color
         - /kinect/rgb/image_raw
+        # what victimfusion's own simulator records (run --sensor-level --write-bag)
+        - /kinect/color/image_raw
       depth:
         - /camera/aligned_depth_to_color/image_raw
         - /camera/aligned_depth_to_color/image_raw/compressedDepth
@@ -286,10 +288,12 @@ sensors:
         - /camera/depth_registered/image_raw/compressedDepth
         - /kinect/depth_registered/image_raw
         - /kinect/depth_registered/image
+        - /kinect/depth/image_raw
       camera_info:
         - /camera/color/camera_info
         - /camera/rgb/camera_info
         - /kinect/rgb/camera_info
+        - /kinect/color/camera_info
       # A ROS camera-calibration YAML for recordings without CameraInfo.
       camera_file: null
       frame: null
@@ -301,7 +305,8 @@ sensors:
       thermal:
         - /thermal/image_raw
         - /thermal/image_raw/compressed
-      camera_info: [/thermal/camera_info]
+        - /thermal/thermal/image_raw
+      camera_info: [/thermal/camera_info, /thermal/thermal/camera_info]
       camera_file: null
       frame: null
       optical: null

@@ -66,6 +66,31 @@ def _map_image(grid: OccupancyGrid) -> tuple[np.ndarray, tuple[float, float, flo
     return img, extent
 
 
+def _turned_extent(grid: OccupancyGrid) -> tuple[float, float, float, float]:
+    """The map-frame bounding box of the map turned by its yaw (what :func:`_draw_map` draws)."""
+    _, extent = _map_image(grid)
+    x0, y0, yaw = grid.origin
+    c, s = math.cos(yaw), math.sin(yaw)
+    xs, ys = [], []
+    for x, y in ((extent[0], extent[2]), (extent[1], extent[2]), (extent[1], extent[3]),
+                 (extent[0], extent[3])):
+        xs.append(x0 + c * (x - x0) - s * (y - y0))
+        ys.append(y0 + s * (x - x0) + c * (y - y0))
+    return min(xs), max(xs), min(ys), max(ys)
+
+
+def _draw_map(ax: Any, grid: OccupancyGrid) -> None:
+    """Draw the map on ``ax``, turned by its origin's yaw about its origin (REP-105 maps may be
+    turned); :func:`_turned_extent` is the box it covers."""
+    from matplotlib.transforms import Affine2D
+
+    image, extent = _map_image(grid)
+    x0, y0, yaw = grid.origin
+    shown = ax.imshow(image, cmap="gray", vmin=0.0, vmax=1.0, origin="lower", extent=extent,
+                      interpolation="nearest")
+    shown.set_transform(Affine2D().rotate_around(x0, y0, yaw) + ax.transData)
+
+
 def render_map_svg(
     grid: OccupancyGrid,
     ground_truth: Mapping[str, Any],
@@ -90,7 +115,7 @@ def render_map_svg(
     plt.rcParams["svg.fonttype"] = "none"
     verdicts = {o["id"]: o["verdict"] for o in (victims or {}).get("per_object", [])}
     missed = list((victims or {}).get("missed_objects", []))
-    image, extent = _map_image(grid)
+    extent = _turned_extent(grid)
     aspect = (extent[3] - extent[2]) / max(extent[1] - extent[0], 1e-9)
     width = 13.0
     fig, axes = plt.subplots(1, 2, figsize=(width, min(max(width / 2 * aspect, 3.5), 9.0) + 1.2))
@@ -99,15 +124,7 @@ def render_map_svg(
         (axes[0], titles[0], tracks, "track"),
         (axes[1], titles[1], objects, "object"),
     ):
-        ax.imshow(
-            image,
-            cmap="gray",
-            vmin=0.0,
-            vmax=1.0,
-            origin="lower",
-            extent=extent,
-            interpolation="nearest",
-        )
+        _draw_map(ax, grid)
         for robot in ground_truth.get("robots", []):
             traj = np.asarray(robot.get("trajectory") or [], dtype=float)
             path = np.asarray(robot["path"], dtype=float)
@@ -172,10 +189,11 @@ def render_map_svg(
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
         used = sorted({i["feature_type"] if kind == "track" else i["type"] for i in items})
-        handles = [
-            Line2D([], [], color="#1f5fbf", lw=1.5, label="robot path"),
-            Line2D([], [], color="black", marker="x", ls="none", label="ground truth object"),
-        ]
+        handles = [Line2D([], [], color="#1f5fbf", lw=1.5, label="robot path")]
+        if ground_truth.get("objects"):
+            handles.append(
+                Line2D([], [], color="black", marker="x", ls="none", label="ground truth object")
+            )
         if ground_truth.get("false_features"):
             handles.append(
                 Line2D(
@@ -240,7 +258,7 @@ def render_coverage_svg(grid: OccupancyGrid, coverage: Mapping[str, Any]) -> str
     import matplotlib.pyplot as plt
 
     plt.rcParams["svg.fonttype"] = "none"
-    image, extent = _map_image(grid)
+    extent = _turned_extent(grid)
     types = list(coverage.get("looks", {}))
     if not types:
         return ""
@@ -252,7 +270,7 @@ def render_coverage_svg(grid: OccupancyGrid, coverage: Mapping[str, Any]) -> str
     fig, axes = plt.subplots(1, n, figsize=(min(4.2 * n, 13.0), 3.4), squeeze=False)
     for ax, ftype in zip(axes[0], types, strict=True):
         looks = np.asarray(coverage["looks"][ftype], dtype=float)
-        ax.imshow(image, cmap="gray", vmin=0.0, vmax=1.0, origin="lower", extent=extent)
+        _draw_map(ax, grid)
         shown = np.ma.masked_where(looks <= 0, np.log10(np.maximum(looks, 1.0)) + 0.3)
         im = ax.imshow(shown, cmap="viridis", origin="lower", extent=cov_extent, alpha=0.75)
         ax.set_title(f"{ftype}: looks per cell", fontsize=9)

@@ -674,19 +674,19 @@ class RecordingSource:
             if now is None:
                 continue
             self.stamp = now
+            first = now if start is None else start  # a stamp of 0 is a stamp
             for stream in self.streams.values():
-                yield from self._frames(stream.poll(now), tf_pending, start or now, total)
+                yield from self._frames(stream.poll(now), tf_pending, first, total)
             for life in self.life.values():
-                yield from self._frames(life.poll(now), tf_pending, start or now, total)
+                yield from self._frames(life.poll(now), tf_pending, first, total)
             if len(tf_pending) >= 100:  # no frame for a while: the sinks get the tf anyway
                 yield Input(logged, data={"tf": list(tf_pending)})
                 tf_pending.clear()
+        last, first = (self.stamp or 0.0), (0.0 if start is None else start)
         for stream in self.streams.values():
-            yield from self._frames(stream.poll(self.stamp or 0.0, final=True), tf_pending,
-                                    start or 0.0, total)
+            yield from self._frames(stream.poll(last, final=True), tf_pending, first, total)
         for life in self.life.values():
-            yield from self._frames(life.poll(self.stamp or 0.0, final=True), tf_pending,
-                                    start or 0.0, total)
+            yield from self._frames(life.poll(last, final=True), tf_pending, first, total)
         if tf_pending:
             yield Input(f"{self.recording.name}@end", data={"tf": list(tf_pending)})
         for stream in self.streams.values():
