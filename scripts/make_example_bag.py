@@ -6,8 +6,8 @@ writes ``OUT_DIR/robot.bag`` (ROS 1), ``OUT_DIR/robot_sqlite3/`` (ROS 2, sqlite3
 storage), ``OUT_DIR/robot_mcap/`` (ROS 2, MCAP storage) and ``OUT_DIR/robot.mcap``
 (the same MCAP file alone). A robot drives past a wall with a victim's face and
 a 37 °C heat blob, a hole and a QR sheet, then stands while a box slides in
-front of the wall (see ``tests/runtime/bagdata.py``, which makes them). Needs
-the ``test`` extra (rosbags, scikit-image, segno).
+front of the wall (:mod:`victimfusion.sim.recordings` makes them). Needs
+the ``demo`` extra (rosbags, scikit-image, segno); ``victimfusion demo`` writes the same.
 
 Then::
 
@@ -24,7 +24,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from tests.runtime.bagdata import write_recording  # noqa: E402
+from victimfusion.sim.recordings import write_recording  # noqa: E402
 
 
 def main(argv: list[str]) -> None:

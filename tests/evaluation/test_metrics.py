@@ -258,6 +258,29 @@ def test_the_report_map_keeps_thin_walls_of_a_large_grid():
     assert extent[0] == 0.0 and 200.0 <= extent[1] < 200.0 + block
 
 
+def test_the_report_map_is_turned_by_its_yaw():
+    # REP-105: a map's origin may be turned; the report draws the map where the map frame
+    # has it, so a wall along the map image's x axis of a map turned 90 degrees runs along y
+    import math
+
+    import numpy as np
+
+    from victimfusion import load_config
+    from victimfusion.geometry.grid import OccupancyGrid
+    from victimfusion.report import _turned_extent, render_map_svg
+
+    data = np.zeros((20, 40), np.int8)  # 2 m x 1 m at 0.05 m
+    straight = OccupancyGrid(data, 0.05, (1.0, 2.0, 0.0))
+    turned = OccupancyGrid(data, 0.05, (1.0, 2.0, math.pi / 2))
+    assert _turned_extent(straight) == (1.0, 3.0, 2.0, 3.0)
+    x0, x1, y0, y1 = _turned_extent(turned)
+    assert (x0, x1, y0, y1) == pytest.approx((0.0, 1.0, 2.0, 4.0))
+    cfg = load_config()
+    svg_straight = render_map_svg(straight, {}, [], [], cfg)
+    svg_turned = render_map_svg(turned, {}, [], [], cfg)
+    assert svg_straight != svg_turned
+
+
 def test_matching_finds_the_most_matches_on_a_long_chain():
     # Review regression: places 0.5 m apart along a snake; a_i sits at place i and b_i at
     # place i + 1, so a perfect one-to-one matching within 0.5 m exists. The cheapest
