@@ -160,3 +160,37 @@ def test_replay_resume_after_sigkill_keeps_the_decision_and_takes_no_frame_twice
     mine = [t for t in tracks if t["feature_type"] != "verified_victim"]
     assert [(t["id"], t["position"]) for t in mine] == [(t["id"], t["position"]) for t in full]
     assert (out / "features-resumed.jsonl").is_file()
+
+
+def test_replay_console_shows_the_final_state_in_stream_time_with_a_scale_bar(
+    start_console, browser, tmp_path
+):
+    # When the recording ends the page shows what objects.json will hold (the end of the
+    # stream is fused before the console waits for the operator: the motion object too),
+    # times since the recording's start with the time of day, rounded figures, a scale bar.
+    import re
+
+    from tests.runtime.bagdata import write_recording
+
+    bag = tmp_path / "run.bag"
+    write_recording(bag, "ros1")
+    out = tmp_path / "replayed"
+    server = start_console(str(bag), "--console", "--rate", "1000", "--no-mcap", "--out",
+                           str(out), command="replay")
+    page = browser.new_page(viewport={"width": 1400, "height": 900})
+    page.goto(server.url)
+    _wait(lambda: server.state()["source_done"], what="the end of the recording")
+    shown = _wait(lambda: (s := server.state()) and s["source_done"] and s["objects"])
+    page.wait_for_function(
+        "() => document.getElementById('status').textContent.includes('stream ended')")
+    status = page.locator("#status").text_content()
+    assert "t = 3.9 s (" in status, status  # since the start, and the time of day
+    assert re.search(r"\b3\.9/4\.0 s \(98 %\)", status), status
+    assert "1700000" not in status
+    bar = page.evaluate("() => window.vfScaleBar()")
+    assert bar is not None and bar["metres"] in (0.5, 1, 2) and bar["px"] > 20
+    page.close()
+    assert server.stop() == 0
+    final = json.loads((out / "objects.json").read_text())["objects"]
+    assert sorted(o["id"] for o in shown) == sorted(o["id"] for o in final)
+    assert "motion" in {o["type"] for o in final}

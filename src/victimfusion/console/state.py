@@ -146,6 +146,7 @@ class ConsoleState(Sink):
         self.crops: dict[str, tuple[float, bytes]] = {}  # track id -> (pixel area, JPEG)
         self.log: deque[dict[str, Any]] = deque(maxlen=max_log)
         self.stamp: float | None = None
+        self.start_stamp: float | None = None  # the stream's first stamp (times on the page)
         self.progress: tuple[float, float | None, str] | None = None
         self.counts = {"messages": 0, "accepted": 0, "skipped": 0}
         self.last_error: str | None = None
@@ -197,6 +198,9 @@ class ConsoleState(Sink):
                 self.counts["accepted"] += 1
                 self._rates.append(time.monotonic())
             self.stamp = update.stamp
+            if update.stamp is not None and (self.start_stamp is None
+                                             or update.stamp < self.start_stamp):
+                self.start_stamp = update.stamp
             self.sightings.update(item, update)
             if item is not None and update.batch is not None:
                 self._batch_seen(item, update)
@@ -490,6 +494,7 @@ class ConsoleState(Sink):
             return {
                 "version": self.version,
                 "stamp": self.stamp,
+                "start_stamp": self.start_stamp,
                 "running": self.running,
                 "finished": self.finished,
                 "source_done": done,

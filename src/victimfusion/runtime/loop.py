@@ -40,12 +40,15 @@ class Input:
             (detector name -> annotated BGR image) with ``stamp`` and
             ``features`` (detector name -> the feature dicts drawn),
             ``progress`` (``(done, total or None, unit)``).
+        flush: Fuse what changed now (the source ended but the run goes on, e.g. the
+            console waits for the operator: what the page shows is the final state).
     """
 
     where: str
     message: Any = None
     error: str | None = None
     data: Mapping[str, Any] = field(default_factory=dict)
+    flush: bool = False
 
 
 @dataclass
@@ -117,6 +120,11 @@ def run(
             if item.data:
                 for sink in sinks:
                     sink.data(item)
+            if item.flush:
+                flushed = world.flush()
+                if flushed.fused:
+                    for sink in sinks:
+                        sink.update(None, flushed)
             if item.error is not None:
                 if item.message is None:
                     stats.messages += 1

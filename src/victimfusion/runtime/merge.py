@@ -173,6 +173,7 @@ class MergedSource:
                         yield op
             self.position += 1
             yield item
+        yield Input("end of the source", flush=True)  # what the page shows is the end state
         self.source_done = True
         if self.on_source_done is not None:
             self.on_source_done()

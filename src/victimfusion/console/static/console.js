@@ -43,6 +43,16 @@
       '"': "&quot;", "'": "&#39;" }[c]));
   }
   function fmt(x, d) { return x === null || x === undefined ? "-" : Number(x).toFixed(d); }
+  // Stream times on the page are seconds since the stream's first stamp; a stamp that is
+  // a wall-clock time (seconds since 1970, as on a robot) also shows its time of day.
+  function rel(x) {
+    const t0 = S.state && S.state.start_stamp;
+    return x === null || x === undefined ? null : x - (t0 === null || t0 === undefined ? 0 : t0);
+  }
+  function clock(x) {
+    if (x === null || x === undefined || x < 1e8) return "";
+    return new Date(x * 1000).toLocaleTimeString([], { hour12: false });
+  }
 
   // ---------------------------------------------------------------- state
   function apply(snap) {
@@ -90,11 +100,12 @@
     const parts = [];
     parts.push(s.running ? (s.source_done ? "stream ended, waiting for the operator" : "running")
       : (s.finished ? "run finished" : "starting"));
-    parts.push("t = " + fmt(s.stamp, 1) + " s");
+    const tod = clock(s.stamp);
+    parts.push("t = " + fmt(rel(s.stamp), 1) + " s" + (tod ? ` (${tod})` : ""));
     if (st.progress) {
       const [done, total, unit] = st.progress;
-      parts.push(total ? `${done}/${total} ${unit} (${Math.round((100 * done) / total)} %)`
-        : `${done} ${unit}`);
+      parts.push(total ? `${fmt(done, 1)}/${fmt(total, 1)} ${unit} (${Math.round((100 * done) / total)} %)`
+        : `${fmt(done, 1)} ${unit}`);
     }
     parts.push(`${st.accepted} accepted`);
     parts.push(`${st.rate.toFixed(1)} msg/s`);
@@ -106,7 +117,7 @@
     const det = Object.entries(st.detectors || {}).map(([name, d]) => {
       const rate = d.rate_hz === null ? "-" : d.rate_hz.toFixed(1);
       const bad = d.skipped ? ` <span class="bad">${d.skipped} skipped</span>` : "";
-      return `${esc(name)} ${rate} Hz, last ${fmt(d.last_stamp, 1)} s${bad}`;
+      return `${esc(name)} ${rate} Hz, last ${fmt(rel(d.last_stamp), 1)} s${bad}`;
     });
     const detEl = document.getElementById("detectors");
     const nodes = s.nodes || [];
@@ -136,7 +147,7 @@
       <span class="prob">P = ${o.probability.toFixed(3)}</span></div>
       <div class="scores">${scores}</div>
       <div class="meta">tracks: ${o.tracks.map(esc).join(", ")}</div>
-      <div class="meta">at (${fmt(p[0], 2)}, ${fmt(p[1], 2)}, ${fmt(p[2], 2)}) m · r ${fmt(o.radius, 2)} m · seen ${fmt(o.first_seen, 1)}&ndash;${fmt(o.last_seen, 1)} s</div>
+      <div class="meta">at (${fmt(p[0], 2)}, ${fmt(p[1], 2)}, ${fmt(p[2], 2)}) m · r ${fmt(o.radius, 2)} m · seen ${fmt(rel(o.first_seen), 1)}&ndash;${fmt(rel(o.last_seen), 1)} s</div>
       ${crops ? `<div class="crops">${crops}</div>` : ""}
       ${o.undecidable.length ? `<div class="meta nodecide">${esc(o.type)}: not a victim claim (its ${o.undecidable.map(esc).join(", ")} tracks hold nothing else), nothing to confirm or reject; a victim at this place: <i>Victim here</i> on the map</div>` : ""}`;
   }
@@ -223,6 +234,7 @@
     const c = Math.cos(yaw), sn = Math.sin(yaw);
     return [[0, 0], [w, 0], [w, h], [0, h]].map(([u, v]) => [x0 + c * u - sn * v, y0 + sn * u + c * v]);
   }
+  window.vfScaleBar = () => S.scaleBar || null;
   window.vfMapCorners = () => (S.state && S.state.map ? mapCorners(S.state.map) : null);
 
   function bounds() {
@@ -328,9 +340,36 @@
       ctx.lineWidth = S.selected === o.id ? 3.5 : 1.8;
       ctx.strokeStyle = S.selected === o.id ? "#0b7" : o.color; ctx.stroke();
       ctx.fillStyle = "#111";
-      ctx.fillText(`${o.id.replace("object/", "#")} ${o.type}`, px + r + 3, py - 3);
+      const label = `${o.id.replace("object/", "#")} ${o.type}`;
+      // the label stays inside the canvas: to the left of the object near the right edge,
+      // below it near the top
+      const tw = ctx.measureText(label).width;
+      const lx = px + r + 3 + tw > canvas.width - 2 ? Math.max(2, px - r - 3 - tw) : px + r + 3;
+      const ly = Math.min(Math.max(py - 3, 14), canvas.height - 4);
+      ctx.fillText(label, lx, ly);
     }
+    drawScaleBar();
     renderLegend();
+  }
+
+  // A scale bar in the bottom left corner: the longest of 1-2-5 x 10^k m within ~1/5 of
+  // the canvas' width.
+  function drawScaleBar() {
+    const v = S.view;
+    if (!v || !(v.scale > 0)) return;
+    const target = canvas.width / 5 / v.scale;
+    const p = Math.pow(10, Math.floor(Math.log10(target)));
+    const metres = [5, 2, 1].map((m) => m * p).find((m) => m <= target) || p;
+    const px = metres * v.scale, x0 = 12, y0 = canvas.height - 12;
+    ctx.save();
+    ctx.strokeStyle = "#111"; ctx.fillStyle = "#111"; ctx.lineWidth = 2;
+    ctx.beginPath();
+    ctx.moveTo(x0, y0 - 5); ctx.lineTo(x0, y0); ctx.lineTo(x0 + px, y0); ctx.lineTo(x0 + px, y0 - 5);
+    ctx.stroke();
+    ctx.font = "11px system-ui, sans-serif";
+    ctx.fillText(metres >= 1 ? `${metres} m` : `${Math.round(metres * 100)} cm`, x0 + 4, y0 - 6);
+    ctx.restore();
+    S.scaleBar = { metres, px };
   }
 
   function renderLegend() {
