@@ -16,6 +16,7 @@ def test_learn_estimates_rates_from_a_run_and_writes_a_fragment_that_loads(tmp_p
     fragment = tmp_path / "rates.yaml"
     result = CliRunner().invoke(app, ["learn", str(run), "--out", str(fragment)])
     assert result.exit_code == 0, result.output
+    assert f"learn: reading run 1/1: {run}" in result.output  # progress, run by run
     data = yaml.safe_load(fragment.read_text("utf-8"))
     # ideal (6.1): every feature of the doll in the hole is detected in every frame.
     face = data["feature_types"]["face"]

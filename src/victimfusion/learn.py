@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -158,15 +158,21 @@ def _jsonl_messages(path: Path):
                 yield json.loads(line)
 
 
-def learn_rates(run_dirs: Sequence[Path], config: Config | None = None) -> dict[str, Any]:
+def learn_rates(run_dirs: Sequence[Path], config: Config | None = None,
+                progress: Callable[[int, int, Path], None] | None = None) -> dict[str, Any]:
     """The config fragment of d_X, f_X and π_o,X estimated from ``run_dirs``.
+
+    Args:
+        progress: Called as ``progress(i, n, run_dir)`` before the i-th of n folders is read.
 
     Raises:
         VictimFusionError: a folder is not a run folder or its files are invalid.
     """
     config = config if config is not None else load_config()
     cases: list[tuple[str, dict[str, tuple[int, int]]]] = []
-    for run_dir in run_dirs:
+    for i, run_dir in enumerate(run_dirs):
+        if progress is not None:
+            progress(i, len(run_dirs), Path(run_dir))
         cases.extend(_run_evidence(Path(run_dir), config))
     present: dict[str, list[int]] = {}  # X -> [k, n] where present
     absent: dict[str, list[int]] = {}

@@ -298,7 +298,10 @@ def console(
 
 
 def export(
-    run_dir: Path = typer.Argument(..., help="The folder of a console run (with journal.sqlite)."),
+    run_dir: Path = typer.Argument(
+        ..., help="A run folder: of a console run (its journal: who verified what, when), or "
+        "of run, track, replay or live (its objects.json)."
+    ),
     out_dir: Path | None = typer.Option(
         None, "--out", "-o", help="Where to write (default: RUN_DIR/export)."
     ),
@@ -306,8 +309,11 @@ def export(
     """Write the victims list (CSV, GeoJSON-like JSON) and the map with victims (PNG)."""
     from ..console.export import export_run
 
+    def progress(n: int) -> None:
+        err.print(f"export: {n} journal entries replayed ...", highlight=False, markup=False)
+
     try:
-        files = export_run(run_dir, out_dir)
+        files = export_run(run_dir, out_dir, progress=progress)
     except (OSError, VictimFusionError) as exc:
         raise fail(str(exc)) from None
     for path in files.values():

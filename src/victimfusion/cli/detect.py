@@ -95,12 +95,25 @@ def detect(
         )
         missing = unrunnable(detectors, frames)
         runnable = [d for d in detectors if d.name not in missing]
-        if detector:
-            for name, needs in missing.items():
-                say(f"warning: {name} needs {' and '.join(needs)}; not run")
+        for name, needs in missing.items():  # what did not run, and what it would need
+            images = [n for n in needs if n in ("color", "depth", "thermal")]
+            hint = (f"give {' and '.join(f'--{n}' for n in images)}" if len(images) == len(needs)
+                    else "samples, not images: replay or live feed it")
+            say(f"{'warning' if detector else 'note'}: {name} needs {' and '.join(needs)} "
+                f"({hint}); not run")
         if not runnable:
             raise fail("none of the configured detectors can run on the given images")
         batches, image = run_detectors(runnable, frames, annotate=annotate is not None)
+        by_name = {d.name: d for d in runnable}
+        for batch in batches:  # an empty batch that has a reason the user can act on
+            why_none = getattr(by_name.get(batch.detector), "why_none", None)
+            if batch.features or why_none is None:
+                continue
+            for frame in (frames if isinstance(frames, list | tuple) else [frames]):
+                why = why_none(frame)
+                if why:
+                    say(f"note: {batch.detector}: {why}")
+                    break
     except VictimFusionError as exc:
         raise fail(str(exc)) from None
     for batch in batches:

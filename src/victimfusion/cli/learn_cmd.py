@@ -22,8 +22,12 @@ def learn(
 ) -> None:
     """Estimate the rates of the contrary-evidence classifier from labelled runs."""
     cfg = load_config_or_exit(config)
+
+    def progress(i: int, n: int, run_dir: Path) -> None:
+        err.print(f"learn: reading run {i + 1}/{n}: {run_dir}", highlight=False, markup=False)
+
     try:
-        fragment = learn_rates(run_dirs, cfg)
+        fragment = learn_rates(run_dirs, cfg, progress=progress)
     except VictimFusionError as exc:
         raise fail(str(exc)) from None
     text = (

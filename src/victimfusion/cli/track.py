@@ -101,5 +101,25 @@ def track(
             highlight=False,
             markup=False,
         )
+        _say_tentative(wm)
     if stats.interrupted:
         raise typer.Exit(signals.exit_code)
+
+
+def _say_tentative(wm: WorldModel) -> None:
+    """Say so when features were tracked but no track counts yet (too few looks)."""
+    counted = {t.id for t in wm.tracks()}
+    tentative = [t for t in wm.tracks(include_tentative=True) if t.id not in counted]
+    if not tentative:
+        return
+    by_type: dict[str, int] = {}
+    for t in tentative:
+        by_type[t.feature_type] = by_type.get(t.feature_type, 0) + 1
+    need = {t: wm.config.feature_types[t].min_features for t in by_type}
+    say(
+        f"note: {len(tentative)} tentative track(s) not shown ("
+        + ", ".join(f"{n} {t}: {need[t]} features needed" for t, n in by_type.items())
+        + "): a track counts once it has min_features features (feature_types.<type>."
+        "min_features); give more frames of the same place"
+    )
+

@@ -17,7 +17,7 @@ import csv
 import datetime as dt
 import io
 import json
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +26,7 @@ from ..errors import ConfigError
 from ..geometry.grid import OccupancyGrid
 from ..runtime.files import atomic_write_bytes, atomic_write_text
 from ..runtime.journal import (
+    JOURNAL_FILE,
     JournalError,
     journal_inputs,
     read_meta,
@@ -38,7 +39,7 @@ from ..world import WorldModel
 from .render import victims_map_png
 from .state import ConsoleState
 
-__all__ = ["EXPORT_TYPES", "export_run", "victims_list", "write_export"]
+__all__ = ["EXPORT_TYPES", "export_files", "export_run", "victims_list", "write_export"]
 
 #: Object types that are exported as victims.
 EXPORT_TYPES = ("victim", "verified_victim")
@@ -186,8 +187,23 @@ def map_of(config: Config) -> OccupancyGrid | None:
     return OccupancyGrid.load(config.map.file)
 
 
-def export_run(run_dir: str | Path, out_dir: str | Path | None = None) -> dict[str, Path]:
+def _counted(inputs, progress: Callable[[int], None] | None, every_s: float = 2.0):
+    """``inputs``, calling ``progress(n)`` with the count so far at most every ``every_s``."""
+    import time
+
+    last = time.monotonic()
+    for n, item in enumerate(inputs, 1):
+        if progress is not None and time.monotonic() - last >= every_s:
+            last = time.monotonic()
+            progress(n)
+        yield item
+
+
+def export_run(run_dir: str | Path, out_dir: str | Path | None = None,
+               progress: Callable[[int], None] | None = None) -> dict[str, Path]:
     """Rebuild a run from its journal and write its export (into ``run_dir/export``).
+
+    ``progress(n)`` is told, every 2 s, how many journal entries have been replayed.
 
     Raises:
         JournalError: the folder has no readable journal, or it does not replay.
@@ -195,6 +211,8 @@ def export_run(run_dir: str | Path, out_dir: str | Path | None = None) -> dict[s
         GeometryError: the run's map cannot be loaded.
     """
     run_dir = Path(run_dir)
+    if not (run_dir / JOURNAL_FILE).is_file():
+        return export_files(run_dir, out_dir)
     config = config_from_meta(read_meta(run_dir), run_dir)
     grid = map_of(config)
     state = ConsoleState(config, grid)
@@ -207,7 +225,8 @@ def export_run(run_dir: str | Path, out_dir: str | Path | None = None) -> dict[s
         if extra is not None:
             state.load(extra)
     problems: list[str] = []
-    run(journal_inputs(run_dir, after=after), world, [state], report=problems.append)
+    run(_counted(journal_inputs(run_dir, after=after), progress), world, [state],
+        report=problems.append)
     if problems:
         raise JournalError(f"{run_dir}: the journal does not replay: {problems[0]}")
     with state.lock:
@@ -215,3 +234,41 @@ def export_run(run_dir: str | Path, out_dir: str | Path | None = None) -> dict[s
         paths = {k: list(p) for k, p in state.paths.items()}
     victims = victims_list(objects, verification_records(run_dir))
     return write_export(out_dir or run_dir / "export", victims, grid, paths, title=str(run_dir))
+
+
+def export_files(run_dir: str | Path, out_dir: str | Path | None = None) -> dict[str, Path]:
+    """The export of a run folder without a journal (``run``, ``track``, ``replay``, ``live``):
+    the victims of its objects.json, the map of its map.yaml, the path of its features.jsonl.
+
+    Verifications in such a run came with the stream; there is no operator record of who
+    made them, so ``verified_by`` says "stream".
+
+    Raises:
+        JournalError: the folder has no objects.json (it is not a run folder).
+        ConfigError: its config.yaml is not valid.
+    """
+    from ..report.recording import sensor_paths
+
+    run_dir = Path(run_dir)
+    objects_file = run_dir / "objects.json"
+    if not objects_file.is_file():
+        raise JournalError(
+            f"{run_dir}: neither {JOURNAL_FILE} nor objects.json; export takes the folder a "
+            "run, track, replay, live or console command wrote"
+        )
+    try:
+        objects = json.loads(objects_file.read_text())["objects"]
+    except (ValueError, KeyError, TypeError) as exc:
+        raise JournalError(f"{objects_file}: not an objects.json document: {exc}") from None
+    config_file = run_dir / "config.yaml"
+    config = load_config(config_file) if config_file.is_file() else load_config()
+    map_file = run_dir / "map.yaml"
+    grid = OccupancyGrid.load(map_file) if map_file.is_file() else map_of(config)
+    rows = [{**o, "first_seen": None, "last_seen": None} for o in objects]
+    victims = victims_list(rows, [])
+    for v in victims:
+        if v["type"] == "verified_victim":
+            v["verified_by"] = "stream"
+    paths = sensor_paths(run_dir / "features.jsonl")
+    return write_export(out_dir or run_dir / "export", victims, grid, paths, title=str(run_dir))
+

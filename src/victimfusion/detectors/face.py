@@ -268,3 +268,22 @@ class FaceDetector(Detector):
                 continue
             kept.append(replace(blob, depth_m=depth))
         return kept
+
+    def why_none(self, frame: Frame) -> str | None:
+        """Why this frame gave no face although the image has some (for ``detect``'s user):
+        faces rejected by the metric height filter, with their heights; None otherwise."""
+        s: FaceSettings = self.settings  # type: ignore[assignment]
+        if s.placement != "depth" or frame.color is None or frame.depth is None:
+            return None
+        small, su, sv = self.downscale(frame.color)
+        heights = []
+        for blob in self.upscale_blobs(self.find_faces_px(small, su), su, sv):
+            _, height = self.face_height_m(frame, blob)
+            heights.append(height)
+        if not heights:
+            return None
+        shown = ", ".join("no depth" if not math.isfinite(h) else f"{h:.2f} m" for h in heights)
+        return (f"{len(heights)} face(s) in the image, none {s.face_height_min_m}-"
+                f"{s.face_height_max_m} m high (face_height_min_m/max_m) at the depth image's "
+                f"distance: {shown}; is the depth image the colour image's, in millimetres "
+                "(16UC1) or metres (32FC1)?")

@@ -352,7 +352,12 @@ def evaluate_folder(
         truth, grid = sim.ground_truth, sim.grid
     else:
         raise VictimFusionError(
-            f"{run_dir}: no ground_truth.json; name the scenario to re-simulate"
+            f"{run_dir}: no ground_truth.json: the evaluation (chapter 6) compares what was "
+            "found with where things truly are. A simulator run writes ground_truth.json; "
+            "for a simulator run without it, name its scenario (--scenario NAME) to re-simulate "
+            "it. A replay of a robot's recording has no ground truth: its report.html and "
+            "`victimfusion export` list what it found; with the operator's verifications in a "
+            "console run, `victimfusion learn` uses those as labels"
         )
     evaluation = evaluate_run(
         messages, truth, tracks, objects, config, match_distance, outlier_distance
