@@ -25,8 +25,27 @@ def test_live_runs_the_whole_graph_in_one_process_and_writes_the_objects(bag, re
     result = _cli("live", "--config", config, "--recording", bag, "--rate", "4", "--out", out)
     assert result.returncode == 0, result.stderr
     assert "victim" in result.stdout and "dropped: nothing" in result.stdout
+    assert "the detectors took all 80 camera frames (none dropped at --rate 4)" in result.stdout
     # nothing dropped: the objects of the replay
     assert json.loads((out / "objects.json").read_text()) == reference
+
+
+def test_live_on_a_recording_says_how_many_frames_it_dropped_and_what_that_costs(bag, tmp_path):
+    # at 1000x the recording's speed no detector keeps up (the bus keeps the newest frame)
+    config = tmp_path / "robot.yaml"
+    config.write_text("bus:\n  image_queue: 1\n")
+    result = _cli("live", "--config", config, "--recording", bag, "--rate", "1000", "--out",
+                  tmp_path / "live")
+    assert result.returncode == 0, result.stderr
+    import re
+
+    said = re.search(r"the detectors took (\d+) of (\d+) camera frames: (\d+) \(\d+ %\) were "
+                     r"dropped because they could not keep up at --rate 1000", result.stdout)
+    assert said, result.stdout
+    taken, received, dropped = map(int, said.groups())
+    assert taken + dropped == received and dropped > 0
+    assert f"dropped: {dropped} images" in result.stdout
+    assert "`victimfusion replay` takes every frame" in result.stdout
 
 
 def test_live_without_a_source_and_node_with_an_unknown_name_exit_2(tmp_path):

@@ -250,8 +250,29 @@ def live(
         out.print(objects_table(world.world.objects(), title="Objects"))
         drops = {**sensors.status.dropped, **(detectors.status.dropped if detectors else {}),
                  **world.status.dropped}
-        out.print(f"{stats.summary()}; dropped: {drops or 'nothing'}", highlight=False,
-                  markup=False)
+        shown = ", ".join(f"{n} {k}" for k, n in sorted(drops.items()) if n) or "nothing"
+        out.print(f"{stats.summary()}; dropped: {shown}", highlight=False, markup=False)
+        if detectors is not None and recording is not None:
+            line = _frames_taken(detectors.status, rate)
+            if line:
+                out.print(line, highlight=False, markup=False)
+
+
+def _frames_taken(status, rate: float) -> str | None:
+    """What the detectors saw of a recording played live, and what the drops cost."""
+    received = status.counts["frames_in"]
+    dropped = status.dropped["images"]
+    if received == 0:
+        return None
+    taken = received - dropped
+    if dropped == 0:
+        return f"the detectors took all {received} camera frames (none dropped at --rate {rate:g})"
+    return (
+        f"the detectors took {taken} of {received} camera frames: {dropped} "
+        f"({100.0 * dropped / received:.0f} %) were dropped because they could not keep up at "
+        f"--rate {rate:g} (the bus keeps the newest frame); what is only in a dropped frame was "
+        "never looked for. `victimfusion replay` takes every frame; or play it slower (--rate)"
+    )
 
 
 def node(
