@@ -143,6 +143,11 @@ def test_replay_resume_after_sigkill_keeps_the_decision_and_takes_no_frame_twice
 
     resumed = start_console("--resume", str(out), "--rate", "1000", "--no-mcap",
                             command="replay")
+    # instant: the first state served already holds the decision (a snapshot follows every
+    # decision and is loaded before the server starts), while the replay catches up
+    first = resumed.state()
+    assert any(o["id"] == victim and o["type"] == "verified_victim" for o in first["objects"])
+    assert first["catching_up"] is not None or first["source_done"]
     page = browser.new_page(viewport={"width": 1400, "height": 900})
     page.goto(resumed.url)
     page.wait_for_selector(f'li[data-object-id="{victim}"][data-type="verified_victim"]',

@@ -127,7 +127,8 @@ def test_console_options_on_the_wrong_command_or_journal_exit_2_naming_the_probl
     res = cli("node", "detectors", "--console")
     assert res.returncode == 2 and "--console and --resume are for the world node" in res.stderr
     res = cli("replay")
-    assert res.returncode == 2 and "replay needs a RECORDING (or --resume RUN_DIR)" in res.stderr
+    assert res.returncode == 2
+    assert "replay needs a RECORDING (or --example, or --resume RUN_DIR)" in res.stderr
     journal = Journal(tmp_path, {"source": {"kind": "scenario", "name": "ideal"}})
     journal.start(None)
     journal.finish(None, None)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import collections
+import dataclasses
 import json
 import pickle
 import sqlite3
@@ -21,7 +22,7 @@ from victimfusion.runtime.journal import (
     restore_world,
     usable_snapshot,
 )
-from victimfusion.runtime.loop import Input, run
+from victimfusion.runtime.loop import Input, Sink, run
 from victimfusion.runtime.statecodec import StateCodecError, decode_state, encode_state
 from victimfusion.world import WorldModel
 
@@ -129,11 +130,44 @@ def test_a_damaged_snapshot_is_a_snapshot_error_and_the_journal_is_replayed(tmp_
 
 
 def test_an_old_pickled_snapshot_table_is_never_read(tmp_path):
-    _journaled(tmp_path, every=10**6)  # no snapshot of the new kind
+    _journaled(tmp_path, every=10**6)
     db = sqlite3.connect(tmp_path / "journal.sqlite")
+    db.execute("DELETE FROM state_snapshots")  # no snapshot of the new kind (not even the stop's)
     db.execute("CREATE TABLE snapshots (seq INTEGER PRIMARY KEY, wall_time REAL, world BLOB, "
                "extra BLOB)")
     db.execute("INSERT INTO snapshots VALUES (1, 0, ?, NULL)", (pickle.dumps(WorldModel()),))
     db.commit()
     db.close()
     assert latest_snapshot(tmp_path) is None
+
+
+def test_a_clean_stop_and_every_operator_decision_leave_a_snapshot(tmp_path):
+    # a resume after a clean stop replays nothing; one after a kill shows every decision
+    from victimfusion.runtime.journal import latest_snapshot
+
+    _journaled(tmp_path, every=10**6)
+    db = sqlite3.connect(tmp_path / "journal.sqlite")
+    last = db.execute("SELECT max(seq) FROM inputs").fetchone()[0]
+    db.close()
+    assert latest_snapshot(tmp_path)[0] == last
+    # an operator's decision (where = operator#N) is followed by a snapshot at once
+    items = _stream(6)
+    decision = dataclasses.replace(_verification(2.0), where="operator#1")
+    items.insert(3, decision)
+    world, state = WorldModel(), ConsoleState(load_config())
+    journal = Journal(tmp_path / "b")
+    snapshots = Snapshots(journal, every=10**6, every_seconds=None, extra=state.save)
+
+    written_at_decision = []
+
+    class Reply(Sink):  # what the operator's HTTP reply waits for (the last sink)
+        def update(self, item, update):
+            if item is not None and item.where == "operator#1":
+                written_at_decision.append(snapshots.n_written)
+                saved = latest_snapshot(tmp_path / "b")
+                written_at_decision.append(saved)
+
+    run(items, world, [journal, state, snapshots, Reply()])
+    n, (seq, saved, _) = written_at_decision
+    assert n == 1 and seq == 4  # before the reply, at the decision's entry
+    assert any(t.feature_type == "verified_victim" for t in saved.tracks())

@@ -116,6 +116,16 @@ class ConsoleSession:
         every = snapshot_every if snapshot_every is not None else self.options.snapshot_every
         self.snapshots = Snapshots(self.journal, every, extra=self.state.save)
         self._restore = _Restore(self)
+        if resume:  # the page shows the restored state from its first request on
+            self._restore.saved = usable_snapshot(self.run_dir, self.say)
+            if self._restore.saved is not None:
+                _, saved_world, extra = self._restore.saved
+                if extra is not None:
+                    self.state.load(extra)
+                self.state.show_world(saved_world)
+            taken = resume_position(self.run_dir)
+            if taken:
+                self.state.set_catching_up((0, taken))
         loopback = self.options.host in LOOPBACK_HOSTS
         self.app = create_app(
             self.state,
@@ -157,11 +167,8 @@ class ConsoleSession:
         self.state.source_done = lambda: self.merged is not None and self.merged.source_done
         if not self.resume:
             return self.merged
-        snapshot = usable_snapshot(self.run_dir, self.say)
-        after = 0
-        if snapshot is not None:
-            after = snapshot[0]
-            self._restore.saved = snapshot
+        snapshot = self._restore.saved  # read when the session was opened
+        after = snapshot[0] if snapshot is not None else 0
         return itertools.chain(journal_inputs(self.run_dir, after=after), self.merged)
 
     def resumed_inputs(self) -> Iterable[Input]:
@@ -170,11 +177,8 @@ class ConsoleSession:
         world model at its start), to take before the source's new inputs."""
         if not self.resume:
             return ()
-        snapshot = usable_snapshot(self.run_dir, self.say)
-        after = 0
-        if snapshot is not None:
-            after = snapshot[0]
-            self._restore.saved = snapshot
+        snapshot = self._restore.saved  # read when the session was opened
+        after = snapshot[0] if snapshot is not None else 0
         return journal_inputs(self.run_dir, after=after)
 
     def feed(
@@ -256,9 +260,15 @@ def _skip(inputs: Iterable[Input], n: int, state: ConsoleState) -> Iterator[Inpu
     """``inputs`` after the first ``n`` (taken before a restart); the maps among those
     still reach the page (a recording's map comes with its inputs, not from the journal)."""
     iterator = iter(inputs)
-    for item in itertools.islice(iterator, n):
+    if n:
+        state.set_catching_up((0, n))
+    for k, item in enumerate(itertools.islice(iterator, n), 1):
         if "map" in item.data:
             state.data(Input(item.where, data={"map": item.data["map"]}))
+        if k % 20 == 0:
+            state.set_catching_up((k, n))
+    if n:
+        state.set_catching_up(None)
     yield from iterator
 
 

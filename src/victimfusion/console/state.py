@@ -147,6 +147,8 @@ class ConsoleState(Sink):
         self.log: deque[dict[str, Any]] = deque(maxlen=max_log)
         self.stamp: float | None = None
         self.start_stamp: float | None = None  # the stream's first stamp (times on the page)
+        # a resumed run going past the inputs it had taken: (done, of them), else None
+        self.catching_up: tuple[int, int] | None = None
         self.progress: tuple[float, float | None, str] | None = None
         self.counts = {"messages": 0, "accepted": 0, "skipped": 0}
         self.last_error: str | None = None
@@ -171,6 +173,14 @@ class ConsoleState(Sink):
         with self.lock:
             self._world = world
             self.running = True
+            self.objects = tuple(world.objects())
+            self.tracks = world.tracks()
+        self._changed()
+
+    def show_world(self, world: WorldModel) -> None:
+        """Show a world model's objects and tracks before the loop starts (a resumed run's
+        snapshot: the operator sees every decision at once)."""
+        with self.lock:
             self.objects = tuple(world.objects())
             self.tracks = world.tracks()
         self._changed()
@@ -268,6 +278,12 @@ class ConsoleState(Sink):
 
     def touch(self) -> None:
         """Something the page shows changed outside the loop (a node's status line)."""
+        self._changed()
+
+    def set_catching_up(self, progress: tuple[int, int] | None) -> None:
+        """A resumed run is going past the inputs it had taken ((done, of them)), or is done."""
+        with self.lock:
+            self.catching_up = progress
         self._changed()
 
     def node_lines(self) -> list[dict[str, Any]]:
@@ -495,6 +511,7 @@ class ConsoleState(Sink):
                 "version": self.version,
                 "stamp": self.stamp,
                 "start_stamp": self.start_stamp,
+                "catching_up": None if self.catching_up is None else list(self.catching_up),
                 "running": self.running,
                 "finished": self.finished,
                 "source_done": done,

@@ -277,6 +277,7 @@ class Journal(Sink):
         self.position = position
         self.commit_every = commit_every
         self.commit_seconds = commit_seconds
+        self.before_close: list[Callable[[], None]] = []  # run at finish, before the close
         self._db: sqlite3.Connection | None = None
         self._open_rows = 0
         self._open_since = 0.0
@@ -349,12 +350,17 @@ class Journal(Sink):
         if self._db is None:
             return
         self._commit()
+        for hook in self.before_close:  # e.g. the last snapshot of a clean stop
+            hook()
         self._db.close()
         self._db = None
 
 
 class Snapshots(Sink):
-    """Stores the state every ``every`` journaled messages, so a restart replays only the rest.
+    """Stores the state after every operator decision, every ``every`` journaled messages or
+    ``every_seconds`` of wall-clock time, whichever comes first, and at a clean stop, so a
+    restart replays only the rest and shows every decision at once (a restart after a clean
+    stop replays nothing).
 
     Put it after every sink whose state ``extra`` returns (the console's), so a
     snapshot holds what they have after the same message.
@@ -365,6 +371,8 @@ class Snapshots(Sink):
         extra: Returns more state to store with the world model (what
             :func:`~.statecodec.encode_state` takes), or None.
         keep: How many snapshots are kept (the oldest are deleted).
+        every_seconds: Wall-clock seconds after which a message that changed the state is
+            followed by a snapshot (None: by count only).
     """
 
     def __init__(
@@ -373,14 +381,22 @@ class Snapshots(Sink):
         every: int = 5000,
         extra: Callable[[], Any] | None = None,
         keep: int = 2,
+        every_seconds: float | None = 10.0,
     ) -> None:
         self.journal = journal
         self.every = every
         self.extra = extra
         self.keep = keep
+        self.every_seconds = every_seconds
         self._world: WorldModel | None = None
         self._since = 0
+        self._last = time.monotonic()
         self.n_written = 0
+        journal.before_close.append(self._at_stop)
+
+    def _at_stop(self) -> None:
+        if self._since:
+            self.write()
 
     def start(self, world: WorldModel) -> None:
         self._world = world
@@ -389,7 +405,11 @@ class Snapshots(Sink):
         if item is None or item.where.startswith(JOURNAL_WHERE):
             return
         self._since += 1
-        if self._since >= self.every:
+        # an operator decision (the world model fuses after it) is snapshotted at once
+        if item.where.startswith("operator#") or self._since >= self.every or (
+            self.every_seconds is not None
+            and time.monotonic() - self._last >= self.every_seconds
+        ):
             self.write()
 
     def write(self) -> None:
@@ -417,4 +437,5 @@ class Snapshots(Sink):
         )
         db.execute("COMMIT")
         self._since = 0
+        self._last = time.monotonic()
         self.n_written += 1

@@ -100,6 +100,10 @@
     const parts = [];
     parts.push(s.running ? (s.source_done ? "stream ended, waiting for the operator" : "running")
       : (s.finished ? "run finished" : "starting"));
+    if (s.catching_up) { // a resumed run: the restored state is shown while the source skips
+      const [done, of] = s.catching_up;
+      parts.push(`resumed: catching up with the source, ${done}/${of} inputs taken before the restart (the state shown is the restored one)`);
+    }
     const tod = clock(s.stamp);
     parts.push("t = " + fmt(rel(s.stamp), 1) + " s" + (tod ? ` (${tod})` : ""));
     if (st.progress) {
