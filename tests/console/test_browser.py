@@ -43,7 +43,9 @@ def test_operator_session_survives_reload_and_sigkill(start_console, browser, tm
     # Confirm: the type turns verified_victim; the page says what happened.
     _li(page, victim).get_by_role("button", name="Confirm victim").click()
     _wait_type(page, victim, "verified_victim")
-    assert "verified_victim/1 added" in page.locator("#result").inner_text()
+    # the reply comes once the decision is journaled and snapshotted
+    page.wait_for_function(
+        "document.querySelector('#result').textContent.includes('verified_victim/1 added')")
     # Undo: back to what the detectors say.
     _li(page, victim).get_by_role("button", name="Undo").click()
     _wait_type(page, victim, "victim")

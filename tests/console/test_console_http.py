@@ -256,7 +256,8 @@ def test_export_button_and_cli_write_the_victims_list(served, tmp_path):
 
 def test_export_of_a_folder_without_a_journal_is_a_named_error(tmp_path):
     result = CliRunner().invoke(app, ["export", str(tmp_path)])
-    assert result.exit_code == 2 and "no journal.sqlite" in result.output
+    assert result.exit_code == 2
+    assert "neither journal.sqlite nor objects.json" in result.output
 
 
 def test_a_loopback_console_answers_only_to_its_own_host_names(tmp_path):

@@ -279,7 +279,7 @@ def test_a_snapshot_and_the_entries_after_it_give_the_state_of_a_full_replay(tmp
     world = WorldModel()
     state = ConsoleState(load_config())
     journal = Journal(tmp_path)
-    snapshots = Snapshots(journal, every=5, extra=state.save)
+    snapshots = Snapshots(journal, every=5, extra=state.save, every_seconds=None, at_stop=False)
     run(items, world, [journal, state, snapshots])
     assert snapshots.n_written == 4
     seq, saved, extra = latest_snapshot(tmp_path)

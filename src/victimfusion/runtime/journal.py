@@ -373,6 +373,8 @@ class Snapshots(Sink):
         keep: How many snapshots are kept (the oldest are deleted).
         every_seconds: Wall-clock seconds after which a message that changed the state is
             followed by a snapshot (None: by count only).
+        at_stop: Also store one when the journal closes (a clean stop), if anything changed
+            since the last one.
     """
 
     def __init__(
@@ -382,6 +384,7 @@ class Snapshots(Sink):
         extra: Callable[[], Any] | None = None,
         keep: int = 2,
         every_seconds: float | None = 10.0,
+        at_stop: bool = True,
     ) -> None:
         self.journal = journal
         self.every = every
@@ -392,7 +395,8 @@ class Snapshots(Sink):
         self._since = 0
         self._last = time.monotonic()
         self.n_written = 0
-        journal.before_close.append(self._at_stop)
+        if at_stop:
+            journal.before_close.append(self._at_stop)
 
     def _at_stop(self) -> None:
         if self._since:
