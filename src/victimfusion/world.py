@@ -144,6 +144,40 @@ class WorldModel:
         config = config if config is not None else load_config()
         return cls(config, occlusion=load_occlusion(config.map))
 
+    # ------------------------------------------------------------------ state
+    def state(self) -> dict[str, Any]:
+        """The state as plain, versioned data (:mod:`victimfusion.world_state`): what a
+        snapshot stores; :meth:`from_state` takes it back."""
+        from .world_state import world_state
+
+        return world_state(self)
+
+    @classmethod
+    def from_state(
+        cls, state: Mapping[str, Any], config: Config | None = None,
+        occlusion: OcclusionTest | None = None,
+    ) -> WorldModel:
+        """A world model of ``config`` (and ``occlusion``) with the state of :meth:`state`.
+
+        Raises:
+            WorldStateError: another schema or version, another config's feature
+                types, a damaged field.
+        """
+        world = cls(config, occlusion=occlusion)
+        world.restore(state)
+        return world
+
+    def restore(self, state: Mapping[str, Any]) -> None:
+        """Take the state of :meth:`state` (of a world model of the same config); on an
+        error nothing changes.
+
+        Raises:
+            WorldStateError: see :meth:`from_state`.
+        """
+        from .world_state import load_world_state
+
+        load_world_state(self, state)
+
     # ------------------------------------------------------------------ input
     def handle(self, message: Message | Mapping[str, Any]) -> Update:
         """Handle one FeatureBatch or Verification (a parsed dict or a message object).

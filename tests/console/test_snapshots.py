@@ -137,3 +137,32 @@ def test_an_old_pickled_snapshot_table_is_never_read(tmp_path):
     db.commit()
     db.close()
     assert latest_snapshot(tmp_path) is None
+
+
+def test_a_snapshot_of_before_the_versioned_state_is_named_and_the_journal_replays(tmp_path):
+    world = _journaled(tmp_path)
+    db = sqlite3.connect(tmp_path / "journal.sqlite")
+    seq = db.execute("SELECT max(seq) FROM state_snapshots").fetchone()[0]
+    old = WorldModel()  # the old format: the world model object itself, attribute by attribute
+    doc, arrays = encode_state({"world": old, "extra": None})
+    db.execute("UPDATE state_snapshots SET document = ?, arrays = ? WHERE seq = ?",
+               (doc, arrays, seq))
+    db.commit()
+    db.close()
+    with pytest.raises(SnapshotError, match=f"entry {seq} is of an older version"):
+        latest_snapshot(tmp_path)
+    said: list[str] = []
+    assert usable_snapshot(tmp_path, said.append) is None and "whole journal" in said[0]
+    replayed = WorldModel()
+    run(list(journal_inputs(tmp_path)), replayed, [])
+    assert replayed.objects_document() == world.objects_document()
+
+
+def test_a_snapshot_stores_the_explicit_state_not_the_attributes(tmp_path):
+    _journaled(tmp_path)
+    db = sqlite3.connect(tmp_path / "journal.sqlite")
+    doc = db.execute("SELECT document FROM state_snapshots ORDER BY seq DESC").fetchone()[0]
+    db.close()
+    assert b"victimfusion.world:WorldModel" not in doc and b"_next_object" not in doc
+    seq, saved, _ = latest_snapshot(tmp_path)
+    assert saved["schema"] == "victimfusion-world" and saved["version"] == 1

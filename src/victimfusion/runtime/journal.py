@@ -19,6 +19,9 @@ Snapshots: replaying an hour-long mission takes minutes (``benchmarks/
 bench_console.py``), so :class:`Snapshots` (a sink after the others) stores the
 world model's state (and, through ``extra``, the console's) every few thousand
 messages; a restart loads the latest and replays only the inputs after it.
+The world model's part is its explicit, versioned state
+(:meth:`WorldModel.state() <victimfusion.world.WorldModel.state>`,
+:mod:`victimfusion.world_state`), never its private attributes.
 A snapshot is a JSON document and a NumPy ``.npz`` archive (:mod:`.statecodec`):
 loading one runs no code it names, so a run folder from someone else is safe to
 resume. A snapshot that does not load (damaged, foreign, another version) is a
@@ -38,6 +41,9 @@ from typing import Any
 from ..errors import VictimFusionError
 from ..messages import message_to_dict
 from ..world import Update, WorldModel
+from ..world_state import SCHEMA as WORLD_STATE_SCHEMA
+from ..world_state import VERSION as WORLD_STATE_VERSION
+from ..world_state import WorldStateError
 from .loop import Input, RunStats, Sink
 from .statecodec import StateCodecError, decode_state, encode_state
 
@@ -186,15 +192,19 @@ def journal_inputs(run_dir: str | Path, after: int = 0) -> Iterator[Input]:
         db.close()
 
 
-def latest_snapshot(run_dir: str | Path) -> tuple[int, WorldModel, Any] | None:
-    """The latest snapshot: (last journal entry in it, world model without occlusion, extra).
+def latest_snapshot(run_dir: str | Path) -> tuple[int, dict[str, Any], Any] | None:
+    """The latest snapshot: (last journal entry in it, the world model's state, extra).
+
+    The state is :meth:`WorldModel.state() <victimfusion.world.WorldModel.state>`'s
+    plain data (schema ``victimfusion-world``); give it to :func:`restore_world`.
 
     Returns:
         None when the journal has no snapshot.
 
     Raises:
         JournalError: no journal, or not one.
-        SnapshotError: the snapshot cannot be loaded (the journal itself may still replay).
+        SnapshotError: the snapshot cannot be loaded, or is of another version (the
+            journal itself may still replay).
     """
     path, db = _open_existing(run_dir)
     try:
@@ -213,16 +223,27 @@ def latest_snapshot(run_dir: str | Path) -> tuple[int, WorldModel, Any] | None:
         saved = decode_state(row[1], row[2])
     except StateCodecError as exc:
         raise SnapshotError(f"{path}: snapshot at entry {row[0]} cannot be loaded: {exc}") from None
-    if (not isinstance(saved, dict) or not isinstance(saved.get("world"), WorldModel)):
+    world = saved.get("world") if isinstance(saved, dict) else None
+    if isinstance(world, WorldModel):  # before the versioned state: private attributes
+        raise SnapshotError(
+            f"{path}: snapshot at entry {row[0]} is of an older version (a world model "
+            f"object, before the {WORLD_STATE_SCHEMA!r} schema); it is not loaded"
+        )
+    if not isinstance(world, dict) or world.get("schema") != WORLD_STATE_SCHEMA:
         raise SnapshotError(
             f"{path}: snapshot at entry {row[0]} is not a victimfusion world model's state"
         )
-    return int(row[0]), saved["world"], saved.get("extra")
+    if world.get("version") != WORLD_STATE_VERSION:
+        raise SnapshotError(
+            f"{path}: snapshot at entry {row[0]} is of {WORLD_STATE_SCHEMA!r} version "
+            f"{world.get('version')!r}; this victimfusion reads version {WORLD_STATE_VERSION}"
+        )
+    return int(row[0]), world, saved.get("extra")
 
 
 def usable_snapshot(
     run_dir: str | Path, report: Callable[[str], None] | None = None
-) -> tuple[int, WorldModel, Any] | None:
+) -> tuple[int, dict[str, Any], Any] | None:
     """:func:`latest_snapshot`, or None (replay the whole journal) when it does not load.
 
     Args:
@@ -240,11 +261,18 @@ def usable_snapshot(
         return None
 
 
-def restore_world(world: WorldModel, saved: WorldModel) -> None:
-    """Give ``world`` the state of a snapshot's world model; it keeps its own occlusion test."""
-    occlusion = world.occlusion
-    world.__dict__.update(saved.__dict__)
-    world.occlusion = occlusion
+def restore_world(world: WorldModel, saved: Mapping[str, Any]) -> None:
+    """Give ``world`` the state of a snapshot (:func:`latest_snapshot`); it keeps its own
+    config and occlusion test.
+
+    Raises:
+        SnapshotError: the state does not fit ``world``'s config, or is damaged
+            (``world`` is unchanged).
+    """
+    try:
+        world.restore(saved)
+    except WorldStateError as exc:
+        raise SnapshotError(f"snapshot: {exc}") from None
 
 
 class Journal(Sink):
@@ -398,12 +426,8 @@ class Snapshots(Sink):
         if db is None or world is None or self.journal.last_seq == 0:
             return
         self.journal._commit()
-        occlusion, world.occlusion = world.occlusion, None  # a ray caster is rebuilt, not stored
-        try:
-            extra = None if self.extra is None else self.extra()
-            document, arrays = encode_state({"world": world, "extra": extra})
-        finally:
-            world.occlusion = occlusion
+        extra = None if self.extra is None else self.extra()
+        document, arrays = encode_state({"world": world.state(), "extra": extra})
         db.execute("BEGIN")
         db.execute(
             "INSERT OR REPLACE INTO state_snapshots (seq, wall_time, document, arrays) "
