@@ -34,10 +34,11 @@ CHROMIUM_ARGS = [
 class ConsoleProcess:
     """``victimfusion console ARGS`` on a free loopback port; its URL, token and HTTP helpers."""
 
-    def __init__(self, *args: str, command: str = "console") -> None:
+    def __init__(self, *args: str, command: str = "console", stdin: bool = False) -> None:
         env = dict(os.environ, PYTHONPATH=str(SRC) + os.pathsep + os.environ.get("PYTHONPATH", ""))
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "victimfusion", command, "--port", "0", *args],
+            stdin=subprocess.PIPE if stdin else None,  # a stream written by the test
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             text=True,
@@ -100,8 +101,8 @@ class ConsoleProcess:
 def start_console():
     started: list[ConsoleProcess] = []
 
-    def start(*args: str, command: str = "console") -> ConsoleProcess:
-        c = ConsoleProcess(*args, command=command)
+    def start(*args: str, command: str = "console", stdin: bool = False) -> ConsoleProcess:
+        c = ConsoleProcess(*args, command=command, stdin=stdin)
         started.append(c)
         return c
 

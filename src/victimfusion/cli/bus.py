@@ -27,7 +27,15 @@ from rich.table import Table
 from ..errors import VictimFusionError
 from ..runtime import ResultFiles, Sink
 from . import viz
-from .common import fail, load_config_or_exit, objects_table, out, say
+from .common import (
+    RESUME_TO_LAST_GOOD_OPTION,
+    fail,
+    keep_good_journal,
+    load_config_or_exit,
+    objects_table,
+    out,
+    say,
+)
 
 __all__ = ["detector_app", "live", "node", "nodes"]
 
@@ -295,6 +303,7 @@ def node(
         None, "--resume", help="world: go on with the `node world --console` run in this "
         "folder after a crash or restart: its journal's state and every decision first "
         "(snapshot + the entries after it), then the bus's new inputs (implies --console)."),
+    resume_to_last_good: bool = RESUME_TO_LAST_GOOD_OPTION,
 ) -> None:
     """Run one node as its own process on the bus (Zenoh). Ctrl-C/SIGTERM stops it cleanly.
     ``world --console`` serves the operator console on this world model; ``world --resume
@@ -308,6 +317,7 @@ def node(
     if (console or resume is not None) and not name.startswith("world"):
         raise fail(f"node {name}: --console and --resume are for the world node")
     cfg = _config(config, listen, connect, robot)
+    keep_good_journal(resume, resume_to_last_good)
     if resume is not None:  # the same run folder, its journal's config and decisions
         cfg = _resumed_world_config(resume, cfg)
         out_dir, console = resume, True

@@ -180,3 +180,30 @@ def objects_table(objects: list[ObjectSnapshot], title: str = "Objects") -> Tabl
             Text(", ".join(o.tracks)),
         )
     return table
+
+
+RESUME_TO_LAST_GOOD_OPTION = typer.Option(
+    False, "--resume-to-last-good",
+    help="With --resume: a journal damaged at some entry is cut to the entries before it "
+    "(the damaged journal is kept beside it as journal.damaged-TIME.sqlite) and the run goes "
+    "on from the last good entry.",
+)
+
+
+def keep_good_journal(run_dir: Path | None, wanted: bool) -> None:
+    """``--resume-to-last-good``: cut a damaged journal to its good entries (exit 2 if
+    there is no ``--resume`` or nothing to resume from)."""
+    if not wanted:
+        return
+    if run_dir is None:
+        raise fail("--resume-to-last-good goes with --resume RUN_DIR")
+    from ..runtime.journal import JournalError, keep_good_entries
+
+    try:
+        kept, decisions, backup = keep_good_entries(run_dir)
+    except JournalError as exc:
+        raise fail(str(exc)) from None
+    if backup is not None:
+        say(f"{run_dir}: the journal now holds its {kept} good entries ({decisions} of them "
+            f"operator decisions from after the damage); the damaged journal is kept as "
+            f"{backup.name}")

@@ -16,7 +16,15 @@ import typer
 
 from ..errors import VictimFusionError
 from ..output import default_run_dir
-from .common import err, fail, load_config_or_exit, out, say
+from .common import (
+    RESUME_TO_LAST_GOOD_OPTION,
+    err,
+    fail,
+    keep_good_journal,
+    load_config_or_exit,
+    out,
+    say,
+)
 
 __all__ = ["console", "console_options", "export", "serve_scenario", "serve_stream"]
 
@@ -250,12 +258,14 @@ def console(
         max=10**9,
         help="Store the state every N journaled messages (a resume replays only the rest).",
     ),
+    resume_to_last_good: bool = RESUME_TO_LAST_GOOD_OPTION,
 ) -> None:
     """Serve the operator's web page: watch the search, confirm or reject victims (thesis 4.6).
 
     Prints the URL with its access token (http://127.0.0.1:8080/?token=...).
     """
     pace = None if rate == 0.0 else (1.0 if rate is None else rate)
+    keep_good_journal(resume, resume_to_last_good)
     if resume is not None:
         from ..runtime.journal import JournalError, read_meta
 

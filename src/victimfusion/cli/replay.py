@@ -29,10 +29,12 @@ from ..runtime.pacing import paced
 from ..world import Update, WorldModel
 from . import viz
 from .common import (
+    RESUME_TO_LAST_GOOD_OPTION,
     Signals,
     check_out_dir,
     err,
     fail,
+    keep_good_journal,
     load_config_or_exit,
     objects_table,
     out,
@@ -166,6 +168,7 @@ def replay(
         "decision, and continue after the last frame it had taken (implies --console)."
     ),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print only errors."),
+    resume_to_last_good: bool = RESUME_TO_LAST_GOOD_OPTION,
 ) -> None:
     """Replay a robot's recording: camera images, CameraInfo, tf and map through the detectors
     and the world model; write features.jsonl, tracks.json and objects.json.
@@ -180,6 +183,7 @@ def replay(
     from ..errors import RecordingError
     from ..runtime.recording import Recording, RecordingSource
 
+    keep_good_journal(resume, resume_to_last_good)
     if resume is not None:  # the journaled run's recording, config, rate and folder
         recording, cfg, rate = _resumed(resume, recording, config, rate)
         out_dir, console = resume, True

@@ -28,6 +28,7 @@ from ..runtime.journal import (
     Journal,
     JournalError,
     Snapshots,
+    check_journal,
     journal_inputs,
     restore_world,
     resume_position,
@@ -80,6 +81,8 @@ class ConsoleSession:
 
     Raises:
         JournalError: a resume without a journal, or a new run into a folder with one.
+        DamagedJournalError: a resume of a journal with a damaged entry (named, with the
+            last good one: ``--resume-to-last-good``).
         OSError: the address cannot be bound.
     """
 
@@ -105,10 +108,12 @@ class ConsoleSession:
                 f"{self.run_dir}: has a journal of another run already; resume it with "
                 f"--resume {self.run_dir}, or choose another --out"
             )
+        self.say = say or (lambda line: None)
+        if resume:  # every entry read before anything starts: a damaged one is named now
+            check_journal(self.run_dir, report=self.say)
         self.options = options or ConsoleOptions()
         self.token = self.options.token or new_token()
         self.resume = resume
-        self.say = say or (lambda line: None)
         self.inbox = OperatorInbox()
         self.state = ConsoleState(config, grid)
         self.merged: MergedSource | None = None

@@ -33,7 +33,9 @@ from __future__ import annotations
 
 import json
 import sqlite3
+import threading
 import time
+import zlib
 from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
@@ -48,10 +50,13 @@ from .loop import Input, RunStats, Sink
 from .statecodec import StateCodecError, decode_state, encode_state
 
 __all__ = [
+    "DamagedJournalError",
     "JOURNAL_FILE",
     "JOURNAL_WHERE",
     "Journal",
     "JournalError",
+    "check_journal",
+    "keep_good_entries",
     "SnapshotError",
     "Snapshots",
     "journal_inputs",
@@ -65,6 +70,11 @@ __all__ = [
 
 #: The journal's file name in a run folder.
 JOURNAL_FILE = "journal.sqlite"
+#: The write-ahead log beside it: the last groups until a checkpoint folds them in.
+WAL_FILE = JOURNAL_FILE + "-wal"
+#: Beside the journal while a run writes it; removed at a clean stop, after the
+#: checkpoint that folds the write-ahead log into the journal.
+RUNNING_FILE = JOURNAL_FILE + "-running"
 #: ``where`` of a replayed journal entry: ``journal#12`` (the journal does not record it again).
 JOURNAL_WHERE = "journal#"
 
@@ -84,7 +94,8 @@ CREATE TABLE IF NOT EXISTS inputs (
     origin TEXT NOT NULL,
     wall_time REAL NOT NULL,
     message TEXT NOT NULL,
-    result TEXT
+    result TEXT,
+    crc INTEGER
 );
 """
 
@@ -97,14 +108,44 @@ class SnapshotError(JournalError):
     """A snapshot that cannot be loaded (damaged, foreign, of another version)."""
 
 
+class DamagedJournalError(JournalError):
+    """A journal whose entries stop being readable at one entry.
+
+    Attributes:
+        path: The journal file.
+        bad_entry: The first entry that is damaged or missing.
+        last_good: The last entry before it that reads (0: none); a resume can go on from
+            it (:func:`keep_good_entries`, ``--resume-to-last-good``).
+    """
+
+    def __init__(self, path: Path, bad_entry: int, last_good: int, why: str) -> None:
+        self.path, self.bad_entry, self.last_good = path, bad_entry, last_good
+        good = (f"entries 1-{last_good} are good: resume from the last good entry with "
+                "--resume-to-last-good (the damaged journal is kept beside it), or restore "
+                "the run folder from a copy" if last_good else
+                "no entry before it is good; restore the run folder from a copy")
+        super().__init__(f"{path}: entry {bad_entry} is damaged ({why}); {good}")
+
+
+def _crc(text: str) -> int:
+    return zlib.crc32(text.encode("utf-8"))
+
+
 def _connect(path: Path) -> sqlite3.Connection:
     try:
         db = sqlite3.connect(path, isolation_level=None, check_same_thread=False)
         db.execute("PRAGMA journal_mode=WAL")
         db.executescript(_SCHEMA)
+        columns = {row[1] for row in db.execute("PRAGMA table_info(inputs)")}
+        if "crc" not in columns:  # a journal of before the checksums: new entries get one
+            db.execute("ALTER TABLE inputs ADD COLUMN crc INTEGER")
     except sqlite3.DatabaseError as exc:
         raise JournalError(f"{path}: not a victimfusion journal: {exc}") from None
     return db
+
+
+def _has_crc(db: sqlite3.Connection) -> bool:
+    return any(row[1] == "crc" for row in db.execute("PRAGMA table_info(inputs)"))
 
 
 def _open_existing(run_dir: str | Path) -> tuple[Path, sqlite3.Connection]:
@@ -127,11 +168,32 @@ def read_meta(run_dir: str | Path) -> dict[str, Any]:
     """
     path, db = _open_existing(run_dir)
     try:
-        return {k: json.loads(v) for k, v in db.execute("SELECT key, value FROM meta")}
-    except (sqlite3.DatabaseError, json.JSONDecodeError) as exc:
-        raise JournalError(f"{path}: meta cannot be read: {exc}") from None
+        meta = {k: json.loads(v) for k, v in db.execute("SELECT key, value FROM meta")}
+    except (sqlite3.DatabaseError, json.JSONDecodeError, TypeError) as exc:
+        raise JournalError(f"{path}: meta cannot be read ({type(exc).__name__}: {exc}); "
+                           "the run cannot be resumed from it") from None
     finally:
         db.close()
+    for key, value in meta.items():
+        accepted = _META_TYPES.get(key)
+        if accepted is not None and not isinstance(value, accepted[0]):
+            shown = json.dumps(value)[:60]
+            raise JournalError(
+                f"{path}: meta {key!r} = {shown}: a {type(value).__name__}, expected "
+                f"{accepted[1]}; the journal is damaged or not victimfusion's"
+            )
+    return meta
+
+
+#: The types of the meta keys the commands read (None: not stored).
+_META_TYPES: dict[str, tuple[tuple[type, ...], str]] = {
+    "config": ((dict, type(None)), "a mapping (the run's config) or null"),
+    "source": ((dict, type(None)), "a mapping (kind, path or name, ...) or null"),
+    "rate": ((int, float, type(None)), "a number or null"),
+    "recording": ((str, type(None)), "a path (text) or null"),
+    "command": ((str, type(None)), "a command name (text) or null"),
+    "user_config": ((str, type(None)), "a path (text) or null"),
+}
 
 
 def resume_position(run_dir: str | Path) -> int:
@@ -180,16 +242,167 @@ def journal_inputs(run_dir: str | Path, after: int = 0) -> Iterator[Input]:
 
     Raises:
         JournalError: no journal, or not one.
+        DamagedJournalError: an entry that does not read (named, with the last good one).
     """
     path, db = _open_existing(run_dir)
     try:
-        cursor = db.execute("SELECT seq, message FROM inputs WHERE seq > ? ORDER BY seq", (after,))
-        for seq, text in cursor:
-            yield Input(f"{JOURNAL_WHERE}{seq}", message=json.loads(text))
-    except sqlite3.DatabaseError as exc:
-        raise JournalError(f"{path}: cannot be read: {exc}") from None
+        for seq, message in _entries(path, db, after):
+            yield Input(f"{JOURNAL_WHERE}{seq}", message=message)
     finally:
         db.close()
+
+
+def _entries(path: Path, db: sqlite3.Connection, after: int = 0,
+             last: int | None = None) -> Iterator[tuple[int, dict[str, Any]]]:
+    """(seq, message) of the entries after ``after``, each checked: the sequence has no
+    gap, the checksum (journals since the checksums) matches, the message is a JSON object.
+
+    Raises:
+        DamagedJournalError: at the first entry that is not so.
+    """
+    crc = ", crc" if _has_crc(db) else ", NULL"
+    where = "seq > ?" + ("" if last is None else " AND seq <= ?")
+    args = (after,) if last is None else (after, last)
+    expected = after + 1
+    previous = after
+    try:
+        cursor = db.execute(
+            f"SELECT seq, message{crc} FROM inputs WHERE {where} ORDER BY seq", args)
+        for seq, text, check in cursor:
+            if seq != expected:
+                raise DamagedJournalError(path, expected, previous,
+                                          f"entries {expected}-{seq - 1} are missing")
+            why = None
+            if not isinstance(text, str):
+                why = f"the message is a {type(text).__name__}, not text"
+            elif check is not None and _crc(text) != check:
+                why = "its checksum does not match: the bytes changed after it was written"
+            else:
+                try:
+                    message = json.loads(text)
+                except ValueError as exc:
+                    message, why = None, f"the message is not JSON: {exc}"
+                if why is None and not isinstance(message, dict):
+                    why = f"the message is a JSON {type(message).__name__}, not an object"
+            if why is not None:
+                raise DamagedJournalError(path, seq, previous, why)
+            yield seq, message
+            previous, expected = seq, seq + 1
+    except sqlite3.DatabaseError as exc:
+        raise DamagedJournalError(path, expected, previous, f"SQLite: {exc}") from None
+
+
+def check_journal(run_dir: str | Path, report: Callable[[str], None] | None = None) -> int:
+    """Read every entry of a journal (as a resume will); the number of entries.
+
+    Also says (through ``report``) when the run did not stop cleanly and its
+    write-ahead log is missing (a folder copied without ``journal.sqlite-wal``):
+    what the last groups held is then not in the journal.
+
+    Raises:
+        JournalError: no journal, not one, or its meta is damaged.
+        DamagedJournalError: an entry that does not read (named, with the last good one).
+    """
+    folder = Path(run_dir)
+    if (folder / RUNNING_FILE).exists() and not (folder / WAL_FILE).exists() and report:
+        report(
+            f"warning: {folder / JOURNAL_FILE}: the run did not stop cleanly, and "
+            f"{WAL_FILE} is missing: the entries and decisions after its last checkpoint "
+            f"are lost. If the run folder was copied, copy {WAL_FILE} with it"
+        )
+    read_meta(run_dir)
+    path, db = _open_existing(run_dir)
+    try:
+        return sum(1 for _ in _entries(path, db))
+    finally:
+        db.close()
+
+
+def keep_good_entries(run_dir: str | Path) -> tuple[int, int, Path | None]:
+    """Make the run folder's journal its entries up to the last good one, and the
+    operator's decisions after it that still read.
+
+    The damaged journal is renamed (``journal.damaged-<time>.sqlite``, with its
+    write-ahead log) and a new one gets its meta, the good entries, the snapshots
+    among them and then every later verification that reads (a verified victim is
+    never dropped; thesis 4.6); the batches after the damage are left out, and the
+    source gives them again on the resume. A journal that reads to its end is left
+    as it is.
+
+    Returns:
+        (entries kept, of them the decisions kept from after the damage, the damaged
+        journal's new path or None when nothing was damaged).
+
+    Raises:
+        JournalError: no journal, or its meta is damaged (there is nothing to resume from).
+    """
+    folder = Path(run_dir)
+    try:
+        return check_journal(folder), 0, None
+    except DamagedJournalError as exc:
+        last_good = exc.last_good
+    meta = read_meta(folder)
+    backup = folder / f"journal.damaged-{time.strftime('%Y%m%dT%H%M%S')}.sqlite"
+    for suffix in ("", "-wal", "-shm"):
+        old = folder / (JOURNAL_FILE + suffix)
+        if old.exists():
+            old.rename(backup.with_name(backup.name + suffix))
+    src = sqlite3.connect(f"file:{backup}?mode=ro", uri=True)
+    new = _connect(folder / JOURNAL_FILE)
+    columns = ("kind, stamp, source_position, origin, wall_time, message, result, crc")
+    rescued = 0
+    try:
+        new.execute("BEGIN")
+        for key, value in meta.items():
+            new.execute("INSERT INTO meta (key, value) VALUES (?, ?)", (key, json.dumps(value)))
+        crc = ", crc" if _has_crc(src) else ", NULL"
+        select = ("SELECT seq, kind, stamp, source_position, origin, wall_time, message, "
+                  f"result{crc} FROM inputs")
+        for row in src.execute(f"{select} WHERE seq <= ? ORDER BY seq", (last_good,)):
+            new.execute(f"INSERT INTO inputs (seq, {columns}) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                        (*row[:8], _crc(row[6])))
+        try:
+            for snap in src.execute("SELECT seq, wall_time, document, arrays FROM "
+                                    "state_snapshots WHERE seq <= ?", (last_good,)):
+                new.execute("INSERT INTO state_snapshots VALUES (?, ?, ?, ?)", snap)
+        except sqlite3.DatabaseError:
+            pass  # no snapshot is kept: the resume replays the good entries
+        for row in _later_decisions(src, select, last_good):
+            new.execute(f"INSERT INTO inputs ({columns}) VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+                        (row[1], row[2], None, row[4], row[5], row[6], row[7], _crc(row[6])))
+            rescued += 1
+        new.execute("COMMIT")
+        new.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+    finally:
+        src.close()
+        new.close()
+    (folder / RUNNING_FILE).unlink(missing_ok=True)
+    return last_good + rescued, rescued, backup
+
+
+def _later_decisions(db: sqlite3.Connection, select: str, after: int) -> list[tuple]:
+    """The verification entries after ``after`` that read, each on its own (a damaged
+    page hides only what is on it)."""
+    try:
+        seqs = [r[0] for r in db.execute("SELECT seq FROM inputs WHERE seq > ? AND "
+                                         "kind != 'batch' AND kind != 'duplicate'", (after,))]
+    except sqlite3.DatabaseError:
+        return []
+    out = []
+    for seq in seqs:
+        try:
+            row = db.execute(f"{select} WHERE seq = ?", (seq,)).fetchone()
+        except sqlite3.DatabaseError:
+            continue
+        text, check = row[6], row[8]
+        if not isinstance(text, str) or (check is not None and _crc(text) != check):
+            continue
+        try:
+            if isinstance(json.loads(text), dict):
+                out.append(row)
+        except ValueError:
+            continue
+    return out
 
 
 def latest_snapshot(run_dir: str | Path) -> tuple[int, dict[str, Any], Any] | None:
@@ -278,6 +491,14 @@ def restore_world(world: WorldModel, saved: Mapping[str, Any]) -> None:
 class Journal(Sink):
     """Records every accepted input in ``<run_dir>/journal.sqlite`` (see the module docstring).
 
+    Durability (``docs/reference/journal.md``): a batch is in a group that is committed
+    after ``commit_every`` batches or ``commit_seconds`` after its first batch, whichever
+    comes first, also when nothing follows (a thread commits a group that waits); a
+    verification is committed (and synced) on its own before the sinks after the journal
+    hear of it, so before any reply. At a clean stop a checkpoint folds the write-ahead
+    log into the journal file; ``journal.sqlite-running`` marks a run that has not stopped
+    cleanly.
+
     Args:
         run_dir: The run folder (created if missing). An existing journal is
             appended to (a resumed run).
@@ -286,7 +507,8 @@ class Journal(Sink):
         position: Returns the source position of the input being handled
             (:attr:`victimfusion.runtime.merge.MergedSource.position`), or None.
         commit_every: Batches per group commit.
-        commit_seconds: Wall-clock seconds after which a group is committed anyway.
+        commit_seconds: Wall-clock seconds after a group's first batch within which it
+            is committed.
 
     Raises:
         JournalError: the file exists but is not a journal.
@@ -305,15 +527,20 @@ class Journal(Sink):
         self.position = position
         self.commit_every = commit_every
         self.commit_seconds = commit_seconds
+        #: Held around every use of the connection (the loop's thread, the committer).
+        self.lock = threading.Condition(threading.RLock())
         self._db: sqlite3.Connection | None = None
+        self._committer: threading.Thread | None = None
         self._open_rows = 0
         self._open_since = 0.0
         self.n_written = 0
         self.n_verifications = 0
+        self.n_timed_commits = 0
         self.last_seq = 0
 
     def start(self, world: WorldModel) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
+        (self.path.parent / RUNNING_FILE).write_text(f"{time.time():.3f}\n")
         db = _connect(self.path)
         db.execute("PRAGMA synchronous=NORMAL")
         for key, value in self.meta.items():
@@ -321,7 +548,27 @@ class Journal(Sink):
                 "INSERT OR IGNORE INTO meta (key, value) VALUES (?, ?)",
                 (key, json.dumps(value, allow_nan=False)),
             )
+        row = db.execute("SELECT max(seq) FROM inputs").fetchone()
+        self.last_seq = int(row[0] or 0)
+        db.execute("PRAGMA wal_checkpoint(TRUNCATE)")  # the tables and meta in the file itself
         self._db = db
+        self._committer = threading.Thread(
+            target=self._commit_when_due, name="journal-commit", daemon=True)
+        self._committer.start()
+
+    def _commit_when_due(self) -> None:
+        """Commit a group ``commit_seconds`` after its first batch if nothing else did."""
+        with self.lock:
+            while self._db is not None:
+                if not self._open_rows:
+                    self.lock.wait()
+                    continue
+                left = self._open_since + self.commit_seconds - time.monotonic()
+                if left > 0:
+                    self.lock.wait(left)
+                    continue
+                self._commit()
+                self.n_timed_commits += 1
 
     def update(self, item: Input | None, update: Update) -> None:
         if item is None or self._db is None or item.where.startswith(JOURNAL_WHERE):
@@ -331,7 +578,7 @@ class Journal(Sink):
             message = message_to_dict(message)
         text = json.dumps(message, separators=(",", ":"), allow_nan=False)
         position = self.position() if self.position is not None else None
-        if item.where.startswith("operator#"):
+        if item.where.startswith(("operator#", "team/")):
             position = None  # not an input of the source
         row = (
             update.kind,
@@ -341,44 +588,56 @@ class Journal(Sink):
             time.time(),
             text,
             update.track_id,
+            _crc(text),
         )
         insert = (
             "INSERT INTO inputs (kind, stamp, source_position, origin, wall_time, message, "
-            "result) VALUES (?, ?, ?, ?, ?, ?, ?)"
+            "result, crc) VALUES (?, ?, ?, ?, ?, ?, ?, ?)"
         )
-        db = self._db
-        if update.kind == "batch":
-            if self._open_rows == 0:
-                db.execute("BEGIN")
-                self._open_since = time.monotonic()
-            self.last_seq = int(db.execute(insert, row).lastrowid)
-            self._open_rows += 1
-            if (
-                self._open_rows >= self.commit_every
-                or time.monotonic() - self._open_since >= self.commit_seconds
-            ):
+        with self.lock:
+            db = self._db
+            if update.kind == "batch" or update.kind == "duplicate":
+                if self._open_rows == 0:
+                    db.execute("BEGIN")
+                    self._open_since = time.monotonic()
+                    self.lock.notify()
+                self.last_seq = int(db.execute(insert, row).lastrowid)
+                self._open_rows += 1
+                if (
+                    self._open_rows >= self.commit_every
+                    or time.monotonic() - self._open_since >= self.commit_seconds
+                ):
+                    self._commit()
+            else:  # a verification: on disk (fsync'd) before anyone is told
                 self._commit()
-        else:  # a verification: on disk (fsync'd) before anyone is told
-            self._commit()
-            db.execute("PRAGMA synchronous=FULL")
-            db.execute("BEGIN")
-            self.last_seq = int(db.execute(insert, row).lastrowid)
-            db.execute("COMMIT")
-            db.execute("PRAGMA synchronous=NORMAL")
-            self.n_verifications += 1
-        self.n_written += 1
+                db.execute("PRAGMA synchronous=FULL")
+                db.execute("BEGIN")
+                self.last_seq = int(db.execute(insert, row).lastrowid)
+                db.execute("COMMIT")
+                db.execute("PRAGMA synchronous=NORMAL")
+                self.n_verifications += 1
+            self.n_written += 1
 
     def _commit(self) -> None:
-        if self._db is not None and self._open_rows:
-            self._db.execute("COMMIT")
-            self._open_rows = 0
+        with self.lock:
+            if self._db is not None and self._open_rows:
+                self._db.execute("COMMIT")
+                self._open_rows = 0
 
     def finish(self, world: WorldModel, stats: RunStats) -> None:
-        if self._db is None:
-            return
-        self._commit()
-        self._db.close()
-        self._db = None
+        with self.lock:
+            if self._db is None:
+                return
+            self._commit()
+            db, self._db = self._db, None
+            self.lock.notify_all()
+            try:  # a clean stop: the write-ahead log folded into the journal file
+                db.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+            finally:
+                db.close()
+        if self._committer is not None:
+            self._committer.join(timeout=5.0)
+        (self.path.parent / RUNNING_FILE).unlink(missing_ok=True)
 
 
 class Snapshots(Sink):
@@ -422,6 +681,10 @@ class Snapshots(Sink):
 
     def write(self) -> None:
         """Store a snapshot now (after committing the journal)."""
+        with self.journal.lock:
+            self._write()
+
+    def _write(self) -> None:
         db, world = self.journal._db, self._world
         if db is None or world is None or self.journal.last_seq == 0:
             return
