@@ -25,7 +25,8 @@ from victimfusion.bus.transport import ZenohBus  # noqa: E402
 from victimfusion.config import BusConfig  # noqa: E402
 
 SRC = Path(__file__).resolve().parents[2] / "src"
-ENV = {**os.environ, "PYTHONPATH": str(SRC)}
+TOKEN = "test-decision-token"  # the world node's (VICTIMFUSION_TOKEN)
+ENV = {**os.environ, "PYTHONPATH": str(SRC), "VICTIMFUSION_TOKEN": TOKEN}
 
 
 def _ports(n: int) -> list[int]:
@@ -127,11 +128,12 @@ def test_a_killed_detector_process_stops_only_its_features_and_nothing_is_lost(
             # an operator's verification before anything was detected: answered with its id
             request = {"stamp": 1_700_000_000.5, "verification": {
                 "action": "add", "type": "verified_victim", "position": [2.0, 1.4, 0.5],
-                "radius": 0.3}}
+                "radius": 0.3}, "token": TOKEN}
             (answer,) = obs.request("world/verification", json.dumps(request).encode())
             reply = json.loads(answer)
             assert reply["ok"] and reply["id"].startswith("verified_victim/"), reply
-            (bad,) = obs.request("world/verification", b'{"stamp": 1.0}')
+            (bad,) = obs.request("world/verification", json.dumps(
+                {"stamp": 1.0, "token": TOKEN}).encode())
             assert not json.loads(bad)["ok"] and "verification" in json.loads(bad)["error"]
             # slow enough that frames are still coming when the restarted detector node
             # is up (a Python start-up takes seconds on a loaded machine)

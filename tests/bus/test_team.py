@@ -111,7 +111,7 @@ def test_two_robots_world_models_merged_give_the_arenas_victims_once_each_stable
         # the station's operator verifies the merged victim: the answer has the id,
         # the object keeps its id and gets the verification track
         request = {"stamp": 80.0, "verification": {"action": "add", "type": "verified_victim",
-                                                  "object": victim["id"]}}
+                                                  "object": victim["id"]}, "token": team.token}
         (answer,) = bus.request("world/verification", json.dumps(request).encode())
         reply = json.loads(answer)
         assert reply["ok"] and reply["id"].startswith("verified_victim/"), reply
@@ -121,7 +121,8 @@ def test_two_robots_world_models_merged_give_the_arenas_victims_once_each_stable
         # ... and it stays at the station: no robot's world model has it
         assert all(not any(t.id.startswith("verified_victim/") for t in w.world.tracks())
                    for w in worlds)
-        (bad,) = bus.request("world/verification", b'{"stamp": 1.0}')
+        (bad,) = bus.request("world/verification", json.dumps(
+            {"stamp": 1.0, "token": team.token}).encode())
         assert not json.loads(bad)["ok"]
         # the robots' world models publish again (a new cycle): the team's ids stay
         first = {o["id"]: o["tracks"] for o in after.values()}

@@ -818,14 +818,19 @@ class WorldNode:
             ``verification``: ``world`` (the team's one world model), or
             ``<robot>/world`` for a robot's own world model under a merge node
             (:class:`~victimfusion.bus.team.TeamNode`).
+        token: The decision token a verification request from the bus must carry
+            (:mod:`~victimfusion.bus.authority`); None: ``$VICTIMFUSION_TOKEN`` or a
+            new one (:attr:`token`; print it).
     """
 
     kind = "world"
 
     def __init__(self, bus: Bus, config: Config, sinks: Sequence[Sink] = (),
                  until_end: bool = False, report: Any = None, name: str = "world",
-                 robots: Sequence[str] | None = None, prefix: str = "world") -> None:
+                 robots: Sequence[str] | None = None, prefix: str = "world",
+                 token: str | None = None) -> None:
         from ..runtime.recording import MapOcclusion
+        from .authority import DecisionAuthority, decision_token
 
         self.bus, self.config, self.name = bus, config, name
         self.prefix = topics.world_prefix(prefix)
@@ -837,6 +842,8 @@ class WorldNode:
         self.report = report or (lambda line: None)
         self.stop = threading.Event()
         self.status = NodeStatus(bus, name, self.kind)
+        self.token, self.token_made = decision_token(token)
+        self.authority = DecisionAuthority(self.token, self._refused)
         self.board = StatusBoard(bus, config.bus.stale_after_s)
         self.inbox = _Inbox(config.bus.feature_queue, self.status)
         self.occlusion = MapOcclusion()
@@ -846,7 +853,8 @@ class WorldNode:
         # taken before the bus's inputs: a resumed run's journal (the console's --resume)
         self.prelude: Iterable[Input] = ()
         self.outputs = _WorldOutputs(self)
-        self.sinks = [self.outputs, *sinks]
+        # last: a verification is journaled (a sink before) before its request is answered
+        self.sinks = [*sinks, self.outputs]
         for r in self.robots:
             bus.subscribe(f"{r}/sensors/*/camera_info", self._on_frame)
             bus.subscribe(f"{r}/features/*", self._on_batch)
@@ -854,8 +862,7 @@ class WorldNode:
             bus.subscribe(topics.end(r), self._on_json("end"))
             bus.subscribe(topics.tf(r), self._on_tf)
         bus.subscribe(topics.WORLD_MAP, self._on_map)
-        bus.serve(f"{self.prefix}/verification",
-                  lambda req: self.inbox.put("verification", ("", req)))
+        bus.serve(f"{self.prefix}/verification", self._on_verification)
         bus.serve(f"{self.prefix}/objects", self._serve(lambda: self.outputs.objects))
         bus.serve(f"{self.prefix}/tracks", self._serve(lambda: self.outputs.tracks))
 
@@ -865,6 +872,16 @@ class WorldNode:
             request.reply(current())
             request.finish()
         return answer
+
+    def _on_verification(self, request: Request) -> None:
+        checked = self.authority.check(request)  # without the token: answered and dropped
+        if checked is not None:
+            self.inbox.put("verification", ("", checked))
+
+    def _refused(self, line: str) -> None:
+        self.status.counts["verifications_refused"] += 1
+        self.status.error(line)
+        self.report(line)
 
     def _on_json(self, kind: str) -> Any:
         def handler(key: str, payload: bytes, attachment: bytes | None) -> None:

@@ -270,6 +270,8 @@ class TeamNode:
         out_dir: Write ``tracks.json``/``objects.json`` here after each cycle.
         report: Gets one line per problem.
         name: The node's name.
+        token: The decision token a station verification must carry
+            (:mod:`~victimfusion.bus.authority`); None: ``$VICTIMFUSION_TOKEN`` or a new one.
 
     Raises:
         ConfigError: no robot, or a robot name that is no key chunk.
@@ -279,8 +281,9 @@ class TeamNode:
 
     def __init__(self, bus: Bus, config: Config, robots: Sequence[str],
                  out_dir: Path | None = None, report: Callable[[str], None] | None = None,
-                 name: str = "team") -> None:
+                 name: str = "team", token: str | None = None) -> None:
         from ..errors import ConfigError
+        from .authority import DecisionAuthority, decision_token
 
         if not robots:
             raise ConfigError("team: name the robots whose world models it merges (--robots a,b)")
@@ -291,6 +294,8 @@ class TeamNode:
         self.model = TeamModel(config)
         self.status = NodeStatus(bus, name, self.kind)
         self.status.extra["robots"] = list(robots)
+        self.token, self.token_made = decision_token(token)
+        self.authority = DecisionAuthority(self.token, self._refused)
         self.inbox: queue.Queue[tuple[str, str, Any]] = queue.Queue(config.bus.feature_queue)
         self.objects = b'{"objects": []}'
         self.tracks = b'{"tracks": []}'
@@ -327,7 +332,14 @@ class TeamNode:
         return handler
 
     def _on_verification(self, request: Request) -> None:
-        self._put(("verification", "", request))
+        checked = self.authority.check(request)  # without the token: answered and dropped
+        if checked is not None:
+            self._put(("verification", "", checked))
+
+    def _refused(self, line: str) -> None:
+        self.status.counts["verifications_refused"] += 1
+        self.status.error(line)
+        self.report(line)
 
     def _ask(self) -> None:
         """The robots' latched documents (a merge node started late catches up)."""

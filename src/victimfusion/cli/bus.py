@@ -92,17 +92,24 @@ CONSOLE_PORT_OPTION = typer.Option(8080, "--port", min=0, max=65535,
                                    help="With --console: port (0: any free one).")
 PUBLIC_READ_OPTION = typer.Option(False, "--public-read",
                                   help="With --console: reads without the token.")
+TOKEN_OPTION = typer.Option(
+    None, "--token", envvar="VICTIMFUSION_TOKEN", show_envvar=True,
+    help="world, team: the token a verification from the bus must carry (and the console's, "
+    "with --console); default: a new one, printed at the start.")
 
 
 def _console_session(cfg: Any, out_dir: Path, host: str, port: int, public_read: bool,
-                     command: str, resume: bool = False) -> Any:
-    """The console of a bus run (exit 2 without FastAPI, on a busy port or a used folder)."""
+                     command: str, resume: bool = False, token: str | None = None) -> Any:
+    """The console of a bus run (exit 2 without FastAPI, on a busy port or a used folder);
+    ``token``: the console's, the same as the bus's decision token."""
+    import dataclasses
+
     from .console_cmd import config_document, console_options, open_session, require_console
 
     require_console()
     meta = {"command": command, "source": {"kind": "bus"}, "config": config_document(cfg)}
-    return open_session(out_dir, cfg, console_options(host, port, public_read, None), meta,
-                        say=say, resume=resume)
+    options = dataclasses.replace(console_options(host, port, public_read, None), token=token)
+    return open_session(out_dir, cfg, options, meta, say=say, resume=resume)
 
 
 def _resumed_world_config(run_dir: Path, cfg: Any) -> Any:
@@ -200,7 +207,8 @@ def live(
             ros = open_ros2(rcfg)
             sinks.append(Ros2Outputs(ros, cfg))
         world = WorldNode(bus, cfg, sinks, until_end=session is None and (
-                          recording is not None or scenario is not None), report=say)
+                          recording is not None or scenario is not None), report=say,
+                          token=session.token if session is not None else None)
         if ros is not None and recording is None and scenario is None:
             from ..bus.ros2 import Ros2SensorNode
 
@@ -304,10 +312,12 @@ def node(
         "folder after a crash or restart: its journal's state and every decision first "
         "(snapshot + the entries after it), then the bus's new inputs (implies --console)."),
     resume_to_last_good: bool = RESUME_TO_LAST_GOOD_OPTION,
+    token: str | None = TOKEN_OPTION,
 ) -> None:
     """Run one node as its own process on the bus (Zenoh). Ctrl-C/SIGTERM stops it cleanly.
     ``world --console`` serves the operator console on this world model; ``world --resume
     DIR`` restarts it from its journal."""
+    from ..bus.authority import TOKEN_ENV, decision_token
     from ..bus.nodes import DetectorNode, SensorNode, SimulatorNode, WorldNode
     from ..bus.transport import ZenohBus
 
@@ -322,12 +332,18 @@ def node(
         cfg = _resumed_world_config(resume, cfg)
         out_dir, console = resume, True
     session = None
+    token, made = decision_token(token)
     if console:
         from ..output import default_run_dir
 
         out_dir = out_dir or default_run_dir("world")
         session = _console_session(cfg, out_dir, console_host, console_port, public_read,
-                                   "node world", resume=resume is not None)
+                                   "node world", resume=resume is not None, token=token)
+    if made and name.startswith(("world", "team")):
+        out.print(f"{name}: decisions over the bus need the token {token} (give it to this "
+                  f"node with --token or ${TOKEN_ENV})", highlight=False, markup=False,
+                  soft_wrap=True)
+        out.file.flush()
     stop = threading.Event()
     _stop_on_signals(stop)
     try:
@@ -339,7 +355,8 @@ def node(
             from ..bus.team import TeamNode
 
             names = [r.strip() for r in (robots or "").split(",") if r.strip()]
-            team = TeamNode(bus, cfg, names, out_dir=out_dir, report=say, name=name)
+            team = TeamNode(bus, cfg, names, out_dir=out_dir, report=say, name=name,
+                            token=token)
             team.stop = stop
             team.run()
             say(f"{name}: {len(team.model.objects())} objects from {', '.join(names)}")
@@ -350,7 +367,7 @@ def node(
             world = WorldNode(bus, cfg, [*_world_sinks(out_dir, options),
                                          *(session.sinks() if session else [])],
                               until_end=until_end, report=say, name=name, robots=names,
-                              prefix=prefix)
+                              prefix=prefix, token=token)
             world.stop = stop
             if session is not None:
                 world.prelude = session.resumed_inputs()
