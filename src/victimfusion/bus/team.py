@@ -28,7 +28,13 @@ the exact same fusion code as a robot's world model:
 
 Operator verifications made at the station stay at the station: the merge
 node answers ``world/verification`` exactly as a world model does (the reply
-has the new verification id, and comes after the objects that include it);
+has the new verification id, and comes after the objects that include it; a
+request needs the run's token, :mod:`~victimfusion.bus.authority`). With a run
+folder each decision is in its journal (``journal.sqlite``, committed and synced)
+before the reply, as the place and size it was given (an object's id is
+resolved to the object's position and radius, with the verifications it
+replaced as deletes before it), so ``node team --resume DIR`` after a crash
+rebuilds the station's decisions before the robots' documents come in again;
 the verification becomes a track of the team model's own verification
 tracker and fuses with the robots' tracks, so it applies to the merged
 object. It is not sent back to the robots: each robot
@@ -272,16 +278,20 @@ class TeamNode:
         name: The node's name.
         token: The decision token a station verification must carry
             (:mod:`~victimfusion.bus.authority`); None: ``$VICTIMFUSION_TOKEN`` or a new one.
+        resume: Take the decisions of the journal in ``out_dir`` first (after a crash).
 
     Raises:
         ConfigError: no robot, or a robot name that is no key chunk.
+        JournalError: ``resume`` without a journal in ``out_dir``, a damaged one, or a
+            new run into a folder that has one.
     """
 
     kind = "world"
 
     def __init__(self, bus: Bus, config: Config, robots: Sequence[str],
                  out_dir: Path | None = None, report: Callable[[str], None] | None = None,
-                 name: str = "team", token: str | None = None) -> None:
+                 name: str = "team", token: str | None = None,
+                 resume: bool = False) -> None:
         from ..errors import ConfigError
         from .authority import DecisionAuthority, decision_token
 
@@ -302,9 +312,66 @@ class TeamNode:
         for robot, prefix in self.prefixes.items():
             bus.subscribe(f"{prefix}/tracks", self._on("tracks", robot))
             bus.subscribe(f"{prefix}/objects", self._on("objects", robot))
+        self.journal = self._open_journal(robots, resume)
         bus.serve(topics.WORLD_VERIFICATION, self._on_verification)
         bus.serve(topics.WORLD_OBJECTS, self._serve(lambda: self.objects))
         bus.serve(topics.WORLD_TRACKS, self._serve(lambda: self.tracks))
+
+    def _open_journal(self, robots: Sequence[str], resume: bool) -> Any:
+        """The station's journal in ``out_dir`` (None without one); on a resume its
+        decisions are taken first."""
+        from ..runtime.journal import (
+            JOURNAL_FILE,
+            Journal,
+            JournalError,
+            check_journal,
+            journal_inputs,
+        )
+
+        if self.out_dir is None:
+            if resume:
+                raise JournalError("team: --resume needs the run folder")
+            return None
+        path = self.out_dir / JOURNAL_FILE
+        if resume:
+            if not path.is_file():
+                raise JournalError(f"{self.out_dir}: no {JOURNAL_FILE} to resume from")
+            check_journal(self.out_dir, report=self.report)
+            for item in journal_inputs(self.out_dir):
+                try:
+                    self.model.handle(item.message)
+                except MessageError as exc:
+                    self.report(f"{item.where}: skipped: {exc}")
+        elif path.exists():
+            raise JournalError(f"{self.out_dir}: has a journal of another run already; "
+                               f"resume it with --resume {self.out_dir}, or choose another --out")
+        meta = {"command": "node team", "source": {"kind": "bus"}, "robots": list(robots),
+                "config": self.config.model_dump(mode="json")}
+        journal = Journal(self.out_dir, meta)
+        journal.start(self.model)
+        return journal
+
+    def _journal(self, message: dict[str, Any], update: Any) -> None:
+        """The decision on disk (synced) as its place: deletes of what it replaced first."""
+        from ..runtime.loop import Input
+        from ..world import Update
+
+        if self.journal is None or update.unchanged:
+            return
+        where = f"team/{self.name}"
+        for gone in update.replaced:
+            self.journal.update(
+                Input(where, message={"stamp": message["stamp"], "verification": {
+                    "action": "delete", "id": gone}}),
+                Update(update.stamp, "verification_delete", track_id=gone))
+        if update.kind == "verification_add":
+            feature_type, _, number = str(update.track_id).rpartition("/")
+            t = self.model.trackers[feature_type].table
+            row = int(np.flatnonzero(t.number == int(number))[0])
+            message = {"stamp": message["stamp"], "verification": {
+                "action": "add", "type": feature_type,
+                "position": [float(c) for c in t.position[row]], "radius": float(t.radius[row])}}
+        self.journal.update(Input(where, message=message), update)
 
     @staticmethod
     def _serve(current: Callable[[], bytes]) -> Callable[[Request], None]:
@@ -353,7 +420,9 @@ class TeamNode:
         if kind == "verification":
             req: Request = value
             try:
-                update = self.model.handle(json.loads(req.payload))
+                message = json.loads(req.payload)
+                update = self.model.handle(message)
+                self._journal(message, update)  # on disk before the reply
                 answer = {"ok": True, "kind": update.kind, "id": update.track_id}
                 self._fuse()  # the reply comes after the objects that include it
             except (ValueError, VictimFusionError) as exc:
@@ -418,4 +487,6 @@ class TeamNode:
                 if kind == "verification":
                     value.reply(json.dumps({"ok": False, "error": "team stopped"}).encode())
                     value.finish()
+            if self.journal is not None:
+                self.journal.finish(self.model, None)  # type: ignore[arg-type]
             self.status.stop()

@@ -324,11 +324,15 @@ def node(
     if not name.startswith(("world", "team", "detector", "sensors", "simulator")):
         raise fail(f"node {name!r}: unknown; accepted: world[-NAME], team[-NAME], "
                    "detectors[-NAME], sensors[-NAME], simulator[-NAME]")
-    if (console or resume is not None) and not name.startswith("world"):
-        raise fail(f"node {name}: --console and --resume are for the world node")
+    if (console and not name.startswith("world")) or (
+            resume is not None and not name.startswith(("world", "team"))):
+        raise fail(f"node {name}: --console is for the world node, --resume for the world "
+                   "node and the team station")
     cfg = _config(config, listen, connect, robot)
     keep_good_journal(resume, resume_to_last_good)
-    if resume is not None:  # the same run folder, its journal's config and decisions
+    if resume is not None and name.startswith("team"):  # the station's decisions first
+        out_dir = resume
+    elif resume is not None:  # the same run folder, its journal's config and decisions
         cfg = _resumed_world_config(resume, cfg)
         out_dir, console = resume, True
     session = None
@@ -356,7 +360,7 @@ def node(
 
             names = [r.strip() for r in (robots or "").split(",") if r.strip()]
             team = TeamNode(bus, cfg, names, out_dir=out_dir, report=say, name=name,
-                            token=token)
+                            token=token, resume=resume is not None)
             team.stop = stop
             team.run()
             say(f"{name}: {len(team.model.objects())} objects from {', '.join(names)}")
