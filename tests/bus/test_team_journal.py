@@ -85,3 +85,46 @@ def test_a_station_decision_survives_sigkill_and_resume(tmp_path):
                 p.kill()
             p.wait(timeout=10)
         peer.close()
+
+
+def test_a_decision_by_object_id_is_journaled_as_its_place_and_replays_the_same(tmp_path):
+    """An object id of the station means nothing to a restarted station: the journal holds
+    the object's place (and the verification it replaced, as a delete first)."""
+    import threading
+
+    from victimfusion.bus.team import TeamNode
+    from victimfusion.bus.transport import LocalBus
+    from victimfusion.config import load_config
+
+    cfg = load_config()
+    tracks = {"stamp": 10.0, "tracks": [{
+        "id": "face/1", "feature_type": "face", "position": [2.0, 1.0, 0.4], "radius": 0.1,
+        "probability": 0.9, "n_features": 20, "n_visible": 22, "text": None}]}
+    bus = LocalBus()
+    team = TeamNode(bus, cfg, ["a"], out_dir=tmp_path, token=TOKEN)
+    thread = threading.Thread(target=team.run)
+    thread.start()
+    try:
+        bus.publish("a/world/tracks", json.dumps(tracks).encode())
+        objects = wait_until(lambda: json.loads(team.objects)["objects"], 30, "the object")
+        (obj,) = objects
+        for kind in ("verified_victim", "false_victim"):  # the second replaces the first
+            (reply,) = request_verification(bus, {"stamp": 11.0, "verification": {
+                "action": "add", "type": kind, "object": obj["id"]}}, TOKEN)
+            assert reply["ok"], reply
+        before = sorted(t["id"] for t in json.loads(team.tracks)["tracks"])
+    finally:
+        team.stop.set()
+        thread.join(timeout=30)
+    assert "false_victim/1" in before and "verified_victim/1" not in before
+    kinds = [(r["kind"], r["track_id"]) for r in verification_records(tmp_path)]
+    assert kinds == [("verification_add", "verified_victim/1"),
+                     ("verification_delete", "verified_victim/1"),
+                     ("verification_add", "false_victim/1")]
+    again = TeamNode(LocalBus(), cfg, ["a"], out_dir=tmp_path, token=TOKEN, resume=True)
+    again.model.set_robot("a", tracks=tracks)
+    again.model.refuse()
+    assert sorted(t["id"] for t in again.model.tracks_document()["tracks"]) == before
+    (merged,) = again.model.objects()
+    assert merged.type == "false_victim" and "false_victim/1" in merged.tracks
+    again.journal.finish(again.model, None)
