@@ -660,6 +660,15 @@ class BusConfig(_Config):
     ros2: Ros2Config = Ros2Config()
 
 
+class OperatorConfig(_Config):
+    """The operator's two decisions (4.6): the verification type that confirms a victim
+    and the one that rejects an object; every door (console, export, learn) takes them
+    from here."""
+
+    confirm: str = Field(default="verified_victim", pattern=TYPE_NAME_PATTERN)
+    reject: str = Field(default="false_victim", pattern=TYPE_NAME_PATTERN)
+
+
 class Config(_Config):
     """The whole configuration of a world model."""
 
@@ -677,6 +686,8 @@ class Config(_Config):
     sensors: SensorsConfig = SensorsConfig()
     # Where the nodes meet (victimfusion live, node, nodes).
     bus: BusConfig = BusConfig()
+    # The verification types of the operator's decisions (console, export, learn).
+    operator: OperatorConfig = OperatorConfig()
     source: str = Field(default="<built-in default>", exclude=True)
 
     @model_validator(mode="before")
@@ -723,6 +734,14 @@ class Config(_Config):
             if a in row:
                 raise ValueError(
                     f"fusion.pair_distances.{a}.{a}: a pair needs two feature types"
+                )
+        verification = [n for n, t in self.feature_types.items() if t.verification]
+        for role in ("confirm", "reject"):
+            name = getattr(self.operator, role)
+            if verification and name not in verification:
+                raise ValueError(
+                    f"operator.{role} = {name!r}: not a verification type of this config; "
+                    f"verification types: {', '.join(verification)}"
                 )
         for name, obj in self.object_types.items():
             unknown = sorted(set(obj.weights) - set(self.feature_types))

@@ -50,8 +50,10 @@ def _presence_threshold(d: float, f: float) -> float:
     return b / (a + b)
 
 
-#: What an operator's verification type says an object is (None: not a victim).
-OPERATOR_LABELS: dict[str, str | None] = {"verified_victim": "victim", "false_victim": None}
+def operator_labels(config: Config) -> dict[str, str | None]:
+    """What each of the operator's verification types (the config's ``operator``) says an
+    object is: ``victim`` for the confirming one, None (not a victim) for the rejecting one."""
+    return {config.operator.confirm: "victim", config.operator.reject: None}
 
 
 def _run_evidence(run_dir: Path, base: Config) -> list[tuple[str, dict[str, tuple[int, int]]]]:
@@ -115,6 +117,7 @@ def _operator_evidence(
     from .runtime.journal import journal_inputs
 
     config = _run_config(run_dir, base)
+    labels = operator_labels(config)
     wm = WorldModel.from_config(config)
     n_verifications = 0
     if has_journal:
@@ -128,25 +131,25 @@ def _operator_evidence(
     wm.flush()
     out = []
     for obj in wm.objects():
-        kinds = {t.rpartition("/")[0] for t in obj.tracks} & set(OPERATOR_LABELS)
+        kinds = {t.rpartition("/")[0] for t in obj.tracks} & set(labels)
         if len(kinds) != 1:
             continue
         (kind,) = kinds
-        own = [t for t in obj.tracks if t.rpartition("/")[0] not in OPERATOR_LABELS]
+        own = [t for t in obj.tracks if t.rpartition("/")[0] not in labels]
         if not own:
             continue  # a verification at a place where nothing was detected
         evidence = wm.object_evidence(own)
-        label = OPERATOR_LABELS[kind]
+        label = labels[kind]
         if label is None:  # not a victim: the most likely of the other types
             _, scores = classify_evidence(config, evidence)
             others = {k: v for k, v in scores.items() if k != "victim" and k in config.object_types}
-            others = {k: v for k, v in others.items() if k not in OPERATOR_LABELS}
+            others = {k: v for k, v in others.items() if k not in labels}
             label = max(others, key=lambda k: others[k])
         out.append((label, evidence))
     if not n_verifications:
         raise VictimFusionError(
             f"{run_dir}: no ground_truth.json and no operator verification "
-            "(verified_victim / false_victim) in it; learn needs labelled runs"
+            f"({' / '.join(labels)}) in it; learn needs labelled runs"
         )
     return out
 

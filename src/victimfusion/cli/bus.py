@@ -326,8 +326,8 @@ def node(
                    "detectors[-NAME], sensors[-NAME], simulator[-NAME]")
     if (console and not name.startswith("world")) or (
             resume is not None and not name.startswith(("world", "team"))):
-        raise fail(f"node {name}: --console is for the world node, --resume for the world "
-                   "node and the team station")
+        raise fail(f"node {name}: --console and --resume are for the world node (--resume "
+                   "also for the team station)")
     cfg = _config(config, listen, connect, robot)
     keep_good_journal(resume, resume_to_last_good)
     if resume is not None and name.startswith("team"):  # the station's decisions first

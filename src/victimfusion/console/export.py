@@ -40,7 +40,8 @@ from .state import ConsoleState
 
 __all__ = ["EXPORT_TYPES", "export_run", "victims_list", "write_export"]
 
-#: Object types that are exported as victims.
+#: Object types that are exported as victims (with the default ``operator.confirm``;
+#: :func:`victims_list` takes the config's).
 EXPORT_TYPES = ("victim", "verified_victim")
 CSV_COLUMNS = (
     "id",
@@ -65,22 +66,26 @@ def _iso(wall_time: float | None) -> str | None:
 
 
 def victims_list(
-    objects: Sequence[Mapping[str, Any]], verifications: Sequence[Mapping[str, Any]]
+    objects: Sequence[Mapping[str, Any]], verifications: Sequence[Mapping[str, Any]],
+    confirm: str = "verified_victim",
 ) -> list[dict[str, Any]]:
     """The exported rows: victim-typed objects with who verified them and when.
 
     Args:
         objects: Object dicts as :meth:`ConsoleState.object_dicts` gives them.
         verifications: :func:`~victimfusion.runtime.journal.verification_records`.
+        confirm: The verification type that confirms a victim (the config's
+            ``operator.confirm``).
     """
     added = {r["track_id"]: r for r in verifications if r["kind"] == "verification_add"}
+    exported = ("victim", confirm)
     out = []
     for o in objects:
-        if o["type"] not in EXPORT_TYPES:
+        if o["type"] not in exported:
             continue
         record = None
         for t in o["tracks"]:
-            if t.startswith("verified_victim/") and t in added:
+            if t.startswith(f"{confirm}/") and t in added:
                 record = added[t]
         by = None
         if record is not None:
@@ -213,5 +218,5 @@ def export_run(run_dir: str | Path, out_dir: str | Path | None = None) -> dict[s
     with state.lock:
         objects = state.object_dicts()
         paths = {k: list(p) for k, p in state.paths.items()}
-    victims = victims_list(objects, verification_records(run_dir))
+    victims = victims_list(objects, verification_records(run_dir), config.operator.confirm)
     return write_export(out_dir or run_dir / "export", victims, grid, paths, title=str(run_dir))

@@ -69,7 +69,7 @@ def victims_map_png(
             ax.plot(pts[:, 0], pts[:, 1], "-", color="#1f5fbf", lw=1.2, alpha=0.8)
     for v in victims:
         x, y = v["position"][:2]
-        verified = v["type"] == "verified_victim"
+        verified = v["type"] != "victim"  # the export's other type: the operator's confirm
         ax.plot(
             [x],
             [y],

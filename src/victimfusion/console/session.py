@@ -241,7 +241,8 @@ class ConsoleSession:
             objects = self.state.object_dicts()
             paths = {k: list(p) for k, p in self.state.paths.items()}
             grid = self.state.grid
-        victims = victims_list(objects, verification_records(self.run_dir))
+        victims = victims_list(objects, verification_records(self.run_dir),
+                               self.state.config.operator.confirm)
         return write_export(self.run_dir / "export", victims, grid, paths, str(self.run_dir))
 
     def close(self) -> None:

@@ -51,18 +51,21 @@ def rgb_hex(rgb: Sequence[float]) -> str:
     return "#" + "".join(f"{round(min(max(c, 0.0), 1.0) * 255):02x}" for c in rgb[:3])
 
 
-def object_priority(obj: Mapping[str, Any]) -> tuple[int, float, int]:
+def object_priority(
+    obj: Mapping[str, Any], confirm: str = "verified_victim", reject: str = "false_victim"
+) -> tuple[int, float, int]:
     """Sort key: what needs the operator first.
 
     Unverified victims by probability, then other unverified objects by
-    probability, then confirmed victims, then rejected ones.
+    probability, then confirmed victims, then rejected ones (``confirm`` and
+    ``reject``: the config's ``operator`` verification types).
     """
     kind = obj["type"]
     if kind in VICTIM_TYPES:
         group = 0
-    elif kind == "verified_victim":
+    elif kind == confirm:
         group = 2
-    elif kind == "false_victim":
+    elif kind == reject:
         group = 3
     else:
         group = 1
@@ -467,7 +470,8 @@ class ConsoleState(Sink):
                 undecidable=sorted({t.rpartition("/")[0] for t in o.tracks} & exclusive),
             )
             out.append(d)
-        out.sort(key=object_priority)
+        operator = self.config.operator
+        out.sort(key=lambda o: object_priority(o, operator.confirm, operator.reject))
         return out
 
     def snapshot(self, path_from: Mapping[str, int] | None = None, cover_from: int = 0) -> dict:
@@ -511,6 +515,8 @@ class ConsoleState(Sink):
                 "coverage": self.coverage[cover_from:],
                 "coverage_length": len(self.coverage),
                 "objects": self.object_dicts(),
+                "operator": {"confirm": self.config.operator.confirm,
+                             "reject": self.config.operator.reject},
                 "tracks": tracks,
                 "log": list(self.log),
                 "status": {

@@ -169,8 +169,9 @@
       it.li.style.borderLeftColor = o.color;
       const [confirm, reject, undo] = it.buttons.querySelectorAll("button");
       const fixed = o.undecidable.length > 0; // the server would refuse (fusion rules, 4.4)
-      confirm.disabled = fixed || o.type === "verified_victim";
-      reject.disabled = fixed || o.type === "false_victim";
+      const op = S.state.operator; // the config's verification types (operator: section)
+      confirm.disabled = fixed || o.type === op.confirm;
+      reject.disabled = fixed || o.type === op.reject;
       undo.disabled = o.verifications.length === 0;
       if (listEl.children[k] !== it.li) listEl.insertBefore(it.li, listEl.children[k] || null);
     });
@@ -184,8 +185,9 @@
     if (!btn) { S.selected = id; renderList(); draw(); return; }
     const obj = S.state.objects.find((o) => o.id === id);
     if (!obj) return;
-    if (btn.dataset.act === "confirm") send({ action: "add", type: "verified_victim", object: id }, id);
-    else if (btn.dataset.act === "reject") send({ action: "add", type: "false_victim", object: id }, id);
+    const op = S.state.operator;
+    if (btn.dataset.act === "confirm") send({ action: "add", type: op.confirm, object: id }, id);
+    else if (btn.dataset.act === "reject") send({ action: "add", type: op.reject, object: id }, id);
     else if (btn.dataset.act === "undo") {
       for (const t of obj.verifications) send({ action: "delete", id: t }, id);
     }
@@ -350,7 +352,7 @@
     const [x, y] = toWorld(px, py);
     if (S.hereMode) {
       setHere(false);
-      send({ action: "add", type: "verified_victim", position: [x, y] }, `victim here (${x.toFixed(2)}, ${y.toFixed(2)})`);
+      send({ action: "add", type: S.state.operator.confirm, position: [x, y] }, `victim here (${x.toFixed(2)}, ${y.toFixed(2)})`);
       return;
     }
     let best = null, bestD = 15;
