@@ -62,3 +62,22 @@ def test_the_page_takes_the_decision_types_from_the_state():
     js = resources.files("victimfusion.console").joinpath("static", "console.js").read_text()
     assert "verified_victim" not in js and "false_victim" not in js
     assert "S.state.operator" in js
+
+
+def test_a_map_point_becomes_a_verification_as_the_run_takes_it_not_in_the_route():
+    from victimfusion.config import load_config
+    from victimfusion.runtime.merge import OperatorInbox
+
+    state = ConsoleState(load_config())
+    state.poses = {"kinect": (0.0, 0.0, 0.4, 0.0), "thermal": (0.0, 0.0, 0.6, 1.0)}
+    inbox = OperatorInbox(resolve=state.operator_message)
+    sent = {"stamp": 1.0, "verification": {"action": "add", "type": "verified_victim",
+                                           "position": [1.0, 2.0]}}
+    inbox.submit(sent)
+    assert sent["verification"]["position"] == [1.0, 2.0]  # queued as the operator sent it
+    taken = inbox.get(1.0)
+    assert taken.message["verification"] == {
+        "action": "add", "type": "verified_victim", "position": [1.0, 2.0, 0.5], "radius": 0.3}
+    by_id = {"stamp": 1.0, "verification": {"action": "add", "type": "verified_victim",
+                                            "object": "object/1"}}
+    assert state.operator_message(by_id) == by_id

@@ -47,8 +47,6 @@ COOKIE = "vf_token"
 REPLY_TIMEOUT_S = 15.0
 #: Server-sent events are sent at most this often (seconds): changes in between coalesce.
 EVENT_INTERVAL_S = 0.05
-#: Radius of a "victim here" verification placed by clicking the map (metres).
-HERE_RADIUS_M = 0.3
 
 
 def new_token() -> str:
@@ -254,12 +252,8 @@ def create_app(
         stamp = body.get("stamp")
         with state.lock:
             stamp = stamp if stamp is not None else (state.stamp or 0.0)
-            pos = action.get("position")
-            if action.get("action") == "add" and isinstance(pos, list) and len(pos) == 2:
-                # "victim here" on the map: at the sensors' height
-                heights = [p[2] for p in state.poses.values()]
-                action["position"] = [*pos, sum(heights) / len(heights) if heights else 0.0]
-                action.setdefault("radius", HERE_RADIUS_M)
+        # what the operator clicked (an object id, a point of the map) as it was sent: the
+        # run turns it into the Verification (ConsoleState.operator_message)
         try:
             future = inbox.submit({"stamp": stamp, "verification": action})
         except InboxClosed as exc:

@@ -114,8 +114,9 @@ class ConsoleSession:
         self.options = options or ConsoleOptions()
         self.token = self.options.token or new_token()
         self.resume = resume
-        self.inbox = OperatorInbox()
         self.state = ConsoleState(config, grid)
+        # what the operator clicked becomes a Verification as the run takes it
+        self.inbox = OperatorInbox(resolve=self.state.operator_message)
         self.merged: MergedSource | None = None
         self.journal = Journal(self.run_dir, meta, position=self._position)
         every = snapshot_every if snapshot_every is not None else self.options.snapshot_every

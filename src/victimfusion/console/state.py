@@ -44,6 +44,8 @@ TRACKS_REFRESH_S = 0.5
 CROP_MAX_PX = 160
 #: Object types that are victims the operator must look at first.
 VICTIM_TYPES = ("victim",)
+#: Radius of a "victim here" verification placed by clicking the map (metres).
+HERE_RADIUS_M = 0.3
 
 
 def rgb_hex(rgb: Sequence[float]) -> str:
@@ -433,6 +435,24 @@ class ConsoleState(Sink):
         "last_error",
         "_last_view",
     )
+
+    def operator_message(self, message: dict[str, Any]) -> dict[str, Any]:
+        """The Verification of what the operator clicked: a point of the map (x, y) becomes a
+        place at the sensors' mean height with the "victim here" radius (HERE_RADIUS_M); an
+        object id, a place or a delete stay as they are. Called by the run as it takes the
+        message (:class:`~victimfusion.runtime.merge.OperatorInbox`), not by the web server."""
+        action = message.get("verification")
+        if not isinstance(action, dict) or action.get("action") != "add":
+            return message
+        pos = action.get("position")
+        if not (isinstance(pos, list) and len(pos) == 2):
+            return message
+        with self.lock:
+            heights = [p[2] for p in self.poses.values()]
+        z = sum(heights) / len(heights) if heights else 0.0
+        placed = {**action, "position": [*pos, z]}
+        placed.setdefault("radius", HERE_RADIUS_M)
+        return {**message, "verification": placed}
 
     def save(self) -> dict[str, Any]:
         """What a snapshot keeps of the page's state (the loop's thread; picklable)."""

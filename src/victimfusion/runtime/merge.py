@@ -47,11 +47,17 @@ class InboxClosed(VictimFusionError):
 class OperatorInbox:
     """A thread-safe queue of the operator's messages and the futures of their results.
 
+    Args:
+        resolve: Turns what the operator sent (a map point of the console's map, an
+            object id) into the message the world model takes; called as the run takes
+            each message (:meth:`get`), not by the web server. None: taken as sent.
+
     Attributes:
         replies: The sink that resolves the futures (add it to the loop's sinks).
     """
 
-    def __init__(self) -> None:
+    def __init__(self, resolve: Callable[[dict[str, Any]], dict[str, Any]] | None = None) -> None:
+        self.resolve = resolve
         self._queue: queue.Queue[Input] = queue.Queue()
         self._pending: dict[str, Future[Update]] = {}
         self._lock = threading.Lock()
@@ -87,10 +93,14 @@ class OperatorInbox:
         """The next message, waiting at most ``timeout`` seconds (0: do not wait); None if none."""
         try:
             if timeout is not None and timeout <= 0.0:
-                return self._queue.get_nowait()
-            return self._queue.get(timeout=timeout)
+                item = self._queue.get_nowait()
+            else:
+                item = self._queue.get(timeout=timeout)
         except queue.Empty:
             return None
+        if self.resolve is not None and isinstance(item.message, dict):
+            item = Input(item.where, message=self.resolve(item.message))
+        return item
 
     def close(self) -> None:
         """No more messages: the merged source ends when the queue is empty."""
