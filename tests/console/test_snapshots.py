@@ -166,3 +166,22 @@ def test_a_snapshot_stores_the_explicit_state_not_the_attributes(tmp_path):
     assert b"victimfusion.world:WorldModel" not in doc and b"_next_object" not in doc
     seq, saved, _ = latest_snapshot(tmp_path)
     assert saved["schema"] == "victimfusion-world" and saved["version"] == 1
+
+
+def test_a_snapshot_that_does_not_fit_the_config_is_not_used_and_the_journal_replays(tmp_path):
+    world = _journaled(tmp_path)
+    seq, saved, extra = latest_snapshot(tmp_path)
+    saved["trackers"]["face"]["columns"]["radius"] = saved["trackers"]["face"]["columns"][
+        "radius"][:0]  # valid JSON, wrong shape: found only by restoring it
+    doc, arrays = encode_state({"world": saved, "extra": extra})
+    db = sqlite3.connect(tmp_path / "journal.sqlite")
+    db.execute("UPDATE state_snapshots SET document = ?, arrays = ? WHERE seq = ?",
+               (doc, arrays, seq))
+    db.commit()
+    db.close()
+    said: list[str] = []
+    assert usable_snapshot(tmp_path, said.append, load_config()) is None
+    assert "columns.radius" in said[0] and "whole journal" in said[0]
+    replayed = WorldModel()
+    run(list(journal_inputs(tmp_path)), replayed, [])
+    assert replayed.objects_document() == world.objects_document()

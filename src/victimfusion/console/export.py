@@ -204,7 +204,7 @@ def export_run(run_dir: str | Path, out_dir: str | Path | None = None) -> dict[s
     grid = map_of(config)
     state = ConsoleState(config, grid)
     world = WorldModel.from_config(config)
-    snapshot = usable_snapshot(run_dir)
+    snapshot = usable_snapshot(run_dir, config=config)
     after = 0
     if snapshot is not None:
         after, saved_world, extra = snapshot

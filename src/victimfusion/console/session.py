@@ -163,7 +163,7 @@ class ConsoleSession:
         self.state.source_done = lambda: self.merged is not None and self.merged.source_done
         if not self.resume:
             return self.merged
-        snapshot = usable_snapshot(self.run_dir, self.say)
+        snapshot = usable_snapshot(self.run_dir, self.say, self.state.config)
         after = 0
         if snapshot is not None:
             after = snapshot[0]
@@ -176,7 +176,7 @@ class ConsoleSession:
         world model at its start), to take before the source's new inputs."""
         if not self.resume:
             return ()
-        snapshot = usable_snapshot(self.run_dir, self.say)
+        snapshot = usable_snapshot(self.run_dir, self.say, self.state.config)
         after = 0
         if snapshot is not None:
             after = snapshot[0]

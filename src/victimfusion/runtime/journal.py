@@ -455,19 +455,28 @@ def latest_snapshot(run_dir: str | Path) -> tuple[int, dict[str, Any], Any] | No
 
 
 def usable_snapshot(
-    run_dir: str | Path, report: Callable[[str], None] | None = None
+    run_dir: str | Path, report: Callable[[str], None] | None = None,
+    config: Any = None,
 ) -> tuple[int, dict[str, Any], Any] | None:
     """:func:`latest_snapshot`, or None (replay the whole journal) when it does not load.
 
     Args:
         run_dir: The run folder.
         report: Gets the :class:`SnapshotError` line when the snapshot is not used.
+        config: The config the state will be restored into: the snapshot is tried on a
+            world model of it first, so :func:`restore_world` cannot fail later.
 
     Raises:
         JournalError: no journal, or not one.
     """
     try:
-        return latest_snapshot(run_dir)
+        found = latest_snapshot(run_dir)
+        if found is not None and config is not None:
+            from ..config import MapConfig
+
+            trial = WorldModel(config.model_copy(update={"map": MapConfig()}))
+            restore_world(trial, found[1])
+        return found
     except SnapshotError as exc:
         if report is not None:
             report(f"SnapshotError: {exc}; replaying the whole journal instead")
