@@ -100,3 +100,12 @@ def test_the_team_station_refuses_a_decision_without_the_token():
     finally:
         team.stop.set()
         thread.join(timeout=30)
+
+
+def test_the_bus_answers_a_decision_as_the_console_does(world_on_zenoh):
+    world, peer, _, _ = world_on_zenoh
+    (ok,) = request_verification(peer, ADD, TOKEN, timeout_s=10)
+    assert set(ok) == {"ok", "kind", "id", "stamp", "objects"}
+    assert ok["kind"] == "verification_add" and ok["stamp"] == 1.0
+    (obj,) = ok["objects"]
+    assert obj["type"] == "verified_victim" and ok["id"] in obj["tracks"]

@@ -37,6 +37,7 @@ from ..detectors.frame import Frame
 from ..errors import MessageError, VictimFusionError
 from ..geometry.camera import PinholeCamera
 from ..runtime.loop import Input, RunStats, Sink, run
+from ..runtime.merge import decision_reply
 from ..world import Update, WorldModel
 from . import codec, topics
 from .status import NodeStatus, StatusBoard
@@ -780,9 +781,8 @@ class _WorldOutputs(Sink):
         if item is not None:
             self.node.status.counts["handled"] += 1
             req = self.node.source.replies.pop(id(item), None)
-            if req is not None:
-                req.reply(json.dumps({"ok": True, "kind": update.kind,
-                                      "id": update.track_id}).encode())
+            if req is not None:  # the console's answer (runtime.merge.decision_reply)
+                req.reply(json.dumps(decision_reply(update)).encode())
                 req.finish()
         if update.fused:
             self._publish(self.node.world)

@@ -62,6 +62,7 @@ from ..errors import MessageError, VictimFusionError
 from ..fusion.hypothesis import FusionTrack, Hypothesis
 from ..fusion.objects import track_weight
 from ..messages import ObjectSnapshot
+from ..runtime.merge import decision_reply
 from ..world import WorldModel
 from . import topics
 from .status import NodeStatus
@@ -423,8 +424,8 @@ class TeamNode:
                 message = json.loads(req.payload)
                 update = self.model.handle(message)
                 self._journal(message, update)  # on disk before the reply
-                answer = {"ok": True, "kind": update.kind, "id": update.track_id}
                 self._fuse()  # the reply comes after the objects that include it
+                answer = decision_reply(update, self.model.objects())
             except (ValueError, VictimFusionError) as exc:
                 answer = {"ok": False, "error": f"world/verification: {exc}"}
             req.reply(json.dumps(answer).encode())

@@ -37,7 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import MessageError
-from ..runtime.merge import InboxClosed, OperatorInbox
+from ..runtime.merge import InboxClosed, OperatorInbox, decision_reply
 from .state import ConsoleState
 
 __all__ = ["ConsoleServer", "create_app", "new_token"]
@@ -274,20 +274,7 @@ def create_app(
                 },
                 504,
             )
-        objects = [o for o in update.objects or ()]
-        return JSONResponse(
-            {
-                "ok": True,
-                "kind": update.kind,
-                "id": update.track_id,
-                "stamp": update.stamp,
-                "objects": [
-                    {"id": o.id, "type": o.type, "tracks": list(o.tracks)}
-                    for o in objects
-                    if update.track_id in o.tracks
-                ],
-            }
-        )
+        return JSONResponse(decision_reply(update))
 
     @app.post("/api/export")
     async def do_export(request: Request) -> Response:

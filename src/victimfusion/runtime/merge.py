@@ -34,7 +34,14 @@ from ..world import Update, WorldModel
 from .loop import Input, RunStats, Sink
 from .pacing import Pacer, input_stamp
 
-__all__ = ["OPERATOR_WHERE", "InboxClosed", "MergedSource", "OperatorInbox", "with_operator"]
+__all__ = [
+    "OPERATOR_WHERE",
+    "InboxClosed",
+    "MergedSource",
+    "OperatorInbox",
+    "decision_reply",
+    "with_operator",
+]
 
 #: ``where`` of the operator's inputs: ``operator#1``, ``operator#2``, ...
 OPERATOR_WHERE = "operator#"
@@ -42,6 +49,21 @@ OPERATOR_WHERE = "operator#"
 
 class InboxClosed(VictimFusionError):
     """The run has ended: the operator's message was not taken."""
+
+
+def decision_reply(update: Update, objects: Iterable[Any] | None = None) -> dict[str, Any]:
+    """The one answer to an operator's decision, at every door (console, bus, team station):
+    ``{"ok": true, "kind", "id", "stamp", "objects"}`` with the objects that hold the
+    verification track (``objects``: those to look in; default the update's)."""
+    found = update.objects if objects is None else objects
+    return {
+        "ok": True,
+        "kind": update.kind,
+        "id": update.track_id,
+        "stamp": update.stamp,
+        "objects": [{"id": o.id, "type": o.type, "tracks": list(o.tracks)}
+                    for o in found or () if update.track_id in o.tracks],
+    }
 
 
 class OperatorInbox:
