@@ -8,12 +8,24 @@ replaying the journal (:func:`journal_inputs`) rebuilds the state it had,
 object ids included, and the source can go on after the inputs it had given
 (:func:`resume_position`).
 
-Durability: the database is in WAL mode. Batches are committed in groups
-(``synchronous=NORMAL``: a killed process loses nothing committed, a power
-cut may lose the last group, which the source gives again on a restart). A
-Verification is committed on its own with ``synchronous=FULL``, which syncs
-the write-ahead log to disk before the loop tells the operator it was taken:
-a verified victim is never lost (thesis 4.6).
+Durability (``docs/reference/journal.md``): the database is in WAL mode.
+Batches are committed in groups (``synchronous=NORMAL``: a killed process loses
+nothing committed, a power cut may lose the last group, which the source gives
+again on a restart); a group is committed at most ``commit_seconds`` (0.5 s)
+after its first batch, also when nothing follows. A Verification is committed
+on its own with ``synchronous=FULL``, which syncs the write-ahead log to disk
+before the loop tells the operator it was taken: a verified victim is never
+lost (thesis 4.6). A clean stop folds the write-ahead log into the journal
+(a checkpoint); ``journal.sqlite-running`` marks a run that has not stopped
+cleanly, so a resume warns when its write-ahead log is missing.
+
+Damage: every entry carries the CRC-32 of its message; :func:`check_journal`
+(run before every resume) names the first entry that does not read (a changed
+checksum, a message that is not a JSON object, a missing entry, a page SQLite
+cannot read) with the last good one (:class:`DamagedJournalError`), and
+:func:`keep_good_entries` (``--resume-to-last-good``) keeps the good entries
+and every later decision that still reads. :func:`read_meta` names a meta key
+of the wrong type.
 
 Snapshots: replaying an hour-long mission takes minutes (``benchmarks/
 bench_console.py``), so :class:`Snapshots` (a sink after the others) stores the
