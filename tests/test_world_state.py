@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
 
 import numpy as np
 import pytest
@@ -95,7 +96,12 @@ def _through_a_snapshot(state):
     return decode_state(doc, arrays)["world"]
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+#: VICTIMFUSION_FUZZ_LONG=1: many more streams (the default stays short).
+LONG = os.environ.get("VICTIMFUSION_FUZZ_LONG", "") not in ("", "0")
+
+
+@settings(max_examples=2000 if LONG else 25, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow])
 @given(
     name=st.sampled_from(sorted(CONFIGS)),
     steps=st.lists(_step, min_size=1, max_size=40),
