@@ -246,6 +246,9 @@ def test_resume_of_a_damaged_journal_exits_2_naming_the_file_never_a_traceback(t
     assert "Traceback" not in res.stderr and str(run_dir / JOURNAL_FILE) in res.stderr
     if how in ("flipped bytes", "not JSON"):
         assert "entry 6 is damaged" in res.stderr and "--resume-to-last-good" in res.stderr
+    exported = _cli("export", str(run_dir))  # the export reads the journal too
+    assert exported.returncode == 2, exported.stderr
+    assert "Traceback" not in exported.stderr and str(run_dir / JOURNAL_FILE) in exported.stderr
 
 
 def test_resume_to_last_good_goes_on_from_the_last_good_entry(start_console, tmp_path):
