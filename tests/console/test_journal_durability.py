@@ -5,13 +5,17 @@ with their first bad entry and resumable from the last good one (docs/reference/
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import sqlite3
 import subprocess
 import sys
 import threading
+from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from tests.console.conftest import SRC
 from tests.helpers import batch, wait_until
@@ -30,6 +34,9 @@ from victimfusion.runtime.journal import (
 )
 from victimfusion.runtime.loop import Input, run
 from victimfusion.world import WorldModel
+
+#: VICTIMFUSION_FUZZ_LONG=1: many more damaged journals (the default stays short).
+LONG = os.environ.get("VICTIMFUSION_FUZZ_LONG", "") not in ("", "0")
 
 
 def _rows(run_dir, kind: str | None = None) -> int:
@@ -228,8 +235,8 @@ def _cli(*args: str) -> subprocess.CompletedProcess:
                           text=True, env=env, timeout=120)
 
 
-@pytest.mark.parametrize("how", ["flipped bytes", "not JSON", "config a list",
-                                 "source a string"])
+# (each kind of damage is tested on the library above; here the command line's answer)
+@pytest.mark.parametrize("how", ["flipped bytes", "config a list"])
 def test_resume_of_a_damaged_journal_exits_2_naming_the_file_never_a_traceback(tmp_path, how):
     stream = tmp_path / "s.jsonl"
     stream.write_text("".join(_line(i) for i in range(12)))
@@ -244,7 +251,7 @@ def test_resume_of_a_damaged_journal_exits_2_naming_the_file_never_a_traceback(t
     res = _cli("console", "--resume", str(run_dir), "--port", "0")
     assert res.returncode == 2, res.stderr
     assert "Traceback" not in res.stderr and str(run_dir / JOURNAL_FILE) in res.stderr
-    if how in ("flipped bytes", "not JSON"):
+    if how == "flipped bytes":
         assert "entry 6 is damaged" in res.stderr and "--resume-to-last-good" in res.stderr
     exported = _cli("export", str(run_dir))  # the export reads the journal too
     assert exported.returncode == 2, exported.stderr
@@ -271,3 +278,33 @@ def test_resume_to_last_good_goes_on_from_the_last_good_entry(start_console, tmp
     assert check_journal(run_dir) == 13  # 5 kept + the decision + the stream's 7 after them
     assert [r["track_id"] for r in verification_records(run_dir)] == ["verified_victim/1"]
     assert list(run_dir.glob("journal.damaged-*.sqlite"))
+
+
+_FLIPS = st.lists(st.tuples(st.floats(0.0, 1.0, exclude_max=True), st.integers(1, 255)),
+                  min_size=1, max_size=16)
+
+
+@settings(max_examples=400 if LONG else 15, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@given(flips=_FLIPS)
+def test_flipped_bytes_anywhere_give_a_named_error_or_a_journal_that_reads(tmp_path, flips):
+    import tempfile
+
+    run_dir = Path(tempfile.mkdtemp(dir=tmp_path))  # one folder per example
+    _journal_run(run_dir, n=12, verify_at=3)
+    path = run_dir / JOURNAL_FILE
+    data = bytearray(path.read_bytes())
+    for where, mask in flips:
+        data[int(where * len(data))] ^= mask
+    path.write_bytes(bytes(data))
+    try:
+        n = check_journal(run_dir)
+    except JournalError as exc:  # named: the file, and the entry when it is one
+        assert str(path) in str(exc) or str(run_dir) in str(exc)
+        if isinstance(exc, DamagedJournalError):
+            kept, _, backup = keep_good_entries(run_dir)
+            assert kept >= exc.last_good and backup is not None
+            assert check_journal(run_dir) == kept
+    else:  # the flips hit no entry: every entry reads as a message
+        assert all(isinstance(i.message, dict) for i in journal_inputs(run_dir))
+        assert n == 13  # nothing lost without a word

@@ -157,7 +157,12 @@ def _connect(path: Path) -> sqlite3.Connection:
 
 
 def _has_crc(db: sqlite3.Connection) -> bool:
-    return any(row[1] == "crc" for row in db.execute("PRAGMA table_info(inputs)"))
+    """Whether the entries have checksums (a damaged schema reads as none: the entries'
+    own reading then names the damage)."""
+    try:
+        return any(row[1] == "crc" for row in db.execute("PRAGMA table_info(inputs)"))
+    except sqlite3.DatabaseError:
+        return False
 
 
 def _open_existing(run_dir: str | Path) -> tuple[Path, sqlite3.Connection]:
