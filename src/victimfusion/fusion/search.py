@@ -29,8 +29,10 @@ without building them all, and it is exact:
 
 from __future__ import annotations
 
+import functools
 import heapq
 import itertools
+import math
 from collections.abc import Sequence
 from dataclasses import replace
 
@@ -54,24 +56,137 @@ from .hypothesis import (
 
 
 def clusters(rules: FusionRules, tracks: Sequence[FusionTrack]) -> list[list[FusionTrack]]:
-    """Split tracks into groups that no choosable hypothesis spans (see module doc)."""
+    """Split tracks into groups that no choosable hypothesis spans (see module doc).
+
+    Two tracks are joined when they could lie in one choosable hypothesis
+    (:func:`pair_reach`, each pair with its own radii and spreads); the groups
+    are the connected components of that graph, so a track with a wide spread
+    (an operator's verification) widens only its own pairs, not everyone's.
+    """
     n = len(tracks)
     if n <= 1:
         return [list(tracks)] if n else []
-    reach = rules.penalty_no_feature * (rules.total_slots - 1) * rules.reach_factor(tracks)
-    if not np.isfinite(reach):
-        return [list(tracks)]
-    # never split on a rounding error: a distance below the scores' rounding
-    # step vanishes from them, so allow the slack the bound U has
-    reach += 1e-9 * (reach + 1.0 + abs(rules.singleton_score()))
-    positions = np.array([t.position for t in tracks], dtype=float)
-    pairs = cKDTree(positions).query_pairs(reach, output_type="ndarray")
+    pairs = joinable_pairs(rules, tracks)
     graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
     _, labels = connected_components(graph, directed=False)
     groups: dict[int, list[FusionTrack]] = {}
     for label, track in zip(labels.tolist(), tracks, strict=True):
         groups.setdefault(label, []).append(track)
     return list(groups.values())
+
+
+def _slack(rules: FusionRules, reach: np.ndarray) -> np.ndarray:
+    """Never split on a rounding error: the slack the bound U has (a distance below the
+    scores' rounding step vanishes from them)."""
+    return reach + 1e-9 * (reach + 1.0 + abs(rules.singleton_score()))
+
+
+@functools.lru_cache(maxsize=32)
+def _compatible(rules: FusionRules) -> np.ndarray:
+    """compatible[a, b]: whether tracks of types a and b may share an object (4.4, 4.6)."""
+    n = len(rules.slots)
+    return np.array(
+        [
+            [rules.slots[a] > 1 if a == b else type_allowed(rules, frozenset((a,)), b)
+             for b in range(n)]
+            for a in range(n)
+        ],
+        dtype=bool,
+    )
+
+
+def _reach(
+    rules: FusionRules,
+    same: np.ndarray,
+    slots: np.ndarray,
+    radius_sum: np.ndarray,
+    spread: np.ndarray,
+) -> np.ndarray:
+    """The reach of :func:`pair_reach` before the type rules (see there)."""
+    pnf = rules.penalty_no_feature
+    if rules.max_pair_score is not None:
+        return np.where(same, pnf * (slots - 1), rules.max_pair_score * radius_sum)
+    budget = rules.total_slots - 1  # B / penalty_no_feature
+    reach = np.full(len(same), budget * pnf, dtype=float)
+    given = [d for row in rules.pair_distance or () for d in row if d is not None]
+    if given:  # a cost c covers c * D / penalty_no_feature metres
+        reach = np.maximum(reach, math.inf if pnf <= 0.0 else budget * max(given))
+    if rules.cost_method == "mahalanobis":  # c covers c * sqrt(2 sigma^2) * gate / pnf
+        wide = budget * np.sqrt(2.0 * spread) * rules.mahalanobis_gate
+        reach = np.maximum(reach, np.full_like(wide, math.inf) if pnf <= 0.0 else wide)
+    return reach
+
+
+def pair_reach(
+    rules: FusionRules,
+    types: np.ndarray,
+    radii: np.ndarray,
+    spreads: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
+) -> np.ndarray:
+    """How far apart tracks ``a[i]`` and ``b[i]`` may lie and still share a choosable hypothesis.
+
+    -1 where they never can (two verification types, an exclusive type with
+    another, two tracks of a type with one slot). A chosen hypothesis scores
+    at most U (:meth:`FusionRules.singleton_score`), so its added costs sum to
+    at most ``B = penalty_no_feature * (slots - 1)``, and (each position being
+    a weighted mean of the tracks so far) no two of its tracks lie further
+    apart than the costs' distances summed.
+
+    * With the pair gate (``max_pair_score``), every two tracks of different
+      types in a hypothesis lie within ``max_pair_score * (r_a + r_b)``
+      (:func:`pair_allowed`); a hypothesis of one type only costs metres, so
+      its tracks lie within ``penalty_no_feature * (slots of the type - 1)``.
+      Either way its tracks are connected by such pairs.
+    * Without it, a cost of ``c`` covers at most ``c * kappa`` metres, kappa as
+      in :meth:`FusionRules.reach_factor` for the hypothesis' widest track M;
+      every track of the hypothesis lies within ``B * kappa(M)`` of M, so the
+      pair (t, M), whose wider spread is M's, is within its own reach.
+    """
+    ta, tb = types[a], types[b]
+    slots = np.asarray(rules.slots)[ta]
+    reach = _reach(rules, ta == tb, slots, radii[a] + radii[b], np.maximum(spreads[a], spreads[b]))
+    return np.where(_compatible(rules)[ta, tb], _slack(rules, reach), -1.0)
+
+
+def joinable_pairs(rules: FusionRules, tracks: Sequence[FusionTrack]) -> np.ndarray:
+    """The pairs (i, j), i < j, of ``tracks`` within their :func:`pair_reach`, as an (m, 2) array.
+
+    The k-d tree is asked for the pairs within the reach of the common tracks;
+    the few tracks of a far larger reach (wide verification tracks, CO2
+    plumes) are asked for their own neighbours, so they widen no other query.
+    """
+    n = len(tracks)
+    positions = np.array([t.position for t in tracks], dtype=float)
+    types = np.array([t.type_index for t in tracks], dtype=np.int64)
+    radii = np.array([t.radius for t in tracks], dtype=float)
+    spreads = np.array([t.spread for t in tracks], dtype=float)
+    slots = np.asarray(rules.slots)[types]
+    # half[i] + half[j] >= reach(i, j) for every pair
+    if rules.max_pair_score is not None:
+        half = np.maximum(rules.max_pair_score * radii, rules.penalty_no_feature * (slots - 1) / 2)
+    else:  # reach(i, j) = max(reach(i, i), reach(j, j)) before the type rules
+        half = _reach(rules, np.zeros(n, dtype=bool), slots, 2.0 * radii, spreads)
+    half = _slack(rules, half)
+    if not np.isfinite(half).all():
+        candidates = np.array(np.triu_indices(n, k=1)).T
+    else:
+        tree = cKDTree(positions)
+        common = float(np.quantile(half, 0.9))
+        found = [tree.query_pairs(2.0 * common, output_type="ndarray").reshape(-1, 2)]
+        top = float(half.max())
+        for i in np.flatnonzero(half > common).tolist():
+            near = np.asarray(tree.query_ball_point(positions[i], half[i] + top), dtype=np.int64)
+            near = near[near != i]
+            found.append(np.column_stack([np.minimum(near, i), np.maximum(near, i)]))
+        candidates = np.unique(np.concatenate(found), axis=0)
+    if not len(candidates):
+        return np.zeros((0, 2), dtype=np.int64)
+    a, b = candidates[:, 0], candidates[:, 1]
+    reach = pair_reach(rules, types, radii, spreads, a, b)
+    d = np.linalg.norm(positions[a] - positions[b], axis=1)
+    return candidates[d <= reach]
 
 
 class _ClusterSearch:
