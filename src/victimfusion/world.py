@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import re
 from collections import OrderedDict, defaultdict
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping, Set
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
@@ -489,7 +489,7 @@ class WorldModel:
             if self._evidence is not None:  # the class depends on looks and sightings too
                 ids = [t.id for t in h.tracks]
                 evidence = object_evidence(
-                    ids, self.trackers, self._evidence, rows, in_objects.difference(ids)
+                    ids, self.trackers, self._evidence, rows, _InOtherObjects(in_objects, ids)
                 )
                 sig = (sig, tuple(sorted((k, tuple(v)) for k, v in evidence.items())))
             attributes = None
@@ -600,6 +600,24 @@ class WorldModel:
                 self._next_object += 1
             out.append(obj if obj.id == ids[i] else replace(obj, id=ids[i]))
         return out
+
+
+class _InOtherObjects(Set):
+    """The tracks of all objects but one (``in_objects - ids``) without building that set:
+    a cycle with many objects asks it once per object (quadratic as a set)."""
+
+    def __init__(self, in_objects: set[str], ids: list[str]) -> None:
+        self._all = in_objects
+        self._own = set(ids)
+
+    def __contains__(self, track_id: object) -> bool:
+        return track_id in self._all and track_id not in self._own
+
+    def __iter__(self) -> Iterator[str]:
+        return (t for t in self._all if t not in self._own)
+
+    def __len__(self) -> int:
+        return len(self._all) - len(self._own & self._all)
 
 
 def position_variance(tracker: FeatureTracker, rows: np.ndarray) -> np.ndarray:

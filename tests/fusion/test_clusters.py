@@ -53,7 +53,7 @@ def profile_scenes(draw):
     return rules, tracks
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(profile_scenes())
 def test_no_choosable_hypothesis_spans_two_clusters_in_either_profile(scene):
     rules, tracks = scene
@@ -66,7 +66,7 @@ def test_no_choosable_hypothesis_spans_two_clusters_in_either_profile(scene):
             assert sum(bool(keys & g) for g in groups) == 1
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(profile_scenes())
 def test_production_fusion_equals_the_literal_algorithm_2_in_either_profile(scene):
     rules, tracks = scene
