@@ -42,7 +42,8 @@ def profile_scenes(draw):
             p = (draw(coord), draw(coord), draw(st.sampled_from([0.0, 0.5])))
         wide = rules.verification[k] or rules.type_names[k] == "co2"
         radius = draw(st.sampled_from([0.5, 1.0, 2.5] if wide else [0.03, 0.1, 0.2, 0.35]))
-        variance = draw(st.sampled_from([0.0, 1e-4, 0.01, 0.25, 4.0] if wide else [0.0, 1e-4, 0.01]))
+        variances = [0.0, 1e-4, 0.01, 0.25, 4.0] if wide else [0.0, 1e-4, 0.01]
+        variance = draw(st.sampled_from(variances))
         specs.append((k, p, radius, variance))
     specs.sort(key=lambda s: s[0])
     tracks = [

@@ -10,7 +10,7 @@ uncertainty (4.3.1). After ``merge.min_duration`` stream seconds of
 agreement the younger track is merged into the older (:func:`merge_rows`).
 
 Agreement only changes when a track moves, so each batch re-tests the pairs
-of the tracks it changed (assigned or created) against all others.
+of the tracks it changed (assigned or created), found through a k-d tree.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from ..config import MergeConfig
 from .table import TrackTable
@@ -51,15 +52,24 @@ def merge_rows(t: TrackTable, keep: int, gone: int) -> None:
 class TrackMerger:
     """The agreement state of one tracker's track pairs, and the merges it triggers.
 
+    The agreeing pairs are kept as a graph (track number -> partners since
+    when), and a batch's changed tracks find their partners through a k-d
+    tree over the table, so a batch costs the tracks it changed, not the
+    tracks times the pairs.
+
     Args:
         config: ``feature_types.<name>.merge``.
         text_match: only tracks with the same text may merge (QR-like types).
     """
 
+    # Below this many rows the changed tracks are compared with every row densely.
+    _DENSE_ROWS = 64
+
     def __init__(self, config: MergeConfig, text_match: bool = False) -> None:
         self.config = config
         self.text_match = text_match
         self._since: dict[tuple[int, int], float] = {}  # (older, younger) -> agreeing since
+        self._partners: dict[int, set[int]] = {}  # number -> numbers it agrees with
 
     def update(
         self, t: TrackTable, changed: Iterable[int], stamp: float
@@ -70,26 +80,21 @@ class TrackMerger:
             (kept, absorbed) track numbers, in the order merged.
         """
         numbers = t.number
-        alive = set(numbers.tolist())
-        self._since = {k: v for k, v in self._since.items() if k[0] in alive and k[1] in alive}
-        row_of = {int(n): i for i, n in enumerate(numbers.tolist())}
-        for n in changed:
-            r = row_of.get(int(n))
-            if r is None:
-                continue
-            d = np.linalg.norm(t.position - t.position[r], axis=1)
-            score = d / (t.radius + t.radius[r])
-            agree = score < self.config.max_score
-            agree[r] = False
-            if self.text_match:
-                agree &= np.array([x == t.text[r] for x in t.text], dtype=bool)
-            n = int(n)
-            partners = {int(m) for m in numbers[agree].tolist()}
-            for key in [k for k in self._since if n in k]:
-                if (key[0] if key[1] == n else key[1]) not in partners:
-                    del self._since[key]
-            for m in partners:
-                self._since.setdefault((min(n, m), max(n, m)), stamp)
+        if self._partners:  # forget the pairs of deleted tracks
+            known = np.fromiter(self._partners, dtype=np.int64, count=len(self._partners))
+            for n in known[~np.isin(known, numbers)].tolist():
+                self._forget(n)
+        rows_of = _row_finder(numbers)
+        wanted = sorted({int(n) for n in changed})
+        found = rows_of(np.asarray(wanted, dtype=np.int64))
+        rows = [r for r in found.tolist() if r >= 0]
+        for r, partners in zip(rows, self._agreeing(t, rows), strict=True):
+            n = int(numbers[r])
+            old = self._partners.get(n, set())
+            for m in old - partners:
+                self._unlink(n, m)
+            for m in partners - old:
+                self._link(n, m, stamp)
         wait = self.config.min_duration
         due = sorted(k for k, since in self._since.items() if stamp - since >= wait)
         merged: list[tuple[int, int]] = []
@@ -97,10 +102,78 @@ class TrackMerger:
         for a, b in due:
             if a in gone or b in gone:
                 continue
-            merge_rows(t, row_of[a], row_of[b])
+            at = rows_of(np.array([a, b], dtype=np.int64)).tolist()
+            merge_rows(t, at[0], at[1])
             gone.add(b)
             merged.append((a, b))
         if gone:
             t.keep(~np.isin(t.number, list(gone)))
-            self._since = {k: v for k, v in self._since.items() if not (set(k) & gone)}
+            for b in gone:
+                self._forget(b)
         return tuple(merged)
+
+    def _agreeing(self, t: TrackTable, rows: list[int]) -> list[set[int]]:
+        """For each of ``rows``: the numbers of the other tracks it agrees with.
+
+        Agreement is the eq. 4.9 score of the centres, ``d / (r_a + r_b)``, below
+        ``max_score``; the k-d tree only proposes the rows within
+        ``max_score * (r + the largest radius)``, each then scored exactly.
+        """
+        if not rows:
+            return []
+        limit = self.config.max_score
+        pos, radius, numbers = t.position, t.radius, t.number
+        if len(t) <= self._DENSE_ROWS:
+            candidates = [np.arange(len(t))] * len(rows)
+        else:
+            reach = limit * (radius[rows] + radius.max())
+            reach = reach * (1.0 + 1e-9) + 1e-12
+            candidates = [
+                np.asarray(c, dtype=np.int64)
+                for c in cKDTree(pos).query_ball_point(pos[rows], reach)
+            ]
+        out = []
+        for r, cand in zip(rows, candidates, strict=True):
+            cand = cand[cand != r]
+            d = np.linalg.norm(pos[cand] - pos[r], axis=1)
+            with np.errstate(divide="ignore", invalid="ignore"):  # radii 0: never agree
+                agree = d / (radius[cand] + radius[r]) < limit
+            if self.text_match:
+                text = t.text[r]
+                agree &= np.array([x == text for x in t.text[cand]], dtype=bool)
+            out.append(set(numbers[cand[agree]].tolist()))
+        return out
+
+    def _link(self, n: int, m: int, stamp: float) -> None:
+        self._since.setdefault((min(n, m), max(n, m)), stamp)
+        self._partners.setdefault(n, set()).add(m)
+        self._partners.setdefault(m, set()).add(n)
+
+    def _unlink(self, n: int, m: int) -> None:
+        self._since.pop((min(n, m), max(n, m)), None)
+        for a, b in ((n, m), (m, n)):
+            mine = self._partners.get(a)
+            if mine is not None:
+                mine.discard(b)
+                if not mine:
+                    del self._partners[a]
+
+    def _forget(self, n: int) -> None:
+        for m in list(self._partners.get(n, ())):
+            self._unlink(n, m)
+
+
+def _row_finder(numbers: np.ndarray):
+    """numbers -> rows (-1 where absent): a binary search while the table is in number order
+    (rows are appended with rising numbers and deleted in place), else a dict."""
+    if len(numbers) < 2 or bool((np.diff(numbers) > 0).all()):
+
+        def find(wanted: np.ndarray) -> np.ndarray:
+            at = np.minimum(np.searchsorted(numbers, wanted), max(len(numbers) - 1, 0))
+            if not len(numbers):
+                return np.full(len(wanted), -1, dtype=np.int64)
+            return np.where(numbers[at] == wanted, at, -1)
+
+        return find
+    row_of = {int(n): i for i, n in enumerate(numbers.tolist())}
+    return lambda wanted: np.array([row_of.get(int(n), -1) for n in wanted], dtype=np.int64)
