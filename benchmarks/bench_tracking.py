@@ -11,11 +11,20 @@ whole box, so every track is updated in every frame (Algorithm 1, 4.3).
 
 Rows (detections per second, ``time.perf_counter`` around the update calls only):
 
-* ``vf greedy/global (WorldModel)``: ``WorldModel.handle`` on the decoded JSON
-  dicts, i.e. message validation + tracking (fusion switched off with
-  ``fusion.interval: null``; ``bench_fusion.py`` measures it);
-* ``vf greedy/global (tracker)``: bare ``FeatureTracker.handle`` on
-  pre-parsed ``FeatureBatch`` objects;
+* ``vf <profile> (WorldModel, fusion 1 Hz)``: ``WorldModel.handle`` on the
+  decoded JSON dicts as a user runs it: message validation, tracking (with
+  the default profile's track merging and evidence counting) and the
+  profile's fusion every stream second (``fusion.interval: 1``, the bundled
+  value);
+* ``vf <profile> (WorldModel, fusion off)``: the same with
+  ``fusion.interval: null``;
+* ``vf <profile> (tracker)``: bare ``FeatureTracker.handle`` on pre-parsed
+  ``FeatureBatch`` objects;
+* with ``--global``, the same WorldModel/tracker rows with ``assignment:
+  global`` instead of the profiles' greedy one (Algorithm 1).
+
+``<profile>`` is ``default`` (what users get) and ``thesis`` (``profile:
+thesis``), both in every run (``--profiles``);
 * ``norfair``: ``Tracker(distance_function="euclidean", distance_threshold=0.3)``
   with its defaults otherwise, one ``Detection`` of shape (1, 3) per detection
   (norfair accepts 2 or 3 dimensions; "euclidean" is scipy's cdist over the
@@ -37,7 +46,7 @@ The quality lines show that a fast result is not a wrong one: tracks that count
 at the end (ours: ``min_features`` reached; norfair: initialised; Stone Soup:
 confirmed) against N, and the fraction of targets with such a track within 0.1 m.
 
-Run:  python3 benchmarks/bench_tracking.py [--sizes 10 100 1000] [--budget-seconds 60]
+Run:  python3 benchmarks/bench_tracking.py [--sizes 10 100 1000] [--budget-seconds 60] [--global]
       python3 benchmarks/bench_tracking.py --quick        (smoke run, a few seconds)
       python3 benchmarks/bench_tracking.py --profile      (cProfile of ours at the largest N)
 Needs ``pip install -e '.[bench]'`` for the baselines (skipped with a note if missing).
@@ -57,10 +66,9 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import yaml
 from scipy.spatial import cKDTree
 
-from victimfusion.config import Config, config_from_mapping, default_config_text
+from victimfusion.config import Config, config_from_mapping, profile_mapping
 from victimfusion.messages import FeatureBatch
 from victimfusion.tracking.tracker import FeatureTracker
 from victimfusion.world import WorldModel
@@ -132,12 +140,32 @@ def batch_dicts(stream: Stream) -> list[dict[str, Any]]:
     return out
 
 
-def bench_config(assignment: str) -> Config:
-    """The built-in default with the benchmark type's assignment method and no fusion."""
-    data = yaml.safe_load(default_config_text())
-    data["feature_types"][FEATURE_TYPE]["assignment"] = assignment
-    data["fusion"]["interval"] = None
-    return config_from_mapping(data, f"<bench, assignment {assignment}>")
+def bench_config(profile: str, assignment: str | None = None, fusion: bool = False) -> Config:
+    """A bundled profile, optionally with another assignment method; fusion at the profile's
+    1 Hz or off."""
+    data = profile_mapping(profile)
+    if assignment is not None:
+        data["feature_types"][FEATURE_TYPE]["assignment"] = {"method": assignment}
+    if not fusion:
+        data["fusion"]["interval"] = None
+    return config_from_mapping(data, f"<bench, profile {profile}, assignment {assignment}>")
+
+
+@dataclass(frozen=True)
+class Row:
+    """One of our rows: a profile, WorldModel or bare tracker, fusion on or off."""
+
+    profile: str
+    world: bool
+    fusion: bool = False
+    assignment: str | None = None  # None: the profile's own (greedy)
+
+    @property
+    def label(self) -> str:
+        how = "greedy" if self.assignment is None else self.assignment
+        where = ("WorldModel, fusion 1 Hz" if self.fusion else "WorldModel, fusion off"
+                 ) if self.world else "tracker"
+        return f"vf {self.profile} {how} ({where})"
 
 
 # --------------------------------------------------------------------------- measuring
@@ -211,8 +239,8 @@ def counted_positions(tracker: FeatureTracker) -> np.ndarray:
     return tracker.table.position[tracker.counted_rows()]
 
 
-def run_world(stream: Stream, dicts: list[dict[str, Any]], assignment: str, budget: float):
-    wm = WorldModel(bench_config(assignment))
+def run_world(stream: Stream, dicts: list[dict[str, Any]], row: Row, budget: float):
+    wm = WorldModel(bench_config(row.profile, row.assignment, row.fusion))
     return run_frames(
         stream,
         dicts,
@@ -222,8 +250,8 @@ def run_world(stream: Stream, dicts: list[dict[str, Any]], assignment: str, budg
     )
 
 
-def run_tracker(stream: Stream, batches: list[FeatureBatch], assignment: str, budget: float):
-    cfg = bench_config(assignment).feature_types[FEATURE_TYPE]
+def run_tracker(stream: Stream, batches: list[FeatureBatch], row: Row, budget: float):
+    cfg = bench_config(row.profile, row.assignment).feature_types[FEATURE_TYPE]
     tracker = FeatureTracker(FEATURE_TYPE, cfg)
     return run_frames(
         stream,
@@ -329,8 +357,8 @@ def fmt_ratio(a: Result | None, b: Result | None) -> str:
     return f"{a.rate / b.rate:,.1f}x"
 
 
-def profile_ours(stream: Stream, dicts: list[dict[str, Any]], assignment: str, top: int) -> None:
-    wm = WorldModel(bench_config(assignment))
+def profile_ours(stream: Stream, dicts: list[dict[str, Any]], row: Row, top: int) -> None:
+    wm = WorldModel(bench_config(row.profile, row.assignment, row.fusion))
     prof = cProfile.Profile()
     prof.enable()
     for d in dicts:
@@ -339,7 +367,7 @@ def profile_ours(stream: Stream, dicts: list[dict[str, Any]], assignment: str, t
     out = io.StringIO()
     stats = pstats.Stats(prof, stream=out).strip_dirs().sort_stats("cumulative")
     stats.print_stats(top)
-    print(f"\ncProfile, WorldModel.handle, {assignment}, N = {len(stream.targets)} "
+    print(f"\ncProfile, WorldModel.handle, {row.label}, N = {len(stream.targets)} "
           f"(cumulative, top {top}):")
     print("\n".join(line for line in out.getvalue().splitlines() if line.strip()))
 
@@ -359,6 +387,10 @@ def main() -> None:
                         help="smoke run: N = 10, 100, 30 frames, 2 s budget, 0.2 s repeats")
     parser.add_argument("--profile", action="store_true",
                         help="also cProfile WorldModel.handle at the largest N")
+    parser.add_argument("--profiles", nargs="+", default=["default", "thesis"],
+                        help="the bundled profiles measured (default: default and thesis)")
+    parser.add_argument("--global", dest="with_global", action="store_true",
+                        help="also the rows with assignment: global")
     args = parser.parse_args()
     if args.quick:
         args.sizes, args.frames, args.budget_seconds = [10, 100], 30, 2.0
@@ -385,13 +417,21 @@ def main() -> None:
     # Warm-up (imports, first calls, caches) on a small stream, untimed, for every tracker.
     warm = make_stream(10, 5, args.seed)
     warm_dicts = batch_dicts(warm)
-    run_world(warm, warm_dicts, "greedy", math.inf)
-    run_tracker(warm, [FeatureBatch.model_validate(d) for d in warm_dicts], "global", math.inf)
+    ours: list[Row] = []
+    for profile in args.profiles:
+        for assignment in (None, "global") if args.with_global else (None,):
+            ours += [Row(profile, True, True, assignment), Row(profile, True, False, assignment),
+                     Row(profile, False, False, assignment)]
+    warm_batches = [FeatureBatch.model_validate(d) for d in warm_dicts]
+    for row in ours:
+        if row.world:
+            run_world(warm, warm_dicts, row, math.inf)
+        else:
+            run_tracker(warm, warm_batches, row, math.inf)
     for fn in baselines.values():
         fn(warm, math.inf)
 
-    rows = ["vf greedy (WorldModel)", "vf greedy (tracker)", "vf global (WorldModel)",
-            "vf global (tracker)", *baselines]
+    rows = [r.label for r in ours] + list(baselines)
     results: dict[int, dict[str, Result | None]] = {}
     for n in args.sizes:
         stream = make_stream(n, args.frames, args.seed + n)
@@ -399,10 +439,9 @@ def main() -> None:
         batches = [FeatureBatch.model_validate(d) for d in dicts]
         budget = args.budget_seconds
         res: dict[str, Result | None] = {
-            "vf greedy (WorldModel)": best_of(run_world, stream, dicts, "greedy", budget),
-            "vf greedy (tracker)": best_of(run_tracker, stream, batches, "greedy", budget),
-            "vf global (WorldModel)": best_of(run_world, stream, dicts, "global", budget),
-            "vf global (tracker)": best_of(run_tracker, stream, batches, "global", budget),
+            r.label: best_of(run_world, stream, dicts, r, budget) if r.world
+            else best_of(run_tracker, stream, batches, r, budget)
+            for r in ours
         }
         for name, fn in baselines.items():
             try:
@@ -412,6 +451,19 @@ def main() -> None:
                 res[name] = None
         results[n] = res
         print(f"  N = {n}: {stream.n_detections} detections in {args.frames} frames done")
+
+    if len(args.profiles) > 1:
+        base = args.profiles[-1]
+        print(f"\nEach profile against {base} in this run (ratio of detections per second)")
+        print("".ljust(max(len(r) for r in rows) + 14)
+              + "".join(f"N = {n}".rjust(13) for n in args.sizes))
+        for row in ours:
+            if row.profile == base:
+                continue
+            other = Row(base, row.world, row.fusion, row.assignment).label
+            print(f"{row.label} / {base}".ljust(max(len(r) for r in rows) + 14) + "".join(
+                fmt_ratio(results[n][row.label], results[n][other]).rjust(13)
+                for n in args.sizes))
 
     width = max(len(r) for r in rows) + 2
     col = 13
@@ -428,11 +480,11 @@ def main() -> None:
     if baselines:
         print("\nSpeed-up of victimfusion over the baselines (ratio of detections per second)")
         print("".ljust(width + 12) + "".join(f"N = {n}".rjust(col) for n in args.sizes))
-        for ours in rows[:4]:
+        for row in ours:
             for name in baselines:
-                label = f"{ours} / {name}"
+                label = f"{row.label} / {name}"
                 print(label.ljust(width + 12) + "".join(
-                    fmt_ratio(results[n][ours], results[n].get(name)).rjust(col)
+                    fmt_ratio(results[n][row.label], results[n].get(name)).rjust(col)
                     for n in args.sizes))
 
     print(f"\nQuality at the end: tracks that count / N, and the fraction of targets with "
@@ -451,8 +503,9 @@ def main() -> None:
         n = max(args.sizes)
         stream = make_stream(n, args.frames, args.seed + n)
         dicts = batch_dicts(stream)
-        for assignment in ("greedy", "global"):
-            profile_ours(stream, dicts, assignment, top=25)
+        for row in ours:
+            if row.world and row.fusion:
+                profile_ours(stream, dicts, row, top=25)
     if not math.isfinite(sum(r.rate for res in results.values() for r in res.values() if r)):
         raise SystemExit("a rate is not finite")
 
