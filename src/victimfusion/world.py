@@ -41,6 +41,7 @@ from .fusion.objects import (
     track_weight,
 )
 from .fusion.search import FusionCache, fuse, signature
+from .geometry.fov import points_in_view
 from .messages import (
     FeatureBatch,
     Message,
@@ -120,6 +121,13 @@ class WorldModel:
         self._rules = FusionRules.from_config(self.config)
         self._fusion_cache = FusionCache()  # clusters unchanged since the last cycle
         self._object_cache: dict = {}  # the objects (4.4.1, 4.4.2, 4.5) of those hypotheses
+        # the dirty set: each hypothesis of the last cycle with its object, and what changed
+        # since (tracks touched by batches, all of them after a merge, counted track ids)
+        self._made: dict[int, tuple[Hypothesis, Any, ObjectSnapshot]] = {}
+        self._made_for: dict | None = None  # the object cache those objects went into
+        self._touched: set[str] = set()
+        self._touched_all = False
+        self._counted: set[str] = set()
         self._objects: list[ObjectSnapshot] = []
         self._next_object = 1
         self._dirty = False
@@ -295,6 +303,7 @@ class WorldModel:
             for f, number in zip(unassigned, result.created, strict=True):
                 owners[f] = tracker.track_id(number)
         self._evidence.observe(batch, self.trackers, self.occlusion, owners)
+        self._touch(batch, tracker, result)
         stats = self._attributes
         if stats is not None:
             for kept, absorbed in result.merged:
@@ -478,15 +487,27 @@ class WorldModel:
         return out
 
     def _fuse(self) -> tuple[ObjectSnapshot, ...]:
-        chosen = fuse(self._rules, self.fusion_tracks(), self._fusion_cache)
+        tracks = self.fusion_tracks()
+        chosen = fuse(self._rules, tracks, self._fusion_cache)
+        reuse = self._reuse_inputs(tracks)
         sigs: list = []
         objects = []
-        rows = track_rows(self.trackers) if self._evidence is not None else None
-        in_objects = {t.id for h in chosen for t in h.tracks}
+        rows = None
+        in_objects = None
+        made: dict[int, tuple[Hypothesis, Any, ObjectSnapshot]] = {}
         for h in chosen:
-            sig: tuple = signature(h.tracks, ordered=True)
+            prev = self._made.get(id(h)) if reuse is not None else None
+            if prev is not None and prev[0] is h and self._unchanged(h, *reuse):
+                sig, obj = prev[1], prev[2]  # the same hypothesis, nothing it depends on changed
+                objects.append(obj)
+                sigs.append(sig)
+                continue
+            sig = signature(h.tracks, ordered=True)
             evidence = None
             if self._evidence is not None:  # the class depends on looks and sightings too
+                if rows is None:
+                    rows = track_rows(self.trackers)
+                    in_objects = {t.id for h in chosen for t in h.tracks}
                 ids = [t.id for t in h.tracks]
                 evidence = object_evidence(
                     ids, self.trackers, self._evidence, rows, _InOtherObjects(in_objects, ids)
@@ -504,11 +525,68 @@ class WorldModel:
         objects = self._assign_ids(objects)
         # kept with their ids: an object that keeps its id is reused as it is
         self._object_cache = dict(zip(sigs, objects, strict=True))
+        for h, sig, obj in zip(chosen, sigs, objects, strict=True):
+            made[id(h)] = (h, sig, obj)
+        self._made, self._made_for = made, self._object_cache
         self._objects = sorted(objects, key=lambda o: int(o.id.rpartition("/")[2]))
         self._dirty = False
         self._last_fusion_stamp = self.stamp
         self.n_fusions += 1
         return tuple(self._objects)
+
+    # -------------------------------------------------- what changed since the last cycle
+    def _touch(self, batch: FeatureBatch, tracker: FeatureTracker, result: BatchResult) -> None:
+        """Note the tracks whose looks, sightings or attributes this batch may have changed:
+        its tracker's assigned, created, unseen and deleted tracks, and every track of the
+        other types inside its field of view (a superset of what the evidence counter
+        counts: occlusion left out). A merge re-points sightings: everything counts as
+        changed."""
+        if result.merged:
+            self._touched_all = True
+            return
+        touched = self._touched
+        numbers = (*result.assigned.values(), *result.created, *result.unseen, *result.deleted)
+        touched.update(tracker.track_id(int(n)) for n in numbers)
+        if batch.sensor.fov is None:
+            return
+        for other in self.trackers.values():
+            if other is tracker or other.config.verification or not len(other):
+                continue
+            inside = points_in_view(batch.sensor, other.table.position)
+            touched.update(other.track_id(int(n)) for n in other.table.number[inside].tolist())
+
+    def _reuse_inputs(self, tracks: list[FusionTrack]) -> tuple | None:
+        """What :meth:`_unchanged` needs, or None when nothing may be reused this cycle
+        (the object cache was emptied, as a full fusion or a team cycle does)."""
+        counted = {t.id for t in tracks} if self._evidence is not None else set()
+        # sightings owned by a track that became counted or was deleted move in or out
+        # of "the tracks of other objects" (every counted track is in some object)
+        status_changed = counted ^ self._counted
+        self._counted = counted
+        touched, everything = self._touched, self._touched_all
+        self._touched, self._touched_all = set(), False
+        if self._object_cache is not self._made_for:
+            return None
+        return touched, everything, status_changed
+
+    def _unchanged(
+        self, h: Hypothesis, touched: set[str], everything: bool, status_changed: set[str]
+    ) -> bool:
+        """Whether the object of ``h`` (the same hypothesis as last cycle) is still the same:
+        without evidence and attributes it depends on ``h`` alone; with them, on its
+        tracks' looks, sightings and attributes, and their owners' place in objects."""
+        if self._evidence is None and self._attributes is None:
+            return True
+        if everything:
+            return False
+        ids = [t.id for t in h.tracks]
+        if not touched.isdisjoint(ids):
+            return False
+        if status_changed and self._evidence is not None:
+            for track_id in ids:
+                if not status_changed.isdisjoint(self._evidence.owned(track_id)):
+                    return False
+        return True
 
     def _make_object(
         self,

@@ -249,3 +249,27 @@ def test_a_cluster_with_the_same_tracks_and_keys_is_reused_as_it_is():
     before = {o.id: o for o in wm.objects()}
     assert wm.handle(batch(20.0, "hole", [], fov=None)).fused  # nothing changed
     assert all(o is before[o.id] for o in wm.objects())  # the same objects, not copies
+
+
+def test_a_reused_object_follows_its_sightings_when_their_owner_becomes_counted():
+    # A face (0 m) gets one heat sighting from a feature 0.25 m away that starts a
+    # tentative heat track H. H is then seen only by a narrow view that does not reach
+    # the face, drifts to 0.45 m (beyond the pair gate: its own object) and is confirmed:
+    # the face's sighting now belongs to H's object, though nothing touched the face.
+    from victimfusion import load_config
+
+    config = load_config(profile="default")
+    fast, full = WorldModel(config), _FullFusionWorld(config)
+    wide = {"kind": "sphere", "radius": 5.0}
+    narrow = {"kind": "sphere", "radius": 0.3}
+    face = [((0.0, 0.0, 0.4), 0.1)]
+    msgs = [batch(0.1 * i, "face", face, fov=wide) for i in range(3)]
+    msgs.append(batch(0.4, "heat", [((0.25, 0.0, 0.4), 0.1)], fov=wide))
+    for i, x in enumerate((0.5, 0.6)):
+        msgs.append(batch(0.5 + 0.1 * i, "heat", [((x, 0.0, 0.4), 0.1)],
+                          sensor_position=(0.6, 0.0, 0.4), fov=narrow))
+    for msg in msgs:
+        fast.handle(msg)
+        full.handle(msg)
+        assert fast.flush().objects == full.flush().objects
+    assert len(fast.objects()) == 2  # the face and H apart
