@@ -122,12 +122,12 @@ class WorldModel:
         self._fusion_cache = FusionCache()  # clusters unchanged since the last cycle
         self._object_cache: dict = {}  # the objects (4.4.1, 4.4.2, 4.5) of those hypotheses
         # the dirty set: each hypothesis of the last cycle with its object, and what changed
-        # since (tracks touched by batches, all of them after a merge, counted track ids)
+        # since (tracks touched by batches, owners merged, counted track ids)
         self._made: dict[int, tuple[Hypothesis, Any, ObjectSnapshot]] = {}
         self._made_for: dict | None = None  # the object cache those objects went into
         self._touched: set[str] = set()
-        self._touched_all = False
         self._counted: set[str] = set()
+        self._owners_moved: set[str] = set()
         self._objects: list[ObjectSnapshot] = []
         self._next_object = 1
         self._dirty = False
@@ -537,13 +537,15 @@ class WorldModel:
     # -------------------------------------------------- what changed since the last cycle
     def _touch(self, batch: FeatureBatch, tracker: FeatureTracker, result: BatchResult) -> None:
         """Note the tracks whose looks, sightings or attributes this batch may have changed:
-        its tracker's assigned, created, unseen and deleted tracks, and every track of the
-        other types inside its field of view (a superset of what the evidence counter
-        counts: occlusion left out). A merge re-points sightings: everything counts as
-        changed."""
-        if result.merged:
-            self._touched_all = True
-            return
+        its tracker's assigned, created, unseen, deleted and merged tracks, and every track
+        of the other types inside its field of view (a superset of what the evidence
+        counter counts: occlusion left out). A merge also re-points the sightings the
+        absorbed track owned at other tracks' places to the kept one: both count as owners
+        that moved."""
+        for kept, absorbed in result.merged:
+            ids = (tracker.track_id(kept), tracker.track_id(absorbed))
+            self._touched.update(ids)
+            self._owners_moved.update(ids)
         touched = self._touched
         numbers = (*result.assigned.values(), *result.created, *result.unseen, *result.deleted)
         touched.update(tracker.track_id(int(n)) for n in numbers)
@@ -561,24 +563,19 @@ class WorldModel:
         counted = {t.id for t in tracks} if self._evidence is not None else set()
         # sightings owned by a track that became counted or was deleted move in or out
         # of "the tracks of other objects" (every counted track is in some object)
-        status_changed = counted ^ self._counted
-        self._counted = counted
-        touched, everything = self._touched, self._touched_all
-        self._touched, self._touched_all = set(), False
+        status_changed = (counted ^ self._counted) | self._owners_moved
+        self._counted, self._owners_moved = counted, set()
+        touched, self._touched = self._touched, set()
         if self._object_cache is not self._made_for:
             return None
-        return touched, everything, status_changed
+        return touched, status_changed
 
-    def _unchanged(
-        self, h: Hypothesis, touched: set[str], everything: bool, status_changed: set[str]
-    ) -> bool:
+    def _unchanged(self, h: Hypothesis, touched: set[str], status_changed: set[str]) -> bool:
         """Whether the object of ``h`` (the same hypothesis as last cycle) is still the same:
         without evidence and attributes it depends on ``h`` alone; with them, on its
         tracks' looks, sightings and attributes, and their owners' place in objects."""
         if self._evidence is None and self._attributes is None:
             return True
-        if everything:
-            return False
         ids = [t.id for t in h.tracks]
         if not touched.isdisjoint(ids):
             return False
