@@ -1,6 +1,7 @@
 """Benchmark of a long mission: does the world model keep up with real time?
 
     python benchmarks/bench_mission.py [--minutes 20] [--speed 1.0] [--factors 1 10]
+                                       [--profile default|thesis]
 
 A robot with the sensors of the built-in ``moving-robot`` scenario (thesis
 6.3: an RGB-D camera at 3 Hz for faces, holes and QR codes, a thermal camera
@@ -13,7 +14,9 @@ the benchmark prints the stream seconds per wall second of that minute
 (real time = 1) and per CPU second of this process (what the world model
 itself costs, whatever else loads the machine), the live and counted tracks,
 the objects, the process' resident memory, and the mean and worst fusion
-cycle of that minute.
+cycle of that minute. The world model runs the bundled ``--profile``
+(``default``, what users get; ``thesis`` beside it on request), named in
+the output.
 
 Each factor runs twice in the same process: as the world model is now
 (tentative tracks expire, incremental fusion), and as a baseline with
@@ -139,8 +142,10 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--no-baseline", action="store_true",
                         help="Only the world model as it is now.")
+    parser.add_argument("--profile", default="default", help="bundled profile (default)")
     args = parser.parse_args()
-    config = load_config()
+    config = load_config(profile=args.profile)
+    print(f"profile: {args.profile}")
     for factor in args.factors:
         scenario = mission(args.minutes, args.speed, factor)
         t0 = time.perf_counter()
