@@ -111,3 +111,12 @@ def test_readme_is_an_onboarding_page() -> None:
     # the two commands it opens with
     assert "python3 -m venv .venv && .venv/bin/pip install . && .venv/bin/victimfusion run" in text
     assert "bash .ci/run" in text
+
+
+def test_readme_links_resolve() -> None:
+    """The README's relative links name files of the repository (GitHub renders them)."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    targets = re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", text)
+    assert targets, "the README links into docs/"
+    missing = [t for t in targets if "://" not in t and not (ROOT / t).exists()]
+    assert not missing, f"README.md links to missing files: {missing}"
