@@ -322,9 +322,9 @@ def _profile_value(row: Row, values: dict[tuple[str, str], Any]) -> str:
         return ""
     if row.when and row.key.rsplit(".", 1)[-1] == row.when.split(" ")[0]:
         return ", ".join(inst for inst, _ in found)  # which entries chose this method/type
-    if row.type.startswith("dict[") and all(isinstance(v, dict) for _, v in found):
-        if all(isinstance(x, BaseModel) for _, v in found for x in v.values()):
-            return ", ".join(dict.fromkeys(k for _, v in found for k in v))  # the entries
+    if (row.type.startswith("dict[") and all(isinstance(v, dict) for _, v in found)
+            and all(isinstance(x, BaseModel) for _, v in found for x in v.values())):
+        return ", ".join(dict.fromkeys(k for _, v in found for k in v))  # the entries
     if all(isinstance(v, BaseModel) for _, v in found):
         return ""  # a nested model: its keys have rows of their own
     shown = {_show(v) for _, v in found}
@@ -431,7 +431,7 @@ def config_markdown() -> str:
 
 
 def scenario_markdown() -> str:
-    """The scenario schema: one table per model, from :class:`victimfusion.sim.scenario.Scenario`."""
+    """The scenario schema, from :class:`victimfusion.sim.scenario.Scenario`."""
     from victimfusion.sim.scenario import Scenario
 
     rows = list(model_rows(Scenario, ""))
@@ -601,10 +601,10 @@ def on_config(config: Any) -> Any:
                     target = keep(target)
                     if not target:
                         continue
-                elif isinstance(target, str) and "://" not in target:
-                    if not (docs / target).is_file():
-                        _log.info("nav: %s (%s) is not written yet; left out", title, target)
-                        continue
+                elif (isinstance(target, str) and "://" not in target
+                      and not (docs / target).is_file()):
+                    _log.info("nav: %s (%s) is not written yet; left out", title, target)
+                    continue
                 kept.append({title: target})
             else:
                 kept.append(entry)

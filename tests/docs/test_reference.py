@@ -1,0 +1,88 @@
+"""The generated reference pages (scripts/docgen.py) list every key and every command."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+
+from victimfusion import load_config
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _docgen():
+    spec = importlib.util.spec_from_file_location("docgen", ROOT / "scripts" / "docgen.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault("docgen", module)
+    spec.loader.exec_module(module)
+    return module
+
+
+docgen = _docgen()
+
+
+@pytest.fixture(scope="module")
+def rows():
+    return {row.key: row for row in docgen.config_rows()}
+
+
+@pytest.mark.parametrize("profile", ["default", "thesis"])
+def test_every_config_key_of_a_profile_has_a_row(profile: str, rows) -> None:
+    keys = docgen.config_keys(load_config(profile=profile))
+    assert len(keys) > 100  # the walk reached the nested sections and the detectors
+    missing = sorted(keys - set(rows))
+    assert not missing, f"keys of profile {profile} without a row in the reference: {missing}"
+
+
+# Strict: the day every field has its Field(description=...) this passes, and the
+# marker must go (an XPASS fails the run).
+@pytest.mark.xfail(strict=True, reason="the config's fields have no Field(description=...) yet")
+@pytest.mark.parametrize("profile", ["default", "thesis"])
+def test_every_config_key_of_a_profile_has_a_description(profile: str, rows) -> None:
+    keys = docgen.config_keys(load_config(profile=profile))
+    undescribed = sorted(k for k in keys if not rows[k].description)
+    assert not undescribed, (
+        f"{len(undescribed)} keys of profile {profile} have no Field(description=...): "
+        f"{undescribed}"
+    )
+
+
+def test_profile_columns_show_the_profiles_values(rows) -> None:
+    # the thesis profile's faces are the cascade, the default profile's YuNet
+    method = rows["detectors.<name>.method"]
+    assert method.profiles["default"] == '"yunet"' and method.profiles["thesis"] == '"haar"'
+    assert rows["classify.method"].profiles == {"default": '"evidence"', "thesis": '"thesis"'}
+    assert "> 0" in rows["feature_types.<name>.new_track_score"].bounds
+
+
+def test_the_cli_reference_has_every_command() -> None:
+    import typer.main
+
+    from victimfusion.cli import app
+
+    text = docgen.cli_markdown()
+    root = typer.main.get_command(app)
+    ctx = type(root).context_class(root, info_name="victimfusion")
+    for name in root.list_commands(ctx):
+        assert f"## `victimfusion {name}`" in text, name
+    assert "`--checkpoint`" in text
+
+
+def test_the_scenario_reference_has_every_key() -> None:
+    from victimfusion.sim.scenario import RobotSpec, Scenario
+
+    text = docgen.scenario_markdown()
+    for name, info in Scenario.model_fields.items():
+        if not info.exclude:
+            assert f"`{name}`" in text, name
+    assert "### `robots[]`" in text
+    for name in RobotSpec.model_fields:
+        assert f"`robots[].{name}`" in text, name
+
+
+def test_a_marker_of_an_unknown_generator_is_an_error() -> None:
+    with pytest.raises(KeyError, match="known: cli, config, scenario"):
+        docgen.expand("<!-- generated: nonsense -->")
