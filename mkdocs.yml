@@ -57,6 +57,7 @@ nav:
       - Write a scenario and evaluate: tutorials/scenario.md
       - Several robots: tutorials/multi-robot.md
   - Concepts:
+      - The thesis, chapter by chapter: concepts/thesis.md
       - The pipeline: concepts/pipeline.md
       - Feature detectors (4.2): concepts/detectors.md
       - Feature tracking (4.3): concepts/tracking.md
