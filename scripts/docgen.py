@@ -20,6 +20,7 @@ Run it as a script to print one of them: ``python scripts/docgen.py config``.
 from __future__ import annotations
 
 import ast
+import html
 import inspect
 import json
 import logging
@@ -393,11 +394,24 @@ def config_keys(config: BaseModel) -> set[str]:
 
 
 def _cell(text: str) -> str:
-    return text.replace("|", "\\|").replace("\n", " ")
+    """Text for a table cell: pipes escaped, and ``<``/``>`` outside code spans (``<robot>``
+    in a description is text, not an HTML tag)."""
+    parts = re.split(r"(`+[^`]*`+)", text.replace("\n", " "))
+    for i in range(0, len(parts), 2):
+        parts[i] = parts[i].replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+    return "".join(parts).replace("|", "\\|")
 
 
 def _code(text: str) -> str:
-    return f"`{text}`" if text else ""
+    """A code cell as HTML: a pipe inside a Markdown code span would split the table."""
+    if not text:
+        return ""
+    return "<code>" + html.escape(text).replace("|", "&#124;") + "</code>"
+
+
+def _row(*cells: str) -> str:
+    """A table row of cells made by :func:`_code` or :func:`_cell`."""
+    return "| " + " | ".join(cells) + " |"
 
 
 def config_markdown() -> str:
@@ -419,10 +433,10 @@ def config_markdown() -> str:
                 "| `thesis` profile | meaning |",
                 "|---|---|---|---|---|---|---|---|"]
         for r in section_rows:
-            out.append("| " + " | ".join(_cell(c) for c in (
-                _code(r.key), r.when, _code(r.type), r.bounds, _code(r.default),
+            out.append(_row(
+                _code(r.key), _cell(r.when), _code(r.type), _cell(r.bounds), _code(r.default),
                 _code(r.profiles.get("default", "")), _code(r.profiles.get("thesis", "")),
-                r.description)) + " |")
+                _cell(r.description)))
         out.append("")
     return "\n".join(out)
 
@@ -440,9 +454,8 @@ def scenario_markdown() -> str:
            "| key | applies to | type | range | default | meaning |",
            "|---|---|---|---|---|---|"]
     for r in rows:
-        out.append("| " + " | ".join(_cell(c) for c in (
-            _code(r.key), r.when, _code(r.type), r.bounds, _code(r.default),
-            r.description)) + " |")
+        out.append(_row(_code(r.key), _cell(r.when), _code(r.type), _cell(r.bounds),
+                        _code(r.default), _cell(r.description)))
     out.append("")
     return "\n".join(out) + "\n" + _list_models(Scenario)
 
@@ -484,9 +497,8 @@ def _list_models(root: type[BaseModel]) -> str:
         out += ["| key | applies to | type | range | default | meaning |",
                 "|---|---|---|---|---|---|"]
         for r in model_rows(model, key):
-            out.append("| " + " | ".join(_cell(c) for c in (
-                _code(r.key), r.when, _code(r.type), r.bounds, _code(r.default),
-                r.description)) + " |")
+            out.append(_row(_code(r.key), _cell(r.when), _code(r.type), _cell(r.bounds),
+                            _code(r.default), _cell(r.description)))
         out.append("")
     return "\n".join(out)
 
@@ -562,9 +574,8 @@ def _param_row(p: Any, ctx: Any) -> str:
     help_text = getattr(p, "help", None) or ""
     if getattr(p, "required", False):
         help_text = f"(required) {help_text}".strip()
-    return "| " + " | ".join(_cell(str(c)) for c in (
-        _code(names), _code(type_text.strip("<>")), _code(str(default)) if default != "" else "",
-        " ".join(help_text.split()))) + " |"
+    return _row(_code(names), _code(type_text.strip("<>")),
+                _code(str(default)) if default != "" else "", _cell(" ".join(help_text.split())))
 
 
 # ------------------------------------------------------------------------------- hooks
