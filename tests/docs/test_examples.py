@@ -120,3 +120,35 @@ def test_readme_links_resolve() -> None:
     assert targets, "the README links into docs/"
     missing = [t for t in targets if "://" not in t and not (ROOT / t).exists()]
     assert not missing, f"README.md links to missing files: {missing}"
+
+
+def _json_values(code: str) -> list:
+    import json
+
+    decoder, values, i = json.JSONDecoder(), [], 0
+    while i < len(code):
+        if code[i].isspace():
+            i += 1
+            continue
+        value, i = decoder.raw_decode(code, i)
+        values.append(value)
+    return values
+
+
+@pytest.mark.parametrize("page", pages(), ids=lambda p: str(p.relative_to(ROOT)))
+def test_json_examples_parse_and_messages_validate(page: Path) -> None:
+    from victimfusion import parse_message
+
+    for lang, code in blocks(page):
+        if lang != "json":
+            continue
+        for value in _json_values(code):  # raises on broken JSON
+            if isinstance(value, dict) and ("features" in value or "verification" in value):
+                parse_message(value)  # a MessageError names the field
+
+
+def test_the_message_examples_are_checked() -> None:
+    codes = [c for lang, c in blocks(ROOT / "docs/reference/messages.md") if lang == "json"]
+    messages = [v for c in codes for v in _json_values(c)
+                if "features" in v or "verification" in v]
+    assert len(messages) >= 3
