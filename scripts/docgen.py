@@ -300,7 +300,40 @@ def detector_rows() -> Iterator[Row]:
 
 @cache
 def config_rows() -> tuple[Row, ...]:
-    """Every key of the configuration, with the value of each bundled profile."""
+    """Every key of the configuration, with the value of each bundled profile.
+
+    From :func:`victimfusion.settings.reference` (the config's own list of its
+    keys, with each field's ``Field(description=...)``) where the package has
+    it; otherwise walked here from the models.
+    """
+    try:
+        from victimfusion.settings import reference
+    except ImportError:
+        return _walked_config_rows()
+    return tuple(_row_of(info) for info in reference())
+
+
+def _row_of(info: dict[str, Any]) -> Row:
+    """A :class:`Row` of one row of :func:`victimfusion.settings.reference`."""
+    key = info["key"]
+    bounds = info.get("bounds") or {}
+    if isinstance(bounds, dict):
+        bounds = ", ".join(f"{_BOUND_SYMBOLS.get(k, k)} {v}" for k, v in bounds.items())
+    profiles = {}
+    for profile, value in (info.get("profiles") or {}).items():
+        if "<name>" in key and isinstance(value, dict):
+            shown = {_show(v) for v in value.values()}
+            profiles[profile] = (shown.pop() if len(shown) == 1 and len(value) > 1
+                                 else "; ".join(f"{e}: {_show(v)}" for e, v in value.items()))
+        else:
+            profiles[profile] = _show(value)
+    return Row(key, str(info.get("type", "")), str(bounds),
+               "required" if info.get("required") else _show(info.get("default")),
+               " ".join((info.get("description") or "").split()), info.get("when") or "",
+               profiles)
+
+
+def _walked_config_rows() -> tuple[Row, ...]:
     from victimfusion.config import Config, load_config
 
     rows = [r for r in model_rows(Config, "") if r.key != "detectors"]

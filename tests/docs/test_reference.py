@@ -37,9 +37,19 @@ def test_every_config_key_of_a_profile_has_a_row(profile: str, rows) -> None:
     assert not missing, f"keys of profile {profile} without a row in the reference: {missing}"
 
 
-# Strict: the day every field has its Field(description=...) this passes, and the
-# marker must go (an XPASS fails the run).
-@pytest.mark.xfail(strict=True, reason="the config's fields have no Field(description=...) yet")
+def _described_config() -> bool:
+    """Whether the config's fields carry their descriptions (victimfusion.settings.reference)."""
+    try:
+        from victimfusion.settings import reference  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+# Until the config's fields carry Field(description=...) this is expected to fail;
+# from then on it must pass (strict: a pass while still marked would fail too).
+@pytest.mark.xfail(not _described_config(), strict=True,
+                   reason="the config's fields have no Field(description=...) yet")
 @pytest.mark.parametrize("profile", ["default", "thesis"])
 def test_every_config_key_of_a_profile_has_a_description(profile: str, rows) -> None:
     keys = docgen.config_keys(load_config(profile=profile))
@@ -68,7 +78,7 @@ def test_the_cli_reference_has_every_command() -> None:
     ctx = type(root).context_class(root, info_name="victimfusion")
     for name in root.list_commands(ctx):
         assert f"## `victimfusion {name}`" in text, name
-    assert "`--checkpoint`" in text
+    assert "<code>--checkpoint</code>" in text
 
 
 def test_the_scenario_reference_has_every_key() -> None:
@@ -77,10 +87,10 @@ def test_the_scenario_reference_has_every_key() -> None:
     text = docgen.scenario_markdown()
     for name, info in Scenario.model_fields.items():
         if not info.exclude:
-            assert f"`{name}`" in text, name
+            assert f"<code>{name}</code>" in text, name
     assert "### `robots[]`" in text
     for name in RobotSpec.model_fields:
-        assert f"`robots[].{name}`" in text, name
+        assert f"<code>robots[].{name}</code>" in text, name
 
 
 def test_a_marker_of_an_unknown_generator_is_an_error() -> None:
