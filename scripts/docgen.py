@@ -611,9 +611,29 @@ def _param_row(p: Any, ctx: Any) -> str:
                 _code(str(default)) if default != "" else "", _cell(" ".join(help_text.split())))
 
 
+# ---------------------------------------------------------------------------- docstrings
+
+
+def markdown_of_docstring(doc: str) -> str:
+    """A reStructuredText-flavoured docstring as Markdown: roles and double backticks."""
+    doc = re.sub(r":(?:mod|func|class|meth|attr|data):`~?([\w.]+)`",
+                 lambda m: f"`{m.group(1).rsplit('.', 1)[-1]}`", doc)
+    return re.sub(r"``([^`]+)``", r"`\1`", doc)
+
+
+def track_life_cycle_markdown() -> str:
+    """The track life cycle as the tracker's module docstring states it (4.3)."""
+    from victimfusion.tracking import tracker
+
+    doc = inspect.cleandoc(tracker.__doc__ or "")
+    body = doc.split("\n\n", 1)[1] if "\n\n" in doc else doc  # without its title line
+    return markdown_of_docstring(body)
+
+
 # ------------------------------------------------------------------------------- hooks
 
-GENERATORS = {"cli": cli_markdown, "config": config_markdown, "scenario": scenario_markdown}
+GENERATORS = {"cli": cli_markdown, "config": config_markdown, "scenario": scenario_markdown,
+              "track-life-cycle": track_life_cycle_markdown}
 
 
 def expand(markdown: str) -> str:

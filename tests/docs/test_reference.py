@@ -98,5 +98,15 @@ def test_the_scenario_reference_has_every_key() -> None:
 
 
 def test_a_marker_of_an_unknown_generator_is_an_error() -> None:
-    with pytest.raises(KeyError, match="known: cli, config, scenario"):
+    with pytest.raises(KeyError, match="known: cli, config, scenario, track-life-cycle"):
         docgen.expand("<!-- generated: nonsense -->")
+
+
+def test_the_track_life_cycle_comes_from_the_tracker() -> None:
+    from victimfusion.tracking import tracker
+
+    text = docgen.track_life_cycle_markdown()
+    assert "1. **Create.**" in text and "6. **Merge**" in text
+    assert "``" not in text and ":mod:" not in text and ":func:" not in text
+    assert "Algorithm 1" not in text.splitlines()[0]  # the title line is the page's heading
+    assert "deterministic" in text and "deterministic" in tracker.__doc__
