@@ -4,12 +4,16 @@ The convention (docs/getting-started.md, "Development"):
 
 - every ```python block runs; the blocks of one page run in order, in one
   interpreter, in a fresh folder (later blocks may use what earlier ones made);
-- every ```sh block runs in bash (``set -euo pipefail``) in that folder, after
-  the page's python blocks, with ``victimfusion`` on the PATH;
+- every ```bash block runs in bash (``set -euo pipefail``) in that folder, after
+  the page's python blocks, with ``victimfusion`` on the PATH (so a runnable
+  shell example is a ```bash block, and it must be cheap);
 - a ```yaml block whose first line is ``# NAME.yaml...`` is written to that
   folder as NAME.yaml first, so the page's commands can use it; every other
   ```yaml block must at least be valid YAML;
-- ```text blocks are shown, never run (a robot, a ROS 2 system, minutes).
+- ```text, ```sh and ```console blocks are shown, never run (a robot, a ROS 2
+  system, minutes of time);
+- every ```json block is valid JSON; an object of message keys only (a
+  FeatureBatch or a Verification) must be a valid message.
 """
 
 from __future__ import annotations
@@ -38,7 +42,7 @@ def blocks(page: Path) -> list[tuple[str, str]]:
 
 
 def _runnable(page: Path) -> bool:
-    return any(lang in ("python", "sh") for lang, _ in blocks(page))
+    return any(lang in ("python", "bash") for lang, _ in blocks(page))
 
 
 def _env(tmp: Path) -> dict[str, str]:
@@ -79,7 +83,7 @@ def test_page_examples_run(page: Path, tmp_path: Path) -> None:
             (tmp_path / header.group(1)).write_text(code, encoding="utf-8")
         elif lang == "python":
             python.append(code)
-        elif lang == "sh":
+        elif lang == "bash":
             shell.append(code)
     name = page.relative_to(ROOT)
     if python:
@@ -101,7 +105,7 @@ def test_yaml_examples_parse(page: Path) -> None:
 def test_the_harness_finds_the_examples() -> None:
     """The fence pattern sees the README's example (a harness that finds none passes all)."""
     langs = [lang for lang, _ in blocks(ROOT / "README.md")]
-    assert "python" in langs and "sh" in langs
+    assert "python" in langs and "bash" in langs
 
 
 def test_readme_is_an_onboarding_page() -> None:
@@ -135,6 +139,17 @@ def _json_values(code: str) -> list:
     return values
 
 
+#: The top-level keys of a FeatureBatch and of a Verification message (messages.py).
+MESSAGE_KEYS = {"stamp", "detector", "feature_type", "sensor", "p_seen", "p_unseen",
+                "features", "verification"}
+
+
+def _is_message(value: object) -> bool:
+    """A message example, not another document (a bus request around one, a reply)."""
+    return (isinstance(value, dict) and ("features" in value or "verification" in value)
+            and set(value) <= MESSAGE_KEYS)
+
+
 @pytest.mark.parametrize("page", pages(), ids=lambda p: str(p.relative_to(ROOT)))
 def test_json_examples_parse_and_messages_validate(page: Path) -> None:
     from victimfusion import parse_message
@@ -143,12 +158,11 @@ def test_json_examples_parse_and_messages_validate(page: Path) -> None:
         if lang != "json":
             continue
         for value in _json_values(code):  # raises on broken JSON
-            if isinstance(value, dict) and ("features" in value or "verification" in value):
+            if _is_message(value):
                 parse_message(value)  # a MessageError names the field
 
 
 def test_the_message_examples_are_checked() -> None:
     codes = [c for lang, c in blocks(ROOT / "docs/reference/messages.md") if lang == "json"]
-    messages = [v for c in codes for v in _json_values(c)
-                if "features" in v or "verification" in v]
+    messages = [v for c in codes for v in _json_values(c) if _is_message(v)]
     assert len(messages) >= 3
