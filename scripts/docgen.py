@@ -191,7 +191,7 @@ def _docstring_attributes(model: type[BaseModel]) -> dict[str, str]:
 def _summary(model: type[BaseModel]) -> str:
     """The first paragraph of the class's own docstring (not one it inherits)."""
     doc = vars(model).get("__doc__") or ""
-    return " ".join(inspect.cleandoc(doc).split("\n\n")[0].split())
+    return markdown_of_docstring(" ".join(inspect.cleandoc(doc).split("\n\n")[0].split()))
 
 
 def description(model: type[BaseModel], name: str) -> str:
@@ -201,10 +201,10 @@ def description(model: type[BaseModel], name: str) -> str:
             continue
         info = cls.model_fields.get(name)
         if info is not None and info.description:
-            return " ".join(info.description.split())
+            return markdown_of_docstring(" ".join(info.description.split()))
         text = _source_comments(cls).get(name) or _docstring_attributes(cls).get(name)
         if text:
-            return text
+            return markdown_of_docstring(text)
     return ""
 
 
@@ -246,12 +246,20 @@ def _default_of(info: FieldInfo) -> str:
 
 
 def _discriminator(info: FieldInfo) -> str | None:
+    """The field that tells a union's models apart (``method``, ``kind``), if any."""
     if isinstance(info.discriminator, str):
         return info.discriminator
     _, meta = _unwrap_annotated(info.annotation)
     for m in meta:
         if isinstance(m, FieldInfo) and isinstance(m.discriminator, str):
             return m.discriminator
+    members = _model_members(info.annotation)
+    if len(members) > 1:  # a plain union: the Literal field every member has
+        common = set.intersection(*(
+            {n for n, f in m.model_fields.items()
+             if get_origin(_unwrap_annotated(f.annotation)[0]) is Literal} for m in members))
+        if len(common) == 1:
+            return common.pop()
     return None
 
 
@@ -493,7 +501,7 @@ def scenario_markdown() -> str:
     return "\n".join(out) + "\n" + _list_models(Scenario)
 
 
-def _list_models(root: type[BaseModel]) -> str:
+def _list_models(root: type[BaseModel], level: str = "###") -> str:
     """The models held in lists (robots, objects, walls...), each with its own table."""
     seen: dict[str, type[BaseModel]] = {}
 
@@ -523,7 +531,7 @@ def _list_models(root: type[BaseModel]) -> str:
     visit(root, "")
     out: list[str] = []
     for key, model in seen.items():
-        out += [f"### `{key}`", ""]
+        out += [f"{level} `{key}`", ""]
         doc = _summary(model)
         if doc:
             out += [doc, ""]
@@ -611,6 +619,37 @@ def _param_row(p: Any, ctx: Any) -> str:
                 _code(str(default)) if default != "" else "", _cell(" ".join(help_text.split())))
 
 
+# ----------------------------------------------------------------------------- messages
+
+
+def _model_table(model: type[BaseModel], prefix: str = "") -> list[str]:
+    out = ["| key | applies to | type | range | default | meaning |",
+           "|---|---|---|---|---|---|"]
+    for r in model_rows(model, prefix):
+        out.append(_row(_code(r.key), _cell(r.when), _code(r.type), _cell(r.bounds),
+                        _code(r.default), _cell(r.description)))
+    return [*out, ""]
+
+
+def messages_markdown() -> str:
+    """The input messages and the output documents, field by field, from their models."""
+    from victimfusion.documents import ObjectsDocument, TracksDocument
+    from victimfusion.messages import FeatureBatch, Verification
+
+    out: list[str] = []
+    for title, model in (("FeatureBatch", FeatureBatch), ("Verification", Verification),
+                         ("tracks.json", TracksDocument), ("objects.json", ObjectsDocument)):
+        out += [f"### {title}", ""]
+        summary = _summary(model)
+        if summary:
+            out += [markdown_of_docstring(summary), ""]
+        out += _model_table(model)
+        lists = _list_models(model, "####")
+        if lists:
+            out += [lists]
+    return "\n".join(out)
+
+
 # ---------------------------------------------------------------------------- docstrings
 
 
@@ -633,7 +672,7 @@ def track_life_cycle_markdown() -> str:
 # ------------------------------------------------------------------------------- hooks
 
 GENERATORS = {"cli": cli_markdown, "config": config_markdown, "scenario": scenario_markdown,
-              "track-life-cycle": track_life_cycle_markdown}
+              "track-life-cycle": track_life_cycle_markdown, "messages": messages_markdown}
 
 
 def expand(markdown: str) -> str:

@@ -98,7 +98,7 @@ def test_the_scenario_reference_has_every_key() -> None:
 
 
 def test_a_marker_of_an_unknown_generator_is_an_error() -> None:
-    with pytest.raises(KeyError, match="known: cli, config, scenario, track-life-cycle"):
+    with pytest.raises(KeyError, match="known: cli, config, scenario, track-life-cycle, messages"):
         docgen.expand("<!-- generated: nonsense -->")
 
 
@@ -110,3 +110,14 @@ def test_the_track_life_cycle_comes_from_the_tracker() -> None:
     assert "``" not in text and ":mod:" not in text and ":func:" not in text
     assert "Algorithm 1" not in text.splitlines()[0]  # the title line is the page's heading
     assert "deterministic" in text and "deterministic" in tracker.__doc__
+
+
+def test_the_message_reference_has_every_field() -> None:
+    from victimfusion.messages import Feature, FeatureBatch
+
+    text = docgen.messages_markdown()
+    for name in FeatureBatch.model_fields:
+        assert f"<code>{name}</code>" in text, name
+    for name in Feature.model_fields:
+        assert f"<code>features[].{name}</code>" in text, name
+    assert "kind frustum" in text and "kind sphere" in text  # the fov's two forms
