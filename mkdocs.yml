@@ -10,6 +10,8 @@ theme:
     - navigation.sections
     - navigation.top
     - content.code.copy
+extra_css:
+  - stylesheets/extra.css
 hooks:
   - scripts/docgen.py    # <!-- generated: cli|config|scenario --> in a page
 plugins:

@@ -332,7 +332,7 @@ def _row_of(info: dict[str, Any]) -> Row:
         if "<name>" in key and isinstance(value, dict):
             shown = {_show(v) for v in value.values()}
             profiles[profile] = (shown.pop() if len(shown) == 1 and len(value) > 1
-                                 else "; ".join(f"{e}: {_show(v)}" for e, v in value.items()))
+                                 else _entries_text([(e, _show(v)) for e, v in value.items()]))
         else:
             profiles[profile] = _show(value)
     return Row(key, str(info.get("type", "")), str(bounds),
@@ -372,7 +372,18 @@ def _profile_value(row: Row, values: dict[tuple[str, str], Any]) -> str:
     shown = {_show(v) for _, v in found}
     if len(shown) == 1 and (len(found) > 1 or not found[0][0]):
         return shown.pop()
-    return "; ".join(f"{inst}: {_show(v)}" for inst, v in found)
+    return _entries_text([(inst, _show(v)) for inst, v in found])
+
+
+def _entries_text(entries: list[tuple[str, str]]) -> str:
+    """``1.5, except co2: 0.3`` when most entries agree, else ``face: 1; heat: 2``."""
+    from collections import Counter
+
+    common, count = Counter(v for _, v in entries).most_common(1)[0]
+    if count > 1 and count * 2 >= len(entries):
+        others = "; ".join(f"{e}: {v}" for e, v in entries if v != common)
+        return f"{common}, except {others}" if others else common
+    return "; ".join(f"{e}: {v}" for e, v in entries)
 
 
 def _applies(row: Row, inst: str, values: dict[tuple[str, str], Any]) -> bool:
@@ -450,6 +461,35 @@ def _code(text: str) -> str:
     return "<code>" + html.escape(text).replace("|", "&#124;") + "</code>"
 
 
+def _key_cell(r: Row) -> str:
+    """The key, and below it where it applies (a method or a detector type)."""
+    key = _code(r.key).replace(".", ".<wbr>")  # long keys break at their dots
+    return key + (f"<br>({_cell(r.when)})" if r.when else "")
+
+
+def _type_cell(r: Row) -> str:
+    return _code(r.type) + (f"<br>{_cell(r.bounds)}" if r.bounds else "")
+
+
+def _default_cell(r: Row) -> str:
+    """The model's default and, for the config, each bundled profile's value."""
+    lines = [_code(r.default)]
+    for profile in PROFILES:
+        value = r.profiles.get(profile, "")
+        if value:
+            lines.append(f"{profile}: {_code(value)}")
+    return "<br>".join(x for x in lines if x)
+
+
+#: The columns of every generated key table.
+KEY_TABLE = ["| key | type, range | default (model; bundled profiles) | meaning |",
+             "|---|---|---|---|"]
+
+
+def _key_row(r: Row) -> str:
+    return _row(_key_cell(r), _type_cell(r), _default_cell(r), _cell(r.description))
+
+
 def _row(*cells: str) -> str:
     """A table row of cells made by :func:`_code` or :func:`_cell`."""
     return "| " + " | ".join(cells) + " |"
@@ -461,23 +501,17 @@ def config_markdown() -> str:
     sections: dict[str, list[Row]] = {}
     for row in rows:
         sections.setdefault(row.key.split(".")[0], []).append(row)
-    out = [f"{len(rows)} keys. Columns: the key (`<name>` stands for any entry of a mapping); "
-           "where it applies (a strategy's `method` or a detector's `type`); its type and "
-           "accepted range; the model's default; the value in each bundled profile "
+    out = [f"{len(rows)} keys. Columns: the key (`<name>` stands for any entry of a mapping), "
+           "with where it applies (a strategy's `method`, a detector's `type`); its type and "
+           "accepted range; the model's default, then the value in each bundled profile "
            "(`name: value` per entry where the entries differ); what it means.", ""]
     for section, section_rows in sections.items():
         out += [f"## `{section}`", ""]
         head = section_rows[0]
         if head.description:
             out += [head.description, ""]
-        out += ["| key | applies to | type | range | default | `default` profile "
-                "| `thesis` profile | meaning |",
-                "|---|---|---|---|---|---|---|---|"]
-        for r in section_rows:
-            out.append(_row(
-                _code(r.key), _cell(r.when), _code(r.type), _cell(r.bounds), _code(r.default),
-                _code(r.profiles.get("default", "")), _code(r.profiles.get("thesis", "")),
-                _cell(r.description)))
+        out += KEY_TABLE
+        out += [_key_row(r) for r in section_rows]
         out.append("")
     return "\n".join(out)
 
@@ -492,11 +526,8 @@ def scenario_markdown() -> str:
     rows = list(model_rows(Scenario, ""))
     out = [f"{len(rows)} keys (`<name>` stands for any entry of a mapping; a list's "
            "entries are described under the list's key).", "",
-           "| key | applies to | type | range | default | meaning |",
-           "|---|---|---|---|---|---|"]
-    for r in rows:
-        out.append(_row(_code(r.key), _cell(r.when), _code(r.type), _cell(r.bounds),
-                        _code(r.default), _cell(r.description)))
+           *KEY_TABLE]
+    out += [_key_row(r) for r in rows]
     out.append("")
     return "\n".join(out) + "\n" + _list_models(Scenario)
 
@@ -535,11 +566,8 @@ def _list_models(root: type[BaseModel], level: str = "###") -> str:
         doc = _summary(model)
         if doc:
             out += [doc, ""]
-        out += ["| key | applies to | type | range | default | meaning |",
-                "|---|---|---|---|---|---|"]
-        for r in model_rows(model, key):
-            out.append(_row(_code(r.key), _cell(r.when), _code(r.type), _cell(r.bounds),
-                            _code(r.default), _cell(r.description)))
+        out += KEY_TABLE
+        out += [_key_row(r) for r in model_rows(model, key)]
         out.append("")
     return "\n".join(out)
 
@@ -623,12 +651,7 @@ def _param_row(p: Any, ctx: Any) -> str:
 
 
 def _model_table(model: type[BaseModel], prefix: str = "") -> list[str]:
-    out = ["| key | applies to | type | range | default | meaning |",
-           "|---|---|---|---|---|---|"]
-    for r in model_rows(model, prefix):
-        out.append(_row(_code(r.key), _cell(r.when), _code(r.type), _cell(r.bounds),
-                        _code(r.default), _cell(r.description)))
-    return [*out, ""]
+    return [*KEY_TABLE, *(_key_row(r) for r in model_rows(model, prefix)), ""]
 
 
 def messages_markdown() -> str:

@@ -38,7 +38,7 @@ def test_mkdocs_build_strict(tmp_path: Path) -> None:
                  "reference/scenario/index.html", "reference/api/index.html"):
         assert (site / page).is_file(), f"{page} was not built"
     config_page = (site / "reference/configuration/index.html").read_text(encoding="utf-8")
-    assert "feature_types.&lt;name&gt;.new_track_score" in config_page
+    assert "feature_types.<wbr>&lt;name&gt;.<wbr>new_track_score" in config_page
     cli_page = (site / "reference/cli/index.html").read_text(encoding="utf-8")
     assert "victimfusion replay" in cli_page and "--checkpoint" in cli_page
     # offline: no web fonts, no script or style from a CDN
