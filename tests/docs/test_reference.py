@@ -24,6 +24,11 @@ def _docgen():
 docgen = _docgen()
 
 
+def key_html(key: str) -> str:
+    """How a generated table shows a key (it may break at its dots)."""
+    return "<code>" + key.replace(".", ".<wbr>") + "</code>"
+
+
 @pytest.fixture(scope="module")
 def rows():
     """The reference's rows by key (a key may have a row per method or detector type)."""
@@ -94,7 +99,7 @@ def test_the_scenario_reference_has_every_key() -> None:
             assert f"<code>{name}</code>" in text, name
     assert "### `robots[]`" in text
     for name in RobotSpec.model_fields:
-        assert f"<code>robots[].{name}</code>" in text, name
+        assert key_html(f"robots[].{name}") in text, name
 
 
 def test_a_marker_of_an_unknown_generator_is_an_error() -> None:
@@ -119,5 +124,5 @@ def test_the_message_reference_has_every_field() -> None:
     for name in FeatureBatch.model_fields:
         assert f"<code>{name}</code>" in text, name
     for name in Feature.model_fields:
-        assert f"<code>features[].{name}</code>" in text, name
+        assert key_html(f"features[].{name}") in text, name
     assert "kind frustum" in text and "kind sphere" in text  # the fov's two forms
