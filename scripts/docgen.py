@@ -202,9 +202,19 @@ def description(model: type[BaseModel], name: str) -> str:
         info = cls.model_fields.get(name)
         if info is not None and info.description:
             return markdown_of_docstring(" ".join(info.description.split()))
-        text = _source_comments(cls).get(name) or _docstring_attributes(cls).get(name)
+        text = (_source_comments(cls).get(name) or _docstring_attributes(cls).get(name)
+                or _docstring_sentence(cls, name))
         if text:
             return markdown_of_docstring(text)
+    return ""
+
+
+def _docstring_sentence(model: type[BaseModel], name: str) -> str:
+    """The first sentence of the class docstring that names the field as ``name``."""
+    doc = " ".join(inspect.cleandoc(vars(model).get("__doc__") or "").split())
+    for sentence in re.split(r"(?<=[.])\s+(?=[A-Z(`])", doc):
+        if f"``{name}``" in sentence:
+            return sentence
     return ""
 
 
