@@ -12,7 +12,8 @@
 # from the time difference of arrival is cast through the map onto the wall,
 # like a heat blob, and the CO2 sensor smells both victims within its 2.5 m.
 #
-# What is reported (docs/concepts/detectors.md, "Heard or smelled, never seen"): the corridor victim as a
+# What is reported (docs/concepts/detectors.md, "Heard or smelled, never
+# seen"): the corridor victim as a
 # `victim`; the hidden one as a `possible_victim` (heard and smelled, never
 # seen, though the cameras looked at its wall); the CO2 tracks where the robot
 # stood in a plume are area reports (radius 2.5 m). Needs the default profile (the
