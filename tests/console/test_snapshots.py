@@ -170,4 +170,54 @@ def test_a_clean_stop_and_every_operator_decision_leave_a_snapshot(tmp_path):
     run(items, world, [journal, state, snapshots, Reply()])
     n, (seq, saved, _) = written_at_decision
     assert n == 1 and seq == 4  # before the reply, at the decision's entry
-    assert any(t.feature_type == "verified_victim" for t in saved.tracks())
+    restored = WorldModel()
+    restore_world(restored, saved)
+    assert any(t.feature_type == "verified_victim" for t in restored.tracks())
+
+
+def test_a_snapshot_of_before_the_versioned_state_is_named_and_the_journal_replays(tmp_path):
+    world = _journaled(tmp_path)
+    db = sqlite3.connect(tmp_path / "journal.sqlite")
+    seq = db.execute("SELECT max(seq) FROM state_snapshots").fetchone()[0]
+    old = WorldModel()  # the old format: the world model object itself, attribute by attribute
+    doc, arrays = encode_state({"world": old, "extra": None})
+    db.execute("UPDATE state_snapshots SET document = ?, arrays = ? WHERE seq = ?",
+               (doc, arrays, seq))
+    db.commit()
+    db.close()
+    with pytest.raises(SnapshotError, match=f"entry {seq} is of an older version"):
+        latest_snapshot(tmp_path)
+    said: list[str] = []
+    assert usable_snapshot(tmp_path, said.append) is None and "whole journal" in said[0]
+    replayed = WorldModel()
+    run(list(journal_inputs(tmp_path)), replayed, [])
+    assert replayed.objects_document() == world.objects_document()
+
+
+def test_a_snapshot_stores_the_explicit_state_not_the_attributes(tmp_path):
+    _journaled(tmp_path)
+    db = sqlite3.connect(tmp_path / "journal.sqlite")
+    doc = db.execute("SELECT document FROM state_snapshots ORDER BY seq DESC").fetchone()[0]
+    db.close()
+    assert b"victimfusion.world:WorldModel" not in doc and b"_next_object" not in doc
+    seq, saved, _ = latest_snapshot(tmp_path)
+    assert saved["schema"] == "victimfusion-world" and saved["version"] == 1
+
+
+def test_a_snapshot_that_does_not_fit_the_config_is_not_used_and_the_journal_replays(tmp_path):
+    world = _journaled(tmp_path)
+    seq, saved, extra = latest_snapshot(tmp_path)
+    saved["trackers"]["face"]["columns"]["radius"] = saved["trackers"]["face"]["columns"][
+        "radius"][:0]  # valid JSON, wrong shape: found only by restoring it
+    doc, arrays = encode_state({"world": saved, "extra": extra})
+    db = sqlite3.connect(tmp_path / "journal.sqlite")
+    db.execute("UPDATE state_snapshots SET document = ?, arrays = ? WHERE seq = ?",
+               (doc, arrays, seq))
+    db.commit()
+    db.close()
+    said: list[str] = []
+    assert usable_snapshot(tmp_path, said.append, load_config()) is None
+    assert "columns.radius" in said[0] and "whole journal" in said[0]
+    replayed = WorldModel()
+    run(list(journal_inputs(tmp_path)), replayed, [])
+    assert replayed.objects_document() == world.objects_document()

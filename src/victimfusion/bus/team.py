@@ -28,7 +28,13 @@ the exact same fusion code as a robot's world model:
 
 Operator verifications made at the station stay at the station: the merge
 node answers ``world/verification`` exactly as a world model does (the reply
-has the new verification id, and comes after the objects that include it);
+has the new verification id, and comes after the objects that include it; a
+request needs the run's token, :mod:`~victimfusion.bus.authority`). With a run
+folder each decision is in its journal (``journal.sqlite``, committed and synced)
+before the reply, as the place and size it was given (an object's id is
+resolved to the object's position and radius, with the verifications it
+replaced as deletes before it), so ``node team --resume DIR`` after a crash
+rebuilds the station's decisions before the robots' documents come in again;
 the verification becomes a track of the team model's own verification
 tracker and fuses with the robots' tracks, so it applies to the merged
 object. It is not sent back to the robots: each robot
@@ -56,6 +62,7 @@ from ..errors import MessageError, VictimFusionError
 from ..fusion.hypothesis import FusionTrack, Hypothesis
 from ..fusion.objects import track_weight
 from ..messages import ObjectSnapshot
+from ..runtime.merge import decision_reply
 from ..world import WorldModel
 from . import topics
 from .status import NodeStatus
@@ -270,17 +277,24 @@ class TeamNode:
         out_dir: Write ``tracks.json``/``objects.json`` here after each cycle.
         report: Gets one line per problem.
         name: The node's name.
+        token: The decision token a station verification must carry
+            (:mod:`~victimfusion.bus.authority`); None: ``$VICTIMFUSION_TOKEN`` or a new one.
+        resume: Take the decisions of the journal in ``out_dir`` first (after a crash).
 
     Raises:
         ConfigError: no robot, or a robot name that is no key chunk.
+        JournalError: ``resume`` without a journal in ``out_dir``, a damaged one, or a
+            new run into a folder that has one.
     """
 
     kind = "world"
 
     def __init__(self, bus: Bus, config: Config, robots: Sequence[str],
                  out_dir: Path | None = None, report: Callable[[str], None] | None = None,
-                 name: str = "team") -> None:
+                 name: str = "team", token: str | None = None,
+                 resume: bool = False) -> None:
         from ..errors import ConfigError
+        from .authority import DecisionAuthority, decision_token
 
         if not robots:
             raise ConfigError("team: name the robots whose world models it merges (--robots a,b)")
@@ -291,15 +305,74 @@ class TeamNode:
         self.model = TeamModel(config)
         self.status = NodeStatus(bus, name, self.kind)
         self.status.extra["robots"] = list(robots)
+        self.token, self.token_made = decision_token(token)
+        self.authority = DecisionAuthority(self.token, self._refused)
         self.inbox: queue.Queue[tuple[str, str, Any]] = queue.Queue(config.bus.feature_queue)
         self.objects = b'{"objects": []}'
         self.tracks = b'{"tracks": []}'
         for robot, prefix in self.prefixes.items():
             bus.subscribe(f"{prefix}/tracks", self._on("tracks", robot))
             bus.subscribe(f"{prefix}/objects", self._on("objects", robot))
+        self.journal = self._open_journal(robots, resume)
         bus.serve(topics.WORLD_VERIFICATION, self._on_verification)
         bus.serve(topics.WORLD_OBJECTS, self._serve(lambda: self.objects))
         bus.serve(topics.WORLD_TRACKS, self._serve(lambda: self.tracks))
+
+    def _open_journal(self, robots: Sequence[str], resume: bool) -> Any:
+        """The station's journal in ``out_dir`` (None without one); on a resume its
+        decisions are taken first."""
+        from ..runtime.journal import (
+            JOURNAL_FILE,
+            Journal,
+            JournalError,
+            check_journal,
+            journal_inputs,
+        )
+
+        if self.out_dir is None:
+            if resume:
+                raise JournalError("team: --resume needs the run folder")
+            return None
+        path = self.out_dir / JOURNAL_FILE
+        if resume:
+            if not path.is_file():
+                raise JournalError(f"{self.out_dir}: no {JOURNAL_FILE} to resume from")
+            check_journal(self.out_dir, report=self.report)
+            for item in journal_inputs(self.out_dir):
+                try:
+                    self.model.handle(item.message)
+                except MessageError as exc:
+                    self.report(f"{item.where}: skipped: {exc}")
+        elif path.exists():
+            raise JournalError(f"{self.out_dir}: has a journal of another run already; "
+                               f"resume it with --resume {self.out_dir}, or choose another --out")
+        meta = {"command": "node team", "source": {"kind": "bus"}, "robots": list(robots),
+                "config": self.config.model_dump(mode="json")}
+        journal = Journal(self.out_dir, meta)
+        journal.start(self.model)
+        return journal
+
+    def _journal(self, message: dict[str, Any], update: Any) -> None:
+        """The decision on disk (synced) as its place: deletes of what it replaced first."""
+        from ..runtime.loop import Input
+        from ..world import Update
+
+        if self.journal is None or update.unchanged:
+            return
+        where = f"team/{self.name}"
+        for gone in update.replaced:
+            self.journal.update(
+                Input(where, message={"stamp": message["stamp"], "verification": {
+                    "action": "delete", "id": gone}}),
+                Update(update.stamp, "verification_delete", track_id=gone))
+        if update.kind == "verification_add":
+            feature_type, _, number = str(update.track_id).rpartition("/")
+            t = self.model.trackers[feature_type].table
+            row = int(np.flatnonzero(t.number == int(number))[0])
+            message = {"stamp": message["stamp"], "verification": {
+                "action": "add", "type": feature_type,
+                "position": [float(c) for c in t.position[row]], "radius": float(t.radius[row])}}
+        self.journal.update(Input(where, message=message), update)
 
     @staticmethod
     def _serve(current: Callable[[], bytes]) -> Callable[[Request], None]:
@@ -327,7 +400,14 @@ class TeamNode:
         return handler
 
     def _on_verification(self, request: Request) -> None:
-        self._put(("verification", "", request))
+        checked = self.authority.check(request)  # without the token: answered and dropped
+        if checked is not None:
+            self._put(("verification", "", checked))
+
+    def _refused(self, line: str) -> None:
+        self.status.counts["verifications_refused"] += 1
+        self.status.error(line)
+        self.report(line)
 
     def _ask(self) -> None:
         """The robots' latched documents (a merge node started late catches up)."""
@@ -341,9 +421,11 @@ class TeamNode:
         if kind == "verification":
             req: Request = value
             try:
-                update = self.model.handle(json.loads(req.payload))
-                answer = {"ok": True, "kind": update.kind, "id": update.track_id}
+                message = json.loads(req.payload)
+                update = self.model.handle(message)
+                self._journal(message, update)  # on disk before the reply
                 self._fuse()  # the reply comes after the objects that include it
+                answer = decision_reply(update, self.model.objects())
             except (ValueError, VictimFusionError) as exc:
                 answer = {"ok": False, "error": f"world/verification: {exc}"}
             req.reply(json.dumps(answer).encode())
@@ -406,4 +488,6 @@ class TeamNode:
                 if kind == "verification":
                     value.reply(json.dumps({"ok": False, "error": "team stopped"}).encode())
                     value.finish()
+            if self.journal is not None:
+                self.journal.finish(self.model, None)  # type: ignore[arg-type]
             self.status.stop()

@@ -28,6 +28,7 @@ from ..runtime.journal import (
     Journal,
     JournalError,
     Snapshots,
+    check_journal,
     journal_inputs,
     restore_world,
     resume_position,
@@ -80,6 +81,8 @@ class ConsoleSession:
 
     Raises:
         JournalError: a resume without a journal, or a new run into a folder with one.
+        DamagedJournalError: a resume of a journal with a damaged entry (named, with the
+            last good one: ``--resume-to-last-good``).
         OSError: the address cannot be bound.
     """
 
@@ -105,24 +108,31 @@ class ConsoleSession:
                 f"{self.run_dir}: has a journal of another run already; resume it with "
                 f"--resume {self.run_dir}, or choose another --out"
             )
+        self.say = say or (lambda line: None)
+        if resume:  # every entry read before anything starts: a damaged one is named now
+            check_journal(self.run_dir, report=self.say)
         self.options = options or ConsoleOptions()
         self.token = self.options.token or new_token()
         self.resume = resume
-        self.say = say or (lambda line: None)
-        self.inbox = OperatorInbox()
         self.state = ConsoleState(config, grid)
+        # what the operator clicked becomes a Verification as the run takes it
+        self.inbox = OperatorInbox(resolve=self.state.operator_message)
         self.merged: MergedSource | None = None
         self.journal = Journal(self.run_dir, meta, position=self._position)
         every = snapshot_every if snapshot_every is not None else self.options.snapshot_every
         self.snapshots = Snapshots(self.journal, every, extra=self.state.save)
         self._restore = _Restore(self)
         if resume:  # the page shows the restored state from its first request on
-            self._restore.saved = usable_snapshot(self.run_dir, self.say)
+            self._restore.saved = usable_snapshot(self.run_dir, self.say, config)
             if self._restore.saved is not None:
-                _, saved_world, extra = self._restore.saved
+                from ..config import MapConfig
+
+                _, saved_state, extra = self._restore.saved
                 if extra is not None:
                     self.state.load(extra)
-                self.state.show_world(saved_world)
+                shown = WorldModel(config.model_copy(update={"map": MapConfig()}))
+                restore_world(shown, saved_state)
+                self.state.show_world(shown)
             taken = resume_position(self.run_dir)
             if taken:
                 self.state.set_catching_up((0, taken))
@@ -240,7 +250,8 @@ class ConsoleSession:
             objects = self.state.object_dicts()
             paths = {k: list(p) for k, p in self.state.paths.items()}
             grid = self.state.grid
-        victims = victims_list(objects, verification_records(self.run_dir))
+        victims = victims_list(objects, verification_records(self.run_dir),
+                               self.state.config.operator.confirm)
         return write_export(self.run_dir / "export", victims, grid, paths, str(self.run_dir))
 
     def close(self) -> None:
