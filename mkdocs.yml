@@ -71,6 +71,7 @@ nav:
       - Components: concepts/components.md
       - Unseen sites: concepts/unseen-sites.md
   - Guides:
+      - First recording, reports and exports: guide/demo-and-reports.md
       - Operator verification: guide/verification.md
       - ROS 2: guide/ros2.md
       - Foxglove and MCAP: guide/foxglove.md
