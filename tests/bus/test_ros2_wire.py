@@ -2,9 +2,10 @@
 
 The test process plays the synthetic ROS 2 bag as a robot running rmw_zenoh
 would publish it (each topic on ``<domain>/<topic>/<dds type>/<hash>``, CDR,
-the attachment, an MP token per publisher); ``victimfusion live --ros2`` runs
-as its own process; its MarkerArray and objects are read back from the wire
-and decoded by rosbags. Not a live ROS 2 system (none runs here).
+the attachment, an MP token per publisher, AdvancedPublishers with a cache for
+the latched topics); ``victimfusion live --ros2`` runs as its own process; its
+MarkerArray and objects are read back from the wire and decoded by rosbags.
+Not a live ROS 2 system (none runs here).
 """
 
 from __future__ import annotations
@@ -60,8 +61,11 @@ def _bag_messages(bag):
             yield conn.topic, conn.msgtype, ns, bytes(raw)
 
 
-def test_victimfusion_takes_a_ros2_robots_images_and_publishes_markers_rosbags_decodes(
+def test_victimfusion_started_after_the_robots_static_tf_places_the_victim_and_latches_it(
         bag, tmp_path):
+    """The robot publishes /tf_static and /map once, as at boot, before victimfusion starts:
+    victimfusion gets them from the publishers' caches (its AdvancedSubscriber asks for the
+    history), places the victim, and an echo started after that gets the latest objects."""
     from tests.runtime.bagdata import FACE_CENTRE
 
     mine, theirs = _port(), _port()
@@ -75,6 +79,7 @@ def test_victimfusion_takes_a_ros2_robots_images_and_publishes_markers_rosbags_d
     seen: set[str] = set()  # ever declared
     markers: list[tuple[object, rz.Attachment]] = []
     objects: list[dict] = []
+    congestion: set = set()
     store = rz.typestore()
 
     def on_token(sample):
@@ -86,6 +91,7 @@ def test_victimfusion_takes_a_ros2_robots_images_and_publishes_markers_rosbags_d
             tokens.discard(key)
 
     def on_markers(sample):
+        congestion.add(str(sample.congestion_control))
         att = rz.decode_attachment(sample.attachment.to_bytes())
         markers.append((store.deserialize_cdr(sample.payload.to_bytes(),
                                               "visualization_msgs/msg/MarkerArray"), att))
@@ -104,6 +110,14 @@ def test_victimfusion_takes_a_ros2_robots_images_and_publishes_markers_rosbags_d
                                                 "std_msgs/msg/String"), on_objects),
     ]
     robot = rz.RosNode(session, DOMAIN, "camera_driver")
+    latched = rz.Qos(durability="transient_local", depth=1)  # static_transform_publisher's
+    pubs: dict[str, rz.RosPublisher] = {}
+    for topic, msgtype, _ns, raw in _bag_messages(bag):  # at boot, before victimfusion
+        if topic in ("/tf_static", "/map"):
+            pubs[topic] = robot.publisher(topic, msgtype, latched)
+            pubs[topic].publish_cdr(raw)
+    assert set(pubs) == {"/tf_static", "/map"}
+    t_start = time.time_ns()
     log = tmp_path / "live.log"
     proc = subprocess.Popen([sys.executable, "-m", "victimfusion", "live", "-c", str(config)],
                             env=ENV, stdout=log.open("w"),
@@ -123,17 +137,18 @@ def test_victimfusion_takes_a_ros2_robots_images_and_publishes_markers_rosbags_d
         assert sub["type_hash"] == rz.type_hash("sensor_msgs/msg/Image")
         assert any(rz.parse_token(k)["kind"] == "NN" and rz.parse_token(k)["node"] ==
                    "victimfusion" for k in tokens)
-        pubs: dict[str, rz.RosPublisher] = {}
         t_first = None
         t0 = time.monotonic()
         for topic, msgtype, ns, raw in _bag_messages(bag):
+            if topic in ("/tf_static", "/map"):
+                continue  # published once, before victimfusion started
             t_first = ns if t_first is None else t_first
             delay = (ns - t_first) * 1e-9 / 2.0 - (time.monotonic() - t0)  # twice as fast
             if delay > 0:
                 time.sleep(delay)
             if topic not in pubs:
                 pubs[topic] = robot.publisher(topic, msgtype)
-            pubs[topic].publish_cdr(raw, ns)
+            pubs[topic].publish_cdr(raw)
         assert any(rz.parse_token(k)["kind"] == "MP" and rz.parse_token(k)["node"] ==
                    "camera_driver" for k in tokens)
 
@@ -150,6 +165,19 @@ def test_victimfusion_takes_a_ros2_robots_images_and_publishes_markers_rosbags_d
             _wait(victim_found, 60, "a victim in the objects")
         except AssertionError as exc:
             raise AssertionError(f"{exc}; live's log: {log.read_text()[-2000:]}") from None
+        # `ros2 topic echo` started now, in its own session: the latest objects at once
+        late = _session(_port(), mine)
+        echo = rz.RosNode(late, DOMAIN, "echo")
+        echoed: list[dict] = []
+        try:
+            echo.subscription("/victimfusion/objects", "std_msgs/msg/String",
+                              lambda m, a, cdr: echoed.append(json.loads(m.data)),
+                              rz.Qos(durability="transient_local", depth=1))
+            _wait(lambda: echoed, 10, "the latched objects at the late echo")
+            _wait(lambda: echoed[-1] == objects[-1], 10, "the latest objects")
+        finally:
+            echo.close()
+            late.close()
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=20) == 0, log.read_text()
     finally:
@@ -180,8 +208,12 @@ def test_victimfusion_takes_a_ros2_robots_images_and_publishes_markers_rosbags_d
         assert m.scale.x == pytest.approx(2 * o["radius"])
         want = marker_color(cfg.object_types[o["type"]].color, o["probability"])
         assert (m.color.r, m.color.g, m.color.b) == pytest.approx(want, abs=1e-6)  # eq. 5.1/5.2
+    # rmw_zenoh's publisher: reliable keep_last is congestion control DROP (never stalls)
+    assert congestion == {str(zenoh.CongestionControl.DROP)}
     # the attachment: sequence numbers count up, the gid is the one of the MP token
     atts = [a for _, a in markers]
+    # the source timestamp is the system time at publish (not the bag's 2023 stamps)
+    assert all(t_start <= a.stamp_ns <= time.time_ns() for a in atts)
     assert [a.sequence for a in atts] == list(range(atts[0].sequence,
                                                      atts[0].sequence + len(atts)))
     (mp,) = [k for k in seen if rz.parse_token(k)["kind"] == "MP"
@@ -221,3 +253,77 @@ def test_bytes_that_are_no_image_on_a_ros2_topic_are_counted_and_the_node_keeps_
         thread.join(timeout=10)
         ros.close()
         session.close()
+
+
+def _string(text: str):
+    return rz.typestore().types["std_msgs/msg/String"](data=text)
+
+
+def test_publishers_use_rmw_zenohs_congestion_control_and_the_system_time_at_publish():
+    """DROP unless reliable + keep_all (BLOCK), as rmw_zenoh's publisher data; the attachment's
+    source timestamp is the wall clock at publish."""
+    mine, theirs = _port(), _port()
+    robot, listener = _session(mine), _session(theirs, mine)
+    node = rz.RosNode(robot, DOMAIN, "talker")
+    cases = {"/keep_last": rz.Qos(), "/keep_all": rz.Qos(history="keep_all"),
+             "/best_effort": rz.Qos("best_effort"),
+             "/latched": rz.Qos(durability="transient_local", depth=1)}
+    got: dict[str, list] = {t: [] for t in cases}
+    subs = []
+    try:
+        for topic in cases:
+            key = rz.topic_key(DOMAIN, topic, "std_msgs/msg/String")
+            subs.append(listener.declare_subscriber(key, lambda s, t=topic: got[t].append(
+                (str(s.congestion_control), rz.decode_attachment(s.attachment.to_bytes())))))
+        pubs = {t: node.publisher(t, "std_msgs/msg/String", q) for t, q in cases.items()}
+        before = time.time_ns()
+
+        def all_arrived():
+            for topic, pub in pubs.items():
+                if not got[topic]:
+                    pub.publish(_string(topic))  # until the subscription is routed
+            return all(got.values())
+
+        _wait(all_arrived, 10, "a sample on each topic")
+        after = time.time_ns()
+    finally:
+        node.close()
+        for s in subs:
+            s.undeclare()
+        listener.close()
+        robot.close()
+    block, drop = str(zenoh.CongestionControl.BLOCK), str(zenoh.CongestionControl.DROP)
+    assert {t: v[0][0] for t, v in got.items()} == {
+        "/keep_last": drop, "/keep_all": block, "/best_effort": drop, "/latched": drop}
+    for samples in got.values():
+        assert all(before <= att.stamp_ns <= after for _, att in samples)
+
+
+def test_a_late_transient_local_subscription_gets_the_last_depth_samples_a_volatile_none():
+    mine, theirs = _port(), _port()
+    robot = _session(mine)
+    talker = rz.RosNode(robot, DOMAIN, "talker")
+    pub = talker.publisher("/state", "std_msgs/msg/String",
+                           rz.Qos(durability="transient_local", depth=2))
+    for text in ("one", "two", "three"):
+        pub.publish(_string(text))
+    late = _session(theirs, mine)  # joins after the three were published
+    node = rz.RosNode(late, DOMAIN, "late")
+    latched: list[str] = []
+    volatile: list[str] = []
+    try:
+        node.subscription("/state", "std_msgs/msg/String",
+                          lambda m, a, cdr: volatile.append(m.data), rz.Qos())
+        node.subscription("/state", "std_msgs/msg/String",
+                          lambda m, a, cdr: latched.append(m.data),
+                          rz.Qos(durability="transient_local", depth=5))
+        _wait(lambda: len(latched) >= 2, 10, "the publisher's cache")
+        pub.publish(_string("four"))  # and then the live samples, once each
+        _wait(lambda: "four" in latched and "four" in volatile, 10, "the next sample")
+    finally:
+        node.close()
+        talker.close()
+        late.close()
+        robot.close()
+    assert latched == ["two", "three", "four"]  # the cache holds the QoS depth (2)
+    assert volatile == ["four"]

@@ -16,8 +16,20 @@ installation; it has not been tried against a live ROS 2 system.
 * **Payload**: the message in CDR (little endian, with the 4-byte
   encapsulation header), rosbags' serializer.
 * **Attachment** of every sample: sequence number (int64 LE), source
-  timestamp (int64 LE, ns since the UNIX epoch), the gid's length (one byte,
-  16), the publisher's gid (16 bytes).
+  timestamp (int64 LE, the system time at publish in ns since the UNIX epoch,
+  as rmw_zenoh's ``get_system_time_in_ns``), the gid's length (one byte, 16),
+  the publisher's gid (16 bytes).
+* **Publishers** (rmw_zenoh's ``rmw_publisher_data.cpp``): a zenoh-ext
+  AdvancedPublisher; congestion control DROP unless the QoS is reliable *and*
+  keep_all (then BLOCK); the reliability flag from the QoS. A transient_local
+  publisher keeps a cache of its QoS depth and can be detected (publisher
+  detection), and when it is also reliable it sends sporadic heartbeats
+  (500 ms) so subscribers recover a missed last sample.
+* **Subscriptions** (``rmw_subscription_data.cpp``): a zenoh-ext
+  AdvancedSubscriber; a transient_local one asks for the history (its QoS
+  depth, late joining publishers detected), so a ``/tf_static`` or ``/map``
+  published before victimfusion started is received; reliable ones also
+  recover missed samples from the publishers' heartbeats.
 * **Liveliness tokens** (discovery, the graph cache): a node
   ``@ros2_lv/<domain>/<zid>/<node id>/<node id>/NN/<enclave>/<namespace>/<node>``,
   a publisher (``MP``) or subscription (``MS``) ``@ros2_lv/<domain>/<zid>/<node
@@ -193,6 +205,25 @@ class Qos:
     history: str = "keep_last"
     depth: int = 10
 
+    def __post_init__(self) -> None:
+        for name, allowed in (("reliability", ("reliable", "best_effort")),
+                              ("durability", ("volatile", "transient_local")),
+                              ("history", ("keep_last", "keep_all"))):
+            if getattr(self, name) not in allowed:
+                raise ConfigError(f"ROS 2 QoS {name} {getattr(self, name)!r}: accepted "
+                                  f"{', '.join(allowed)}")
+        if int(self.depth) < 1:
+            raise ConfigError(f"ROS 2 QoS depth {self.depth}: at least 1")
+
+    @property
+    def latched(self) -> bool:
+        """transient_local: late joiners get the last ``depth`` samples."""
+        return self.durability == "transient_local"
+
+    @property
+    def reliable(self) -> bool:
+        return self.reliability == "reliable"
+
     def keyexpr(self) -> str:
         rel = {"reliable": "", "best_effort": "2"}[self.reliability]
         dur = {"volatile": "", "transient_local": "1"}[self.durability]
@@ -343,7 +374,7 @@ class RosNode:
                 return
             callback(msg, attachment, payload)
 
-        self._entities.append(self.session.declare_subscriber(key, on_sample))
+        self._entities.append(declare_subscriber(self.session, key, on_sample, qos))
         self._entities.append(self.session.liveliness().declare_token(token))
         return token
 
@@ -355,31 +386,80 @@ class RosNode:
         self._entities.clear()
 
 
+# rmw_zenoh's SAMPLE_MISS_DETECTION_HEARTBEAT_PERIOD (ms) of a reliable transient_local publisher
+HEARTBEAT_S = 0.5
+
+
+def declare_subscriber(session: Any, key: str, on_sample: Callable[[Any], None],
+                       qos: Qos) -> Any:
+    """A zenoh-ext AdvancedSubscriber of ``key`` with rmw_zenoh's options for ``qos``.
+
+    transient_local: the history of the publishers' caches (``qos.depth`` samples
+    each, late joining publishers detected and asked too) and subscriber
+    detection; reliable and transient_local: missed samples recovered from the
+    publishers' heartbeats. Anything else: a plain subscription.
+    """
+    from zenoh import ext
+
+    options: dict[str, Any] = {}
+    if qos.latched:
+        options.update(subscriber_detection=True, history=ext.HistoryConfig(
+            detect_late_publishers=True, max_samples=int(qos.depth)))
+        if qos.reliable:
+            options["recovery"] = ext.RecoveryConfig(heartbeat=True)
+    return ext.declare_advanced_subscriber(session, key, on_sample, **options)
+
+
+def declare_publisher(session: Any, key: str, qos: Qos) -> Any:
+    """A zenoh-ext AdvancedPublisher of ``key`` with rmw_zenoh's options for ``qos``.
+
+    Congestion control DROP unless reliable and keep_all (BLOCK: the publisher
+    waits rather than drop); reliability as the QoS says; transient_local: a
+    cache of ``qos.depth`` samples for late joiners and publisher detection,
+    plus sporadic heartbeats when reliable (missed samples are recovered).
+    """
+    import zenoh
+    from zenoh import ext
+
+    block = qos.reliable and qos.history == "keep_all"
+    options: dict[str, Any] = {
+        "congestion_control": zenoh.CongestionControl.BLOCK if block
+        else zenoh.CongestionControl.DROP,
+        "reliability": zenoh.Reliability.RELIABLE if qos.reliable
+        else zenoh.Reliability.BEST_EFFORT,
+    }
+    if qos.latched:
+        options.update(publisher_detection=True, cache=ext.CacheConfig(int(qos.depth)))
+        if qos.reliable:
+            options["sample_miss_detection"] = ext.MissDetectionConfig(
+                sporadic_heartbeat=HEARTBEAT_S)
+    return ext.declare_advanced_publisher(session, key, **options)
+
+
 class RosPublisher:
     """A ROS 2 publisher: CDR payloads with the rmw_zenoh attachment on the topic's key."""
 
     def __init__(self, node: RosNode, topic: str, msgtype: str, qos: Qos) -> None:
-        import zenoh
-
-        self.msgtype = msgtype
+        self.msgtype, self.qos = msgtype, qos
         self.key = topic_key(node.domain_id, topic, msgtype)
         self.token = node._token("MP", topic, msgtype, qos)
         self.gid = entity_gid(self.token)
         self.sequence = 0
+        self._lock = threading.Lock()  # one sequence number per sample, whatever the thread
         self._store = typestore()
-        self._pub = node.session.declare_publisher(
-            self.key, congestion_control=zenoh.CongestionControl.DROP
-            if qos.reliability == "best_effort" else zenoh.CongestionControl.BLOCK)
+        self._pub = declare_publisher(node.session, self.key, qos)
         self.entities = [self._pub, node.session.liveliness().declare_token(self.token)]
 
-    def publish(self, msg: Any, stamp_ns: int | None = None) -> bytes:
+    def publish(self, msg: Any) -> bytes:
         """Serialise ``msg`` (a rosbags message of ``msgtype``) and put it; returns the CDR."""
         cdr = bytes(self._store.serialize_cdr(msg, self.msgtype))
-        self.publish_cdr(cdr, stamp_ns)
+        self.publish_cdr(cdr)
         return cdr
 
-    def publish_cdr(self, cdr: bytes, stamp_ns: int | None = None) -> None:
-        """Put CDR bytes with the next sequence number (rmw_zenoh counts from 1)."""
-        self.sequence += 1
-        stamp = time.time_ns() if stamp_ns is None else int(stamp_ns)
-        self._pub.put(cdr, attachment=encode_attachment(self.sequence, stamp, self.gid))
+    def publish_cdr(self, cdr: bytes) -> None:
+        """Put CDR bytes with the next sequence number (rmw_zenoh counts from 1) and the
+        system time now as the source timestamp (rmw_zenoh's, whatever the message's stamp)."""
+        with self._lock:
+            self.sequence += 1
+            self._pub.put(cdr, attachment=encode_attachment(self.sequence, time.time_ns(),
+                                                            self.gid))

@@ -34,7 +34,6 @@ import json
 import math
 import queue
 import threading
-import time
 from collections.abc import Sequence
 from typing import Any
 
@@ -56,6 +55,14 @@ MARKERS = "visualization_msgs/msg/MarkerArray"
 STRING = "std_msgs/msg/String"
 SPHERE, ADD, DELETEALL = 2, 0, 3
 TRACK_ALPHA, OBJECT_ALPHA = 0.5, 0.8  # an object's sphere lets its tracks show through
+
+# The QoS of each topic (what tf2_ros, image_transport and nav2's map server use on a robot)
+SENSOR_QOS = rz.Qos("best_effort", depth=5)  # rclcpp's SensorDataQoS
+TF_QOS = rz.Qos(depth=100)  # tf2_ros' DynamicListenerQoS
+TF_STATIC_QOS = rz.Qos(durability="transient_local", depth=100)  # tf2_ros' StaticListenerQoS
+MAP_QOS = rz.Qos(durability="transient_local", depth=1)  # nav2 map_server's
+# victimfusion's outputs are latched: an RViz or `ros2 topic echo` started later gets the last
+OUTPUT_QOS = rz.Qos(durability="transient_local", depth=1)
 
 
 class Ros2:
@@ -152,20 +159,18 @@ class Ros2SensorNode:
                     msgtype = COMPRESSED if topic.endswith(("/compressed", "/compressedDepth")) \
                         else IMAGE
                     node.subscription(topic, msgtype, self._put(kind, cam, topic, msgtype),
-                                      rz.Qos("best_effort"), on_error=self.status.error)
+                                      SENSOR_QOS, on_error=self.status.error)
             for topic in cc.camera_info:
                 node.subscription(topic, CAMERA_INFO, self._put("camera_info", cam, topic),
-                                  rz.Qos("best_effort"), on_error=self.status.error)
+                                  SENSOR_QOS, on_error=self.status.error)
         for topic in s.tf_topics:
-            node.subscription(topic, TF, self._put("tf", "", topic), rz.Qos(depth=100),
+            node.subscription(topic, TF, self._put("tf", "", topic), TF_QOS,
                               on_error=self.status.error)
-        for topic in s.tf_static_topics:
-            node.subscription(topic, TF, self._put("tf_static", "", topic),
-                              rz.Qos(durability="transient_local", depth=1),
+        for topic in s.tf_static_topics:  # latched: the mounts published at the robot's boot
+            node.subscription(topic, TF, self._put("tf_static", "", topic), TF_STATIC_QOS,
                               on_error=self.status.error)
         for topic in s.map_topics:
-            node.subscription(topic, GRID, self._put("map", "", topic),
-                              rz.Qos(durability="transient_local", depth=1),
+            node.subscription(topic, GRID, self._put("map", "", topic), MAP_QOS,
                               on_error=self.status.error)
 
     def _caster(self) -> Any:
@@ -329,19 +334,18 @@ class Ros2Outputs(Sink):
     def __init__(self, ros: Ros2, config: Config) -> None:
         self.config = config
         node = ros.node
-        self.markers = node.publisher(ros.config.markers_topic, MARKERS, rz.Qos(depth=1))
-        self.objects = node.publisher(ros.config.objects_topic, STRING, rz.Qos(depth=1))
+        self.markers = node.publisher(ros.config.markers_topic, MARKERS, OUTPUT_QOS)
+        self.objects = node.publisher(ros.config.objects_topic, STRING, OUTPUT_QOS)
         self.published = 0
 
     def _publish(self, world: WorldModel) -> None:
         from ..output import json_document
 
         T = rz.typestore().types
-        stamp_ns = round((world.stamp or 0.0) * 1e9) or time.time_ns()
         self.markers.publish(marker_array(self.config, world.tracks(), world.objects(),
-                                          world.stamp), stamp_ns)
+                                          world.stamp))
         doc = json_document(world.objects_document()).decode()
-        self.objects.publish(T[STRING](data=doc), stamp_ns)
+        self.objects.publish(T[STRING](data=doc))
         self.published += 1
 
     def start(self, world: WorldModel) -> None:
