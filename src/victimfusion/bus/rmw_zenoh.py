@@ -64,10 +64,13 @@ ADMIN_SPACE = "@ros2_lv"
 ENTITY_KINDS = ("NN", "MP", "MS", "SS", "SC")
 GID_SIZE = 16
 
-# type_description_interfaces/msg/FieldType.msg: the ids of the primitive types
+# type_description_interfaces/msg/FieldType.msg: the ids of the primitive types, for the
+# types of a .msg file as rosidl_adapter's msg->IDL conversion gives them: `char` becomes
+# `uint8` (id 3, not FIELD_TYPE_CHAR 13) and `byte` `octet` (16). rosbags' own hasher keeps
+# `char` as 13: its hashes of a type with a char field are not ROS 2's.
 _TYPE_IDS = {
     "int8": 2, "uint8": 3, "int16": 4, "uint16": 5, "int32": 6, "uint32": 7, "int64": 8,
-    "uint64": 9, "float32": 10, "float64": 11, "float128": 12, "char": 13, "wchar": 14,
+    "uint64": 9, "float32": 10, "float64": 11, "float128": 12, "char": 3, "wchar": 14,
     "bool": 15, "byte": 16, "octet": 16, "string": 17, "wstring": 18,
 }
 _NESTED = 1
@@ -98,6 +101,8 @@ def _field_type(desc: Any, refer: Callable[[str], None]) -> dict[str, Any]:
         (node, rest), bound = rest
         add, capacity = (_BOUNDED_SEQUENCE, bound) if bound else (_UNBOUNDED_SEQUENCE, 0)
     nested, string_capacity = "", 0
+    if node == Nodetype.NAME and str(rest).endswith("/msg/wstring"):
+        node, rest = Nodetype.BASE, ("wstring", 0)  # rosbags' .msg parser reads it as a name
     if node == Nodetype.NAME:
         type_id, nested = _NESTED, str(rest)
         refer(nested)
@@ -150,13 +155,18 @@ def type_description(msgtype: str, store: Any = None) -> dict[str, Any]:
 
 
 @cache
-def type_hash(msgtype: str) -> str:
+def type_hash(msgtype: str, store: Any = None) -> str:
     """The RIHS01 type hash of ``msgtype`` (REP-2011), e.g. ``RIHS01_df66...`` for String.
 
     rosidl's ``calculate_type_hash``: ``json.dumps`` with ``", "`` and ``": "`` as
-    separators, ASCII only, keys in the description's order, then sha256.
+    separators, ASCII only, keys in the description's order, then sha256. Checked
+    against rosidl's generator (tests/bus/data/rosidl_type_hashes.json).
+
+    Args:
+        msgtype: ``pkg/msg/Name``.
+        store: A rosbags type store (default: :func:`typestore`).
     """
-    text = json.dumps(type_description(msgtype), ensure_ascii=True, allow_nan=False,
+    text = json.dumps(type_description(msgtype, store), ensure_ascii=True, allow_nan=False,
                       separators=(", ", ": "), sort_keys=False)
     return "RIHS01_" + hashlib.sha256(text.encode("utf-8")).hexdigest()
 
