@@ -155,3 +155,150 @@ def test_a_taken_port_is_a_clear_error():
             run([], WorldModel(load_config()), [server])
     with pytest.raises(ServerError, match="0-65535"):
         FoxgloveServer(port=70000)
+
+
+class Viewer:
+    """A Foxglove client that subscribes on demand (from the test's thread) and counts what
+    it receives per topic; its own asyncio loop in a thread."""
+
+    def __init__(self, url: str, subprotocols: list[str]) -> None:
+        self.url, self.subprotocols = url, subprotocols
+        self.channels: dict[str, dict] = {}
+        self.by_sub: dict[int, str] = {}
+        self.received: dict[str, list[bytes]] = {}
+        self.ready = threading.Event()
+        self.error: BaseException | None = None
+        self.subprotocol: str | None = None
+        self.closing = False
+        self.loop = asyncio.new_event_loop()
+        self.thread = threading.Thread(target=self._main, daemon=True)
+        self.thread.start()
+
+    def _main(self) -> None:
+        try:
+            self.loop.run_until_complete(self._talk())
+        except websockets.ConnectionClosed as exc:
+            if not self.closing:  # the test closed it: not an error
+                self.error = exc
+        except BaseException as exc:  # reported by the test
+            self.error = exc
+        finally:
+            self.ready.set()
+
+    async def _talk(self) -> None:
+        async with websockets.connect(self.url, subprotocols=self.subprotocols,
+                                      proxy=None, close_timeout=1) as ws:
+            self.ws, self.subprotocol = ws, ws.subprotocol
+            self.ready.set()
+            async for data in ws:
+                if isinstance(data, str):
+                    msg = json.loads(data)
+                    if msg["op"] == "advertise":
+                        self.channels.update({c["topic"]: c for c in msg["channels"]})
+                elif data[0] == MESSAGE_DATA:
+                    (sub,) = struct.unpack_from("<I", data, 1)
+                    self.received.setdefault(self.by_sub[sub], []).append(data[13:])
+
+    def subscribe(self, topic: str) -> None:
+        sub = len(self.by_sub) + 1
+        self.by_sub[sub] = topic
+        message = {"op": "subscribe", "subscriptions": [
+            {"id": sub, "channelId": self.channels[topic]["id"]}]}
+        asyncio.run_coroutine_threadsafe(self.ws.send(json.dumps(message)), self.loop).result(5)
+
+    def count(self, topic: str) -> int:
+        return len(self.received.get(topic, []))
+
+    def close(self) -> None:
+        self.closing = True
+        if self.thread.is_alive() and hasattr(self, "ws"):  # the loop ends with the socket
+            asyncio.run_coroutine_threadsafe(self.ws.close(), self.loop)
+        self.thread.join(10)
+        assert not self.thread.is_alive()
+
+
+def _wait(predicate, what: str, timeout: float = 20.0):
+    from tests.helpers import wait_until
+
+    return wait_until(predicate, timeout, what)
+
+
+def test_a_late_subscriber_gets_the_latched_state_and_the_early_one_no_extra_copy():
+    import numpy as np
+
+    from victimfusion.geometry.grid import OccupancyGrid
+
+    grid = OccupancyGrid(np.zeros((20, 30), np.int8), resolution=0.1, origin=(0.0, 0.0, 0.0))
+    server = FoxgloveServer(host="127.0.0.1", port=0, keep_open=True, grid=grid)
+    world = WorldModel(load_config())
+    with JsonlSource(None) as source:
+        run(source, world, [server])
+    viewers = []
+    try:
+        early = Viewer(server.url, ["foxglove.sdk.v1"])
+        viewers.append(early)
+        assert early.ready.wait(10) and early.error is None, early.error
+        _wait(lambda: {"/objects", "/map"} <= set(early.channels), "the channels")
+        early.subscribe("/objects")
+        _wait(lambda: early.count("/objects") == 1, "the early viewer's latched objects")
+        late = Viewer(server.url, ["foxglove.sdk.v1"])
+        viewers.append(late)
+        assert late.ready.wait(10) and late.error is None, late.error
+        _wait(lambda: "/objects" in late.channels, "the late viewer's channels")
+        late.subscribe("/objects")
+        _wait(lambda: late.count("/objects") == 1, "the late viewer's latched objects")
+        # the server writes to a client in order: a copy for the late subscription would be
+        # on the early viewer's socket before its /map, which it asks for only now
+        early.subscribe("/map")
+        _wait(lambda: early.count("/map") == 1, "the early viewer's latched map")
+        assert early.count("/objects") == 1
+        assert json.loads(late.received["/objects"][0]) == json.loads(
+            early.received["/objects"][0])
+    finally:
+        for v in viewers:
+            v.close()
+        server.close()
+
+
+def test_the_servers_subprotocol_is_foxglove_sdk_v1_and_websocket_v1_alone_is_refused():
+    """foxglove-sdk's server takes foxglove.sdk.v1 (and .v1.1); a client offering only the
+    older foxglove.websocket.v1 gets HTTP 400 (docs/guide/ros2.md names the viewers that
+    connect). Should a later SDK take it too, this fails: then say so in the guide."""
+    server = FoxgloveServer(host="127.0.0.1", port=0, keep_open=True)
+    world = WorldModel(load_config())
+    with JsonlSource(None) as source:
+        run(source, world, [server])
+    try:
+        for offered, chosen in ((["foxglove.sdk.v1"], "foxglove.sdk.v1"),
+                                (["foxglove.websocket.v1", "foxglove.sdk.v1"],
+                                 "foxglove.sdk.v1")):
+            viewer = Viewer(server.url, offered)
+            assert viewer.ready.wait(10)
+            viewer.close()
+            assert viewer.error is None and viewer.subprotocol == chosen
+        refused = Viewer(server.url, ["foxglove.websocket.v1"])
+        assert refused.ready.wait(10)
+        refused.close()
+        assert isinstance(refused.error, websockets.InvalidStatus)
+        assert refused.error.response.status_code == 400
+    finally:
+        server.close()
+
+
+def test_each_image_detectors_channel_is_advertised_before_any_image():
+    server = FoxgloveServer(host="127.0.0.1", port=0, keep_open=True)
+    world = WorldModel(load_config())
+    with JsonlSource(None) as source:  # no frame: no image was ever logged
+        run(source, world, [server])
+    try:
+        viewer = Viewer(server.url, ["foxglove.sdk.v1"])
+        assert viewer.ready.wait(10) and viewer.error is None, viewer.error
+        wanted = {"/annotated/kinect_face_person", "/annotated/kinect_hole",
+                  "/annotated/thermal_heat"}
+        _wait(lambda: wanted <= set(viewer.channels), "the annotated channels")
+        assert viewer.channels["/annotated/kinect_hole"]["schemaName"] == \
+            "foxglove.CompressedImage"
+        assert "/annotated/co2" not in viewer.channels  # not an image detector
+        viewer.close()
+    finally:
+        server.close()

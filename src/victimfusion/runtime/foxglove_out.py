@@ -8,8 +8,13 @@ same as in ``run.mcap``. The server is foxglove-sdk's (``start_server``); it
 listens from :meth:`~FoxgloveServer.start` until the run finishes (or, with
 ``keep_open``, until :meth:`~FoxgloveServer.close`). The state is latched: a
 viewer that subscribes late gets the last map, tf, markers, tables and images
-at once instead of waiting for the next fusion cycle. Only the last message
-per topic is kept. Needs ``pip install 'victimfusion[viz]'``.
+at once instead of waiting for the next fusion cycle, sent to that viewer only.
+Only the last message per topic is kept. Needs ``pip install 'victimfusion[viz]'``.
+
+foxglove-sdk's server speaks the WebSocket subprotocol ``foxglove.sdk.v1``
+(also ``foxglove.sdk.v1.1``) and refuses, with HTTP 400, a client that offers
+only ``foxglove.websocket.v1`` (the SDK has no option for it; the two protocols
+differ only in name). docs/guide/ros2.md lists the viewers that connect.
 """
 
 from __future__ import annotations
@@ -122,8 +127,9 @@ class FoxgloveServer(SceneSink):
         with self._lock:
             self._latched[topic] = (message, log_time)
 
-    def resend(self, topic: str) -> None:
-        """Send the last state of ``topic`` again (to a viewer that just subscribed)."""
+    def resend(self, topic: str, client_id: int) -> None:
+        """Send the last state of ``topic`` to the viewer ``client_id`` that just subscribed
+        (only to it: the SDK's ``sink_id`` is the client; the others have it already)."""
         if topic == "/tf":
             message = self.tf_snapshot()
             latched = None if message is None else (message, self.last_tf_time())
@@ -132,7 +138,7 @@ class FoxgloveServer(SceneSink):
                 latched = self._latched.get(topic)
         channel = self._channels.get(topic)
         if latched is not None and channel is not None:
-            channel.log(latched[0], log_time=latched[1])
+            channel.log(latched[0], log_time=latched[1], sink_id=client_id)
 
 
 def _latch(fg: Any, sink: FoxgloveServer) -> Any:
@@ -142,6 +148,6 @@ def _latch(fg: Any, sink: FoxgloveServer) -> Any:
     class Latch(foxglove.websocket.ServerListener):
         def on_subscribe(self, client: Any, channel: Any) -> None:
             sink.n_subscriptions += 1
-            sink.resend(channel.topic)
+            sink.resend(channel.topic, client.id)
 
     return Latch()

@@ -192,6 +192,23 @@ def batch_fov(item: Input | None) -> tuple[Any, ...] | None:
         return None
 
 
+def _image_detectors(config: Config) -> list[str]:
+    """The configured detectors that search images (their annotated images have a channel)."""
+    from ..detectors import Detector  # the package: its detector types are registered
+    from ..detectors.base import detector_class
+
+    names = []
+    for name, settings in config.detectors.items():
+        kind = settings.get("type") if isinstance(settings, Mapping) else getattr(
+            settings, "type", None)
+        try:
+            if issubclass(detector_class(str(kind)), Detector):
+                names.append(str(name))
+        except KeyError:
+            continue  # an unknown type: the detector stage reports it
+    return names
+
+
 def _topic_name(name: str) -> str:
     """A type or detector name as one topic level (``/`` would add a level)."""
     return name.replace("/", "_") or "_"
@@ -276,6 +293,9 @@ class SceneSink(Sink):
         for name in world.config.object_types:
             topic = f"/markers/objects/{_topic_name(name)}"
             self._channels[topic] = ch.SceneUpdateChannel(topic, context=ctx)
+        for name in _image_detectors(world.config):  # before a viewer can see any image
+            topic = f"/annotated/{_topic_name(name)}"
+            self._channels[topic] = ch.CompressedImageChannel(topic, context=ctx)
         self.open(ctx)
         self._stream_stamp = world.stamp
         if self.grid is not None:
