@@ -33,6 +33,16 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from victimfusion.sim.bag import LATCHED_TOPICS, latched_qos
+
+# the publishing node of each topic, as a ROS 1 bag's connection header names it (callerid)
+CALLERIDS = {
+    "color": "/camera/camera_nodelet_manager", "depth": "/camera/camera_nodelet_manager",
+    "info": "/camera/camera_nodelet_manager", "thermal": "/thermal_camera",
+    "thermal_info": "/thermal_camera", "tf": "/robot_pose_publisher",
+    "tf_static": "/robot_state_publisher", "map": "/map_server",
+}
+
 T0 = 1_700_000_000.0  # stamps as on a robot: seconds since the epoch
 WALL_Y = 1.5  # the wall's plane in map (y)
 WIDTH, HEIGHT, H_FOV = 640, 480, 58.0
@@ -450,9 +460,10 @@ def write_recording(
         from rosbags.rosbag1 import Writer as Writer1
 
         path.unlink(missing_ok=True)
-        with Writer1(path) as writer:
-            conns = {k: writer.add_connection(topics[k], ctypes[k], typestore=store)
-                     for k in ctypes}
+        with Writer1(path) as writer:  # the connection headers `rosbag record` writes
+            conns = {k: writer.add_connection(
+                topics[k], ctypes[k], typestore=store, callerid=CALLERIDS[k],
+                latching=int(topics[k] in LATCHED_TOPICS)) for k in ctypes}
             for ns, key, msg in events:
                 writer.write(conns[key], ns, store.serialize_ros1(msg, ctypes[key]))
     else:
@@ -461,8 +472,11 @@ def write_recording(
 
         plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
         with Writer2(path, version=9, storage_plugin=plugin) as writer:
-            conns = {k: writer.add_connection(topics[k], ctypes[k], typestore=store)
-                     for k in ctypes}
+            conns = {k: writer.add_connection(
+                topics[k], ctypes[k], typestore=store,
+                offered_qos_profiles=latched_qos(LATCHED_TOPICS[topics[k]])
+                if topics[k] in LATCHED_TOPICS else ())
+                for k in ctypes}
             for ns, key, msg in events:
                 writer.write(conns[key], ns, store.serialize_cdr(msg, ctypes[key]))
     return Truth(frames=n_frames, topics=topics)

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from victimfusion.sim.bag import LATCHED_TOPICS, latched_qos
 from victimfusion.sim.life_signs import SPEED_OF_SOUND_M_S, VoiceSpec, voice_pressure
 
 T0 = 1_700_000_000.0
@@ -100,7 +101,10 @@ def write_life_bag(path: Path, version: int = 9) -> None:
             data=np.frombuffer(data, np.uint8)))
     events.sort(key=lambda e: e[0])
     with Writer(path, version=version, storage_plugin=StoragePlugin.SQLITE3) as writer:
-        conns = {k: writer.add_connection(k, v, typestore=store) for k, v in types.items()}
+        conns = {k: writer.add_connection(  # /tf_static latched, as ros2 bag records it
+            k, v, typestore=store,
+            offered_qos_profiles=latched_qos(LATCHED_TOPICS[k]) if k in LATCHED_TOPICS else ())
+            for k, v in types.items()}
         for ns, topic, msg in events:
             writer.write(conns[topic], ns, store.serialize_cdr(msg, types[topic]))
 

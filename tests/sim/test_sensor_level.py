@@ -240,6 +240,8 @@ def test_run_sensor_level_end_to_end_with_a_bag(tmp_path):
         topics = {c.topic: c for c in reader.connections}
         assert {"/tf", "/tf_static", "/kinect/color/image_raw", "/kinect/depth/image_raw",
                 "/kinect/color/camera_info", "/thermal/thermal/image_raw"} <= set(topics)
+        static_qos = topics["/tf_static"].ext.offered_qos_profiles  # ros2 bag play latches it
+        assert [q.durability.name for q in static_qos] == ["TRANSIENT_LOCAL"]
         counts = {t: c.msgcount for t, c in topics.items()}
         assert counts["/kinect/depth/image_raw"] == 4 and counts["/thermal/thermal/image_raw"] == 8
         conn = topics["/kinect/depth/image_raw"]

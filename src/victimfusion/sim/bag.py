@@ -10,6 +10,9 @@ What a robot would record, so a bag replay can be tested on it:
   ``/tf_static``: ``<sensor>`` → ``<sensor>_optical`` (REP-103), once per sensor.
 
 Image headers carry ``frame_id = <sensor>_optical`` and the frame's stamp.
+``/tf_static`` is recorded as offered transient_local (reliable, keep last
+:data:`LATCHED_DEPTH`), as tf2's static broadcaster offers it, so ``ros2 bag
+play`` latches it: a node started after the bag began still gets the mounts.
 Needs ``pip install victimfusion[ros]`` (rosbags).
 """
 
@@ -25,7 +28,29 @@ from ..geometry.camera import PinholeCamera
 from ..geometry.transforms import OPTICAL_TO_BODY, Transform
 from .sensor_level import RenderedFrame
 
-__all__ = ["RenderedBagWriter"]
+__all__ = ["LATCHED_DEPTH", "LATCHED_TOPICS", "RenderedBagWriter", "latched_qos"]
+
+#: The topics a robot publishes latched (transient_local), with the depth recorded for each
+LATCHED_DEPTH = 100  # tf2_ros' static listener's depth: every sensor's mount is kept
+LATCHED_TOPICS = {"/tf_static": LATCHED_DEPTH, "/map": 1}  # nav2's map server: depth 1
+
+
+def latched_qos(depth: int = LATCHED_DEPTH) -> list[Any]:
+    """The offered QoS of a latched topic in a rosbag2 connection (what ``ros2 bag play``
+    re-offers): reliable, transient_local, keep last ``depth``."""
+    from rosbags.interfaces import (
+        Qos,
+        QosDurability,
+        QosHistory,
+        QosLiveliness,
+        QosReliability,
+        QosTime,
+    )
+
+    never = QosTime(sec=0x7FFFFFFF, nsec=0xFFFFFFFF)  # rmw's "infinite" as ros2 bag writes it
+    return [Qos(QosHistory.KEEP_LAST, depth, QosReliability.RELIABLE,
+                QosDurability.TRANSIENT_LOCAL, never, never, QosLiveliness.AUTOMATIC, never,
+                False)]
 
 
 class RenderedBagWriter:
@@ -63,7 +88,9 @@ class RenderedBagWriter:
         conn = self._connections.get(topic)
         if conn is None:
             conn = self._connections[topic] = self.writer.add_connection(
-                topic, msgtype, typestore=self.typestore
+                topic, msgtype, typestore=self.typestore,
+                offered_qos_profiles=latched_qos(LATCHED_TOPICS[topic])
+                if topic in LATCHED_TOPICS else (),
             )
         return conn
 
