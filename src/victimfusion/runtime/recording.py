@@ -199,6 +199,7 @@ class Recording:
     def _wrap_mcap(self, path: Path) -> Path:
         """A plain MCAP file as a one-file ROS 2 bag: a folder with a link to it and a
         metadata.yaml made from the file's summary (what ``ros2 bag reindex`` writes)."""
+        from rosbags.rosbag2.metadata import dump_qos_v8
         from rosbags.rosbag2.storage_mcap import McapReader
 
         storage = McapReader(path.resolve())
@@ -218,7 +219,10 @@ class Recording:
                         "name": conn.topic,
                         "type": conn.msgtype,
                         "serialization_format": "cdr",
-                        "offered_qos_profiles": "",
+                        # as the file has them (a latched /tf_static is transient_local):
+                        # rosbags pairs the file's channels with these by their QoS too
+                        "offered_qos_profiles": dump_qos_v8(
+                            list(getattr(conn.ext, "offered_qos_profiles", []))),
                     },
                     "message_count": conn.msgcount,
                 })
