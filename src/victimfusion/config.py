@@ -625,6 +625,12 @@ class Ros2Config(_Config):
     connect: list[str] = Field(default_factory=list)
     markers_topic: str = Field(default="/victimfusion/markers", pattern=r"^(/[A-Za-z0-9_]+)+$")
     objects_topic: str = Field(default="/victimfusion/objects", pattern=r"^(/[A-Za-z0-9_]+)+$")
+    # An operator's decision (std_msgs/String, a Verification as JSON) from a ROS 2 station;
+    # its answer on verification_result_topic. "" turns verification over ROS 2 off.
+    verification_topic: str = Field(default="/victimfusion/verification",
+                                    pattern=r"^(?:(/[A-Za-z0-9_]+)+)?$")
+    verification_result_topic: str = Field(default="/victimfusion/verification/result",
+                                           pattern=r"^(/[A-Za-z0-9_]+)+$")
 
 
 class BusConfig(_Config):

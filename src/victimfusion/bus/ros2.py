@@ -44,7 +44,7 @@ from ..world import Update, WorldModel
 from . import rmw_zenoh as rz
 from .transport import Bus
 
-__all__ = ["Ros2Outputs", "Ros2SensorNode", "marker_array", "open_ros2"]
+__all__ = ["Ros2Outputs", "Ros2SensorNode", "Ros2Verification", "marker_array", "open_ros2"]
 
 IMAGE = "sensor_msgs/msg/Image"
 COMPRESSED = "sensor_msgs/msg/CompressedImage"
@@ -63,6 +63,10 @@ TF_STATIC_QOS = rz.Qos(durability="transient_local", depth=100)  # tf2_ros' Stat
 MAP_QOS = rz.Qos(durability="transient_local", depth=1)  # nav2 map_server's
 # victimfusion's outputs are latched: an RViz or `ros2 topic echo` started later gets the last
 OUTPUT_QOS = rz.Qos(durability="transient_local", depth=1)
+# an operator's decisions in, reliable; their answers out, reliable keep_all (rmw_zenoh's
+# BLOCK: an answer is never dropped on a congested link)
+REQUEST_QOS = rz.Qos(depth=10)
+ANSWER_QOS = rz.Qos(history="keep_all")
 
 
 class Ros2:
@@ -358,3 +362,80 @@ class Ros2Outputs(Sink):
 
     def finish(self, world: WorldModel, stats: RunStats) -> None:
         self._publish(world)
+
+
+# ----------------------------------------------------------------------------- verification in
+
+
+class Ros2Verification:
+    """An operator's decisions from a ROS 2 station, through the loop and journal of the console.
+
+    Each ``std_msgs/String`` on ``verification_topic`` holds one Verification as
+    JSON, as the console's page sends it: ``{"stamp": 12.0, "verification":
+    {"action": "add", "object": "object/2", "type": "verified_victim"}}`` (the
+    stamp may be left out: the world model's latest). ``request_id``, if given, is
+    echoed in the answer. The message goes to ``submit`` (the console's
+    :meth:`~victimfusion.runtime.merge.OperatorInbox.submit`: the loop takes it
+    between the other inputs and the journal records it before the answer goes
+    out); the answer, ``{"ok": true, "kind", "id", "request_id"}`` or ``{"ok":
+    false, "error", "request_id"}``, is a ``std_msgs/String`` on
+    ``verification_result_topic``, and the objects it changed are on the objects
+    topic after the fusion cycle it triggers. What is not a JSON object is
+    answered with the error; nothing raises in Zenoh's thread.
+
+    Args:
+        ros: The ROS 2 session (:func:`open_ros2`).
+        submit: Takes ``{"stamp", "verification"}``; returns a future of the
+            :class:`~victimfusion.world.Update` (or of its ``MessageError``).
+        stamp: The world model's latest stamp, for a request without one.
+        on_error: Gets one line per refused request (the node's status).
+    """
+
+    def __init__(self, ros: Ros2, submit: Any, stamp: Any = lambda: None,
+                 on_error: Any = None) -> None:
+        node, cfg = ros.node, ros.config
+        self.submit, self.stamp, self.on_error = submit, stamp, on_error or (lambda line: None)
+        self.results = node.publisher(cfg.verification_result_topic, STRING, ANSWER_QOS)
+        self.topic = cfg.verification_topic
+        self.n_requests = 0
+        node.subscription(self.topic, STRING, self._on_message, REQUEST_QOS,
+                          on_error=self.on_error)
+
+    def _answer(self, answer: dict[str, Any]) -> None:
+        T = rz.typestore().types
+        self.results.publish(T[STRING](data=json.dumps(answer, separators=(",", ":"))))
+
+    def _on_message(self, msg: Any, attachment: Any, cdr: bytes) -> None:
+        self.n_requests += 1
+        where = f"{self.topic} #{self.n_requests}"
+        try:
+            body = json.loads(msg.data)
+        except ValueError as exc:
+            return self._refuse(None, f"{where}: not JSON: {exc}")
+        if not isinstance(body, dict):
+            return self._refuse(None, f"{where}: expected a JSON object, got "
+                                      f"{type(body).__name__}")
+        request_id = body.get("request_id")
+        action = body.get("verification")
+        if not isinstance(action, dict):
+            return self._refuse(request_id, f"{where}: 'verification' must be an object "
+                                            "(action, type, object or position and radius, id)")
+        stamp = body.get("stamp")
+        stamp = stamp if stamp is not None else (self.stamp() or 0.0)
+        try:
+            future = self.submit({"stamp": stamp, "verification": action})
+        except VictimFusionError as exc:  # the run has ended
+            return self._refuse(request_id, f"{where}: {exc}")
+        future.add_done_callback(lambda f: self._done(f, request_id, where))
+
+    def _done(self, future: Any, request_id: Any, where: str) -> None:
+        try:
+            update = future.result()
+        except Exception as exc:  # the world model's MessageError: said, never raised
+            return self._refuse(request_id, f"{where}: {exc}")
+        self._answer({"ok": True, "kind": update.kind, "id": update.track_id,
+                      "stamp": update.stamp, "request_id": request_id})
+
+    def _refuse(self, request_id: Any, error: str) -> None:
+        self.on_error(error)
+        self._answer({"ok": False, "error": error, "request_id": request_id})

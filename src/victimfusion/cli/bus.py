@@ -115,6 +115,36 @@ def _resumed_world_config(run_dir: Path, cfg: Any) -> Any:
     return stored.model_copy(update={"bus": cfg.bus})
 
 
+def _journaled_inbox(cfg: Any, out_dir: Path | None, sinks: list[Sink]) -> tuple[Any, Path]:
+    """An operator inbox for the ROS 2 station's decisions of a run without a console: a
+    journal in the run folder (``--out``, or a new ``runs/live-...``) records every input
+    before the inbox's replies answer, as with the console (its sinks join ``sinks``)."""
+    from ..output import default_run_dir
+    from ..runtime.journal import Journal
+    from ..runtime.merge import OperatorInbox
+    from .console_cmd import config_document
+
+    out_dir = out_dir or default_run_dir("live")
+    inbox = OperatorInbox()
+    meta = {"command": "live", "source": {"kind": "bus"}, "config": config_document(cfg)}
+    sinks.extend([Journal(out_dir, meta), inbox.replies])
+    say(f"run folder: {out_dir} (the journal of the verifications from ROS 2)")
+    return inbox, out_dir
+
+
+def _pump(inbox: Any, world: Any) -> None:
+    """Move the inbox's inputs to the world node's loop until it stops (as the console's)."""
+
+    def pump() -> None:
+        while not world.stop.is_set():
+            item = inbox.get(0.1)
+            if item is not None:
+                world.submit(item)
+        inbox.close()
+
+    threading.Thread(target=pump, name="ros2-verification", daemon=True).start()
+
+
 def _run_world(world: Any, session: Any) -> Any:
     """``world.run()``, with the console attached when there is one (its URL printed first)."""
     if session is None:
@@ -182,6 +212,7 @@ def live(
         session = _console_session(cfg, out_dir, console_host, console_port, public_read, "live")
     bus = LocalBus()
     ros = None
+    operator = None  # the ROS 2 station's decisions without a console: their own inbox
     try:
         sinks = [*_world_sinks(out_dir, options), *(session.sinks() if session else [])]
         if ros2:
@@ -191,8 +222,18 @@ def live(
                 k: list(v) for k, v in (("listen", listen), ("connect", connect)) if v})
             ros = open_ros2(rcfg)
             sinks.append(Ros2Outputs(ros, cfg))
+            if rcfg.verification_topic and session is None:
+                operator, out_dir = _journaled_inbox(cfg, out_dir, sinks)
         world = WorldNode(bus, cfg, sinks, until_end=session is None and (
                           recording is not None or scenario is not None), report=say)
+        if ros is not None and ros.config.verification_topic:
+            from ..bus.ros2 import Ros2Verification
+
+            inbox = session.inbox if session is not None else operator
+            Ros2Verification(ros, inbox.submit, stamp=lambda: world.world.stamp,
+                             on_error=world.status.error)
+            if operator is not None:
+                _pump(operator, world)
         if ros is not None and recording is None and scenario is None:
             from ..bus.ros2 import Ros2SensorNode
 
