@@ -63,10 +63,11 @@ TF_STATIC_QOS = rz.Qos(durability="transient_local", depth=100)  # tf2_ros' Stat
 MAP_QOS = rz.Qos(durability="transient_local", depth=1)  # nav2 map_server's
 # victimfusion's outputs are latched: an RViz or `ros2 topic echo` started later gets the last
 OUTPUT_QOS = rz.Qos(durability="transient_local", depth=1)
-# an operator's decisions in, reliable; their answers out, reliable keep_all (rmw_zenoh's
-# BLOCK: an answer is never dropped on a congested link)
+# an operator's decisions in and their answers out: reliable, keep last 10 (congestion
+# control DROP: an answer is sent from the world model's loop, which must never block; the
+# objects topic and the journal keep what it said)
 REQUEST_QOS = rz.Qos(depth=10)
-ANSWER_QOS = rz.Qos(history="keep_all")
+ANSWER_QOS = rz.Qos(depth=10)
 
 
 class Ros2:
