@@ -327,3 +327,31 @@ def test_a_late_transient_local_subscription_gets_the_last_depth_samples_a_volat
         robot.close()
     assert latched == ["two", "three", "four"]  # the cache holds the QoS depth (2)
     assert volatile == ["four"]
+
+
+def test_a_latched_sample_of_a_publisher_that_joins_later_is_fetched_once():
+    """victimfusion subscribed first; a robot's node starts later and publishes its static tf
+    at once, before the subscription is routed to it: the late publisher is detected and
+    its cache asked (rmw_zenoh's detect_late_publishers), the sample arrives once."""
+    mine, theirs = _port(), _port()
+    victimfusion = _session(mine)
+    node = rz.RosNode(victimfusion, DOMAIN, "victimfusion")
+    got: list[str] = []
+    node.subscription("/tf_static_like", "std_msgs/msg/String",
+                      lambda m, a, cdr: got.append(m.data),
+                      rz.Qos(durability="transient_local", depth=100))
+    robot = _session(theirs, mine)  # joins now and publishes right away
+    talker = rz.RosNode(robot, DOMAIN, "robot_state_publisher")
+    try:
+        pub = talker.publisher("/tf_static_like", "std_msgs/msg/String",
+                               rz.Qos(durability="transient_local", depth=1))
+        pub.publish(_string("mounts"))
+        _wait(lambda: got, 10, "the late publisher's sample")
+        pub.publish(_string("mounts, again"))  # in sequence after it: any duplicate is before
+        _wait(lambda: got[-1] == "mounts, again", 10, "the next sample")
+    finally:
+        talker.close()
+        node.close()
+        robot.close()
+        victimfusion.close()
+    assert got == ["mounts", "mounts, again"]
