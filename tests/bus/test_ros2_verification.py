@@ -29,7 +29,25 @@ from victimfusion.runtime.journal import verification_records  # noqa: E402
 STRING = "std_msgs/msg/String"
 
 
-def test_a_ros2_station_adds_and_deletes_a_victim_through_the_loop_and_the_journal(tmp_path):
+def _console_objects(log_text: str) -> list[dict] | None:
+    """The objects the operator console's page shows (its URL and token from live's log)."""
+    import re
+    import urllib.request
+
+    found = re.search(r"console: (http://[^/]+)/\?token=(\S+)", log_text)
+    if found is None:
+        return None
+    req = urllib.request.Request(found.group(1) + "/api/state",
+                                 headers={"X-Token": found.group(2)})
+    with urllib.request.urlopen(req, timeout=10) as r:
+        return json.loads(r.read())["objects"]
+
+
+@pytest.mark.parametrize("console", [False, True], ids=["journal", "console"])
+def test_a_ros2_station_adds_and_deletes_a_victim_through_the_loop_and_the_journal(
+        tmp_path, console):
+    if console:
+        pytest.importorskip("fastapi")
     mine, theirs = _port(), _port()
     config = tmp_path / "robot.yaml"
     config.write_text(
@@ -56,8 +74,9 @@ def test_a_ros2_station_adds_and_deletes_a_victim_through_the_loop_and_the_journ
     T = rz.typestore().types
     log = tmp_path / "live.log"
     proc = subprocess.Popen([sys.executable, "-m", "victimfusion", "live", "-c", str(config),
-                             "--out", str(run_dir)], env=ENV, stdout=log.open("w"),
-                            stderr=subprocess.STDOUT)
+                             "--out", str(run_dir),
+                             *(["--console", "--port", "0"] if console else [])],
+                            env=ENV, stdout=log.open("w"), stderr=subprocess.STDOUT)
 
     def send(body) -> None:
         request.publish(T[STRING](data=body if isinstance(body, str) else json.dumps(body)))
@@ -99,6 +118,9 @@ def test_a_ros2_station_adds_and_deletes_a_victim_through_the_loop_and_the_journ
         (victim,) = [o for o in doc["objects"] if track in o["tracks"]]
         assert victim["type"] == "verified_victim"  # the object the verification makes
         assert victim["position"] == pytest.approx([1.0, 2.0, 0.5])
+        if console:  # the console's page shows the ROS 2 station's decision: the same loop
+            wait(lambda: any(track in o.get("tracks", []) for o in
+                             _console_objects(log.read_text()) or []), "it on the page")
         # bad input: answered by name, the node goes on
         send("not json at all")
         send({"request_id": "bad-1", "verification": {"action": "delete"}})
