@@ -57,3 +57,30 @@ def test_char_is_uint8_as_the_msg_to_idl_adapter_has_it():
     assert field["type"]["type_id"] == 3  # FIELD_TYPE_UINT8, not FIELD_TYPE_CHAR (13)
     # rosbags' own hasher keeps char as 13: it differs from rosidl's where ours agrees
     assert _store().hash_rihs01("std_msgs/msg/Char") != DATA["hashes"]["std_msgs/msg/Char"]
+
+
+def _has_char(store, name: str, seen: set[str]) -> bool:
+    """Whether ``name`` or a type it refers to has a ``char`` field (array or sequence too)."""
+    from rosbags.interfaces import Nodetype
+
+    if name in seen:
+        return False
+    seen.add(name)
+    for _, (node, rest) in store.fielddefs[name][1]:
+        while node in (Nodetype.ARRAY, Nodetype.SEQUENCE):
+            (node, rest), _ = rest
+        if (node == Nodetype.BASE and rest[0] == "char") or (
+                node == Nodetype.NAME and _has_char(store, str(rest), seen)):
+            return True
+    return False
+
+
+def test_every_jazzy_message_hashes_as_rosbags_unless_it_holds_a_char():
+    """rosbags' hasher and this one differ exactly in `char` (13 there, uint8 here): over the
+    whole Jazzy type store, the two agree on every type without a char field, on none with."""
+    store = rz.typestore()
+    names = [n for n in store.fielddefs if "/msg/" in n]
+    with_char = {n for n in names if _has_char(store, n, set())}
+    assert "std_msgs/msg/Char" in with_char and len(names) > 100
+    for name in names:
+        assert (rz.type_hash(name) == store.hash_rihs01(name)) == (name not in with_char), name
