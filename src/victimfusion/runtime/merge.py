@@ -34,7 +34,14 @@ from ..world import Update, WorldModel
 from .loop import Input, RunStats, Sink
 from .pacing import Pacer, input_stamp
 
-__all__ = ["OPERATOR_WHERE", "InboxClosed", "MergedSource", "OperatorInbox", "with_operator"]
+__all__ = [
+    "OPERATOR_WHERE",
+    "InboxClosed",
+    "MergedSource",
+    "OperatorInbox",
+    "decision_reply",
+    "with_operator",
+]
 
 #: ``where`` of the operator's inputs: ``operator#1``, ``operator#2``, ...
 OPERATOR_WHERE = "operator#"
@@ -44,14 +51,35 @@ class InboxClosed(VictimFusionError):
     """The run has ended: the operator's message was not taken."""
 
 
+def decision_reply(update: Update, objects: Iterable[Any] | None = None) -> dict[str, Any]:
+    """The one answer to an operator's decision, at every door (console, bus, team station):
+    ``{"ok": true, "kind", "id", "stamp", "objects"}`` with the objects that hold the
+    verification track (``objects``: those to look in; default the update's)."""
+    found = update.objects if objects is None else objects
+    return {
+        "ok": True,
+        "kind": update.kind,
+        "id": update.track_id,
+        "stamp": update.stamp,
+        "objects": [{"id": o.id, "type": o.type, "tracks": list(o.tracks)}
+                    for o in found or () if update.track_id in o.tracks],
+    }
+
+
 class OperatorInbox:
     """A thread-safe queue of the operator's messages and the futures of their results.
+
+    Args:
+        resolve: Turns what the operator sent (a map point of the console's map, an
+            object id) into the message the world model takes; called as the run takes
+            each message (:meth:`get`), not by the web server. None: taken as sent.
 
     Attributes:
         replies: The sink that resolves the futures (add it to the loop's sinks).
     """
 
-    def __init__(self) -> None:
+    def __init__(self, resolve: Callable[[dict[str, Any]], dict[str, Any]] | None = None) -> None:
+        self.resolve = resolve
         self._queue: queue.Queue[Input] = queue.Queue()
         self._pending: dict[str, Future[Update]] = {}
         self._lock = threading.Lock()
@@ -87,10 +115,14 @@ class OperatorInbox:
         """The next message, waiting at most ``timeout`` seconds (0: do not wait); None if none."""
         try:
             if timeout is not None and timeout <= 0.0:
-                return self._queue.get_nowait()
-            return self._queue.get(timeout=timeout)
+                item = self._queue.get_nowait()
+            else:
+                item = self._queue.get(timeout=timeout)
         except queue.Empty:
             return None
+        if self.resolve is not None and isinstance(item.message, dict):
+            item = Input(item.where, message=self.resolve(item.message))
+        return item
 
     def close(self) -> None:
         """No more messages: the merged source ends when the queue is empty."""
