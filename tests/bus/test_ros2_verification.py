@@ -2,9 +2,10 @@
 
 ``victimfusion live --ros2`` runs as its own process on loopback; the test is the
 ROS 2 station (an rmw_zenoh node of its own): it publishes Verifications on
-``/victimfusion/verification``, reads the answers on ``/victimfusion/verification/
-result`` and the objects on ``/victimfusion/objects``; the journal in the run folder
-has each accepted decision, as with the console.
+``/victimfusion/verification`` with the run's decision token, reads the answers on
+``/victimfusion/verification/result`` and the objects on ``/victimfusion/objects``;
+the journal in the run folder has each accepted decision, as with the console; a
+decision without the token is refused and never journaled.
 """
 
 from __future__ import annotations
@@ -73,12 +74,16 @@ def test_a_ros2_station_adds_and_deletes_a_victim_through_the_loop_and_the_journ
     request = station.publisher("/victimfusion/verification", STRING)
     T = rz.typestore().types
     log = tmp_path / "live.log"
+    env = {**ENV, "VICTIMFUSION_TOKEN": "ros2-station-secret"}
     proc = subprocess.Popen([sys.executable, "-m", "victimfusion", "live", "-c", str(config),
                              "--out", str(run_dir),
                              *(["--console", "--port", "0"] if console else [])],
-                            env=ENV, stdout=log.open("w"), stderr=subprocess.STDOUT)
+                            env=env, stdout=log.open("w"), stderr=subprocess.STDOUT)
+    token = "ros2-station-secret"  # the run's decision token (with --console: the console's)
 
-    def send(body) -> None:
+    def send(body, with_token: bool = True) -> None:
+        if isinstance(body, dict) and with_token:
+            body = {**body, "token": token}
         request.publish(T[STRING](data=body if isinstance(body, str) else json.dumps(body)))
 
     def answer(request_id):
@@ -99,6 +104,21 @@ def test_a_ros2_station_adds_and_deletes_a_victim_through_the_loop_and_the_journ
                            f"@ros2_lv/{DOMAIN}/**", timeout=1.0))
 
         wait(listening, "victimfusion's subscription to the verification topic")
+        if console:
+            import re
+
+            token = wait(lambda: re.search(r"console: http://[^/]+/\?token=(\S+)",
+                                           log.read_text()), "the console's URL").group(1)
+        # without the run's token, or with another: refused at the door, never journaled
+        send({"request_id": "anon", "verification": {
+            "action": "add", "type": "verified_victim", "position": [0.0, 0.0, 0.0],
+            "radius": 0.3}}, with_token=False)
+        anon = wait(lambda: answer("anon"), "the answer to the decision without the token")
+        assert anon["ok"] is False and "no token" in anon["error"], anon
+        send({"request_id": "wrong", "token": "guess", "verification": {
+            "action": "delete", "id": "verified_victim/1"}}, with_token=False)
+        wrong = wait(lambda: answer("wrong"), "the answer to the wrong token")
+        assert wrong["ok"] is False and "wrong token" in wrong["error"], wrong
         add = {"request_id": "add-1", "stamp": 5.0, "verification": {
             "action": "add", "type": "verified_victim", "position": [1.0, 2.0, 0.5],
             "radius": 0.3}}
@@ -107,6 +127,7 @@ def test_a_ros2_station_adds_and_deletes_a_victim_through_the_loop_and_the_journ
         assert ok["ok"] is True and ok["kind"] == "verification_add", ok
         track = ok["id"]
         assert track.startswith("verified_victim/")
+        assert [o["type"] for o in ok["objects"]] == ["verified_victim"]  # every door's reply
 
         def on_objects(present: bool):
             with lock:
@@ -127,7 +148,7 @@ def test_a_ros2_station_adds_and_deletes_a_victim_through_the_loop_and_the_journ
         bad = wait(lambda: answer("bad-1"), "the answer to the bad delete")
         assert bad["ok"] is False and "needs the id" in bad["error"], bad
         with lock:
-            assert any(a["ok"] is False and "not JSON" in a["error"] for a in answers)
+            assert any(a["ok"] is False and "not a JSON object" in a["error"] for a in answers)
         send({"request_id": "del-1", "verification": {"action": "delete", "id": track}})
         deleted = wait(lambda: answer("del-1"), "the answer to the delete")
         assert deleted["ok"] is True and deleted["kind"] == "verification_delete", deleted

@@ -371,31 +371,39 @@ class Ros2Outputs(Sink):
 class Ros2Verification:
     """An operator's decisions from a ROS 2 station, through the loop and journal of the console.
 
-    Each ``std_msgs/String`` on ``verification_topic`` holds one Verification as
-    JSON, as the console's page sends it: ``{"stamp": 12.0, "verification":
+    Each ``std_msgs/String`` on ``verification_topic`` holds one decision as JSON,
+    as the bus takes it (:mod:`~victimfusion.bus.authority`): the run's decision
+    token and a Verification, ``{"token": "...", "stamp": 12.0, "verification":
     {"action": "add", "object": "object/2", "type": "verified_victim"}}`` (the
     stamp may be left out: the world model's latest). ``request_id``, if given, is
-    echoed in the answer. The message goes to ``submit`` (the console's
-    :meth:`~victimfusion.runtime.merge.OperatorInbox.submit`: the loop takes it
-    between the other inputs and the journal records it before the answer goes
-    out); the answer, ``{"ok": true, "kind", "id", "request_id"}`` or ``{"ok":
-    false, "error", "request_id"}``, is a ``std_msgs/String`` on
-    ``verification_result_topic``, and the objects it changed are on the objects
-    topic after the fusion cycle it triggers. What is not a JSON object is
-    answered with the error; nothing raises in Zenoh's thread.
+    echoed in the answer. Without the token, or with another, the decision is
+    refused at this door by the bus's :class:`~victimfusion.bus.authority.
+    DecisionAuthority` (it never reaches the loop or the journal). A decision
+    with it goes to ``submit`` (an :meth:`~victimfusion.runtime.merge.OperatorInbox.
+    submit`, the console's when there is one: the loop takes it between the other
+    inputs and the journal records it before the answer goes out). The answer is a
+    ``std_msgs/String`` on ``verification_result_topic``: the one of every door
+    (:func:`~victimfusion.runtime.merge.decision_reply`, ``{"ok": true, "kind",
+    "id", "stamp", "objects"}``) or ``{"ok": false, "error"}``, with
+    ``request_id``; the objects it changed are on the objects topic after the
+    fusion cycle it triggers. Nothing raises in Zenoh's thread.
 
     Args:
         ros: The ROS 2 session (:func:`open_ros2`).
         submit: Takes ``{"stamp", "verification"}``; returns a future of the
             :class:`~victimfusion.world.Update` (or of its ``MessageError``).
+        token: The run's decision token (the world node's :attr:`token`).
         stamp: The world model's latest stamp, for a request without one.
         on_error: Gets one line per refused request (the node's status).
     """
 
-    def __init__(self, ros: Ros2, submit: Any, stamp: Any = lambda: None,
+    def __init__(self, ros: Ros2, submit: Any, token: str, stamp: Any = lambda: None,
                  on_error: Any = None) -> None:
+        from .authority import DecisionAuthority
+
         node, cfg = ros.node, ros.config
         self.submit, self.stamp, self.on_error = submit, stamp, on_error or (lambda line: None)
+        self.authority = DecisionAuthority(token, self.on_error)
         self.results = node.publisher(cfg.verification_result_topic, STRING, ANSWER_QOS)
         self.topic = cfg.verification_topic
         self.n_requests = 0
@@ -407,16 +415,23 @@ class Ros2Verification:
         self.results.publish(T[STRING](data=json.dumps(answer, separators=(",", ":"))))
 
     def _on_message(self, msg: Any, attachment: Any, cdr: bytes) -> None:
+        from .transport import Request
+
         self.n_requests += 1
         where = f"{self.topic} #{self.n_requests}"
         try:
             body = json.loads(msg.data)
-        except ValueError as exc:
-            return self._refuse(None, f"{where}: not JSON: {exc}")
-        if not isinstance(body, dict):
-            return self._refuse(None, f"{where}: expected a JSON object, got "
-                                      f"{type(body).__name__}")
-        request_id = body.get("request_id")
+        except ValueError:
+            body = None
+        request_id = body.get("request_id") if isinstance(body, dict) else None
+
+        def refused(data: bytes) -> None:  # the authority's answer, with the request's id
+            self._answer({**json.loads(data), "request_id": request_id})
+
+        checked = self.authority.check(Request(where, msg.data.encode(), refused, lambda: None))
+        if checked is None:
+            return
+        body = json.loads(checked.payload)  # a JSON object, its token taken out
         action = body.get("verification")
         if not isinstance(action, dict):
             return self._refuse(request_id, f"{where}: 'verification' must be an object "
@@ -430,12 +445,13 @@ class Ros2Verification:
         future.add_done_callback(lambda f: self._done(f, request_id, where))
 
     def _done(self, future: Any, request_id: Any, where: str) -> None:
+        from ..runtime.merge import decision_reply
+
         try:
             update = future.result()
         except Exception as exc:  # the world model's MessageError: said, never raised
             return self._refuse(request_id, f"{where}: {exc}")
-        self._answer({"ok": True, "kind": update.kind, "id": update.track_id,
-                      "stamp": update.stamp, "request_id": request_id})
+        self._answer({**decision_reply(update), "request_id": request_id})
 
     def _refuse(self, request_id: Any, error: str) -> None:
         self.on_error(error)

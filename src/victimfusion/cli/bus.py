@@ -246,10 +246,16 @@ def live(
             from ..bus.ros2 import Ros2Verification
 
             inbox = session.inbox if session is not None else operator
-            Ros2Verification(ros, inbox.submit, stamp=lambda: world.world.stamp,
+            Ros2Verification(ros, inbox.submit, world.token, stamp=lambda: world.world.stamp,
                              on_error=world.status.error)
             if operator is not None:
                 _pump(operator, world)
+            if world.token_made and session is None:
+                from ..bus.authority import TOKEN_ENV
+
+                out.print(f"decisions from ROS 2 ({ros.config.verification_topic}) need the "
+                          f"token {world.token} (or set ${TOKEN_ENV})", highlight=False,
+                          markup=False, soft_wrap=True)
         if ros is not None and recording is None and scenario is None:
             from ..bus.ros2 import Ros2SensorNode
 
