@@ -125,10 +125,24 @@ def classify_evidence(
     face size) that the type has a band for, eq. (E3): ``log P(A | o)``. The
     scores are the posteriors (they sum to 1). Ties go to the type listed first.
 
+    Evidence is asymmetric (E4): for a feature type in the object type's
+    ``optional`` (a sign it need not show: a victim's motion, voice, CO2 out
+    of the sensor's reach), the term is the larger of E1 with the type's
+    presence and E1 with the lowest presence any type has ("absent"). Looks
+    that saw nothing then never score the type below a type without the sign,
+    while sightings still count for it: adding any number of empty looks of
+    such a sign never moves a face + body-heat object out of the victim types
+    (tests/fusion/test_asymmetric_evidence.py).
+
     Returns:
         (best object type, posterior per object type; 0 for the operator's types).
     """
     names = evidence_object_types(config)
+    # The "absent" presence of each feature type: the lowest any object type has.
+    absent = {
+        ftype: min(config.object_types[n].presence_of(ftype) for n in names)
+        for ftype in evidence
+    }
     logp: dict[str, float] = {}
     for name in names:
         obj = config.object_types[name]
@@ -137,9 +151,19 @@ def classify_evidence(
             ft = config.feature_types.get(ftype)
             if ft is None or ft.verification:
                 continue
-            total += feature_log_likelihood(
+            term = feature_log_likelihood(
                 looks, seen, obj.presence_of(ftype), ft.detection_rate, ft.false_alarm_rate
             )
+            if ftype in obj.optional:
+                # Asymmetric evidence (E4): a sign this type need not show is scored
+                # as present or as absent, whichever explains the looks better.
+                term = max(
+                    term,
+                    feature_log_likelihood(
+                        looks, seen, absent[ftype], ft.detection_rate, ft.false_alarm_rate
+                    ),
+                )
+            total += term
         for attr, value in (attributes or {}).items():
             band = obj.attributes.get(attr)  # type: ignore[call-overload]
             if band is not None:

@@ -302,6 +302,14 @@ class ObjectTypeConfig(_Config):
     attributes: dict[Literal["temperature_c", "size_m"], AttributeBand] = Field(
         default_factory=dict
     )
+    optional: tuple[str, ...] = Field(
+        default=(),
+        description=(
+            "Feature types an object of this type need not show (a victim's motion, voice, "
+            "CO2 beyond the sensor's reach, a hole): looks that do not see them never count "
+            "against the type (classify.method evidence; asymmetric evidence)."
+        ),
+    )
 
     def presence_of(self, feature_type: str) -> float:
         """pi_o,X: the configured presence, or 0.9 / 0.3 / 0.05 by the Table 4.1 weight's sign."""
@@ -731,6 +739,12 @@ class Config(_Config):
                     f"object_types.{name}.weights: unknown feature type(s) {unknown}; "
                     f"known: {sorted(self.feature_types)}"
                 )
+            unknown = sorted(set(obj.optional) - set(self.feature_types))
+            if unknown:
+                raise ValueError(
+                    f"object_types.{name}.optional: unknown feature type(s) {unknown}; "
+                    f"known: {sorted(self.feature_types)}"
+                )
         return self
 
     # ------------------------------------------------------------------ helpers
@@ -970,6 +984,12 @@ def _drop_references_to_removed_types(default: dict, user: dict, merged: dict) -
         own = mine.get("weights") if isinstance(mine, dict) else None
         own = own if isinstance(own, dict) else {}
         obj["weights"] = {k: v for k, v in obj["weights"].items() if k not in removed or k in own}
+        if isinstance(obj.get("optional"), list | tuple):
+            own_optional = mine.get("optional") if isinstance(mine, dict) else None
+            own_optional = own_optional if isinstance(own_optional, list | tuple) else ()
+            obj["optional"] = [
+                k for k in obj["optional"] if k not in removed or k in own_optional
+            ]
     if isinstance(objects, dict):
         # A default object type whose evidence is gone (the `motion` object type
         # without the motion feature type) goes too.

@@ -75,8 +75,15 @@ object_types:
                  weights: {co2: -1.0, sound: -1.0}, prior: 0.5}
   hole:         {presence: {face: 0.05, heat: 0.05, hole: 0.9,  motion: 0.05, qr: 0.05,
                             co2: 0.05, sound: 0.05}}
+  # `optional` (asymmetric evidence, E4): the signs a victim need not show. An
+  # unconscious victim does not move or call, and its CO2 reaches the robot's
+  # sensor only from close by; it need not lie in a hole. Looks that saw none
+  # of them never count against a victim (classify.py); the contrary evidence
+  # is what the place must show from where the robot stood: body heat in a
+  # thermal view, a face where a camera looked.
   victim:       {presence: {face: 0.7,  heat: 0.9,  hole: 0.3,  motion: 0.5,  qr: 0.05,
                             co2: 0.6, sound: 0.3},
+                 optional: [motion, co2, sound, hole],
                  weights: {co2: 0.5, sound: 0.5}, prior: 0.5,
                  # Physical attributes (E3): a body is 28-38 C at the skin seen through
                  # clothes (a heating pad up to 41 C), a face (adult or doll) 0.08-0.28 m
@@ -103,6 +110,7 @@ object_types:
     weights: {face: -2.0, heat: 0.5, hole: 0.0, motion: 0.0, qr: -2.0, co2: 0.5, sound: 1.0,
               verified_victim: -5.0, false_victim: -5.0}
     presence: {face: 0.05, heat: 0.3, hole: 0.3, motion: 0.2, qr: 0.05, co2: 0.6, sound: 0.9}
+    optional: [motion, co2, sound, hole]
     prior: 0.5
     color: [1.0, 0.5, 1.0]
   co2_source:
