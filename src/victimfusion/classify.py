@@ -175,7 +175,26 @@ def classify_evidence(
     for name, v in logp.items():
         scores[name] = math.exp(v - top) / norm
     best = max(names, key=lambda n: logp[n])  # first listed wins a tie
-    return best, scores
+    return recall_operating_point(config, best, scores), scores
+
+
+def recall_operating_point(config: Config, best: str, scores: Mapping[str, float]) -> str:
+    """``classify.possible_victim_at``: an uncertain place is a possible victim, never silence.
+
+    A missed victim costs a life, a false possible victim a look by the
+    operator: when the victim types together hold at least
+    ``possible_victim_at`` of the posterior but another type is the single
+    best (body heat and CO2 where no face was seen: heat source 0.28,
+    possible victim 0.28, victim 0.27), the object is reported as
+    ``possible_victim_type``.
+    """
+    at = config.classify.possible_victim_at
+    victims = config.classify.victim_types
+    if at is None or best in victims:
+        return best
+    if sum(scores.get(n, 0.0) for n in victims) >= at:
+        return config.classify.possible_victim_type
+    return best
 
 
 def _logaddexp(a: float, b: float) -> float:

@@ -409,6 +409,25 @@ class ClassifyConfig(_Config):
     # eq. 4.9 score d / (radius_track + radius_feature) is below this (1.5:
     # the new-track gate of 4.3, "the same place" for the trackers).
     evidence_score: float = Field(default=1.5, gt=0.0)
+    possible_victim_at: float | None = Field(
+        default=None,
+        gt=0.0,
+        le=1.0,
+        description=(
+            "Operating point for recall (method evidence): an object whose best type is not "
+            "one of victim_types but whose victim_types' posteriors sum to at least this is "
+            "reported as possible_victim_type, for the operator to look at. None: the best "
+            "type as it is."
+        ),
+    )
+    possible_victim_type: str = Field(
+        default="possible_victim",
+        description="The object type an uncertain place is reported as (possible_victim_at).",
+    )
+    victim_types: tuple[str, ...] = Field(
+        default=("victim", "possible_victim"),
+        description="The object types that stand for a person (possible_victim_at).",
+    )
 
 
 class MessagesConfig(_Config):
@@ -731,6 +750,15 @@ class Config(_Config):
             if a in row:
                 raise ValueError(
                     f"fusion.pair_distances.{a}.{a}: a pair needs two feature types"
+                )
+        if self.classify.possible_victim_at is not None:
+            wanted = {self.classify.possible_victim_type, *self.classify.victim_types}
+            missing = sorted(wanted - set(self.object_types))
+            if missing:
+                raise ValueError(
+                    f"classify.possible_victim_at needs the object type(s) {missing} "
+                    f"(classify.possible_victim_type / victim_types); known: "
+                    f"{sorted(self.object_types)}"
                 )
         for name, obj in self.object_types.items():
             unknown = sorted(set(obj.weights) - set(self.feature_types))

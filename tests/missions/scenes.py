@@ -97,3 +97,42 @@ def silent_victim(dwell: float = 40.0) -> dict[str, Any]:
     objects = [{"name": "Person 1", "type": "unconscious", "position": [3.0, 0.3, 0.3]}]
     return scene("silent-victim", types, objects,
                  [{"position": [3.0, 2.8], "dwell": dwell, "yaw_deg": -90}])
+
+
+def trapped_victim(seed: int = 5, calls: bool = True, co2_ppm: float = 2000.0) -> dict[str, Any]:
+    """Class 4: a victim under rubble, its face hidden: seen only as body heat, smelled (CO2)
+    and, when ``calls``, heard. The robot drives past with a stop and turns towards it."""
+    signs: dict[str, Any] = {"co2": {"excess_ppm": co2_ppm, "decay_length_m": 1.2,
+                                     "rise_time_s": 20.0}}  # fmt: skip
+    if calls:
+        signs["voice"] = {"level_dbfs": -20.0, "call_every_s": 6.0, "call_length_s": 1.5}
+    types = {"trapped": {"type": "victim", "features": [heat(0.7, 34.0, (0.0, 0.0, 0.0), 0.2)],
+                         "life_signs": signs}}  # fmt: skip
+    objects = [{"name": "Person 1", "type": "trapped", "position": [3.0, 0.4, 0.15]}]
+    waypoints = [
+        {"position": [2.0, 1.8], "speed": 0.4},
+        {"position": [2.8, 1.3], "speed": 0.4, "dwell": 10.0, "yaw_deg": -80},
+        {"position": [4.5, 1.8], "speed": 0.5, "dwell": 4.0, "yaw_deg": -120},
+        {"position": [5.2, 2.5], "speed": 0.5},
+    ]
+    return scene("trapped-victim", types, objects, waypoints, start=(0.8, 1.8), yaw_deg=-30.0,
+                 seed=seed)
+
+
+def open_side_caller(seed: int = 5) -> dict[str, Any]:
+    """Class 4's false possible victims: a calling victim in a room whose north side is open;
+    the robot, facing the opening, hears it from behind (a microphone pair cannot tell front
+    from back), so the bearing points out of the site."""
+    types = {"caller": {"type": "victim", "features": [face(), heat()],
+                        "life_signs": {"voice": {"level_dbfs": -20.0, "call_every_s": 4.0,
+                                                 "call_length_s": 2.0}}}}  # fmt: skip
+    objects = [{"name": "Person 1", "type": "caller", "position": [3.0, 0.3, 0.3]}]
+    map_ = room()
+    map_["walls"] = [w for w in map_["walls"] if w["start"] != [6.0, 5.0]]  # no north wall
+    waypoints = [
+        {"position": [3.0, 2.2], "dwell": 12.0, "yaw_deg": -90},
+        {"position": [3.0, 3.6], "speed": 0.4, "dwell": 15.0, "yaw_deg": 60},
+        {"position": [3.0, 3.6], "dwell": 15.0, "yaw_deg": 120},
+    ]
+    return scene("open-side-caller", types, objects, waypoints, start=(3.0, 2.2), map_=map_,
+                 seed=seed)

@@ -52,7 +52,9 @@ def _victim_line(evaluation: dict[str, Any]) -> str:
         f"[bold]{v['false_victims']} false victims[/]{f' ({false})' if false else ''}, "
         f"[bold]{v['missed_detectable_victims']} missed detectable victims[/]"
         f" ({v['missed_victims']} missed{': ' + missed if missed else ''}), "
-        f"{v['duplicate_victims']} duplicates; {v['found_victims']}/{v['true_victims']} found "
+        f"{v['duplicate_victims']} duplicates; {v['found_victims']}/{v['true_victims']} found; "
+        f"{v.get('possible_victims', 0)} possible victims beside the victims "
+        f"({v.get('false_possible_victims', 0)} at no victim) "
         f"(profile {evaluation.get('profile')})"
     )
 

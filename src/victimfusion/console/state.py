@@ -42,8 +42,9 @@ PATH_STEP_M = 0.05
 TRACKS_REFRESH_S = 0.5
 #: Largest side of an evidence crop, pixels.
 CROP_MAX_PX = 160
-#: Object types that are victims the operator must look at first.
-VICTIM_TYPES = ("victim",)
+#: Object types that are victims the operator must look at first (a possible victim
+#: is a place a team must go to look: an uncertain place is never silence).
+VICTIM_TYPES = ("victim", "possible_victim")
 
 
 def rgb_hex(rgb: Sequence[float]) -> str:

@@ -11,6 +11,10 @@
 # verified an object).
 classify:
   method: evidence
+  # The operating point favours recall (classify.py, recall_operating_point): an
+  # object whose victim types hold a third of the posterior or more is at least a
+  # possible_victim for the operator (a miss costs more than twice a false look).
+  possible_victim_at: 0.33
 
 # Track merging (tracking/merge.py): two tracks of one type whose centres stay
 # within 1.5 summed radii (eq. 4.9 score below max_score, the new-track gate:

@@ -23,7 +23,10 @@ The field of view is a ``sphere`` of ``max_range_m``. Where the feature goes:
   ray is cast through the occupancy map like a heat blob's (4.1.2,
   :func:`~victimfusion.detectors.placement.place_along_rays`); its hit places
   the feature, with radius ``distance · tan(bearing_sigma_deg)`` (at least
-  ``min_radius_m``). Without a hit, ``default_distance_m`` along the ray.
+  ``min_radius_m``). Without a hit, ``default_distance_m`` along the ray, but
+  only where the map says something can be: a ray that leaves the map first
+  places nothing, one that enters unexplored cells first places the voice
+  where they begin.
 """
 
 from __future__ import annotations
@@ -34,7 +37,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from ..errors import DetectorError
+from ..errors import DetectorError, VictimFusionError
 from ..messages import Feature, SphereFov
 from .base import Detection, SampleDetector, SensorSettings, register_detector
 from .placement import place_along_rays
@@ -164,6 +167,41 @@ def array_bearing(
     return cos_t * u + math.sqrt(max(0.0, 1.0 - cos_t * cos_t)) * front
 
 
+def _within_map(
+    placed: tuple[np.ndarray, float] | None,
+    centre: np.ndarray,
+    direction: np.ndarray,
+    raycaster: Any,
+    max_range_m: float,
+) -> tuple[np.ndarray, float] | None:
+    """A bearing placed only where the map says something can be.
+
+    Where the cast found no wall, :func:`place_along_rays` puts the voice
+    ``default_distance_m`` along the ray. If the ray leaves the map (its
+    border) before that, nothing is known to be there: no feature (a voice
+    bearing through an open side must not make a possible victim outside the
+    site). If it enters unexplored cells before that, the voice is put where
+    they begin (something can be there). Without a map, as placed.
+    """
+    if placed is None or raycaster is None:
+        return placed
+    try:
+        hit = raycaster.cast(np.asarray(centre, float), np.asarray(direction, float), max_range_m)
+    except VictimFusionError:
+        return placed
+    kind = getattr(hit, "kind", None)
+    kind = str(getattr(kind, "value", None) or getattr(kind, "name", None) or kind).lower()
+    if hit is None or kind not in ("border", "unknown"):
+        return placed
+    distance = float(hit.distance)
+    if distance >= placed[1]:
+        return placed
+    if kind == "border":
+        return None
+    unit = np.asarray(direction, float) / float(np.linalg.norm(direction))
+    return np.asarray(centre, float) + unit * distance, distance
+
+
 @register_detector
 class SoundDetector(SampleDetector):
     """A voice above the noise floor; with two microphones its bearing (see the module)."""
@@ -277,6 +315,7 @@ class SoundDetector(SampleDetector):
         placed = place_along_rays(
             centre, direction, sample.raycaster, s.max_range_m, s.default_distance_m
         )[0]
+        placed = _within_map(placed, centre, direction, sample.raycaster, s.max_range_m)
         if placed is None:
             return None
         point, distance = placed

@@ -138,6 +138,7 @@ def victim_counts(
             }
         )
     false_ids = [o["id"] for o in per_object if o["verdict"] == "false_victim"]
+    possible = [o for o in per_object if o["type"] == "possible_victim"]
     duplicate_ids = [o["id"] for o in per_object if o["verdict"] == "duplicate_victim"]
     return {
         "true_victims": len(victims),
@@ -147,6 +148,9 @@ def victim_counts(
         "missed_victims": len(missed),
         "missed_detectable_victims": sum(1 for m in missed if m["detectable"]),
         "duplicate_victims": len(duplicate_ids),
+        # possible victims reported, and those with no true victim within reach
+        "possible_victims": len(possible),
+        "false_possible_victims": sum(1 for o in possible if o["verdict"] == "false_victim"),
         "false_victim_ids": false_ids,
         "duplicate_victim_ids": duplicate_ids,
         "missed": missed,

@@ -165,7 +165,7 @@
       const html = infoHtml(o);
       if (html !== it.infoHtml) { it.info.innerHTML = html; it.infoHtml = html; }
       it.li.dataset.type = o.type;
-      it.li.className = (o.type === "victim" ? "urgent" : "") + (S.selected === o.id ? " selected" : "");
+      it.li.className = (o.type === "victim" || o.type === "possible_victim" ? "urgent" : "") + (S.selected === o.id ? " selected" : "");
       it.li.style.borderLeftColor = o.color;
       const [confirm, reject, undo] = it.buttons.querySelectorAll("button");
       const fixed = o.undecidable.length > 0; // the server would refuse (fusion rules, 4.4)
