@@ -136,3 +136,34 @@ def open_side_caller(seed: int = 5) -> dict[str, Any]:
     ]
     return scene("open-side-caller", types, objects, waypoints, start=(3.0, 2.2), map_=map_,
                  seed=seed)
+
+
+def hot_decoys() -> dict[str, Any]:
+    """Class 5: a person in front of a wall that holds a radiator (60 C), an engine (75 C),
+    a hot pipe (85 C) and sunlit rubble (30 C); a sensor-level scenario (rendered frames)."""
+    return {
+        "name": "hot-decoys", "seed": 3, "duration": 1.0,
+        "map": {"resolution": 0.05, "bounds": [-1.0, -2.0, 3.5, 2.0], "walls": [
+            {"start": [-0.9, -1.9], "end": [3.4, -1.9]}, {"start": [3.4, -1.9], "end": [3.4, 1.9]},
+            {"start": [3.4, 1.9], "end": [-0.9, 1.9]}, {"start": [-0.9, 1.9], "end": [-0.9, -1.9]},
+            {"start": [2.6, -1.6], "end": [2.6, 1.6]}]},
+        "feature_types": {"face": {"type": "face"}, "heat": {"type": "heat"}},
+        "object_types": {"person": {"type": "victim", "features": [
+            {"feature": "face", "probability": 1.0, "radius": 0.1}]}},
+        "robots": [{"name": "robot", "position": [0.0, 0.0], "sensors": [
+            {"name": "thermal", "rate_hz": 2.0, "view_distance": 4.0, "view_angle_deg": 57.0,
+             "v_fov_deg": 43.0, "height": 0.5, "detectors": ["heat"]}]}],
+        "arena": {
+            "walls_from_map": 1.4,
+            "victims": [{"name": "Person 1", "position": [2.0, 0.15, 0.45], "yaw_deg": 180}],
+            "decoys": [
+                {"name": "Radiator", "kind": "radiator", "position": [2.58, -1.05, 0.3],
+                 "yaw_deg": 180},
+                {"name": "Engine", "kind": "engine", "position": [2.58, -0.3, 0.25],
+                 "yaw_deg": 180},
+                {"name": "Pipe", "kind": "pipe", "position": [2.58, 0.55, 0.95], "yaw_deg": 180},
+                {"name": "Rubble", "kind": "sunlit_rubble", "position": [2.58, 0.95, 0.2],
+                 "yaw_deg": 180},
+            ],
+        },
+    }  # fmt: skip

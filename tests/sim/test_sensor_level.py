@@ -138,8 +138,11 @@ def test_the_real_detectors_find_face_hole_qr_and_heat_on_rendered_frames(mini):
     (heat,) = run_detections(mini.detectors["thermal"], thermal.frame)
     labels = {mini._label(thermal, "heat", b, None)["id"] for b in heat.blobs}
     assert {"Person 1/heat/1", "Hole 1/heat/1"} <= labels
-    # The radiator at 60 °C is above the detector's 25-50 °C: not a heat feature.
-    assert all("Radiator" not in label for label in labels)
+    # The default profile's heat detector segments everything warmer than ambient: the
+    # radiator is one blob at its 60 °C (the thesis' 25-50 °C would not see it at all).
+    radiator = [f for b, f in zip(heat.blobs, heat.batch.features, strict=True)
+                if "Radiator" in mini._label(thermal, "heat", b, None)["id"]]
+    assert len(radiator) == 1 and radiator[0].temperature_max_c == pytest.approx(60.0, abs=1.5)
 
 
 def test_ground_truth_frames_count_what_was_visible_and_found(mini):
@@ -264,7 +267,11 @@ def test_run_sensor_level_with_the_default_profile_keeps_the_victim_whole(tmp_pa
     assert proc.returncode == 0, proc.stderr
     objects = json.loads((out / "objects.json").read_text())["objects"]
     types = sorted(o["type"] for o in objects)
-    assert types == ["heated_hole", "qr_code", "victim"], objects
+    # the radiator (60 C, found whole by the default profile's warm segmentation) is a
+    # heat source, no person
+    assert types == ["heat_source", "heated_hole", "qr_code", "victim"], objects
+    (radiator,) = [o for o in objects if o["type"] == "heat_source"]
+    assert math.dist(radiator["position"][:2], (1.78, -1.2)) < 0.4
     (victim,) = [o for o in objects if o["type"] == "victim"]
     assert {t.rpartition("/")[0] for t in victim["tracks"]} == {"face", "heat"}
     assert math.dist(victim["position"], (1.3, 0.0, 0.55)) < 0.2

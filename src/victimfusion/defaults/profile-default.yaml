@@ -139,6 +139,12 @@ object_types:
 # frame (over budget on some frames at 30 Hz); half size (6 ms) loses the doll
 # beyond 1.3 m. The thesis profile keeps the cascade at 3 Hz.
 detectors:
+  # Heat (detectors/heat.py, segmentation warm): everything 3 C above the ambient
+  # (the frame's median), however hot, so a 60 C radiator is one blob at 60 C, its
+  # core merged with its rim, and a 75 C engine is found at all; the victim's
+  # temperature band (above) decides what is a person. The thesis' 25-50 C range
+  # finds such a radiator only as 35 C rim blobs that say "person".
+  thermal_heat: {segmentation: warm}
   co2:
     type: co2
   microphones:

@@ -227,7 +227,10 @@ class QrSheetSpec(_Spec):
     codes: tuple[QrCodeSpec, ...] = Field(min_length=1)
 
 
-DecoyKind = Literal["wood_face", "poster", "radiator", "warm_reflection", "dark_corner", "curtain"]
+DecoyKind = Literal[
+    "wood_face", "poster", "radiator", "warm_reflection", "dark_corner", "curtain",
+    "engine", "pipe", "sunlit_rubble",
+]
 _DECOY_FEATURE = {
     "wood_face": "face",
     "poster": "face",
@@ -235,6 +238,9 @@ _DECOY_FEATURE = {
     "warm_reflection": "heat",
     "dark_corner": "hole",
     "curtain": "motion",
+    "engine": "heat",
+    "pipe": "heat",
+    "sunlit_rubble": "heat",
 }
 _DECOY_SIZE = {
     "wood_face": (0.3, 0.3),
@@ -243,15 +249,25 @@ _DECOY_SIZE = {
     "warm_reflection": (0.3, 0.25),
     "dark_corner": (0.3, 0.25),
     "curtain": (0.8, 1.0),
+    "engine": (0.5, 0.4),
+    "pipe": (1.0, 0.08),
+    "sunlit_rubble": (0.6, 0.35),
 }
+#: Surface temperatures (C) of the hot decoys when the decoy gives none.
+_DECOY_TEMPERATURE = {
+    "radiator": 60.0, "warm_reflection": 33.0, "engine": 75.0, "pipe": 85.0,
+    "sunlit_rubble": 30.0,
+}  # fmt: skip
 
 
 class DecoySpec(_Spec):
     """Something that fools a detector (chapter 6's false features).
 
     ``wood_face``/``poster`` fool the face detector, ``radiator`` (60 °C by
-    default) and ``warm_reflection`` (a warm patch on a wall, thermal only) the
-    heat detector, ``dark_corner`` (no depth readings) the hole detector,
+    default), ``engine`` (75 °C), ``pipe`` (85 °C), ``sunlit_rubble`` (30 °C) and
+    ``warm_reflection`` (a warm patch on a wall, 33 °C, thermal only) the
+    heat detector (``temperature_c`` sets another surface temperature),
+    ``dark_corner`` (no depth readings) the hole detector,
     ``curtain`` (swaying by ``motion``) the motion detector. ``feature`` is
     the simulated feature type its false features count as.
     """
@@ -771,10 +787,18 @@ class Arena:
             stripes = np.full((40, 60, 3), 200, np.uint8)
             stripes[:, ::6] = 150
             kw["texture"] = stripes
-            kw["temperature_c"] = 60.0 if d.temperature_c is None else d.temperature_c
         elif d.kind == "warm_reflection":
             kw["layers"] = THERMAL
-            kw["temperature_c"] = 33.0 if d.temperature_c is None else d.temperature_c
+        elif d.kind == "engine":
+            kw["color"] = (60, 60, 70)  # a dark engine block
+        elif d.kind == "pipe":
+            kw["color"] = (140, 140, 150)
+        elif d.kind == "sunlit_rubble":
+            kw["texture"] = wood_grain((64, 64), seed=31 + i, face=False)
+        if d.kind in _DECOY_TEMPERATURE:
+            kw["temperature_c"] = (
+                _DECOY_TEMPERATURE[d.kind] if d.temperature_c is None else d.temperature_c
+            )
         elif d.kind == "dark_corner":
             kw["color"] = (12, 12, 12)
             kw["depth_valid"] = False
