@@ -14,9 +14,19 @@ the evaluation counts what a rescue team counts (``evaluation.victims``):
 tracks of the object (type, probability, features/visible, position) and the
 nearest ground truth, so every one can be told from its tracks.
 
+``--sites N`` (and ``--held-out N``) also runs generated sites of unseen
+kinds (:mod:`victimfusion.sim.sites`: rubble fields, rooms, held-out
+corridors; silent, calling, trapped, crawling, child and paired victims; dogs,
+mannequins, posters, engines, pipes, sunlit rubble, tarps; two robots) and
+prints per family and profile: recall of detectable victims, false victims
+per site, possible victims at no victim per site, victim position error, and
+the time to report (first detection of a victim's feature to the first fusion
+cycle with a victim-class object within 0.5 m), median and worst.
+
 Run:  python3 benchmarks/bench_missions.py --arenas 50     (moving-robot seeds 1-20,
                                           long-distance, ideal, generated arenas 1-50)
       python3 benchmarks/bench_missions.py --seeds 1 2 --explain
+      python3 benchmarks/bench_missions.py --scenarios --seeds 1 --sites 10 --held-out 5
 """
 
 from __future__ import annotations
@@ -33,6 +43,7 @@ from victimfusion.geometry.visibility import OcclusionTest
 from victimfusion.sim import Scenario, load_scenario, simulate
 from victimfusion.sim.generate import generate_scenario
 from victimfusion.sim.simulator import make_caster
+from victimfusion.sim.sites import HELD_OUT_SEED, generate_site
 from victimfusion.world import WorldModel
 
 PROFILES = ("thesis", "default")
@@ -131,14 +142,22 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     parser.add_argument("--seeds", type=int, nargs="+", default=list(range(1, 21)))
     parser.add_argument(
-        "--scenarios", nargs="+", default=["moving-robot", "long-distance", "ideal"]
+        "--scenarios", nargs="*", default=["moving-robot", "long-distance", "ideal"]
     )
     parser.add_argument(
         "--arenas", type=int, default=0, help="also N generated arenas (seeds 1..N)"
     )
     parser.add_argument("--explain", action="store_true", help="explain each false/missed victim")
+    parser.add_argument("--sites", type=int, default=0, help="N generated sites (seeds 1..N)")
+    parser.add_argument(
+        "--held-out", type=int, default=0, help=f"N held-out sites (seeds {HELD_OUT_SEED}..)"
+    )
     args = parser.parse_args(argv)
     configs = {p: load_config(profile=p) for p in PROFILES}
+    if args.sites or args.held_out:
+        seeds = list(range(1, args.sites + 1))
+        seeds += list(range(HELD_OUT_SEED, HELD_OUT_SEED + args.held_out))
+        site_table(seeds, configs)
     rows: list[tuple[str, str, Tally]] = []
     groups: list[tuple[str, list[tuple[Scenario, int | None]]]] = []
     for name in args.scenarios:
@@ -201,6 +220,85 @@ def main(argv: Sequence[str] | None = None) -> None:
         for _label, p, t in rows:
             for note in t.notes:
                 print(f"[{p}] {note}")
+
+
+VICTIM_CLASS = ("victim", "possible_victim", "verified_victim")
+
+
+def run_site(seed: int, configs) -> tuple[str, dict[str, dict]]:
+    """One generated site, simulated once, through each profile's world model.
+
+    Returns:
+        (family label, profile -> figures of the site).
+    """
+    scenario, family, held_out = generate_site(seed)
+    sim = simulate(scenario, config=configs["default"])
+    first_seen: dict[str, float] = {}  # victim name -> first stamp one of its features was found
+    feature_owner = {f["id"]: t["name"] for t in sim.ground_truth["objects"]
+                     if t["type"] == "victim" for f in t["features"]}
+    for frame in sim.ground_truth["frames"]:
+        for label in frame["labels"]:
+            name = feature_owner.get(label["id"])
+            if name is not None and name not in first_seen:
+                first_seen[name] = frame["stamp"]
+    truth = {t["name"]: t for t in sim.ground_truth["objects"] if t["type"] == "victim"}
+    out = {}
+    for p, config in configs.items():
+        wm = WorldModel(config, occlusion=OcclusionTest(make_caster(scenario, sim.grid)))
+        reported: dict[str, float] = {}
+        for message in sim.messages:
+            if getattr(message, "feature_type", None) not in (None, *config.feature_types):
+                continue  # the thesis profile has no co2 or sound types
+            update = wm.handle(message)
+            if update is None or update.objects is None:
+                continue
+            claimed = [o.position for o in update.objects if o.type in VICTIM_CLASS]
+            for name, t in truth.items():
+                if name not in reported and any(
+                    math.dist(c, t["position"]) <= 0.5 for c in claimed
+                ):
+                    reported[name] = float(update.stamp or 0.0)
+        tracks, objects = wm.tracks_document(), wm.objects_document()
+        ev = evaluate_run(sim.messages, sim.ground_truth, tracks, objects, config)
+        v = ev["victims"]
+        delays = [reported[n] - first_seen[n] for n in reported if n in first_seen]
+        errors = [e["distance"] for e in ev["position_errors"]
+                  if e["distance"] is not None and e["type"] == "victim"
+                  and e["found_type"] in VICTIM_CLASS]
+        out[p] = {"detectable": v["detectable_victims"],
+                  "found": v["detectable_victims"] - v["missed_detectable_victims"],
+                  "false": v["false_victims"], "false_pv": v["false_possible_victims"],
+                  "delays": delays, "errors": errors}
+    return f"{family}{' (held out)' if held_out else ''}", out
+
+
+def site_table(seeds: Sequence[int], configs) -> None:
+    """The issue's table for generated sites: per family and profile."""
+    rows: dict[tuple[str, str], dict] = {}
+    for seed in seeds:
+        family, per = run_site(seed, configs)
+        for p, r in per.items():
+            acc = rows.setdefault((family, p), {"sites": 0, "detectable": 0, "found": 0,
+                                                "false": 0, "false_pv": 0, "delays": [],
+                                                "errors": []})
+            acc["sites"] += 1
+            for k in ("detectable", "found", "false", "false_pv"):
+                acc[k] += r[k]
+            acc["delays"] += r["delays"]
+            acc["errors"] += r["errors"]
+    print("| family | profile | sites | recall of detectable | false victims / site "
+          "| possible victims at no victim / site | victim error mean / worst [m] "
+          "| time to report median / worst [s] |")
+    print("|" + "---|" * 8)
+    for (family, p), a in sorted(rows.items()):
+        n = a["sites"]
+        err = a["errors"]
+        delays = sorted(a["delays"])
+        e_txt = f"{sum(err) / len(err):.2f} / {max(err):.2f}" if err else "-"
+        d_txt = f"{delays[len(delays) // 2]:.1f} / {delays[-1]:.1f}" if delays else "-"
+        print(f"| {family} | {p} | {n} | {a['found'] / max(a['detectable'], 1):.2f} "
+              f"({a['found']}/{a['detectable']}) | {a['false'] / n:.2f} | {a['false_pv'] / n:.2f} "
+              f"| {e_txt} | {d_txt} |")
 
 
 if __name__ == "__main__":

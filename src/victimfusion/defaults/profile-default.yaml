@@ -116,6 +116,8 @@ object_types:
     presence: {face: 0.05, heat: 0.3, hole: 0.3, motion: 0.2, qr: 0.05, co2: 0.6, sound: 0.9}
     optional: [motion, co2, sound, hole]
     prior: 0.5
+    # a possible victim is a person too: an engine at 75 C beside a plume is none
+    attributes: {temperature_c: {min: 28.0, max: 41.0, sigma: 2.0}}
     color: [1.0, 0.5, 1.0]
   co2_source:
     weights: {face: -2.0, heat: -2.0, hole: -2.0, motion: 0.0, qr: -2.0, co2: 1.0, sound: -2.0,
