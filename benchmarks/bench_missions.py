@@ -247,7 +247,7 @@ def run_site(seed: int, configs) -> tuple[str, dict[str, dict]]:
         wm = WorldModel(config, occlusion=OcclusionTest(make_caster(scenario, sim.grid)))
         reported: dict[str, float] = {}
         for message in sim.messages:
-            if getattr(message, "feature_type", None) not in (None, *config.feature_types):
+            if message.get("feature_type") not in (None, *config.feature_types):
                 continue  # the thesis profile has no co2 or sound types
             update = wm.handle(message)
             if update is None or update.objects is None:
@@ -267,7 +267,9 @@ def run_site(seed: int, configs) -> tuple[str, dict[str, dict]]:
                   and e["found_type"] in VICTIM_CLASS]
         out[p] = {"detectable": v["detectable_victims"],
                   "found": v["detectable_victims"] - v["missed_detectable_victims"],
-                  "false": v["false_victims"], "false_pv": v["false_possible_victims"],
+                  "false": v["false_victims"], "false_pv": sum(1 for o in v["per_object"]
+                                  if o["type"] == "possible_victim"
+                                  and o["verdict"] == "false_victim"),
                   "delays": delays, "errors": errors}
     return f"{family}{' (held out)' if held_out else ''}", out
 

@@ -213,6 +213,14 @@ class FeatureTypeConfig(_Config):
     false_alarm_rate: float = Field(default=0.05, gt=0.0, lt=1.0)
     # Same-type tracks that agree for a while become one (None: never, as in the thesis).
     merge: MergeConfig | None = None
+    founds_object: bool = Field(
+        default=True,
+        description=(
+            "Whether a track of this type can be the track an object needs that no earlier "
+            "object holds (4.4). false for area reports (a CO2 sensor's sphere): they join "
+            "objects, and stand alone, but never make another object of tracks already held."
+        ),
+    )
 
     @model_validator(mode="before")
     @classmethod

@@ -39,8 +39,10 @@ feature_types:
   # a rescuer's voice or a radio is heard sometimes where no victim is.
   # new_track_score 0.3: CO2 features 1.5 m apart (0.3 x their summed 2.5 m
   # radii) are different places; with 1.5 one track would average a whole corridor.
+  # founds_object false: a CO2 sphere joins the objects it reaches, but one heat
+  # track with several CO2 tracks around it is one object, not one per CO2 track.
   co2: {detection_rate: 0.7, false_alarm_rate: 0.05, shared: true, fusion_weight: 0.2,
-        new_track_score: 0.3, color: [0.6, 0.6, 0.6]}
+        new_track_score: 0.3, founds_object: false, color: [0.6, 0.6, 0.6]}
   sound: {detection_rate: 0.3, false_alarm_rate: 0.03, shared: true, fusion_weight: 0.5,
           color: [1.0, 0.75, 0.0]}
 

@@ -96,6 +96,9 @@ class FusionRules:
     # pair_distance[a][b]: D_ab in metres (adding costs penalty_no_feature * d / D_ab),
     # None where the config gives no distance for the pair; None: no pair distances.
     pair_distance: tuple[tuple[float | None, ...], ...] | None = None
+    # founds[k]: a track of type k can be an object's one track that no earlier object
+    # holds (4.4); () = every type can (the thesis).
+    founds: tuple[bool, ...] = ()
 
     @classmethod
     def from_config(cls, config: Config) -> FusionRules:
@@ -124,6 +127,7 @@ class FusionRules:
             cost_method=cost.method,
             mahalanobis_gate=getattr(cost, "gate", 2.0),
             pair_distance=table,
+            founds=tuple(c.founds_object for c in ft),
         )
 
     def reach_factor(self, tracks: Sequence[FusionTrack]) -> float:
@@ -201,6 +205,21 @@ class Hypothesis:
         """Position of the object these tracks form so far (weighted mean, 4.4.1)."""
         s, w = self.sum_weighted_position, self.sum_weight
         return (s[0] / w, s[1] / w, s[2] / w)
+
+
+def has_new_track(rules: FusionRules, h: Hypothesis, held: set[int]) -> bool:
+    """4.4: a chosen hypothesis needs a track that no chosen object holds.
+
+    With ``founds`` (feature types' ``founds_object``), that track must be of a
+    founding type, unless the hypothesis has none (a CO2 area report alone): a
+    heat track that one object holds does not make a second object with a CO2
+    sphere that happens to reach it.
+    """
+    tracks = h.tracks
+    if rules.founds:
+        founding = [t for t in tracks if rules.founds[t.type_index]]
+        tracks = founding or tracks
+    return any(t.key not in held for t in tracks)
 
 
 def slot_types(rules: FusionRules) -> tuple[tuple[int, int], ...]:

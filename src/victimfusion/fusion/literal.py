@@ -15,6 +15,7 @@ from .hypothesis import (
     FusionTrack,
     Hypothesis,
     add_track,
+    has_new_track,
     leave_empty,
     may_add,
     must_leave_empty,
@@ -66,7 +67,7 @@ def select(rules: FusionRules, hypotheses: Sequence[Hypothesis]) -> list[Hypothe
             for h in valid
             if h is not best
             and not any(t.key in best_exclusive for t in h.tracks)
-            and any(t.key not in held for t in h.tracks)
+            and has_new_track(rules, h, held)
         ]
     return chosen
 

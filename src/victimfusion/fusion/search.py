@@ -16,7 +16,7 @@ without building them all, and it is exact:
    completion of it is invalid.
 2. **Bound.** No hypothesis scoring more than a single track alone
    (:meth:`FusionRules.singleton_score`, U) is ever chosen: the chosen one
-   must hold a track in no object, and that track alone is a valid
+   must hold a (founding) track in no object, and that track alone is a valid
    hypothesis scoring U. Partial hypotheses above U are never expanded.
 3. **Independent clusters.** A hypothesis with score <= U has summed
    distances of at most ``penalty_no_feature * (slots - 1)``; since each
@@ -45,6 +45,7 @@ from .hypothesis import (
     Hypothesis,
     add_track,
     can_fill,
+    has_new_track,
     leave_empty,
     new_object,
     pair_allowed,
@@ -169,8 +170,8 @@ class _ClusterSearch:
             if any(t.key in blocked for t in h.tracks):
                 continue  # shares a non-shared track with a chosen object: never valid again
             if complete:
-                if all(t.key in held for t in h.tracks):
-                    continue  # needs a track that no object holds yet
+                if not has_new_track(rules, h, held):
+                    continue  # needs a (founding) track that no object holds yet
                 chosen.append(h)
                 for t in h.tracks:
                     held.add(t.key)
