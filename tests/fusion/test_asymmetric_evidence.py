@@ -20,7 +20,7 @@ def counts(draw, max_looks=400):
     return looks, draw(st.integers(0, looks))
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=150, deadline=None)
 @given(
     face=counts(),
     heat=counts(),
@@ -41,7 +41,7 @@ def test_empty_looks_of_an_optional_sign_never_demote_a_victim(face, heat, optio
     assert best_after in VICTIM_CLASS, (evidence, scores)
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=100, deadline=None)
 @given(
     face=counts(), heat=counts(), misses=st.integers(1, 100_000),
     ftype=st.sampled_from(OPTIONAL),

@@ -257,14 +257,30 @@ def generate_command(
     out_file: Path | None = typer.Option(
         None, "--out", "-o", help="Scenario YAML to write (default: print it)."
     ),
+    site: bool = typer.Option(
+        False,
+        "--site",
+        help="A site of unseen kind instead (sim/sites.py: rubble, rooms, held-out corridors; "
+        "silent, calling, trapped, crawling, child victims; hot decoys; two robots). "
+        "Seeds from 1000 on are held out of tuning.",
+    ),
 ) -> None:
     """Generate a random arena (rooms, victims, holes, QR sheets, decoys) as a scenario."""
     from ..sim.generate import generate_mapping
 
-    text = (
-        f"# victimfusion sim generate --seed {seed}\n"
-        + yaml.safe_dump(generate_mapping(seed), sort_keys=False, width=100)
-    )
+    if site:
+        from ..sim.sites import site_mapping
+
+        mapping = site_mapping(seed)
+        family, held_out = mapping.pop("family"), mapping.pop("held_out")
+        head = (
+            f"# victimfusion sim generate --site --seed {seed}: family {family}"
+            f"{' (held out)' if held_out else ''}; needs the default profile\n"
+        )
+    else:
+        mapping = generate_mapping(seed)
+        head = f"# victimfusion sim generate --seed {seed}\n"
+    text = head + yaml.safe_dump(mapping, sort_keys=False, width=100)
     if out_file is None:
         typer.echo(text, nl=False)
         return
