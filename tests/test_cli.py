@@ -174,7 +174,9 @@ def test_detect_heat_through_a_map(tmp_path):
     OccupancyGrid(data, 0.05, origin=(-1.0, -2.0, 0.0)).save(tmp_path / "arena.yaml")
     thermal = np.full((120, 160), 20 * 10 + 1000, np.uint16)  # 20 degrees C (eq. 4.4)
     thermal[55:65, 75:85] = 35 * 10 + 1000  # a 35 degree blob in the middle
-    thermal[10:20, 10:20] = 80 * 10 + 1000  # 80 degrees: outside 25-50, not a victim
+    # 80 degrees: outside the thesis' 25-50; the default profile's warm segmentation
+    # reports it at its true temperature and the classifier's person band rejects it
+    thermal[10:20, 10:20] = 80 * 10 + 1000
     png = tmp_path / "thermal.png"
     cv2.imwrite(str(png), thermal)
     res = run(
@@ -190,7 +192,9 @@ def test_detect_heat_through_a_map(tmp_path):
     )
     assert res.returncode == 0, res.stderr
     (fb,) = [json.loads(line) for line in res.stdout.splitlines()]
-    (feature,) = fb["features"]
+    hot, feature = sorted(fb["features"], key=lambda f: -f["temperature_c"])
+    assert hot["temperature_max_c"] == pytest.approx(80.0, abs=0.5)
+    assert feature["temperature_c"] == pytest.approx(35.0, abs=0.5)
     x, y, z = feature["position"]
     assert x == pytest.approx(3.0, abs=0.06) and abs(y) < 0.05 and z == pytest.approx(1.0, abs=0.05)
     # the config's map is used when --map is not given
@@ -198,11 +202,13 @@ def test_detect_heat_through_a_map(tmp_path):
     cfg.write_text("map:\n  file: arena.yaml\n")
     res = run("detect", "--thermal", str(png), "--config", str(cfg), "--pose", "0,0,1.0,0,0,0,1")
     (fb,) = [json.loads(line) for line in res.stdout.splitlines()]
-    assert fb["features"][0]["position"][0] == pytest.approx(3.0, abs=0.06)
+    body = min(fb["features"], key=lambda f: f["temperature_c"])
+    assert body["position"][0] == pytest.approx(3.0, abs=0.06)
     # without a map: the default distance along the ray (2 m)
     res = run("detect", "--thermal", str(png), "--pose", "0,0,1.0,0,0,0,1")
     (fb,) = [json.loads(line) for line in res.stdout.splitlines()]
-    assert fb["features"][0]["position"][0] == pytest.approx(2.0, abs=0.05)
+    body = min(fb["features"], key=lambda f: f["temperature_c"])
+    assert body["position"][0] == pytest.approx(2.0, abs=0.05)
 
 
 def test_a_line_that_is_not_utf8_is_skipped_not_the_replay(tmp_path):
