@@ -11,6 +11,10 @@
 # verified an object).
 classify:
   method: evidence
+  # The operating point favours recall (classify.py, recall_operating_point): an
+  # object whose victim types hold a third of the posterior or more is at least a
+  # possible_victim for the operator (a miss costs more than twice a false look).
+  possible_victim_at: 0.33
 
 # Track merging (tracking/merge.py): two tracks of one type whose centres stay
 # within 1.5 summed radii (eq. 4.9 score below max_score, the new-track gate:
@@ -35,8 +39,10 @@ feature_types:
   # a rescuer's voice or a radio is heard sometimes where no victim is.
   # new_track_score 0.3: CO2 features 1.5 m apart (0.3 x their summed 2.5 m
   # radii) are different places; with 1.5 one track would average a whole corridor.
+  # founds_object false: a CO2 sphere joins the objects it reaches, but one heat
+  # track with several CO2 tracks around it is one object, not one per CO2 track.
   co2: {detection_rate: 0.7, false_alarm_rate: 0.05, shared: true, fusion_weight: 0.2,
-        new_track_score: 0.3, color: [0.6, 0.6, 0.6]}
+        new_track_score: 0.3, founds_object: false, color: [0.6, 0.6, 0.6]}
   sound: {detection_rate: 0.3, false_alarm_rate: 0.03, shared: true, fusion_weight: 0.5,
           color: [1.0, 0.75, 0.0]}
 
@@ -75,8 +81,15 @@ object_types:
                  weights: {co2: -1.0, sound: -1.0}, prior: 0.5}
   hole:         {presence: {face: 0.05, heat: 0.05, hole: 0.9,  motion: 0.05, qr: 0.05,
                             co2: 0.05, sound: 0.05}}
+  # `optional` (asymmetric evidence, E4): the signs a victim need not show. An
+  # unconscious victim does not move or call, and its CO2 reaches the robot's
+  # sensor only from close by; it need not lie in a hole. Looks that saw none
+  # of them never count against a victim (classify.py); the contrary evidence
+  # is what the place must show from where the robot stood: body heat in a
+  # thermal view, a face where a camera looked.
   victim:       {presence: {face: 0.7,  heat: 0.9,  hole: 0.3,  motion: 0.5,  qr: 0.05,
                             co2: 0.6, sound: 0.3},
+                 optional: [motion, co2, sound, hole],
                  weights: {co2: 0.5, sound: 0.5}, prior: 0.5,
                  # Physical attributes (E3): a body is 28-38 C at the skin seen through
                  # clothes (a heating pad up to 41 C), a face (adult or doll) 0.08-0.28 m
@@ -103,7 +116,10 @@ object_types:
     weights: {face: -2.0, heat: 0.5, hole: 0.0, motion: 0.0, qr: -2.0, co2: 0.5, sound: 1.0,
               verified_victim: -5.0, false_victim: -5.0}
     presence: {face: 0.05, heat: 0.3, hole: 0.3, motion: 0.2, qr: 0.05, co2: 0.6, sound: 0.9}
+    optional: [motion, co2, sound, hole]
     prior: 0.5
+    # a possible victim is a person too: an engine at 75 C beside a plume is none
+    attributes: {temperature_c: {min: 28.0, max: 41.0, sigma: 2.0}}
     color: [1.0, 0.5, 1.0]
   co2_source:
     weights: {face: -2.0, heat: -2.0, hole: -2.0, motion: 0.0, qr: -2.0, co2: 1.0, sound: -2.0,
@@ -127,6 +143,12 @@ object_types:
 # frame (over budget on some frames at 30 Hz); half size (6 ms) loses the doll
 # beyond 1.3 m. The thesis profile keeps the cascade at 3 Hz.
 detectors:
+  # Heat (detectors/heat.py, segmentation warm): everything 3 C above the ambient
+  # (the frame's median), however hot, so a 60 C radiator is one blob at 60 C, its
+  # core merged with its rim, and a 75 C engine is found at all; the victim's
+  # temperature band (above) decides what is a person. The thesis' 25-50 C range
+  # finds such a radiator only as 35 C rim blobs that say "person".
+  thermal_heat: {segmentation: warm}
   co2:
     type: co2
   microphones:
