@@ -15,6 +15,7 @@ of the tracks it changed (assigned or created), found through a k-d tree.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Iterable
 
 import numpy as np
@@ -123,25 +124,30 @@ class TrackMerger:
             return []
         limit = self.config.max_score
         pos, radius, numbers = t.position, t.radius, t.number
+        at = np.asarray(rows, dtype=np.int64)
         if len(t) <= self._DENSE_ROWS:
-            candidates = [np.arange(len(t))] * len(rows)
+            counts = np.full(len(at), len(t))
+            cand = np.tile(np.arange(len(t)), len(at))
         else:
-            reach = limit * (radius[rows] + radius.max())
+            reach = limit * (radius[at] + radius.max())
             reach = reach * (1.0 + 1e-9) + 1e-12
-            candidates = [
-                np.asarray(c, dtype=np.int64)
-                for c in cKDTree(pos).query_ball_point(pos[rows], reach)
-            ]
-        out = []
-        for r, cand in zip(rows, candidates, strict=True):
-            cand = cand[cand != r]
-            d = np.linalg.norm(pos[cand] - pos[r], axis=1)
-            with np.errstate(divide="ignore", invalid="ignore"):  # radii 0: never agree
-                agree = d / (radius[cand] + radius[r]) < limit
-            if self.text_match:
-                text = t.text[r]
-                agree &= np.array([x == text for x in t.text[cand]], dtype=bool)
-            out.append(set(numbers[cand[agree]].tolist()))
+            found = cKDTree(pos).query_ball_point(pos[at], reach)
+            counts = np.array([len(c) for c in found])
+            cand = np.fromiter(itertools.chain.from_iterable(found), dtype=np.int64,
+                               count=int(counts.sum()))
+        owner = np.repeat(at, counts)  # the changed row of each candidate pair
+        d = np.linalg.norm(pos[cand] - pos[owner], axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):  # radii 0: never agree
+            agree = (d / (radius[cand] + radius[owner]) < limit) & (cand != owner)
+        if self.text_match:
+            agree &= t.text[cand] == t.text[owner]
+        which = np.repeat(np.arange(len(at)), counts)[agree]
+        partners = numbers[cand[agree]]
+        ends = np.searchsorted(which, np.arange(len(at)), side="right")
+        out, start = [], 0
+        for end in ends.tolist():
+            out.append(set(partners[start:end].tolist()))
+            start = end
         return out
 
     def _link(self, n: int, m: int, stamp: float) -> None:
