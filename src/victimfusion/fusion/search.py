@@ -257,6 +257,12 @@ class _ClusterSearch:
 
     def select(self) -> list[Hypothesis]:
         rules, table, n_slots, bound = self.rules, self.table, self.n_slots, self.bound
+        if len(self.index) == 1:  # one track: its only hypothesis, every other slot empty
+            (track,) = (t for ts in self.by_type.values() for t in ts)
+            h = new_object(rules, track)
+            while h.slot < n_slots:
+                h = leave_empty(rules, h, table)
+            return [h] if h.score <= bound else []
         held: set[int] = set()
         blocked: set[int] = set()  # held tracks of non-shared types
         chosen: list[Hypothesis] = []
