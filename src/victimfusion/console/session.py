@@ -28,6 +28,7 @@ from ..runtime.journal import (
     Journal,
     JournalError,
     Snapshots,
+    check_journal,
     journal_inputs,
     restore_world,
     resume_position,
@@ -80,6 +81,8 @@ class ConsoleSession:
 
     Raises:
         JournalError: a resume without a journal, or a new run into a folder with one.
+        DamagedJournalError: a resume of a journal with a damaged entry (named, with the
+            last good one: ``--resume-to-last-good``).
         OSError: the address cannot be bound.
     """
 
@@ -105,12 +108,15 @@ class ConsoleSession:
                 f"{self.run_dir}: has a journal of another run already; resume it with "
                 f"--resume {self.run_dir}, or choose another --out"
             )
+        self.say = say or (lambda line: None)
+        if resume:  # every entry read before anything starts: a damaged one is named now
+            check_journal(self.run_dir, report=self.say)
         self.options = options or ConsoleOptions()
         self.token = self.options.token or new_token()
         self.resume = resume
-        self.say = say or (lambda line: None)
-        self.inbox = OperatorInbox()
         self.state = ConsoleState(config, grid)
+        # what the operator clicked becomes a Verification as the run takes it
+        self.inbox = OperatorInbox(resolve=self.state.operator_message)
         self.merged: MergedSource | None = None
         self.journal = Journal(self.run_dir, meta, position=self._position)
         every = snapshot_every if snapshot_every is not None else self.options.snapshot_every
@@ -157,7 +163,7 @@ class ConsoleSession:
         self.state.source_done = lambda: self.merged is not None and self.merged.source_done
         if not self.resume:
             return self.merged
-        snapshot = usable_snapshot(self.run_dir, self.say)
+        snapshot = usable_snapshot(self.run_dir, self.say, self.state.config)
         after = 0
         if snapshot is not None:
             after = snapshot[0]
@@ -170,7 +176,7 @@ class ConsoleSession:
         world model at its start), to take before the source's new inputs."""
         if not self.resume:
             return ()
-        snapshot = usable_snapshot(self.run_dir, self.say)
+        snapshot = usable_snapshot(self.run_dir, self.say, self.state.config)
         after = 0
         if snapshot is not None:
             after = snapshot[0]
@@ -236,7 +242,8 @@ class ConsoleSession:
             objects = self.state.object_dicts()
             paths = {k: list(p) for k, p in self.state.paths.items()}
             grid = self.state.grid
-        victims = victims_list(objects, verification_records(self.run_dir))
+        victims = victims_list(objects, verification_records(self.run_dir),
+                               self.state.config.operator.confirm)
         return write_export(self.run_dir / "export", victims, grid, paths, str(self.run_dir))
 
     def close(self) -> None:
