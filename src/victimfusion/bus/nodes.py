@@ -38,7 +38,7 @@ from ..errors import MessageError, VictimFusionError
 from ..geometry.camera import PinholeCamera
 from ..runtime.loop import Input, RunStats, Sink, run
 from ..world import Update, WorldModel
-from . import codec, topics
+from . import codec, inbound, topics
 from .status import NodeStatus, StatusBoard
 from .transport import Bus, Request
 
@@ -352,10 +352,13 @@ class DetectorNode:
         if self.cameras is not None and cam not in self.cameras:
             return
         try:
-            head = json.loads(attachment)
-            slot_key = (cam, str(head["run"]), int(head["fseq"]))
-        except (ValueError, KeyError, TypeError):
-            self.status.error(f"{key}: attachment is not the frame's JSON")
+            head = inbound.json_object(key, attachment, "attachment")
+            if kind == "camera_info":
+                head = inbound.frame_meta(key, head, images=True)
+            slot_key = (cam, *inbound.frame_number(key, head))
+        except inbound.InboundError as exc:
+            self.status.dropped["malformed"] += 1
+            self.status.error(f"dropped: {exc}")
             return
         with self._cond:
             slot = self._assembly.setdefault(slot_key, _Assembly())
@@ -617,13 +620,13 @@ class _BusSource:
             yield value
         elif kind == "verification":
             req: Request = value
+            message: dict[str, Any] | None = None
+            error = None
             try:
-                message = json.loads(req.payload)
-            except ValueError as exc:
-                message = None
-                error = f"world/verification: not JSON: {exc}"
-            item = Input("world/verification", message=message,
-                         error=None if message is not None else error)
+                message = inbound.json_object(req.key, req.payload, "verification")
+            except inbound.InboundError as exc:
+                error = str(exc)
+            item = Input("world/verification", message=message, error=error)
             self.replies[id(item)] = req
             yield item
 
@@ -639,8 +642,8 @@ class _BusSource:
             payload, att = slot.batches[index]
             try:
                 message = json.loads(payload)
-            except ValueError as exc:
-                yield Input(f"{robot}/features", error=f"not JSON: {exc}")
+            except (ValueError, RecursionError) as exc:
+                yield Input(f"{robot}/features", error=f"not JSON: {str(exc)[:80]}")
                 continue
             if self.node.namespaced and isinstance(message, dict):
                 # the robot's name in the batch: its detector and sensor frame
@@ -649,8 +652,9 @@ class _BusSource:
                 if isinstance(sensor, dict) and "frame" in sensor:
                     sensor["frame"] = f"{robot}/{sensor['frame']}"
             status.counts["frames_out"] += index == 0
-            yield Input(f"{robot}/features/{message.get('feature_type')} "
-                        f"#{att['fseq']}.{index} from {att.get('node')}", message=message)
+            kind = message.get("feature_type") if isinstance(message, dict) else None
+            yield Input(f"{robot}/features/{kind} #{att['fseq']}.{index} from "
+                        f"{att.get('node')}", message=message)
 
     def _ready(self, robot: str, stream: _Stream) -> Iterator[Input]:
         cfg = self.node.config.bus
@@ -667,8 +671,10 @@ class _BusSource:
                 stream.gap_since = stream.gap_since or now
                 if now - stream.gap_since < cfg.stale_after_s:
                     return
-                self.node.status.counts["frames_missing"] += 1  # never heard of it
-                stream.next += 1
+                # never heard of: jump the gap to the next frame heard, not walk it
+                first = min(later)
+                self.node.status.counts["frames_missing"] += first - stream.next
+                stream.next = first
                 continue
             stream.gap_since = None
             complete = (slot.meta is not None and slot.expected is not None
@@ -837,6 +843,8 @@ class WorldNode:
         self.report = report or (lambda line: None)
         self.stop = threading.Event()
         self.status = NodeStatus(bus, name, self.kind)
+        # a message from the bus without the fields its topic carries (bus/inbound.py)
+        self.malformed = inbound.MalformedCounter(self.status, self.report)
         self.board = StatusBoard(bus, config.bus.stale_after_s)
         self.inbox = _Inbox(config.bus.feature_queue, self.status)
         self.occlusion = MapOcclusion()
@@ -867,25 +875,24 @@ class WorldNode:
         return answer
 
     def _on_json(self, kind: str) -> Any:
+        read = inbound.done_line if kind == "done" else inbound.end_line
+
         def handler(key: str, payload: bytes, attachment: bytes | None) -> None:
-            try:
-                self.inbox.put(kind, (key.split("/", 1)[0], json.loads(payload)))
-            except ValueError:
-                self.status.error(f"{key}: not JSON")
+            line = inbound.checked(lambda: read(key, payload), self.malformed)
+            if line is not None:
+                self.inbox.put(kind, (key.split("/", 1)[0], line))
         return handler
 
     def _on_frame(self, key: str, payload: bytes, attachment: bytes | None) -> None:
-        try:
-            self.inbox.put("frame", (key.split("/", 1)[0], json.loads(attachment or b"")))
-        except ValueError:
-            self.status.error(f"{key}: the attachment is not the frame's JSON")
+        meta = inbound.checked(lambda: inbound.frame_meta(
+            key, inbound.json_object(key, attachment, "attachment")), self.malformed)
+        if meta is not None:
+            self.inbox.put("frame", (key.split("/", 1)[0], meta))
 
     def _on_batch(self, key: str, payload: bytes, attachment: bytes | None) -> None:
-        try:
-            self.inbox.put("batch", (key.split("/", 1)[0],
-                                     (payload, json.loads(attachment or b""))))
-        except ValueError:
-            self.status.error(f"{key}: the attachment is not the batch's JSON")
+        head = inbound.checked(lambda: inbound.batch_head(key, attachment), self.malformed)
+        if head is not None:
+            self.inbox.put("batch", (key.split("/", 1)[0], (payload, head)))
 
     def _on_map(self, key: str, payload: bytes, attachment: bytes | None) -> None:
         try:
