@@ -54,6 +54,10 @@ from .tracking.tracker import BatchResult, FeatureTracker, OcclusionTest
 if TYPE_CHECKING:
     from .geometry.visibility import OcclusionTest as MapOcclusionTest
 
+#: A verification naming an object and a position: the position may lie this far outside
+#: the object's radius (metres); farther, the two name different places and it is refused.
+OBJECT_POSITION_TOLERANCE_M = 0.5
+
 
 @dataclass(frozen=True)
 class Update:
@@ -336,6 +340,14 @@ class WorldModel:
                         f"objects now: {', '.join(found) or '(none)'}"
                     )
                 self._check_attaches(obj, v.type)
+                if position is not None:  # the object's own place, or it names another
+                    off = float(np.linalg.norm(np.asarray(position) - np.asarray(obj.position)))
+                    if off > obj.radius + OBJECT_POSITION_TOLERANCE_M:
+                        raise MessageError(
+                            f"verification.position is {off:.2f} m from {obj.id} (radius "
+                            f"{obj.radius:.2f} m): give the object or a position, not both "
+                            "for different places"
+                        )
                 position = position if position is not None else obj.position
                 radius = radius if radius is not None else obj.radius
                 held = [t for t in obj.tracks if self._live_verification(t)]

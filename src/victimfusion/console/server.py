@@ -14,20 +14,28 @@ Routes (every one needs the token unless said otherwise):
 ``GET /api/export/{name}`` download one of them
 ========================  ====================================================
 
-Security (the operator's laptop may sit on a shared network): a random token
-is made at start and printed with the URL; a request that changes something
-without it gets 401 and changes nothing, and so does a read unless
-``public_read``. The token is taken from the ``X-Token`` header, an
-``Authorization: Bearer`` header or the cookie the page's URL set; changes
-must be JSON bodies, which a cross-site form cannot send.
+Security (the operator's laptop may sit on a shared network; see
+docs/reference/security.md): a random token is made at start and printed with
+the URL; a request that changes something without it gets 401 and changes
+nothing, and so does a read unless ``public_read``. A change takes the token
+from the ``X-Token`` header, an ``Authorization: Bearer`` header or the cookie
+the page's URL set (never from the query string, which lands in logs and
+histories); a read also from ``?token=``. Changes must be bodies of the exact
+media type ``application/json`` with only the known keys, at most
+``guard.MAX_BODY`` bytes, from the console's own page (``Origin`` /
+``Sec-Fetch-Site``: a page on another port of the same host is refused with
+403, since SameSite cookies do not separate ports). The server stamps every
+operator decision with the stream's time; a client's stamp is refused.
 """
 
 # No `from __future__ import annotations`: FastAPI reads the route annotations at run time.
 
 import asyncio
+import collections
 import contextlib
 import hmac
 import json
+import logging
 import secrets
 import threading
 from collections.abc import Callable
@@ -38,9 +46,12 @@ from typing import Any
 
 from ..errors import MessageError
 from ..runtime.merge import InboxClosed, OperatorInbox
+from .guard import RequestGuard, cross_origin, is_json
 from .state import ConsoleState
 
 __all__ = ["ConsoleServer", "create_app", "new_token"]
+
+_log = logging.getLogger("victimfusion.console")
 
 COOKIE = "vf_token"
 #: How long a change waits for the loop's answer (seconds).
@@ -58,6 +69,18 @@ def new_token() -> str:
 
 def _static(name: str) -> bytes:
     return resources.files("victimfusion.console").joinpath("static", name).read_bytes()
+
+
+def _static_names() -> set[str]:
+    """The files the page may load: exactly those shipped (no name is ever built from input)."""
+    folder = resources.files("victimfusion.console").joinpath("static")
+    return {p.name for p in folder.iterdir() if p.name.endswith((".js", ".css"))}
+
+
+#: The keys a verification body may have at its top level (the rest is 422).
+BODY_KEYS = frozenset({"verification"})
+#: The keys of a bare action (``{"action": "add", ...}`` without ``verification``).
+ACTION_KEYS = frozenset({"action", "type", "position", "radius", "object", "id"})
 
 
 class _Hub:
@@ -129,14 +152,44 @@ def create_app(
         from starlette.middleware.trustedhost import TrustedHostMiddleware
 
         app.add_middleware(TrustedHostMiddleware, allowed_hosts=list(allowed_hosts))
+    app.add_middleware(RequestGuard)  # outermost: path and body bounds first
+    app.state.refusals = collections.deque(maxlen=100)  # the latest cross-origin refusals
+    static_names = _static_names()
 
-    def authorised(request: Request) -> bool:
+    def authorised(request: Request, change: bool = False) -> bool:
+        """The token from a header or the cookie; for a read also from ``?token=``."""
         given = request.headers.get("x-token") or ""
         auth = request.headers.get("authorization") or ""
         if not given and auth.lower().startswith("bearer "):
             given = auth[7:].strip()
-        given = given or request.cookies.get(COOKIE, "") or request.query_params.get("token", "")
+        given = given or request.cookies.get(COOKIE, "")
+        if not change:
+            given = given or request.query_params.get("token", "")
         return bool(given) and hmac.compare_digest(given.encode(), token.encode())
+
+    def refused_origin(request: Request) -> Response | None:
+        why = cross_origin(request.headers, request.url.scheme)
+        if why is None:
+            return None
+        # kept for the operator (and the tests): a refusal that carried the token came
+        # from a page in the operator's own browser
+        carried = authorised(request, change=True)
+        app.state.refusals.append({"path": request.url.path, "reason": why,
+                                   "token_sent": carried})
+        _log.warning("console: refused %s %s: %s%s", request.method, request.url.path, why,
+                     " (it carried the operator's token)" if carried else "")
+        return JSONResponse({"error": f"403: {why}"}, 403)
+
+    def may_change(request: Request) -> Response | None:
+        """None, or the answer to a change that is refused (origin, token, media type)."""
+        refused = refused_origin(request)
+        if refused is not None:
+            return refused
+        if not authorised(request, change=True):
+            return denied()
+        if not is_json(request.headers.get("content-type")):
+            return JSONResponse({"error": "415: send the body as application/json"}, 415)
+        return None
 
     def denied() -> Response:
         return JSONResponse(
@@ -149,6 +202,13 @@ def create_app(
 
     def may_read(request: Request) -> bool:
         return public_read or authorised(request)
+
+    def read_refused(request: Request) -> Response | None:
+        """None, or the answer to a read of the API that is refused (origin, token)."""
+        refused = refused_origin(request)
+        if refused is not None:
+            return refused
+        return None if may_read(request) else denied()
 
     @app.get("/")
     async def index(request: Request) -> Response:
@@ -169,24 +229,22 @@ def create_app(
     @app.get("/static/{name}")
     async def static(name: str) -> Response:
         types = {".js": "text/javascript", ".css": "text/css"}
-        suffix = Path(name).suffix
-        if suffix not in types or "/" in name or name.startswith("."):
+        if name not in static_names:
             return JSONResponse({"error": "not found"}, status_code=404)
-        try:
-            return Response(_static(name), media_type=types[suffix])
-        except (FileNotFoundError, IsADirectoryError):
-            return JSONResponse({"error": "not found"}, status_code=404)
+        return Response(_static(name), media_type=types[Path(name).suffix])
 
     @app.get("/api/state")
     async def get_state(request: Request) -> Response:
-        if not may_read(request):
-            return denied()
+        refused = read_refused(request)
+        if refused is not None:
+            return refused
         return JSONResponse(state.snapshot(), headers={"Cache-Control": "no-store"})
 
     @app.get("/api/events")
     async def events(request: Request) -> Response:
-        if not may_read(request):
-            return denied()
+        refused = read_refused(request)
+        if refused is not None:
+            return refused
 
         async def stream():
             paths: dict[str, int] = {}
@@ -219,8 +277,9 @@ def create_app(
 
     @app.get("/api/map.png")
     async def map_png(request: Request) -> Response:
-        if not may_read(request):
-            return denied()
+        refused = read_refused(request)
+        if refused is not None:
+            return refused
         png = state.map_png
         if png is None:
             return JSONResponse({"error": "no map"}, status_code=404)
@@ -228,8 +287,9 @@ def create_app(
 
     @app.get("/api/crop/{track_id:path}")
     async def crop(track_id: str, request: Request) -> Response:
-        if not may_read(request):
-            return denied()
+        refused = read_refused(request)
+        if refused is not None:
+            return refused
         jpeg = state.crop(track_id)
         if jpeg is None:
             return JSONResponse({"error": f"no crop of {track_id}"}, status_code=404)
@@ -237,23 +297,36 @@ def create_app(
 
     @app.post("/api/verification")
     async def verification(request: Request) -> Response:
-        if not authorised(request):
-            return denied()
-        if "application/json" not in request.headers.get("content-type", ""):
-            return JSONResponse({"error": "send the verification as application/json"}, 415)
+        refused = may_change(request)
+        if refused is not None:
+            return refused
         try:
-            body = await request.json()
-        except (json.JSONDecodeError, UnicodeDecodeError):
+            body = json.loads(await request.body())
+        except (ValueError, RecursionError):
             return JSONResponse({"error": "MessageError: the body is not JSON"}, 422)
         if not isinstance(body, dict):
             return JSONResponse({"error": "MessageError: expected a JSON object"}, 422)
-        action = body.get("verification", body)
+        bare = "verification" not in body
+        action = body if bare else body["verification"]
         if not isinstance(action, dict):
             return JSONResponse({"error": "MessageError: verification must be an object"}, 422)
-        action = {k: v for k, v in action.items() if k != "stamp"}
-        stamp = body.get("stamp")
+        unknown = sorted(set(body) - (ACTION_KEYS if bare else BODY_KEYS))
+        if unknown:
+            said = ", ".join(repr(k)[:40] for k in unknown[:5])
+            why = ("the console stamps each decision with the stream's time"
+                   if "stamp" in unknown else
+                   f"accepted: {', '.join(sorted(BODY_KEYS))} (or a bare action: "
+                   f"{', '.join(sorted(ACTION_KEYS))})")
+            return JSONResponse({"error": f"MessageError: unknown key(s) {said}"
+                                          f"{' ...' if len(unknown) > 5 else ''}; {why}"}, 422)
+        if "stamp" in action:
+            return JSONResponse({"error": "MessageError: verification.stamp: the console "
+                                          "stamps each decision with the stream's time"}, 422)
+        action = dict(action)
         with state.lock:
-            stamp = stamp if stamp is not None else (state.stamp or 0.0)
+            # the stream's time, never the client's: a stamp ahead would move the world's
+            # clock and hold periodic fusion until the stream caught up (issue 26.3)
+            stamp = state.stamp or 0.0
             pos = action.get("position")
             if action.get("action") == "add" and isinstance(pos, list) and len(pos) == 2:
                 # "victim here" on the map: at the sensors' height
@@ -297,8 +370,9 @@ def create_app(
 
     @app.post("/api/export")
     async def do_export(request: Request) -> Response:
-        if not authorised(request):
-            return denied()
+        refused = may_change(request)
+        if refused is not None:
+            return refused
         if export is None:
             return JSONResponse({"error": "this console has no run folder to export to"}, 409)
         files = await asyncio.to_thread(export)
@@ -314,8 +388,9 @@ def create_app(
 
     @app.get("/api/export/{name}")
     async def get_export(name: str, request: Request) -> Response:
-        if not may_read(request):
-            return denied()
+        refused = read_refused(request)
+        if refused is not None:
+            return refused
         path = exported.get(name)
         if path is None or not path.is_file():
             return JSONResponse({"error": f"{name}: not exported yet"}, status_code=404)
