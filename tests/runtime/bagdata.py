@@ -27,6 +27,7 @@ ROS 2 MCAP: jpeg CompressedImage + compressedDepth png + mono16.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -326,6 +327,7 @@ def write_recording(
     duration_s: float | None = None,
     log_offset_s: float = 0.0,
     thermal_rate_hz: float | None = None,
+    mutate: Callable[[str, int, object], object] | None = None,
 ) -> Truth:
     """Write one synthetic recording.
 
@@ -340,6 +342,8 @@ def write_recording(
             whose clock differs from the robot's, or sim time).
         thermal_rate_hz: The thermal camera's own rate; None: one thermal frame
             20 ms after each RGB-D frame (RATE_HZ).
+        mutate: ``mutate(key, n, message)`` -> the message written instead (a broken
+            one); ``key`` is ``color``, ``info``, ``tf``, ... and ``n`` counts its messages.
 
     Returns:
         Where things are and what was written.
@@ -385,7 +389,12 @@ def write_recording(
     rng = np.random.default_rng(3)
     events: list[tuple[int, str, object]] = []  # (log ns, key, message)
 
+    seen: dict[str, int] = {}
+
     def at(stamp: float, key: str, message: object, offset_ns: int = 0) -> None:
+        if mutate is not None:
+            seen[key] = seen.get(key, -1) + 1
+            message = mutate(key, seen[key], message)
         events.append((round((stamp + log_offset_s) * 1e9) + offset_ns, key, message))
 
     yaw90 = _quat_yaw(math.pi / 2)

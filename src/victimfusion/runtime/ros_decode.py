@@ -49,6 +49,9 @@ ACCEPTED_ENCODINGS: dict[str, tuple[str, ...]] = {
     "thermal": ("mono16", "16UC1"),
 }
 
+#: tf2's QUATERNION_NORMALIZATION_TOLERANCE: |x² + y² + z² + w² - 1| must be below it.
+QUATERNION_TOLERANCE = 0.01
+
 _NAMES = {"color": "colour", "depth": "depth", "thermal": "thermal"}
 _BYTES = {"rgb8": 3, "bgr8": 3, "mono8": 1, "16UC1": 2, "mono16": 2, "32FC1": 4}
 _PNG = b"\x89PNG\r\n\x1a\n"
@@ -96,6 +99,12 @@ def decode_image(msg: Any, kind: str, where: str) -> np.ndarray:
         raise RecordingError(
             f"{where}: {encoding} image of {width}x{height} with step {step} needs "
             f"{height * max(step, width * pixel)} bytes, the message has {data.size}"
+        )
+    if data.size > height * step:  # sensor_msgs/Image: data is exactly height x step
+        raise RecordingError(
+            f"{where}: {encoding} image of {width}x{height} with step {step} has "
+            f"{data.size} bytes, more than height x step = {height * step}: width, height "
+            "or step is wrong"
         )
     rows = data[: height * step].reshape(height, step)[:, : width * pixel]
     if encoding in ("rgb8", "bgr8"):
@@ -192,6 +201,24 @@ def camera_from_info(msg: Any, where: str, name: str | None = None) -> PinholeCa
     if p is None:
         p = getattr(msg, "P", None)
     cam_name = name or frame_id(msg.header.frame_id) or "camera"
+    d = getattr(msg, "d", None)
+    if d is None:
+        d = getattr(msg, "D", None)
+    r = getattr(msg, "r", None)
+    if r is None:
+        r = getattr(msg, "R", None)
+    # every number of the calibration, also those not used (K when P is given, D, R):
+    # a NaN or infinity anywhere says the calibration is broken
+    for field, values in (("K", k), ("P", p), ("D", d), ("R", r)):
+        if values is None:
+            continue
+        array = np.asarray(values, dtype=float).reshape(-1)
+        bad = np.flatnonzero(~np.isfinite(array))
+        if bad.size:
+            raise RecordingError(
+                f"{where}: CameraInfo {field}[{int(bad[0])}] is {array[bad[0]]}: every "
+                "number of K, P, D and R must be finite"
+            )
     try:
         return PinholeCamera.from_camera_info(
             k, int(msg.width), int(msg.height), p, name=cam_name, where=where
@@ -206,7 +233,8 @@ def transforms_from_tf(
     """The transforms of a ``tf2_msgs/TFMessage``: ``(stamp, parent, child, Transform)``.
 
     Raises:
-        RecordingError: a transform with an empty frame, NaN, or a zero quaternion.
+        RecordingError: a transform with an empty frame, NaN, a zero quaternion, or one
+            whose norm is not 1 within tf2's tolerance (:data:`QUATERNION_TOLERANCE`).
     """
     out = []
     for ts in msg.transforms:
@@ -216,6 +244,14 @@ def transforms_from_tf(
             transform = Transform([t.x, t.y, t.z], [r.x, r.y, r.z, r.w])
         except GeometryError as exc:
             raise RecordingError(f"{where}: transform {parent!r} -> {child!r}: {exc}") from None
+        squared = float(r.x) ** 2 + float(r.y) ** 2 + float(r.z) ** 2 + float(r.w) ** 2
+        if abs(squared - 1.0) >= QUATERNION_TOLERANCE:
+            raise RecordingError(
+                f"{where}: transform {parent!r} -> {child!r}: the quaternion ({r.x}, {r.y}, "
+                f"{r.z}, {r.w}) has norm {math.sqrt(squared):.4g}, "
+                f"not 1 (tf2 refuses it too: TF_DENORMALIZED_QUATERNION, |x²+y²+z²+w² - 1| "
+                f"must be below {QUATERNION_TOLERANCE})"
+            )
         if not parent or not child:
             raise RecordingError(
                 f"{where}: transform with an empty frame name ({parent!r} -> {child!r})"
