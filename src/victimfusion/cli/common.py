@@ -21,6 +21,9 @@ from ..errors import ConfigError
 from ..messages import ObjectSnapshot
 
 __all__ = [
+    "CHECKPOINT_HELP",
+    "DEFAULT_CHECKPOINT_S",
+    "checkpoint_seconds",
     "check_out_dir",
     "check_writable_file",
     "err",
@@ -61,6 +64,40 @@ def fail(message: str, code: int = 2) -> typer.Exit:
     err.print("[bold red]error:[/] ", end="", highlight=False)
     err.print(message, highlight=False, markup=False)
     return typer.Exit(code)
+
+
+#: Stream seconds between the result files a running ``track`` / ``replay`` writes (a killed
+#: run keeps the last set); ``--checkpoint N`` changes it, ``--checkpoint off`` turns it off.
+DEFAULT_CHECKPOINT_S = 15.0
+
+CHECKPOINT_HELP = (
+    f"Write tracks.json/objects.json every N seconds of stream time while the run goes on "
+    f"(default {DEFAULT_CHECKPOINT_S:g}; a killed run keeps the last set); 0: after every "
+    "message; off: only at the end."
+)
+
+
+def checkpoint_seconds(value: str | None) -> float | None:
+    """``--checkpoint``: seconds of stream between result sets, or None for ``off``.
+
+    Raises:
+        typer.BadParameter: neither ``off`` nor a number from 0 to 1e9.
+    """
+    if value is None:
+        return DEFAULT_CHECKPOINT_S
+    text = value.strip().lower()
+    if text in ("off", "none", "no"):
+        return None
+    try:
+        seconds = float(text)
+    except ValueError:
+        seconds = float("nan")
+    if not 0.0 <= seconds <= 1e9:  # NaN too
+        raise typer.BadParameter(
+            f"{value!r}: give seconds of stream time (0 to 1e9) or 'off'",
+            param_hint="'--checkpoint'",
+        )
+    return seconds
 
 
 def check_out_dir(path: Path) -> None:

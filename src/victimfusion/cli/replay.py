@@ -29,8 +29,11 @@ from ..runtime.pacing import paced
 from ..world import Update, WorldModel
 from . import viz
 from .common import (
+    CHECKPOINT_HELP,
+    DEFAULT_CHECKPOINT_S,
     Signals,
     check_out_dir,
+    checkpoint_seconds,
     err,
     fail,
     load_config_or_exit,
@@ -142,9 +145,8 @@ def replay(
         "feeds; replay nothing.",
     ),
     checkpoint: float | None = typer.Option(
-        None, "--checkpoint", min=0.0, max=1e9,
-        help="Also write tracks.json/objects.json every N seconds of stream time (an "
-        "interrupted replay keeps the last ones).",
+        f"{DEFAULT_CHECKPOINT_S:g}", "--checkpoint", metavar="N|off", parser=checkpoint_seconds,
+        help=CHECKPOINT_HELP,
     ),
     mcap: Path | None = viz.MCAP_OPTION,
     no_mcap: bool = viz.NO_MCAP_OPTION,

@@ -12,7 +12,10 @@ from ..output import default_run_dir
 from ..runtime import JsonlSource, ResultFiles, SourceError, run
 from ..world import WorldModel
 from .common import (
+    CHECKPOINT_HELP,
+    DEFAULT_CHECKPOINT_S,
     check_out_dir,
+    checkpoint_seconds,
     err,
     fail,
     load_config_or_exit,
@@ -42,11 +45,8 @@ def track(
     ),
     config: Path | None = typer.Option(None, "--config", "-c", help="YAML config file."),
     checkpoint: float | None = typer.Option(
-        None,
-        "--checkpoint",
-        min=0.0,
-        max=1e9,
-        help="Also write tracks.json/objects.json every N seconds of stream time.",
+        f"{DEFAULT_CHECKPOINT_S:g}", "--checkpoint", metavar="N|off", parser=checkpoint_seconds,
+        help=CHECKPOINT_HELP,
     ),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print only errors."),
 ) -> None:
