@@ -78,8 +78,16 @@ def test_scenario_numbers_are_bounded_before_the_simulation(path, value, fragmen
 
 
 def test_the_built_in_scenarios_are_within_the_bounds():
-    for f in SCENARIOS.glob("*.yaml"):
-        scenario_from_mapping(yaml.safe_load(f.read_text()), str(f), SCENARIOS)
+    files = sorted(SCENARIOS.glob("*.yaml"))
+    # the five of the thesis (6.1) at least: an empty folder must not pass
+    names = {f.stem for f in files}
+    assert {"ideal", "moving-robot", "walking-victim", "hidden-victim",
+            "long-distance"} <= names, names
+    for f in files:
+        scenario = scenario_from_mapping(yaml.safe_load(f.read_text()), str(f), SCENARIOS)
+        # loaded within every bound (a ScenarioError fails the test) and of real content
+        assert scenario.name and scenario.objects and scenario.robots, f
+        assert scenario.duration is None or scenario.duration > 0, f  # None: the paths
 
 
 def test_user_text_is_never_markup_or_emoji(tmp_path):

@@ -64,7 +64,9 @@ def test_bad_bytes_on_a_topic_are_a_message_error():
 
 
 def test_the_graph_in_one_process_gives_the_objects_of_the_replay(bag, reference):
-    cfg = _config(image_queue=1000)
+    # nothing is lost however slow the machine: a frame's features are waited for
+    # (frame_timeout_s) and a busy node is not taken for a dead one (stale_after_s)
+    cfg = _config(image_queue=1000, frame_timeout_s=600.0, stale_after_s=60.0)
     bus = LocalBus()
     world = WorldNode(bus, cfg, until_end=True)
     detectors = DetectorNode(bus, cfg)
@@ -129,10 +131,18 @@ def test_a_full_world_model_queue_counts_and_reports_every_dropped_batch():
     cfg = _config(feature_queue=5)
     bus = LocalBus()
     reports: list[str] = []
-    world = WorldNode(bus, cfg, report=reports.append)
+
+    def report(line: str) -> None:  # stop once it has said it (a bound, not a fixed wait)
+        reports.append(line)
+        if "queue full" in line:
+            world.stop.set()
+
+    world = WorldNode(bus, cfg, report=report)
     for k in range(12):  # nobody takes them yet: 5 wait, 7 are dropped
         bus.publish("robot/features/face", b"{}", b'{"run": "r", "fseq": %d, "index": 0}' % k)
     assert world.status.dropped["batch"] == 7
-    threading.Timer(0.5, world.stop.set).start()
+    bound = threading.Timer(60, world.stop.set)
+    bound.start()
     world.run()
+    bound.cancel()
     assert any("queue full (5): 7 messages dropped" in line for line in reports)

@@ -98,9 +98,16 @@ def graph(tmp: Path, config: str = ""):
 _wait = wait_until
 
 
+# Nothing is lost however slow the machine: the world model waits for a frame's features
+# (frame_timeout_s) and does not take a busy detector node for a dead one (stale_after_s).
+# With the defaults (10 s, 2 s) a detector node 10 s behind on a loaded machine has its
+# frames released without their features ("155 of 208 messages").
+PATIENT = "bus:\n  image_queue: 500\n  frame_timeout_s: 600\n  stale_after_s: 60\n"
+
+
 def test_three_processes_give_the_objects_of_the_in_process_replay(bag, reference, tmp_path):
     out = tmp_path / "world"
-    with graph(tmp_path, "bus:\n  image_queue: 500\n") as g:
+    with graph(tmp_path, PATIENT) as g:
         world = g.start(0, "node", "world", "--until-end", "--out", str(out), log="world")
         g.start(1, "node", "detectors", log="detectors")
         sensors = g.start(2, "node", "sensors", "--recording", str(bag), "--rate", "2",
@@ -230,7 +237,7 @@ def test_two_robots_into_one_world_model_give_each_victim_once(bag, tmp_path):
     from tests.runtime.bagdata import FACE_CENTRE
 
     out = tmp_path / "world"
-    with graph(tmp_path, "bus:\n  image_queue: 500\n") as g:
+    with graph(tmp_path, PATIENT) as g:
         world = g.start(0, "node", "world", "--robots", "alpha,bravo", "--until-end",
                         "--out", str(out), log="world")
         for slot, robot in ((1, "alpha"), (2, "bravo")):

@@ -194,11 +194,19 @@ def test_sigterm_stops_a_replay_and_writes_what_was_replayed(bags, replays, tmp_
          "--rate", "0.5", "--no-mcap"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
     )
+    def taken() -> int:  # the first checkpoint (by default at the first batch) says it
+        try:
+            return int(json.loads((out / "manifest.json").read_text())["messages"])
+        except (OSError, ValueError, KeyError):
+            return 0
+
     try:
+        # a batch was taken (so it stops mid-run, not before any output); the recording's
+        # eight seconds at half speed are far from over
         deadline = time.monotonic() + 120
-        while not (out / "features.jsonl.part").is_file() and time.monotonic() < deadline:
-            time.sleep(0.1)
-        time.sleep(1.0)  # a second of the recording's eight (4 s at half speed)
+        while taken() < 1 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert proc.poll() is None and taken() >= 1
         proc.send_signal(signal.SIGTERM)
         _, stderr = proc.communicate(timeout=120)
     finally:

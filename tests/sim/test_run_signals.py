@@ -7,7 +7,7 @@ import os
 import signal
 import subprocess
 import sys
-import time
+import threading
 from pathlib import Path
 
 import pytest
@@ -65,15 +65,22 @@ def test_a_signal_while_the_run_plays_writes_the_run_folder_and_exits(tmp_path, 
          "--rate", "1", "--no-mcap", "--seed", "1"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
     )
+    said: list[str] = []
+    watchdog = threading.Timer(120, proc.kill)  # a run that never says it: no endless wait
+    watchdog.start()
     try:
-        deadline = time.monotonic() + 60
-        # check_out_dir made the folder before the simulation; the real-time loop follows
-        while not out.is_dir() and time.monotonic() < deadline:
-            time.sleep(0.05)
-        time.sleep(4.0)  # a few seconds of the real-time stream
+        # the real-time loop has taken its first 200 batches (it says "world model" in a
+        # log): the signal lands while the stream plays, never before any output exists
+        for line in proc.stderr:
+            said.append(line)
+            if line.startswith("world model"):
+                break
+        assert proc.poll() is None, "".join(said)  # still playing when the signal comes
         proc.send_signal(sig)
-        _, stderr = proc.communicate(timeout=120)
+        _, rest = proc.communicate(timeout=120)
+        stderr = "".join(said) + rest
     finally:
+        watchdog.cancel()
         proc.kill()
     assert proc.returncode == code, stderr
     assert "interrupted: the run up to" in stderr and "Traceback" not in stderr

@@ -194,6 +194,8 @@ def run_command(
             if phase not in tasks:
                 name = f"{phase} ({sc.name})" if phase == "simulation" else phase
                 tasks[phase] = bar.add_task(name, total=max(total, 1e-9), done="")
+                if not err.is_terminal and not quiet:  # a log has no bar: say each phase
+                    err.print(f"{name}: under way", markup=False, highlight=False)
             unit = "s simulated" if phase == "simulation" else "batches"
             bar.update(
                 tasks[phase],
