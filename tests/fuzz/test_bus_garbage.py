@@ -116,7 +116,7 @@ def test_a_verification_that_is_not_one_is_answered_with_an_error(tally):
                            "verification": {"action": rng.choice(["add", "delete", "x", 1]),
                                             rng.choice(["type", "id", "object"]):
                                             rng.choice([None, 1, [], "", "object/999"])}}
-                          ).encode() for _ in range(cases(100) // 5)]
+                          ).encode() for _ in range(cases(20))]
     with live_world(bus) as (world, thread, _):
         for body in bodies:
             answers = bus.request("world/verification", body, timeout_s=10.0)
@@ -183,4 +183,35 @@ def test_garbage_on_loopback_zenoh_to_a_live_world_node(tally):
     finally:
         peer.close()
         world_bus.close()
+    tally.check()
+
+
+def test_a_detector_node_counts_and_drops_frame_descriptions_it_cannot_use(tally):
+    """What a detector node needs to decode a frame (kinds, pose, camera) is checked too,
+    so a bad description never reaches its detector thread."""
+    from victimfusion.bus.nodes import DetectorNode
+
+    bus = LocalBus()
+    node = DetectorNode(bus, load_config())
+    good = {"run": "r", "fseq": 0, "stamp": 1.0, "sensor": "rgbd", "map_seq": 0,
+            "kinds": ["color"], "pose": [0, 0, 0, 0, 0, 0, 1],
+            "camera": {"fx": 100.0, "fy": 100.0, "cx": 32.0, "cy": 24.0, "width": 64,
+                       "height": 48, "name": "rgbd"}}
+    rng = random.Random(5)
+    bad_values = {"kinds": [[], ["x"], "color", ["color", "color"], None],
+                  "pose": [[0] * 6, [0, 0, 0, 0, 0, 0, float("nan")], "x", None, [True] * 7],
+                  "camera": [None, [], {"fx": 1.0}, {**good["camera"], "fx": 0.0},
+                             {**good["camera"], "width": 0}, {**good["camera"], "height": -1},
+                             {**good["camera"], "cx": "x"}, {**good["camera"], "width": 10**9}],
+                  "fseq": ["x", -1, None, 1.5], "run": [None, [], ""],
+                  "stamp": [float("inf"), "x", None]}
+    for fseq in range(cases(200)):
+        field = rng.choice(list(bad_values))
+        meta = {**good, "fseq": fseq, field: rng.choice(bad_values[field])}
+        before = node.status.dropped["malformed"]
+        bus.publish("robot/sensors/rgbd/camera_info", b"", json.dumps(meta).encode())
+        if node.status.dropped["malformed"] == before + 1 and not node.queue:
+            tally.add("rejected")
+        else:
+            tally.add("silent_acceptances", f"{field} = {meta[field]!r:.60}")
     tally.check()
