@@ -1,9 +1,28 @@
-"""The fault suite's switches and its tally (see tests/fuzz/README in the module docstrings).
+"""The fault suite (issue 26): what an adversary, a buggy peer or a crash would do.
+
+Groups, one module each:
+
+* ``test_bus_garbage.py``      malformed bus messages to a live world node (in one
+  process and over real Zenoh on loopback), a detector node's frame descriptions,
+  verifications that are not ones, a sequence gap of 10^12 frames;
+* ``test_console_requests.py`` the console's HTTP API: media types, origins, tokens,
+  strict bodies, stamps, malformed requests, random requests, and a cross-origin
+  ``no-cors`` POST from real Chromium;
+* ``test_broken_recordings.py`` broken messages in rosbags-written bags, and mutated
+  messages straight into the decode layer;
+* config and scenario types: ``tests/test_fuzz.py`` (hypothesis; its long mode is the
+  same switch);
+* journal kills and damage: the place for a ``test_journal_faults.py`` (a SIGKILL after
+  acknowledged batches and decisions, a run folder without its WAL, flipped bytes, a
+  journaled message that is not JSON, a meta of the wrong type) once the journal's
+  bounded commits and its damaged-journal errors are in (issue 26, part 4). It uses
+  ``cases`` and ``tally`` like the others.
 
 Default: a few hundred cases per group (the whole suite stays short). Long mode,
 ``VICTIMFUSION_FUZZ_LONG=1`` or ``pytest --fuzz-long tests/fuzz``: at least 10 000
-cases per group. Each group counts its outcomes; with ``VICTIMFUSION_FUZZ_REPORT=FILE``
-one JSON line per group is appended to FILE (the figures of the report).
+cases per group. Each group counts its outcomes and fails on any crash, silent
+acceptance, loss or hang; with ``VICTIMFUSION_FUZZ_REPORT=FILE`` one JSON line per
+group is appended to FILE.
 """
 
 from __future__ import annotations
