@@ -34,13 +34,16 @@ from dataclasses import dataclass, field
 
 import pytest
 
-#: The long mode: >= 10 000 cases per group.
-LONG = os.environ.get("VICTIMFUSION_FUZZ_LONG", "") not in ("", "0")
+
+def long_mode() -> bool:
+    """The long mode (>= 10 000 cases per group); read when asked, since ``--fuzz-long``
+    sets the variable after this file is imported."""
+    return os.environ.get("VICTIMFUSION_FUZZ_LONG", "") not in ("", "0")
 
 
 def cases(short: int, long: int = 10_000) -> int:
     """How many cases a group runs in this mode."""
-    return long if LONG else short
+    return long if long_mode() else short
 
 
 #: What must never happen (issue 26): each is counted, and each must stay 0.
@@ -67,7 +70,7 @@ class Tally:
 
     def check(self) -> None:
         """Report the tally; fail when any failure was counted."""
-        line = {"group": self.group, "cases": self.total, "long": LONG,
+        line = {"group": self.group, "cases": self.total, "long": long_mode(),
                 **{k: self.counts.get(k, 0) for k in ("rejected", "accepted", *FAILURES)}}
         path = os.environ.get("VICTIMFUSION_FUZZ_REPORT")
         if path:
