@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import math
+import threading
 from collections.abc import Callable
 from typing import Any
 
@@ -204,14 +205,16 @@ class MalformedCounter:
         self.status, self.report = status, report
         self.first, self.every = first, every
         self.count = 0
+        self._lock = threading.Lock()  # the transport's threads call it at once
 
     def __call__(self, exc: Exception) -> None:
-        self.count += 1
-        self.status.dropped["malformed"] += 1
+        with self._lock:
+            self.count += 1
+            self.status.dropped["malformed"] += 1
+            n = self.count
         self.status.error(f"dropped: {exc}")
-        if self.report is not None and (self.count <= self.first
-                                         or self.count % self.every == 0):
-            self.report(f"bus: dropped a malformed message ({self.count} so far): {exc}")
+        if self.report is not None and (n <= self.first or n % self.every == 0):
+            self.report(f"bus: dropped a malformed message ({n} so far): {exc}")
 
 
 def checked(parse: Callable[[], Any], bad: Callable[[Exception], None]) -> Any:
