@@ -157,9 +157,16 @@ def test_a_killed_detector_process_stops_only_its_features_and_nothing_is_lost(
             assert world.poll() is None  # the world model keeps running
             before = world_line()["counts"]["batches_in"]
             g.start(3, "node", "detectors", log="detectors-2")
+            assert sensors.wait(timeout=120) == 0, g.log("sensors")
+            # the recording may be over before a restarted Python is up (a loaded machine):
+            # a second play, once the restarted node is heard, always reaches it
+            _wait(lambda: board.live("detectors"), 60, "the restarted detectors")
+            sensors = g.start(2, "node", "sensors", "--recording", str(bag), "--rate", "2",
+                              "--wait-for", "detectors", "--wait-for", "world",
+                              log="sensors-2")
             _wait(lambda: world_line().get("counts", {}).get("batches_in", 0) > before, 60,
                   "features from the restarted detectors")
-            assert sensors.wait(timeout=120) == 0, g.log("sensors")
+            assert sensors.wait(timeout=120) == 0, g.log("sensors-2")
             _wait(lambda: world_line().get("waiting_frames", 1) == 0, 30, "the last frames")
             counts = world_line()["counts"]
             assert counts.get("frames_skipped_stale", 0) > 0  # the gap, in the status
