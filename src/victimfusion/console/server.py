@@ -45,7 +45,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import MessageError
-from ..runtime.merge import InboxClosed, OperatorInbox
+from ..runtime.merge import InboxClosed, OperatorInbox, decision_reply
 from .guard import RequestGuard, cross_origin, is_json
 from .state import ConsoleState
 
@@ -58,8 +58,6 @@ COOKIE = "vf_token"
 REPLY_TIMEOUT_S = 15.0
 #: Server-sent events are sent at most this often (seconds): changes in between coalesce.
 EVENT_INTERVAL_S = 0.05
-#: Radius of a "victim here" verification placed by clicking the map (metres).
-HERE_RADIUS_M = 0.3
 
 
 def new_token() -> str:
@@ -327,12 +325,8 @@ def create_app(
             # the stream's time, never the client's: a stamp ahead would move the world's
             # clock and hold periodic fusion until the stream caught up (issue 26.3)
             stamp = state.stamp or 0.0
-            pos = action.get("position")
-            if action.get("action") == "add" and isinstance(pos, list) and len(pos) == 2:
-                # "victim here" on the map: at the sensors' height
-                heights = [p[2] for p in state.poses.values()]
-                action["position"] = [*pos, sum(heights) / len(heights) if heights else 0.0]
-                action.setdefault("radius", HERE_RADIUS_M)
+        # what the operator clicked (an object id, a point of the map) as it was sent: the
+        # run turns it into the Verification (ConsoleState.operator_message)
         try:
             future = inbox.submit({"stamp": stamp, "verification": action})
         except InboxClosed as exc:
@@ -353,20 +347,7 @@ def create_app(
                 },
                 504,
             )
-        objects = [o for o in update.objects or ()]
-        return JSONResponse(
-            {
-                "ok": True,
-                "kind": update.kind,
-                "id": update.track_id,
-                "stamp": update.stamp,
-                "objects": [
-                    {"id": o.id, "type": o.type, "tracks": list(o.tracks)}
-                    for o in objects
-                    if update.track_id in o.tracks
-                ],
-            }
-        )
+        return JSONResponse(decision_reply(update))
 
     @app.post("/api/export")
     async def do_export(request: Request) -> Response:

@@ -44,6 +44,8 @@ TRACKS_REFRESH_S = 0.5
 CROP_MAX_PX = 160
 #: Object types that are victims the operator must look at first.
 VICTIM_TYPES = ("victim",)
+#: Radius of a "victim here" verification placed by clicking the map (metres).
+HERE_RADIUS_M = 0.3
 
 
 def rgb_hex(rgb: Sequence[float]) -> str:
@@ -51,18 +53,21 @@ def rgb_hex(rgb: Sequence[float]) -> str:
     return "#" + "".join(f"{round(min(max(c, 0.0), 1.0) * 255):02x}" for c in rgb[:3])
 
 
-def object_priority(obj: Mapping[str, Any]) -> tuple[int, float, int]:
+def object_priority(
+    obj: Mapping[str, Any], confirm: str = "verified_victim", reject: str = "false_victim"
+) -> tuple[int, float, int]:
     """Sort key: what needs the operator first.
 
     Unverified victims by probability, then other unverified objects by
-    probability, then confirmed victims, then rejected ones.
+    probability, then confirmed victims, then rejected ones (``confirm`` and
+    ``reject``: the config's ``operator`` verification types).
     """
     kind = obj["type"]
     if kind in VICTIM_TYPES:
         group = 0
-    elif kind == "verified_victim":
+    elif kind == confirm:
         group = 2
-    elif kind == "false_victim":
+    elif kind == reject:
         group = 3
     else:
         group = 1
@@ -431,6 +436,24 @@ class ConsoleState(Sink):
         "_last_view",
     )
 
+    def operator_message(self, message: dict[str, Any]) -> dict[str, Any]:
+        """The Verification of what the operator clicked: a point of the map (x, y) becomes a
+        place at the sensors' mean height with the "victim here" radius (HERE_RADIUS_M); an
+        object id, a place or a delete stay as they are. Called by the run as it takes the
+        message (:class:`~victimfusion.runtime.merge.OperatorInbox`), not by the web server."""
+        action = message.get("verification")
+        if not isinstance(action, dict) or action.get("action") != "add":
+            return message
+        pos = action.get("position")
+        if not (isinstance(pos, list) and len(pos) == 2):
+            return message
+        with self.lock:
+            heights = [p[2] for p in self.poses.values()]
+        z = sum(heights) / len(heights) if heights else 0.0
+        placed = {**action, "position": [*pos, z]}
+        placed.setdefault("radius", HERE_RADIUS_M)
+        return {**message, "verification": placed}
+
     def save(self) -> dict[str, Any]:
         """What a snapshot keeps of the page's state (the loop's thread; picklable)."""
         with self.lock:
@@ -467,7 +490,8 @@ class ConsoleState(Sink):
                 undecidable=sorted({t.rpartition("/")[0] for t in o.tracks} & exclusive),
             )
             out.append(d)
-        out.sort(key=object_priority)
+        operator = self.config.operator
+        out.sort(key=lambda o: object_priority(o, operator.confirm, operator.reject))
         return out
 
     def snapshot(self, path_from: Mapping[str, int] | None = None, cover_from: int = 0) -> dict:
@@ -511,6 +535,8 @@ class ConsoleState(Sink):
                 "coverage": self.coverage[cover_from:],
                 "coverage_length": len(self.coverage),
                 "objects": self.object_dicts(),
+                "operator": {"confirm": self.config.operator.confirm,
+                             "reject": self.config.operator.reject},
                 "tracks": tracks,
                 "log": list(self.log),
                 "status": {
