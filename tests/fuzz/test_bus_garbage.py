@@ -118,7 +118,16 @@ def test_a_verification_that_is_not_one_is_answered_with_an_error(tally):
                                             rng.choice([None, 1, [], "", "object/999"])}}
                           ).encode() for _ in range(cases(20))]
     with live_world(bus) as (world, thread, _):
+        with_token = []  # past the decision token, into the world model's own checks
         for body in bodies:
+            try:
+                parsed = json.loads(body)
+            except (ValueError, RecursionError):
+                continue
+            if isinstance(parsed, dict):
+                with_token.append(json.dumps({**parsed, "token": world.token}).encode())
+        assert with_token
+        for body in bodies + with_token:
             answers = bus.request("world/verification", body, timeout_s=10.0)
             if not answers:
                 tally.add("hangs", f"no answer to {body[:60]!r}")
