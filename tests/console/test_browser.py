@@ -119,7 +119,7 @@ def test_operator_session_survives_reload_and_sigkill(start_console, browser, tm
     types = {o["id"]: o["type"] for o in state["objects"]}
     assert types[victim] == "verified_victim" and types[rejected] == "false_victim"
     page.close()
-    assert resumed.stop() == 0
+    assert resumed.stop() == 0, "".join(resumed.stderr)[-3000:]
     assert (run_dir / "objects.json").is_file()
 
 
