@@ -67,7 +67,7 @@ class DecisionAuthority:
         reason = None
         try:
             body = json.loads(request.payload)
-        except ValueError:
+        except (ValueError, RecursionError):  # not JSON, or nested past the parser's depth
             body = None
         if not isinstance(body, dict):
             reason = "the request is not a JSON object with the token"
