@@ -213,6 +213,14 @@ class FeatureTypeConfig(_Config):
     false_alarm_rate: float = Field(default=0.05, gt=0.0, lt=1.0)
     # Same-type tracks that agree for a while become one (None: never, as in the thesis).
     merge: MergeConfig | None = None
+    founds_object: bool = Field(
+        default=True,
+        description=(
+            "Whether a track of this type can be the track an object needs that no earlier "
+            "object holds (4.4). false for area reports (a CO2 sensor's sphere): they join "
+            "objects, and stand alone, but never make another object of tracks already held."
+        ),
+    )
 
     @model_validator(mode="before")
     @classmethod
@@ -301,6 +309,14 @@ class ObjectTypeConfig(_Config):
     # an attribute left out says nothing about the type.
     attributes: dict[Literal["temperature_c", "size_m"], AttributeBand] = Field(
         default_factory=dict
+    )
+    optional: tuple[str, ...] = Field(
+        default=(),
+        description=(
+            "Feature types an object of this type need not show (a victim's motion, voice, "
+            "CO2 beyond the sensor's reach, a hole): looks that do not see them never count "
+            "against the type (classify.method evidence; asymmetric evidence)."
+        ),
     )
 
     def presence_of(self, feature_type: str) -> float:
@@ -401,6 +417,25 @@ class ClassifyConfig(_Config):
     # eq. 4.9 score d / (radius_track + radius_feature) is below this (1.5:
     # the new-track gate of 4.3, "the same place" for the trackers).
     evidence_score: float = Field(default=1.5, gt=0.0)
+    possible_victim_at: float | None = Field(
+        default=None,
+        gt=0.0,
+        le=1.0,
+        description=(
+            "Operating point for recall (method evidence): an object whose best type is not "
+            "one of victim_types but whose victim_types' posteriors sum to at least this is "
+            "reported as possible_victim_type, for the operator to look at. None: the best "
+            "type as it is."
+        ),
+    )
+    possible_victim_type: str = Field(
+        default="possible_victim",
+        description="The object type an uncertain place is reported as (possible_victim_at).",
+    )
+    victim_types: tuple[str, ...] = Field(
+        default=("victim", "possible_victim"),
+        description="The object types that stand for a person (possible_victim_at).",
+    )
 
 
 class MessagesConfig(_Config):
@@ -625,6 +660,12 @@ class Ros2Config(_Config):
     connect: list[str] = Field(default_factory=list)
     markers_topic: str = Field(default="/victimfusion/markers", pattern=r"^(/[A-Za-z0-9_]+)+$")
     objects_topic: str = Field(default="/victimfusion/objects", pattern=r"^(/[A-Za-z0-9_]+)+$")
+    # An operator's decision (std_msgs/String, a Verification as JSON) from a ROS 2 station;
+    # its answer on verification_result_topic. "" turns verification over ROS 2 off.
+    verification_topic: str = Field(default="/victimfusion/verification",
+                                    pattern=r"^(?:(/[A-Za-z0-9_]+)+)?$")
+    verification_result_topic: str = Field(default="/victimfusion/verification/result",
+                                           pattern=r"^(/[A-Za-z0-9_]+)+$")
 
 
 class BusConfig(_Config):
@@ -735,6 +776,15 @@ class Config(_Config):
                 raise ValueError(
                     f"fusion.pair_distances.{a}.{a}: a pair needs two feature types"
                 )
+        if self.classify.possible_victim_at is not None:
+            wanted = {self.classify.possible_victim_type, *self.classify.victim_types}
+            missing = sorted(wanted - set(self.object_types))
+            if missing:
+                raise ValueError(
+                    f"classify.possible_victim_at needs the object type(s) {missing} "
+                    f"(classify.possible_victim_type / victim_types); known: "
+                    f"{sorted(self.object_types)}"
+                )
         verification = [n for n, t in self.feature_types.items() if t.verification]
         for role in ("confirm", "reject"):
             name = getattr(self.operator, role)
@@ -748,6 +798,12 @@ class Config(_Config):
             if unknown:
                 raise ValueError(
                     f"object_types.{name}.weights: unknown feature type(s) {unknown}; "
+                    f"known: {sorted(self.feature_types)}"
+                )
+            unknown = sorted(set(obj.optional) - set(self.feature_types))
+            if unknown:
+                raise ValueError(
+                    f"object_types.{name}.optional: unknown feature type(s) {unknown}; "
                     f"known: {sorted(self.feature_types)}"
                 )
         return self
@@ -989,6 +1045,12 @@ def _drop_references_to_removed_types(default: dict, user: dict, merged: dict) -
         own = mine.get("weights") if isinstance(mine, dict) else None
         own = own if isinstance(own, dict) else {}
         obj["weights"] = {k: v for k, v in obj["weights"].items() if k not in removed or k in own}
+        if isinstance(obj.get("optional"), list | tuple):
+            own_optional = mine.get("optional") if isinstance(mine, dict) else None
+            own_optional = own_optional if isinstance(own_optional, list | tuple) else ()
+            obj["optional"] = [
+                k for k in obj["optional"] if k not in removed or k in own_optional
+            ]
     if isinstance(objects, dict):
         # A default object type whose evidence is gone (the `motion` object type
         # without the motion feature type) goes too.

@@ -34,7 +34,6 @@ import json
 import math
 import queue
 import threading
-import time
 from collections.abc import Sequence
 from typing import Any
 
@@ -45,7 +44,7 @@ from ..world import Update, WorldModel
 from . import rmw_zenoh as rz
 from .transport import Bus
 
-__all__ = ["Ros2Outputs", "Ros2SensorNode", "marker_array", "open_ros2"]
+__all__ = ["Ros2Outputs", "Ros2SensorNode", "Ros2Verification", "marker_array", "open_ros2"]
 
 IMAGE = "sensor_msgs/msg/Image"
 COMPRESSED = "sensor_msgs/msg/CompressedImage"
@@ -56,6 +55,19 @@ MARKERS = "visualization_msgs/msg/MarkerArray"
 STRING = "std_msgs/msg/String"
 SPHERE, ADD, DELETEALL = 2, 0, 3
 TRACK_ALPHA, OBJECT_ALPHA = 0.5, 0.8  # an object's sphere lets its tracks show through
+
+# The QoS of each topic (what tf2_ros, image_transport and nav2's map server use on a robot)
+SENSOR_QOS = rz.Qos("best_effort", depth=5)  # rclcpp's SensorDataQoS
+TF_QOS = rz.Qos(depth=100)  # tf2_ros' DynamicListenerQoS
+TF_STATIC_QOS = rz.Qos(durability="transient_local", depth=100)  # tf2_ros' StaticListenerQoS
+MAP_QOS = rz.Qos(durability="transient_local", depth=1)  # nav2 map_server's
+# victimfusion's outputs are latched: an RViz or `ros2 topic echo` started later gets the last
+OUTPUT_QOS = rz.Qos(durability="transient_local", depth=1)
+# an operator's decisions in and their answers out: reliable, keep last 10 (congestion
+# control DROP: an answer is sent from the world model's loop, which must never block; the
+# objects topic and the journal keep what it said)
+REQUEST_QOS = rz.Qos(depth=10)
+ANSWER_QOS = rz.Qos(depth=10)
 
 
 class Ros2:
@@ -152,20 +164,18 @@ class Ros2SensorNode:
                     msgtype = COMPRESSED if topic.endswith(("/compressed", "/compressedDepth")) \
                         else IMAGE
                     node.subscription(topic, msgtype, self._put(kind, cam, topic, msgtype),
-                                      rz.Qos("best_effort"), on_error=self.status.error)
+                                      SENSOR_QOS, on_error=self.status.error)
             for topic in cc.camera_info:
                 node.subscription(topic, CAMERA_INFO, self._put("camera_info", cam, topic),
-                                  rz.Qos("best_effort"), on_error=self.status.error)
+                                  SENSOR_QOS, on_error=self.status.error)
         for topic in s.tf_topics:
-            node.subscription(topic, TF, self._put("tf", "", topic), rz.Qos(depth=100),
+            node.subscription(topic, TF, self._put("tf", "", topic), TF_QOS,
                               on_error=self.status.error)
-        for topic in s.tf_static_topics:
-            node.subscription(topic, TF, self._put("tf_static", "", topic),
-                              rz.Qos(durability="transient_local", depth=1),
+        for topic in s.tf_static_topics:  # latched: the mounts published at the robot's boot
+            node.subscription(topic, TF, self._put("tf_static", "", topic), TF_STATIC_QOS,
                               on_error=self.status.error)
         for topic in s.map_topics:
-            node.subscription(topic, GRID, self._put("map", "", topic),
-                              rz.Qos(durability="transient_local", depth=1),
+            node.subscription(topic, GRID, self._put("map", "", topic), MAP_QOS,
                               on_error=self.status.error)
 
     def _caster(self) -> Any:
@@ -329,19 +339,18 @@ class Ros2Outputs(Sink):
     def __init__(self, ros: Ros2, config: Config) -> None:
         self.config = config
         node = ros.node
-        self.markers = node.publisher(ros.config.markers_topic, MARKERS, rz.Qos(depth=1))
-        self.objects = node.publisher(ros.config.objects_topic, STRING, rz.Qos(depth=1))
+        self.markers = node.publisher(ros.config.markers_topic, MARKERS, OUTPUT_QOS)
+        self.objects = node.publisher(ros.config.objects_topic, STRING, OUTPUT_QOS)
         self.published = 0
 
     def _publish(self, world: WorldModel) -> None:
         from ..output import json_document
 
         T = rz.typestore().types
-        stamp_ns = round((world.stamp or 0.0) * 1e9) or time.time_ns()
         self.markers.publish(marker_array(self.config, world.tracks(), world.objects(),
-                                          world.stamp), stamp_ns)
+                                          world.stamp))
         doc = json_document(world.objects_document()).decode()
-        self.objects.publish(T[STRING](data=doc), stamp_ns)
+        self.objects.publish(T[STRING](data=doc))
         self.published += 1
 
     def start(self, world: WorldModel) -> None:
@@ -354,3 +363,96 @@ class Ros2Outputs(Sink):
 
     def finish(self, world: WorldModel, stats: RunStats) -> None:
         self._publish(world)
+
+
+# ----------------------------------------------------------------------------- verification in
+
+
+class Ros2Verification:
+    """An operator's decisions from a ROS 2 station, through the loop and journal of the console.
+
+    Each ``std_msgs/String`` on ``verification_topic`` holds one decision as JSON,
+    as the bus takes it (:mod:`~victimfusion.bus.authority`): the run's decision
+    token and a Verification, ``{"token": "...", "stamp": 12.0, "verification":
+    {"action": "add", "object": "object/2", "type": "verified_victim"}}`` (the
+    stamp may be left out: the world model's latest). ``request_id``, if given, is
+    echoed in the answer. Without the token, or with another, the decision is
+    refused at this door by the bus's :class:`~victimfusion.bus.authority.
+    DecisionAuthority` (it never reaches the loop or the journal). A decision
+    with it goes to ``submit`` (an :meth:`~victimfusion.runtime.merge.OperatorInbox.
+    submit`, the console's when there is one: the loop takes it between the other
+    inputs and the journal records it before the answer goes out). The answer is a
+    ``std_msgs/String`` on ``verification_result_topic``: the one of every door
+    (:func:`~victimfusion.runtime.merge.decision_reply`, ``{"ok": true, "kind",
+    "id", "stamp", "objects"}``) or ``{"ok": false, "error"}``, with
+    ``request_id``; the objects it changed are on the objects topic after the
+    fusion cycle it triggers. Nothing raises in Zenoh's thread.
+
+    Args:
+        ros: The ROS 2 session (:func:`open_ros2`).
+        submit: Takes ``{"stamp", "verification"}``; returns a future of the
+            :class:`~victimfusion.world.Update` (or of its ``MessageError``).
+        token: The run's decision token (the world node's :attr:`token`).
+        stamp: The world model's latest stamp, for a request without one.
+        on_error: Gets one line per refused request (the node's status).
+    """
+
+    def __init__(self, ros: Ros2, submit: Any, token: str, stamp: Any = lambda: None,
+                 on_error: Any = None) -> None:
+        from .authority import DecisionAuthority
+
+        node, cfg = ros.node, ros.config
+        self.submit, self.stamp, self.on_error = submit, stamp, on_error or (lambda line: None)
+        self.authority = DecisionAuthority(token, self.on_error)
+        self.results = node.publisher(cfg.verification_result_topic, STRING, ANSWER_QOS)
+        self.topic = cfg.verification_topic
+        self.n_requests = 0
+        node.subscription(self.topic, STRING, self._on_message, REQUEST_QOS,
+                          on_error=self.on_error)
+
+    def _answer(self, answer: dict[str, Any]) -> None:
+        T = rz.typestore().types
+        self.results.publish(T[STRING](data=json.dumps(answer, separators=(",", ":"))))
+
+    def _on_message(self, msg: Any, attachment: Any, cdr: bytes) -> None:
+        from .transport import Request
+
+        self.n_requests += 1
+        where = f"{self.topic} #{self.n_requests}"
+        try:
+            body = json.loads(msg.data)
+        except ValueError:
+            body = None
+        request_id = body.get("request_id") if isinstance(body, dict) else None
+
+        def refused(data: bytes) -> None:  # the authority's answer, with the request's id
+            self._answer({**json.loads(data), "request_id": request_id})
+
+        checked = self.authority.check(Request(where, msg.data.encode(), refused, lambda: None))
+        if checked is None:
+            return
+        body = json.loads(checked.payload)  # a JSON object, its token taken out
+        action = body.get("verification")
+        if not isinstance(action, dict):
+            return self._refuse(request_id, f"{where}: 'verification' must be an object "
+                                            "(action, type, object or position and radius, id)")
+        stamp = body.get("stamp")
+        stamp = stamp if stamp is not None else (self.stamp() or 0.0)
+        try:
+            future = self.submit({"stamp": stamp, "verification": action})
+        except VictimFusionError as exc:  # the run has ended
+            return self._refuse(request_id, f"{where}: {exc}")
+        future.add_done_callback(lambda f: self._done(f, request_id, where))
+
+    def _done(self, future: Any, request_id: Any, where: str) -> None:
+        from ..runtime.merge import decision_reply
+
+        try:
+            update = future.result()
+        except Exception as exc:  # the world model's MessageError: said, never raised
+            return self._refuse(request_id, f"{where}: {exc}")
+        self._answer({**decision_reply(update), "request_id": request_id})
+
+    def _refuse(self, request_id: Any, error: str) -> None:
+        self.on_error(error)
+        self._answer({"ok": False, "error": error, "request_id": request_id})
