@@ -158,6 +158,12 @@ def load_world_state(world: WorldModel, state: Any) -> None:
                 tracker._by_text.setdefault(text, []).append(number)
         if tracker._merger is not None:
             tracker._merger._since = since
+            if hasattr(tracker._merger, "_partners"):  # its index of the pairs: rebuilt
+                partners: dict[int, set[int]] = {}
+                for a, b in since:
+                    partners.setdefault(a, set()).add(b)
+                    partners.setdefault(b, set()).add(a)
+                tracker._merger._partners = partners
     world._objects = objects
     world._recent = recent
     world.stamp = scalars["stamp"]
@@ -168,6 +174,10 @@ def load_world_state(world: WorldModel, state: Any) -> None:
     world._dirty = dirty
     world._fusion_cache = type(world._fusion_cache)()
     world._object_cache = {}
+    # what the incremental fusion remembers of the last cycle: forgotten, so the next
+    # cycle computes every object afresh (the same objects)
+    world._made, world._made_for = {}, None
+    world._touched, world._counted, world._owners_moved = set(), set(), set()
     if ev is not None:
         counter = world._evidence
         counter._counts, counter._owned, counter._alias, counter._batches = ev
