@@ -125,10 +125,24 @@ def classify_evidence(
     face size) that the type has a band for, eq. (E3): ``log P(A | o)``. The
     scores are the posteriors (they sum to 1). Ties go to the type listed first.
 
+    Evidence is asymmetric (E4): for a feature type in the object type's
+    ``optional`` (a sign it need not show: a victim's motion, voice, CO2 out
+    of the sensor's reach), the term is the larger of E1 with the type's
+    presence and E1 with the lowest presence any type has ("absent"). Looks
+    that saw nothing then never score the type below a type without the sign,
+    while sightings still count for it: adding any number of empty looks of
+    such a sign never moves a face + body-heat object out of the victim types
+    (tests/fusion/test_asymmetric_evidence.py).
+
     Returns:
         (best object type, posterior per object type; 0 for the operator's types).
     """
     names = evidence_object_types(config)
+    # The "absent" presence of each feature type: the lowest any object type has.
+    absent = {
+        ftype: min(config.object_types[n].presence_of(ftype) for n in names)
+        for ftype in evidence
+    }
     logp: dict[str, float] = {}
     for name in names:
         obj = config.object_types[name]
@@ -137,9 +151,19 @@ def classify_evidence(
             ft = config.feature_types.get(ftype)
             if ft is None or ft.verification:
                 continue
-            total += feature_log_likelihood(
+            term = feature_log_likelihood(
                 looks, seen, obj.presence_of(ftype), ft.detection_rate, ft.false_alarm_rate
             )
+            if ftype in obj.optional:
+                # Asymmetric evidence (E4): a sign this type need not show is scored
+                # as present or as absent, whichever explains the looks better.
+                term = max(
+                    term,
+                    feature_log_likelihood(
+                        looks, seen, absent[ftype], ft.detection_rate, ft.false_alarm_rate
+                    ),
+                )
+            total += term
         for attr, value in (attributes or {}).items():
             band = obj.attributes.get(attr)  # type: ignore[call-overload]
             if band is not None:
@@ -151,7 +175,26 @@ def classify_evidence(
     for name, v in logp.items():
         scores[name] = math.exp(v - top) / norm
     best = max(names, key=lambda n: logp[n])  # first listed wins a tie
-    return best, scores
+    return recall_operating_point(config, best, scores), scores
+
+
+def recall_operating_point(config: Config, best: str, scores: Mapping[str, float]) -> str:
+    """``classify.possible_victim_at``: an uncertain place is a possible victim, never silence.
+
+    A missed victim costs a life, a false possible victim a look by the
+    operator: when the victim types together hold at least
+    ``possible_victim_at`` of the posterior but another type is the single
+    best (body heat and CO2 where no face was seen: heat source 0.28,
+    possible victim 0.28, victim 0.27), the object is reported as
+    ``possible_victim_type``.
+    """
+    at = config.classify.possible_victim_at
+    victims = config.classify.victim_types
+    if at is None or best in victims:
+        return best
+    if sum(scores.get(n, 0.0) for n in victims) >= at:
+        return config.classify.possible_victim_type
+    return best
 
 
 def _logaddexp(a: float, b: float) -> float:
