@@ -18,14 +18,23 @@ the object; ties go to the object type listed first in the config.
 profile): a naive-Bayes posterior over object types from how often each
 feature type's sensors looked at the object's place and how often they
 detected the type there, so missing evidence counts against a type.
+
+Both are classes of the registry :data:`CLASSIFY` (``classify.method``): a
+new method is one registered :class:`Classifier`.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, ClassVar, Literal
 
-from .config import Config
+from pydantic import Field
+
+from .registry import Component, ComponentSettings, Registry
+
+if TYPE_CHECKING:
+    from .config import Config
 
 
 def best_probabilities(tracks: list[tuple[str, float]]) -> dict[str, float]:
@@ -157,3 +166,80 @@ def classify_evidence(
 def _logaddexp(a: float, b: float) -> float:
     m = max(a, b)
     return m + math.log(math.exp(a - m) + math.exp(b - m))
+
+
+# ---------------------------------------------------------------------------- the registry
+
+#: The classification methods by name (the config's ``classify.method``).
+CLASSIFY: Registry[Classifier] = Registry("classification", default="thesis")
+
+
+class Classifier(Component):
+    """A classification method (4.5): the object type of a fused object.
+
+    ``counts_evidence``: the world model counts, per track, how often a sensor
+    of each feature type looked at its place and saw something there
+    (:class:`victimfusion.evidence.EvidenceCounter`) and physical attributes,
+    and hands them to :meth:`classify`. An object holding an operator's
+    verification is classified by eq. 4.29/4.30 whatever the method.
+    """
+
+    counts_evidence: ClassVar[bool] = False
+
+    def classify(
+        self,
+        config: Config,
+        tracks: Sequence[tuple[str, float]],
+        evidence: Mapping[str, tuple[int, int]] | None,
+        attributes: Mapping[str, float] | None,
+    ) -> tuple[str, dict[str, float]]:
+        """The best object type and every type's score.
+
+        Args:
+            tracks: (feature type, probability) of the object's tracks.
+            evidence: (looks, sightings) per feature type (when ``counts_evidence``).
+            attributes: the object's physical attributes (when ``counts_evidence``).
+        """
+        return classify(config, list(tracks))
+
+
+class ThesisSettings(ComponentSettings):
+    """``thesis``: eq. 4.29/4.30 with the Table 4.1 weights."""
+
+    method: Literal["thesis"] = Field(default="thesis", description="thesis (eq. 4.29/4.30).")
+
+
+@CLASSIFY.register
+class ThesisClassifier(Classifier):
+    """Eq. 4.29/4.30: the weighted sum of the best probability per feature type."""
+
+    name = "thesis"
+    Settings = ThesisSettings
+
+
+class EvidenceSettings(ComponentSettings):
+    """``evidence``: the posterior of eq. E1/E2 from detected and missing evidence."""
+
+    method: Literal["evidence"] = Field(
+        default="evidence", description="evidence (eq. E1/E2, beyond 4.5)."
+    )
+
+
+@CLASSIFY.register
+class EvidenceClassifier(Classifier):
+    """The posterior of eq. E1/E2/E3 (:func:`classify_evidence`)."""
+
+    name = "evidence"
+    Settings = EvidenceSettings
+    counts_evidence = True
+
+    def classify(self, config, tracks, evidence, attributes):  # noqa: D102
+        if evidence is None:
+            return classify(config, list(tracks))
+        return classify_evidence(config, evidence, attributes)
+
+
+def classifier(config: Config) -> Classifier:
+    """The classifier of ``config.classify.method``."""
+    name = config.classify.method
+    return CLASSIFY[name](CLASSIFY.settings_model(name)(method=name))

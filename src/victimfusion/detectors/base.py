@@ -16,8 +16,9 @@ skipped (``frame_rate``, a moving camera, or no reference frame yet). Its only
 state is what the algorithm needs: the stamp of its last run, the motion
 detector's previous depth image, the motion gate.
 
-Types register by name with :func:`register_detector`; :func:`detector_types`
-lists them.
+Types register by name in :data:`DETECTORS` (the one registry of
+:mod:`victimfusion.registry`) with :func:`register_detector`;
+:func:`detector_types` lists them.
 
 Detectors of sensors that are not cameras (thesis 7.1: CO2, microphones)
 subclass :class:`SampleDetector` with :class:`SensorSettings`: they take any
@@ -40,12 +41,14 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from ..errors import DetectorError
 from ..messages import TYPE_NAME_PATTERN, Feature, FeatureBatch, SensorView
+from ..registry import Registry
 from .blobs import Blob, mask_to_blobs, rescale_blobs
 from .camera_motion import CameraMotionGate
 from .frame import Frame
 from .placement import place_with_depth, place_with_rays
 
 __all__ = [
+    "DETECTORS",
     "BlobSettings",
     "Detection",
     "Detector",
@@ -195,21 +198,21 @@ class Detection:
     image: str | None
 
 
-_REGISTRY: dict[str, type[SampleDetector]] = {}
+#: The detector types by name (the config's ``detectors.<name>.type``), one registry
+#: of :mod:`victimfusion.registry`; a class registers with :func:`register_detector`.
+DETECTORS: Registry[SampleDetector] = Registry(
+    "detector type", name_attr="type_name", settings_attr="settings_model"
+)
 
 
 def register_detector(cls: type[SampleDetector]) -> type[SampleDetector]:
     """Class decorator: register a detector under its ``type_name``."""
-    name = cls.type_name
-    if name in _REGISTRY and _REGISTRY[name] is not cls:
-        raise ValueError(f"detector type {name!r} is registered already ({_REGISTRY[name]})")
-    _REGISTRY[name] = cls
-    return cls
+    return DETECTORS.register(cls)
 
 
 def detector_types() -> dict[str, type[SampleDetector]]:
     """The registered detector types by name."""
-    return dict(_REGISTRY)
+    return DETECTORS.classes()
 
 
 def detector_class(type_name: str) -> type[SampleDetector]:
@@ -218,12 +221,7 @@ def detector_class(type_name: str) -> type[SampleDetector]:
     Raises:
         KeyError: naming the known types.
     """
-    try:
-        return _REGISTRY[type_name]
-    except KeyError:
-        raise KeyError(
-            f"unknown detector type {type_name!r}; known: {', '.join(sorted(_REGISTRY))}"
-        ) from None
+    return DETECTORS[type_name]
 
 
 class SampleDetector(ABC):

@@ -26,6 +26,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from ..errors import ScenarioError
 from ..messages import TYPE_NAME_PATTERN
+from ..settings.types import load_yaml
 from ..validation import describe_validation_error
 from .arena import ArenaSpec
 from .life_signs import LifeSensorSpec, LifeSignsSpec
@@ -594,7 +595,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
                 f"{', '.join(BUILTIN_SCENARIOS)}"
             )
     try:
-        data = yaml.safe_load(path.read_text("utf-8"))
+        data = load_yaml(path.read_text("utf-8"))
     except OSError as exc:
         raise ScenarioError(f"{source}: cannot read: {exc}") from None
     except yaml.YAMLError as exc:

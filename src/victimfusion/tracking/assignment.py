@@ -23,7 +23,7 @@ from scipy.optimize import linear_sum_assignment
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from .registry import Component, ComponentSettings, Registry
+from ..registry import Component, ComponentSettings, Registry
 
 #: Up to this many candidate pairs, the global assignment is one linear assignment.
 _SMALL_ASSIGNMENT = 48

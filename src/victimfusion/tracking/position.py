@@ -33,7 +33,7 @@ from typing import ClassVar, Literal
 import numpy as np
 from pydantic import Field
 
-from .registry import Component, ComponentSettings, Registry
+from ..registry import Component, ComponentSettings, Registry
 from .table import TrackTable
 
 #: The position estimators by name (the config's ``position.method``).

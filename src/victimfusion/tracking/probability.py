@@ -30,7 +30,7 @@ from typing import ClassVar, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from .registry import Component, ComponentSettings, Registry
+from ..registry import Component, ComponentSettings, Registry
 from .table import TrackTable
 
 ProbabilityUpdate = Callable[[TrackTable, np.ndarray, float, "tuple[float, float] | None"], None]
