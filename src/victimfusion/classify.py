@@ -25,6 +25,7 @@ new method is one registered :class:`Classifier`.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, ClassVar, Literal
@@ -241,5 +242,9 @@ class EvidenceClassifier(Classifier):
 
 def classifier(config: Config) -> Classifier:
     """The classifier of ``config.classify.method``."""
-    name = config.classify.method
+    return _classifier_named(config.classify.method)
+
+
+@functools.cache
+def _classifier_named(name: str) -> Classifier:
     return CLASSIFY[name](CLASSIFY.settings_model(name)(method=name))

@@ -35,10 +35,14 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from .classify import EvidenceClassifier, classifier
 from .config import Config, config_from_mapping, load_config
 from .errors import VictimFusionError
 from .evaluation import match_objects
 from .world import WorldModel
+
+#: The classification method learn fits (its presences, priors and bands).
+EVIDENCE = EvidenceClassifier.name
 
 __all__ = ["learn_rates"]
 
@@ -69,7 +73,7 @@ def _run_evidence(run_dir: Path, base: Config) -> list[tuple[str, dict[str, tupl
     if (run_dir / "config.yaml").is_file():
         run_cfg = load_config(run_dir / "config.yaml")
         data = run_cfg.model_dump(mode="json")
-        data["classify"] = {**data.get("classify", {}), "method": "evidence"}
+        data["classify"] = {**data.get("classify", {}), "method": EVIDENCE}
         config = config_from_mapping(data, str(run_dir / "config.yaml"))
     wm = WorldModel.from_config(config)
     with (run_dir / "features.jsonl").open(encoding="utf-8") as fh:
@@ -96,14 +100,14 @@ def _run_evidence(run_dir: Path, base: Config) -> list[tuple[str, dict[str, tupl
 def _run_config(run_dir: Path, base: Config) -> Config:
     """The run's own config (its ``config.yaml``) with the evidence method, else ``base``."""
     if not (run_dir / "config.yaml").is_file():
-        if base.classify.method == "evidence":
+        if classifier(base).counts_evidence:
             return base
         data = base.model_dump(mode="json")
-        data["classify"] = {**data.get("classify", {}), "method": "evidence"}
+        data["classify"] = {**data.get("classify", {}), "method": EVIDENCE}
         return config_from_mapping(data, base.source)
     run_cfg = load_config(run_dir / "config.yaml")
     data = run_cfg.model_dump(mode="json")
-    data["classify"] = {**data.get("classify", {}), "method": "evidence"}
+    data["classify"] = {**data.get("classify", {}), "method": EVIDENCE}
     return config_from_mapping(data, str(run_dir / "config.yaml"))
 
 

@@ -11,18 +11,18 @@ come from the registry, so a new variant is one class: nothing else changes.
 
 The families, where they live and their config keys:
 
-================================  ==============================  ===================================
-registry                          module                          config key
-================================  ==============================  ===================================
-``POSITION``                      ``tracking/position.py``        ``feature_types.*.position``
-``PROBABILITY``                   ``tracking/probability.py``     ``feature_types.*.probability``
-``ASSIGNMENT``                    ``tracking/assignment.py``      ``feature_types.*.assignment``
-``OBJECT_POSITION``               ``fusion/objects.py``           ``fusion.position_method``
-``OBJECT_PROBABILITY``            ``fusion/objects.py``           ``fusion.probability_method``
-``FUSION_COST``                   ``fusion/cost.py``              ``fusion.cost``
-``CLASSIFY``                      ``classify.py``                 ``classify.method``
-``DETECTORS``                     ``detectors/base.py``           ``detectors.*.type``
-================================  ==============================  ===================================
+============================  ============================  ===============================
+registry                      module                        config key
+============================  ============================  ===============================
+``POSITION``                  ``tracking/position.py``      ``feature_types.*.position``
+``PROBABILITY``               ``tracking/probability.py``   ``feature_types.*.probability``
+``ASSIGNMENT``                ``tracking/assignment.py``    ``feature_types.*.assignment``
+``OBJECT_POSITION``           ``fusion/objects.py``         ``fusion.position_method``
+``OBJECT_PROBABILITY``        ``fusion/objects.py``         ``fusion.probability_method``
+``FUSION_COST``               ``fusion/cost.py``            ``fusion.cost``
+``CLASSIFY``                  ``classify.py``               ``classify.method``
+``DETECTORS``                 ``detectors/base.py``         ``detectors.*.type``
+============================  ============================  ===============================
 
 ``docs/concepts/components.md`` shows how to add one. This module imports
 only pydantic, so any settings model can use it.

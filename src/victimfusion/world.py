@@ -30,15 +30,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .attributes import AttributeStats, attributes_signature, object_attributes
-from .classify import classify, classify_evidence
+from .classify import classifier
 from .config import Config, MapConfig, load_config
 from .errors import ConfigError, MessageError, VictimFusionError
 from .evidence import EvidenceCounter, object_evidence, track_rows
 from .fusion.hypothesis import FusionRules, FusionTrack, Hypothesis, type_allowed
 from .fusion.objects import (
-    OBJECT_POSITION_METHODS,
-    OBJECT_PROBABILITY_METHODS,
-    track_weight,
+    OBJECT_POSITION,
+    OBJECT_PROBABILITY,
 )
 from .fusion.search import FusionCache, fuse, signature
 from .messages import (
@@ -443,7 +442,7 @@ class WorldModel:
         fusion), but a track keeps its key from cycle to cycle, so the
         clusters that did not change are reused as they are (FusionCache).
         """
-        method = self.config.fusion.position_method
+        track_weight = OBJECT_POSITION[self.config.fusion.position_method].weight
         out: list[FusionTrack] = []
         counted = [tracker.counted_rows() for tracker in self.trackers.values()]
         stable = all(
@@ -471,7 +470,7 @@ class WorldModel:
                         position=tuple(position),  # type: ignore[arg-type]
                         radius=radius,
                         probability=probability,
-                        weight=track_weight(method, weight, radius),
+                        weight=track_weight(weight, radius),
                         variance=variance,
                     )
                 )
@@ -517,8 +516,8 @@ class WorldModel:
         attributes: dict[str, float] | None = None,
     ) -> ObjectSnapshot:
         cfg = self.config.fusion
-        position, radius = OBJECT_POSITION_METHODS[cfg.position_method](h.tracks)
-        probability = OBJECT_PROBABILITY_METHODS[cfg.probability_method](
+        position, radius = OBJECT_POSITION[cfg.position_method].estimate(h.tracks)
+        probability = OBJECT_PROBABILITY[cfg.probability_method].combine(
             [t.probability for t in h.tracks]
         )
         object_type, scores = self._classify(h, evidence, attributes)
@@ -565,9 +564,12 @@ class WorldModel:
                 evidence = object_evidence([t.id for t in h.tracks], self.trackers, self._evidence)
             if attributes is None and self._attributes is not None:
                 attributes = object_attributes([t.id for t in h.tracks], self._attributes)
-            return classify_evidence(self.config, evidence, attributes)
+        else:
+            evidence = attributes = None  # a verified object: eq. 4.29/4.30 (4.6)
         pairs = zip(types, h.tracks, strict=True)
-        return classify(self.config, [(n, t.probability) for n, t in pairs])
+        return classifier(self.config).classify(
+            self.config, [(n, t.probability) for n, t in pairs], evidence, attributes
+        )
 
     def _assign_ids(self, objects: list[ObjectSnapshot]) -> list[ObjectSnapshot]:
         """Keep object ids stable across fusion cycles (returned in the order given).
@@ -610,27 +612,12 @@ def position_variance(tracker: FeatureTracker, rows: np.ndarray) -> np.ndarray:
     variance (0.01 m^2, or the position settings' ``measurement_variance``) over
     the number of features averaged. ``static``: one measurement's variance.
     """
-    cfg = tracker.config
-    t = tracker.table
-    r = float(getattr(cfg.position, "measurement_variance", _MEASUREMENT_VARIANCE))
-    if "kalman" in cfg.position_method:
-        if not len(rows):
-            return np.zeros(0)
-        cov = tracker.position_covariance(rows)
-        return np.trace(cov, axis1=1, axis2=2) / 3.0
-    if cfg.position_method == "mean":
-        return r / np.maximum(t.n_features[rows], 1)
-    return np.full(len(rows), r)
-
-
-#: One measurement's position variance (m^2) where the position method names none
-#: (the thesis' Kalman R, 4.3.1).
-_MEASUREMENT_VARIANCE = 0.01
+    return tracker.position.position_variance(tracker.table, rows)
 
 
 def evidence_counter(config: Config) -> EvidenceCounter | None:
     """The looks/sightings counter of ``classify.method: evidence`` (None for ``thesis``)."""
-    if config.classify.method != "evidence":
+    if not classifier(config).counts_evidence:
         return None
     return EvidenceCounter(config.classify.evidence_score)
 

@@ -119,7 +119,7 @@ class WeightedSettings(ComponentSettings):
 
 @OBJECT_POSITION.register
 class Weighted(ObjectPosition):
-    """Weighted mean of positions and radii, weights the types' ``fusion_weight`` (eq. 4.24/4.25)."""
+    """Weighted mean of positions and radii, weighted by ``fusion_weight`` (eq. 4.24/4.25)."""
 
     name = "weighted"
     Settings = WeightedSettings

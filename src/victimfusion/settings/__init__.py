@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import functools
 import json
-import types
+import types as _pytypes
 import typing
 from collections.abc import Iterator
 from typing import Annotated, Any, Literal, Union, get_args, get_origin
@@ -40,7 +40,7 @@ from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 from pydantic_core import PydanticUndefined
 
-__all__ = ["KeyInfo", "config_models", "reference", "reference_markdown"]
+__all__ = ["KeyInfo", "config_models", "rebuild", "reference", "reference_markdown"]
 
 #: The placeholder of an entry's name in a dotted key (``feature_types.<name>.min_features``).
 ENTRY = "<name>"
@@ -78,7 +78,7 @@ def _unwrap(annotation: Any) -> tuple[Any, list[Any]]:
 def _members(annotation: Any) -> list[Any]:
     """The members of a union (or the type itself)."""
     bare, _ = _unwrap(annotation)
-    if get_origin(bare) in (Union, types.UnionType):
+    if get_origin(bare) in (Union, _pytypes.UnionType):
         return list(get_args(bare))
     return [annotation]
 
@@ -102,7 +102,7 @@ def _type_words(annotation: Any) -> str:
     origin = get_origin(bare)
     if bare is type(None):
         return "null"
-    if origin in (Union, types.UnionType):
+    if origin in (Union, _pytypes.UnionType):
         parts = [_type_words(a) for a in get_args(bare)]
         return " | ".join(dict.fromkeys(parts))
     if origin is Literal:
@@ -226,13 +226,25 @@ def _detector_rows() -> Iterator[KeyInfo]:
             yield row
 
 
-def _profile_values(data: Any, parts: list[str]) -> Any:
-    """The value at ``parts`` (``<name>`` fans out over entries) of a dumped config."""
+def _profile_values(data: Any, parts: list[str], when: str | None = None) -> Any:
+    """The value at ``parts`` (``<name>`` fans out over entries) of a dumped config.
+
+    ``when`` (``method: kalman``, ``type: face``; the last condition of a
+    nested one) must hold in the mapping that holds the key.
+    """
     missing = object()
+    cond = None
+    if when:
+        k, _, v = when.rpartition("; ")[2].partition(": ")
+        cond = (k, v)
 
     def get(node: Any, rest: list[str]) -> Any:
         if not rest:
             return node
+        if len(rest) == 1 and cond is not None and (
+            not isinstance(node, dict) or node.get(cond[0]) != cond[1]
+        ):
+            return missing
         head, tail = rest[0], rest[1:]
         if head == ENTRY:
             if not isinstance(node, dict):
@@ -274,12 +286,14 @@ def reference(*, detectors: bool = True) -> list[KeyInfo]:
         rows.extend(_detector_rows())
     dumps = _profile_dumps()
     for row in rows:
-        profiles = {}
+        profiles: dict[str, Any] = {}
+        row["profiles"] = profiles
+        if row["type"] == "section" or row["type"].endswith("to section"):
+            continue  # its keys carry the values
         for name, data in dumps.items():
-            found = _profile_values(data, row["key"].split("."))
+            found = _profile_values(data, row["key"].split("."), row["when"])
             if found is not None:
                 profiles[name] = found[1]
-        row["profiles"] = profiles
     return rows
 
 
@@ -304,7 +318,7 @@ def config_models(*, detectors: bool = True) -> list[type[BaseModel]]:
 
 
 def reference_markdown(rows: list[KeyInfo] | None = None) -> str:
-    """The reference as one Markdown table (key, type, default, thesis, default profile, meaning)."""
+    """The reference as one Markdown table (key, type, default, bounds, profiles, meaning)."""
     rows = reference() if rows is None else rows
 
     def cell(value: Any) -> str:
@@ -332,6 +346,41 @@ def reference_markdown(rows: list[KeyInfo] | None = None) -> str:
             ) + " |"
         )
     return "\n".join(lines) + "\n"
+
+
+def rebuild() -> None:
+    """Re-derive the config's registry-typed keys after a class was registered at run time.
+
+    The config's schema is built when :mod:`victimfusion.config` is imported,
+    from the classes registered then (every class of victimfusion's own
+    modules). A variant registered later (in a script, a plugin) is accepted
+    by ``Config`` after this call.
+    """
+    from ..classify import CLASSIFY
+    from ..config import Config
+    from ..fusion.cost import FUSION_COST
+    from ..fusion.objects import OBJECT_POSITION, OBJECT_PROBABILITY
+    from ..tracking.assignment import ASSIGNMENT
+    from ..tracking.position import POSITION
+    from ..tracking.probability import PROBABILITY
+    from .classify import ClassifyConfig
+    from .fusion import FusionConfig
+    from .tracking import FeatureTypeConfig
+
+    fields = (
+        (FeatureTypeConfig, "position", POSITION.settings_type),
+        (FeatureTypeConfig, "probability", PROBABILITY.settings_type),
+        (FeatureTypeConfig, "assignment", ASSIGNMENT.settings_type),
+        (FusionConfig, "position_method", OBJECT_POSITION.literal),
+        (FusionConfig, "probability_method", OBJECT_PROBABILITY.literal),
+        (FusionConfig, "cost", FUSION_COST.settings_type),
+        (ClassifyConfig, "method", CLASSIFY.literal),
+    )
+    for model, name, annotation in fields:
+        model.model_fields[name].annotation = annotation()
+    for model in (FeatureTypeConfig, FusionConfig, ClassifyConfig, Config):
+        model.model_rebuild(force=True)
+    _profile_dumps.cache_clear()
 
 
 del typing  # only for annotations above

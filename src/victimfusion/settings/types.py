@@ -14,7 +14,6 @@ import re
 from typing import Annotated
 
 import yaml
-
 from pydantic import BaseModel, ConfigDict, Field, Strict
 
 __all__ = [

@@ -19,6 +19,7 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
+from pydantic import Field
 from scipy.optimize import linear_sum_assignment
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
@@ -55,7 +56,7 @@ ASSIGNMENT: Registry[Assignment] = Registry("assignment", default="greedy")
 class GreedySettings(ComponentSettings):
     """``greedy``: best hypothesis first (Algorithm 1)."""
 
-    method: Literal["greedy"] = "greedy"
+    method: Literal["greedy"] = Field(default="greedy", description="The method's name.")
 
 
 @ASSIGNMENT.register
@@ -83,7 +84,7 @@ class Greedy(Assignment):
 class GlobalSettings(ComponentSettings):
     """``global``: minimum total score over the batch (linear assignment, 7.1)."""
 
-    method: Literal["global"] = "global"
+    method: Literal["global"] = Field(default="global", description="The method's name.")
 
 
 @ASSIGNMENT.register

@@ -34,6 +34,7 @@ import numpy as np
 from pydantic import Field
 
 from ..registry import Component, ComponentSettings, Registry
+from ..settings.types import Number
 from .table import TrackTable
 
 #: The position estimators by name (the config's ``position.method``).
@@ -50,6 +51,16 @@ def eq_4_9_scores(
     """Eq. 4.9 ``d(pos_track, pos_feature) / (radius_track + radius_feature)`` per pair."""
     d = np.linalg.norm(positions[f_idx] - table.position[rows], axis=1)
     return d / (table.radius[rows] + radii[f_idx])
+
+
+def _filter_variance(
+    estimator: PositionEstimator, table: TrackTable, rows: np.ndarray
+) -> np.ndarray:
+    """A Kalman filter's per-axis position variance: trace(P_pos) / 3 per row (eq. 4.17)."""
+    if not len(rows):
+        return np.zeros(0)
+    cov = estimator.position_covariance(table, rows)
+    return np.trace(cov, axis1=1, axis2=2) / 3.0
 
 
 class PositionEstimator(Component):
@@ -90,6 +101,24 @@ class PositionEstimator(Component):
         """
         return table.radius[rows, None, None] ** 2 * np.eye(3)
 
+    #: Variance (m^2) of one feature's position where the settings name none
+    #: (the thesis' Kalman R, 4.3.1).
+    default_measurement_variance: ClassVar[float] = 0.01
+
+    def measurement_variance(self) -> float:
+        """R: one feature's position variance, m^2 (the settings' or 0.01)."""
+        return float(getattr(self.settings, "measurement_variance",
+                             self.default_measurement_variance))
+
+    def position_variance(self, table: TrackTable, rows: np.ndarray) -> np.ndarray:
+        """Per-axis variance (m^2) of the rows' position estimates (the fusion's uncertainty).
+
+        Static: one measurement's variance. Mean: that over the number of
+        features averaged. The Kalman filters: their position covariance's mean
+        diagonal (eq. 4.17; for ``cv_kalman`` H P H^T).
+        """
+        return np.full(len(rows), self.measurement_variance())
+
     def pair_scores(
         self,
         table: TrackTable,
@@ -113,7 +142,7 @@ class PositionEstimator(Component):
 class StaticSettings(ComponentSettings):
     """``static``: keep the creating feature's position and radius (verification, 4.6)."""
 
-    method: Literal["static"] = "static"
+    method: Literal["static"] = Field(default="static", description="The method's name.")
 
 
 @POSITION.register
@@ -127,7 +156,7 @@ class Static(PositionEstimator):
 class MeanSettings(ComponentSettings):
     """``mean``: arithmetic mean of the assigned features (eq. 4.10, 4.11)."""
 
-    method: Literal["mean"] = "mean"
+    method: Literal["mean"] = Field(default="mean", description="The method's name.")
 
 
 @POSITION.register
@@ -144,12 +173,15 @@ class Mean(PositionEstimator):
         table.position[rows] += (positions - table.position[rows]) / n[:, None]
         table.radius[rows] += (radii - table.radius[rows]) / n
 
+    def position_variance(self, table: TrackTable, rows: np.ndarray) -> np.ndarray:
+        return self.measurement_variance() / np.maximum(table.n_features[rows], 1)
+
 
 class KalmanSettings(ComponentSettings):
     """``kalman``: static Kalman filter (eq. 4.12-4.17) over (x, y, z, radius)."""
 
-    method: Literal["kalman"] = "kalman"
-    measurement_variance: float = Field(
+    method: Literal["kalman"] = Field(default="kalman", description="The method's name.")
+    measurement_variance: Number = Field(
         default=0.01,
         gt=0.0,
         le=1.0e6,
@@ -179,6 +211,9 @@ class Kalman(PositionEstimator):
         table.position[rows] = state[:, :3]
         table.radius[rows] = state[:, 3]
 
+    def position_variance(self, table: TrackTable, rows: np.ndarray) -> np.ndarray:
+        return _filter_variance(self, table, rows)
+
     def position_covariance(self, table: TrackTable, rows: np.ndarray) -> np.ndarray:
         """diag(P_k) of x, y, z (eq. 4.17)."""
         v = table.kalman_variance[rows, :3]
@@ -188,8 +223,8 @@ class Kalman(PositionEstimator):
 class CvKalmanSettings(ComponentSettings):
     """``cv_kalman``: constant-velocity Kalman filter over (x, y, z, v_x, v_y, v_z)."""
 
-    method: Literal["cv_kalman"] = "cv_kalman"
-    acceleration_psd: float = Field(
+    method: Literal["cv_kalman"] = Field(default="cv_kalman", description="The method's name.")
+    acceleration_psd: Number = Field(
         default=0.5,
         ge=0.0,
         le=1.0e3,
@@ -197,7 +232,7 @@ class CvKalmanSettings(ComponentSettings):
         description="q, the spectral density of the white-noise acceleration, m^2/s^3 "
         "(0: constant velocity; a walking person about 0.1-1)",
     )
-    static_acceleration_psd: float = Field(
+    static_acceleration_psd: Number = Field(
         default=0.0,
         ge=0.0,
         le=1.0e3,
@@ -205,7 +240,7 @@ class CvKalmanSettings(ComponentSettings):
         description="q while the track is static (not moving), m^2/s^3: a static track's "
         "gate does not widen while nobody looks at it",
     )
-    measurement_sigma: float | None = Field(
+    measurement_sigma: Number | None = Field(
         default=None,
         gt=0.0,
         le=1.0e3,
@@ -213,21 +248,21 @@ class CvKalmanSettings(ComponentSettings):
         description="standard deviation of a feature's position per axis, m; null: "
         "radius_sigma_ratio * the feature's radius",
     )
-    radius_sigma_ratio: float = Field(
+    radius_sigma_ratio: Number = Field(
         default=1.0,
         gt=0.0,
         le=100.0,
         strict=True,
         description="sigma = this * the feature's radius when measurement_sigma is null",
     )
-    initial_velocity_sigma: float = Field(
+    initial_velocity_sigma: Number = Field(
         default=1.0,
         ge=0.0,
         le=100.0,
         strict=True,
         description="standard deviation of a new track's velocity (it starts at 0), m/s",
     )
-    max_coast: float = Field(
+    max_coast: Number = Field(
         default=1.0,
         gt=0.0,
         le=1.0e6,
@@ -235,7 +270,7 @@ class CvKalmanSettings(ComponentSettings):
         description="a track not assigned a feature for this many stream seconds stops "
         "being predicted (it stays where it was last predicted), s",
     )
-    motion_gate: float = Field(
+    motion_gate: Number = Field(
         default=16.27,
         gt=0.0,
         le=1.0e6,
@@ -244,7 +279,7 @@ class CvKalmanSettings(ComponentSettings):
         "mean of its features: d^T (P_pp + R / n)^-1 d above this (chi^2, 3 degrees of "
         "freedom; 16.27 = 99.9 %); until then it publishes that mean (eq. 4.10)",
     )
-    min_speed: float = Field(
+    min_speed: Number = Field(
         default=0.15,
         ge=0.0,
         le=100.0,
@@ -434,6 +469,9 @@ class CvKalman(PositionEstimator):
             table.extra["filter_position"][rows] + table.extra["velocity"][rows] * dt[:, None]
         )
         return np.where(moving[:, None], predicted, table.position[rows])
+
+    def position_variance(self, table: TrackTable, rows: np.ndarray) -> np.ndarray:
+        return _filter_variance(self, table, rows)
 
     def position_covariance(self, table: TrackTable, rows: np.ndarray) -> np.ndarray:
         """H P H^T: the position block of the filter's covariance (at the state's time)."""

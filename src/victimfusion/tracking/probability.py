@@ -31,6 +31,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from ..registry import Component, ComponentSettings, Registry
+from ..settings.types import Number
 from .table import TrackTable
 
 ProbabilityUpdate = Callable[[TrackTable, np.ndarray, float, "tuple[float, float] | None"], None]
@@ -99,7 +100,7 @@ class ProbabilityMethod(Component):
 class StaticProbabilitySettings(ComponentSettings):
     """``static``: the initial probability, never changed (verification, 4.6)."""
 
-    method: Literal["static"] = "static"
+    method: Literal["static"] = Field(default="static", description="The method's name.")
 
 
 @PROBABILITY.register
@@ -114,7 +115,9 @@ class StaticProbability(ProbabilityMethod):
 class DetectionRateSettings(ComponentSettings):
     """``detection_rate``: N_features / N_visible (eq. 4.18)."""
 
-    method: Literal["detection_rate"] = "detection_rate"
+    method: Literal["detection_rate"] = Field(
+        default="detection_rate", description="The method's name."
+    )
 
 
 @PROBABILITY.register
@@ -131,8 +134,8 @@ class DetectionRate(ProbabilityMethod):
 class SensorSettings(ComponentSettings):
     """``sensor``: the recursive sensor update of eq. 4.19/4.20 in log-odds."""
 
-    method: Literal["sensor"] = "sensor"
-    clamp: tuple[float, float] | None = Field(
+    method: Literal["sensor"] = Field(default="sensor", description="The method's name.")
+    clamp: tuple[Number, Number] | None = Field(
         default=None,
         description="[min, max] the probability is held in (0 < min < max < 1), as OctoMap "
         "clamps; null: no clamp (the thesis)",
