@@ -32,6 +32,7 @@ import numpy as np
 
 from .errors import VictimFusionError
 from .geometry.fov import points_in_view
+from .ids import TrackId, id_type
 from .messages import FeatureBatch
 from .tracking.tracker import FeatureTracker, OcclusionTest
 
@@ -247,17 +248,17 @@ def object_evidence(
     """
     own: dict[str, Counts] = {}
     for tid in track_ids:
-        ftype, _, number = tid.rpartition("/")
+        ftype, number = TrackId.parse(tid)
         tracker = trackers.get(ftype)
         if tracker is None or tracker.config.verification:
             continue
         if rows is not None:
-            row = rows[ftype].get(int(number))
+            row = rows[ftype].get(number)
             if row is None:
                 continue
             r = row
         else:
-            found = np.flatnonzero(tracker.table.number == int(number))
+            found = np.flatnonzero(tracker.table.number == number)
             if not len(found):
                 continue
             r = int(found[0])
@@ -272,7 +273,7 @@ def object_evidence(
                 continue
             other = sum(
                 n for owner, n in owned.items()
-                if owner in elsewhere and owner.rpartition("/")[0] == ftype
+                if owner in elsewhere and id_type(owner) == ftype
             )
             if other:
                 c = (c[0] - other, c[1] - other)

@@ -39,6 +39,7 @@ from .classify import EvidenceClassifier, classifier
 from .config import Config, config_from_mapping, load_config
 from .errors import VictimFusionError
 from .evaluation import match_objects
+from .ids import id_type
 from .world import WorldModel
 
 #: The classification method learn fits (its presences, priors and bands).
@@ -132,11 +133,11 @@ def _operator_evidence(
     wm.flush()
     out = []
     for obj in wm.objects():
-        kinds = {t.rpartition("/")[0] for t in obj.tracks} & set(OPERATOR_LABELS)
+        kinds = {id_type(t) for t in obj.tracks} & set(OPERATOR_LABELS)
         if len(kinds) != 1:
             continue
         (kind,) = kinds
-        own = [t for t in obj.tracks if t.rpartition("/")[0] not in OPERATOR_LABELS]
+        own = [t for t in obj.tracks if id_type(t) not in OPERATOR_LABELS]
         if not own:
             continue  # a verification at a place where nothing was detected
         evidence = wm.object_evidence(own)

@@ -21,7 +21,6 @@ The occlusion map is loaded by the caller (:func:`load_occlusion`, or
 
 from __future__ import annotations
 
-import re
 from collections import OrderedDict, defaultdict
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
@@ -40,6 +39,7 @@ from .fusion.objects import (
     OBJECT_PROBABILITY,
 )
 from .fusion.search import FusionCache, fuse, signature
+from .ids import ObjectId, TrackId, id_type
 from .messages import (
     FeatureBatch,
     Message,
@@ -340,27 +340,28 @@ class WorldModel:
                 held = [t for t in obj.tracks if self._live_verification(t)]
             assert position is not None and radius is not None
             held += [t for t in self._verifications_at(position, radius) if t not in held]
-            same = [t for t in held if t.rpartition("/")[0] == v.type]
+            same = [t for t in held if id_type(t) == v.type]
             if same:
                 return "verification_add", same[0], (), False
             for track_id in held:  # another verification type: replaced
-                other, _, number = track_id.rpartition("/")
-                self.trackers[other].delete(int(number))
+                other, number = TrackId.parse(track_id)
+                self.trackers[other].delete(number)
             track_id = tracker.add_verification(msg.stamp, position, radius)
             return "verification_add", track_id, tuple(held), True
         assert v.id is not None
-        feature_type, _, number = v.id.rpartition("/")
-        tracker = self.trackers.get(feature_type)
+        parsed = TrackId.try_parse(v.id)
+        tracker = self.trackers.get(parsed.type) if parsed is not None else None
         if (
-            tracker is None
+            parsed is None
+            or tracker is None
             or not tracker.config.verification
-            or not re.fullmatch(r"[1-9][0-9]{0,17}", number)
+            or not parsed.number
         ):
             raise MessageError(
                 f"verification.id = {v.id!r}: not the id of a verification track "
                 f"(expected TYPE/NUMBER with TYPE one of {', '.join(self._verification_types())})"
             )
-        if not tracker.delete(int(number)):
+        if not tracker.delete(parsed.number):
             raise MessageError(f"verification.id = {v.id!r}: no such verification track")
         return "verification_delete", v.id, (), True
 
@@ -375,8 +376,8 @@ class WorldModel:
         rules = self._rules
         index = {name: k for k, name in enumerate(rules.type_names)}
         types = frozenset(
-            index[t.rpartition("/")[0]] for t in obj.tracks
-            if t.rpartition("/")[0] in index and not rules.verification[index[t.rpartition("/")[0]]]
+            index[k] for k in map(id_type, obj.tracks)
+            if k in index and not rules.verification[index[k]]
         )
         if type_allowed(rules, types, index[verification_type]):
             return
@@ -390,12 +391,12 @@ class WorldModel:
         )
 
     def _live_verification(self, track_id: str) -> bool:
-        feature_type, _, number = track_id.rpartition("/")
+        feature_type, number = TrackId.parse(track_id)
         tracker = self.trackers.get(feature_type)
         return (
             tracker is not None
             and tracker.config.verification
-            and bool((tracker.table.number == int(number)).any())
+            and bool((tracker.table.number == number).any())
         )
 
     def _verifications_at(self, position: tuple[float, ...], radius: float) -> list[str]:
@@ -503,7 +504,7 @@ class WorldModel:
         objects = self._assign_ids(objects)
         # kept with their ids: an object that keeps its id is reused as it is
         self._object_cache = dict(zip(sigs, objects, strict=True))
-        self._objects = sorted(objects, key=lambda o: int(o.id.rpartition("/")[2]))
+        self._objects = sorted(objects, key=lambda o: ObjectId.parse(o.id).number)
         self._dirty = False
         self._last_fusion_stamp = self.stamp
         self.n_fusions += 1
@@ -598,7 +599,7 @@ class WorldModel:
         out = []
         for i, obj in enumerate(objects):
             if i not in ids:
-                ids[i] = f"object/{self._next_object}"
+                ids[i] = str(ObjectId.of(self._next_object))
                 self._next_object += 1
             out.append(obj if obj.id == ids[i] else replace(obj, id=ids[i]))
         return out

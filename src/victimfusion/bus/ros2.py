@@ -40,6 +40,7 @@ from typing import Any
 
 from ..config import Config, Ros2Config
 from ..errors import ConfigError, VictimFusionError
+from ..ids import TrackId
 from ..runtime.loop import Input, RunStats, Sink
 from ..world import Update, WorldModel
 from . import rmw_zenoh as rz
@@ -288,8 +289,8 @@ def _empty() -> Any:
 
 
 def _number(identifier: str, fallback: int) -> int:
-    tail = identifier.rpartition("/")[2]
-    return int(tail) if tail.isdigit() else fallback
+    parsed = TrackId.try_parse(identifier)
+    return parsed.number if parsed is not None else fallback
 
 
 def marker_array(config: Config, tracks: Sequence[Any], objects: Sequence[Any],

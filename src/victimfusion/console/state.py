@@ -24,6 +24,7 @@ import numpy as np
 from ..config import Config
 from ..geometry.fov import points_in_view
 from ..geometry.grid import OccupancyGrid
+from ..ids import TrackId, id_type
 from ..messages import FeatureBatch, ObjectSnapshot, SensorView, SphereFov, TrackSnapshot
 from ..report import marker_color
 from ..runtime.loop import Input, RunStats, Sink
@@ -66,8 +67,8 @@ def object_priority(obj: Mapping[str, Any]) -> tuple[int, float, int]:
         group = 3
     else:
         group = 1
-    number = obj["id"].rpartition("/")[2]
-    return group, -float(obj["probability"]), int(number) if number.isdigit() else 0
+    parsed = TrackId.try_parse(obj["id"])
+    return group, -float(obj["probability"]), parsed.number if parsed is not None else 0
 
 
 class Sightings:
@@ -460,11 +461,11 @@ class ConsoleState(Sink):
                 base_color=rgb_hex(base),
                 first_seen=first,
                 last_seen=last,
-                verifications=[t for t in o.tracks if t.rpartition("/")[0] in verification_types],
+                verifications=[t for t in o.tracks if id_type(t) in verification_types],
                 crops=[t for t in o.tracks if t in self.crops],
                 appeared=self.appeared.get(o.id),
                 # the world model refuses a decision the fusion rules would not put on it
-                undecidable=sorted({t.rpartition("/")[0] for t in o.tracks} & exclusive),
+                undecidable=sorted({id_type(t) for t in o.tracks} & exclusive),
             )
             out.append(d)
         out.sort(key=object_priority)

@@ -118,7 +118,7 @@ class FeatureTracker:
         return len(self.table)
 
     def track_id(self, number: int) -> str:
-        return f"{self.feature_type}/{number}"
+        return f"{self.feature_type}/{number}"  # str(TrackId(type, number)), without the tuple
 
     def counted_rows(self) -> np.ndarray:
         """Rows of the tracks that count (``n_features >= min_features``)."""
