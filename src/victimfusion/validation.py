@@ -8,6 +8,7 @@ does not exist, the keys that do.
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Sequence
 from typing import Any
 
@@ -47,6 +48,18 @@ def accepted_keys(root: type[BaseModel], loc: Sequence[Any]) -> list[str] | None
     return [name for name, f in model.model_fields.items() if not f.exclude]
 
 
+#: The names pydantic gives the members of a union in an error's location
+#: (``fusion.interval.constrained-float``); they are not keys and are left out.
+_UNION_TAG = re.compile(
+    r"^(?:constrained-\w+|literal\[.*\]|function-(?:after|before|wrap|plain)\[.*\]"
+    r"|int|float|str|bool|list\[.*\]|tuple\[.*\]|dict\[.*\])$"
+)
+
+
+def _key_parts(loc: Sequence[Any]) -> tuple[Any, ...]:
+    return tuple(p for p in loc if not (isinstance(p, str) and _UNION_TAG.match(p)))
+
+
 def _shown(value: Any) -> str:
     text = json.dumps(value, default=str)
     return text if len(text) <= 80 else text[:77] + "..."
@@ -67,7 +80,7 @@ def describe_validation_error(
     errors = exc.errors(include_url=False)
     for err in errors[:MAX_ERRORS_SHOWN]:
         loc = tuple(err["loc"])
-        key = ".".join(str(p) for p in (prefix, *loc) if p != "")
+        key = ".".join(str(p) for p in (prefix, *_key_parts(loc)) if p != "")
         msg = err["msg"].removeprefix("Value error, ")
         if err["type"] == "extra_forbidden":
             keys = accepted_keys(root, loc) if root is not None else None

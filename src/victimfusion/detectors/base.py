@@ -42,6 +42,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from ..errors import DetectorError
 from ..messages import TYPE_NAME_PATTERN, Feature, FeatureBatch, SensorView
 from ..registry import Registry
+from ..settings.types import Flag, Integer, Number
 from .blobs import Blob, mask_to_blobs, rescale_blobs
 from .camera_motion import CameraMotionGate
 from .frame import Frame
@@ -91,11 +92,11 @@ class SensorSettings(BaseModel):
     type: str
     name: str = Field(pattern=DETECTOR_NAME_PATTERN)
     feature_type: str = Field(pattern=TYPE_NAME_PATTERN)
-    frame_rate: float | None = Field(default=None, gt=0.0)
-    probability_seen: float = Field(default=0.7, gt=0.0, lt=1.0)
-    probability_unseen: float = Field(default=0.4, gt=0.0, lt=1.0)
-    min_range_m: float = Field(default=0.5, ge=0.0)
-    max_range_m: float = Field(default=4.0, gt=0.0)
+    frame_rate: Number | None = Field(default=None, gt=0.0)
+    probability_seen: Number = Field(default=0.7, gt=0.0, lt=1.0)
+    probability_unseen: Number = Field(default=0.4, gt=0.0, lt=1.0)
+    min_range_m: Number = Field(default=0.5, ge=0.0)
+    max_range_m: Number = Field(default=4.0, gt=0.0)
     annotation_color_bgr: BGR = (255, 255, 255)
 
     @model_validator(mode="after")
@@ -134,10 +135,10 @@ class DetectorSettings(SensorSettings):
     probabilities, the ranges, the colour) are those of :class:`SensorSettings`.
     """
 
-    use_scaling: bool = False
-    scaling_factor: float = Field(default=0.5, gt=0.0, le=1.0)
-    max_camera_speed_m_s: float | None = Field(default=None, ge=0.0)
-    camera_still_time_s: float = Field(default=0.5, ge=0.0)
+    use_scaling: Flag = False
+    scaling_factor: Number = Field(default=0.5, gt=0.0, le=1.0)
+    max_camera_speed_m_s: Number | None = Field(default=None, ge=0.0)
+    camera_still_time_s: Number = Field(default=0.5, ge=0.0)
 
 
 class BlobSettings(BaseModel):
@@ -151,9 +152,9 @@ class BlobSettings(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
-    opening_px: int = Field(default=3, ge=0, le=101)
-    closing_px: int = Field(default=5, ge=0, le=101)
-    min_area_px: int = Field(default=50, ge=1)
+    opening_px: Integer = Field(default=3, ge=0, le=101)
+    closing_px: Integer = Field(default=5, ge=0, le=101)
+    min_area_px: Integer = Field(default=50, ge=1)
 
 
 class PlacementSettings(BaseModel):
@@ -171,8 +172,8 @@ class PlacementSettings(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     placement: Literal["depth", "raycast", "auto"] = "depth"
-    depth_window_px: int = Field(default=5, ge=1, le=51)
-    default_distance_m: float | None = Field(default=2.0, gt=0.0)
+    depth_window_px: Integer = Field(default=5, ge=1, le=51)
+    default_distance_m: Number | None = Field(default=2.0, gt=0.0)
 
     @model_validator(mode="after")
     def _odd_window(self) -> PlacementSettings:

@@ -32,6 +32,7 @@ from pydantic import Field
 
 from ..errors import DetectorError
 from ..messages import Feature, SphereFov
+from ..settings.types import Integer, Number
 from .base import Detection, SampleDetector, SensorSettings, register_detector
 
 __all__ = ["Co2Detector", "Co2Settings"]
@@ -54,17 +55,17 @@ class Co2Settings(SensorSettings):
 
     type: Literal["co2"] = "co2"
     feature_type: str = Field(default="co2", pattern=r"^[a-z][a-z0-9_]*$")
-    min_range_m: float = Field(default=0.0, ge=0.0)
-    max_range_m: float = Field(default=2.5, gt=0.0, le=50.0)
-    probability_seen: float = Field(default=0.65, gt=0.0, lt=1.0)
-    probability_unseen: float = Field(default=0.45, gt=0.0, lt=1.0)
-    baseline_time_constant_s: float = Field(default=300.0, gt=0.0, le=86400.0)
-    threshold_ppm: float = Field(default=250.0, gt=0.0, le=100000.0)
-    rise_rate_ppm_s: float = Field(default=5.0, gt=0.0, le=10000.0)
-    min_excess_ppm: float = Field(default=80.0, ge=0.0, le=100000.0)
-    rise_window_s: float = Field(default=10.0, gt=0.0, le=600.0)
-    warmup_s: float = Field(default=10.0, ge=0.0, le=3600.0)
-    annotation_color_bgr: tuple[int, int, int] = (160, 160, 160)
+    min_range_m: Number = Field(default=0.0, ge=0.0)
+    max_range_m: Number = Field(default=2.5, gt=0.0, le=50.0)
+    probability_seen: Number = Field(default=0.65, gt=0.0, lt=1.0)
+    probability_unseen: Number = Field(default=0.45, gt=0.0, lt=1.0)
+    baseline_time_constant_s: Number = Field(default=300.0, gt=0.0, le=86400.0)
+    threshold_ppm: Number = Field(default=250.0, gt=0.0, le=100000.0)
+    rise_rate_ppm_s: Number = Field(default=5.0, gt=0.0, le=10000.0)
+    min_excess_ppm: Number = Field(default=80.0, ge=0.0, le=100000.0)
+    rise_window_s: Number = Field(default=10.0, gt=0.0, le=600.0)
+    warmup_s: Number = Field(default=10.0, ge=0.0, le=3600.0)
+    annotation_color_bgr: tuple[Integer, Integer, Integer] = (160, 160, 160)
 
 
 @register_detector

@@ -17,6 +17,7 @@ import cv2
 import numpy as np
 from pydantic import Field, model_validator
 
+from ..settings.types import Integer, Number
 from .base import BlobSettings, Detector, DetectorSettings, PlacementSettings, register_detector
 from .blobs import Blob
 from .frame import Frame
@@ -81,13 +82,13 @@ class ColorSettings(DetectorSettings, BlobSettings, PlacementSettings):
 
     type: Literal["color"] = "color"
     feature_type: str = Field(default="color", pattern=r"^[a-z][a-z0-9_]*$")
-    hue_min_deg: float = Field(ge=0.0, le=360.0)
-    hue_max_deg: float = Field(ge=0.0, le=360.0)
-    saturation_min: float = Field(default=0.4, ge=0.0, le=1.0)
-    saturation_max: float = Field(default=1.0, ge=0.0, le=1.0)
-    value_min: float = Field(default=0.2, ge=0.0, le=1.0)
-    value_max: float = Field(default=1.0, ge=0.0, le=1.0)
-    annotation_color_bgr: tuple[int, int, int] = (255, 0, 255)  # magenta, Figure 4.7(d)
+    hue_min_deg: Number = Field(ge=0.0, le=360.0)
+    hue_max_deg: Number = Field(ge=0.0, le=360.0)
+    saturation_min: Number = Field(default=0.4, ge=0.0, le=1.0)
+    saturation_max: Number = Field(default=1.0, ge=0.0, le=1.0)
+    value_min: Number = Field(default=0.2, ge=0.0, le=1.0)
+    value_max: Number = Field(default=1.0, ge=0.0, le=1.0)
+    annotation_color_bgr: tuple[Integer, Integer, Integer] = (255, 0, 255)  # magenta, Figure 4.7(d)
 
     @model_validator(mode="after")
     def _ranges(self) -> ColorSettings:

@@ -35,6 +35,7 @@ import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from ..method_settings import foreign_settings
+from ..settings.types import Flag, Integer, Number
 from .base import Detector, DetectorSettings, PlacementSettings, register_detector
 from .blobs import Blob
 from .frame import Frame
@@ -97,18 +98,18 @@ class FaceSettings(DetectorSettings, PlacementSettings):
     feature_type: str = Field(default="face", pattern=r"^[a-z][a-z0-9_]*$")
     method: Literal["haar", "yunet"] = "haar"
     cascade: str = "haarcascade_frontalface_default.xml"
-    scale_factor: float = Field(default=1.1, gt=1.0, le=2.0)
-    min_neighbors: int = Field(default=4, ge=0)
-    min_size_px: int = Field(default=24, ge=1)
-    max_size_px: int | None = Field(default=None, ge=1)
-    equalize_histogram: bool = False
-    score_threshold: float = Field(default=0.6, gt=0.0, lt=1.0)
-    nms_threshold: float = Field(default=0.3, gt=0.0, le=1.0)
+    scale_factor: Number = Field(default=1.1, gt=1.0, le=2.0)
+    min_neighbors: Integer = Field(default=4, ge=0)
+    min_size_px: Integer = Field(default=24, ge=1)
+    max_size_px: Integer | None = Field(default=None, ge=1)
+    equalize_histogram: Flag = False
+    score_threshold: Number = Field(default=0.6, gt=0.0, lt=1.0)
+    nms_threshold: Number = Field(default=0.3, gt=0.0, le=1.0)
     yunet_model: str | None = None
     yunet_sha256: str | None = Field(default=None, pattern=r"^[0-9a-fA-F]{64}$")
-    face_height_min_m: float | None = Field(default=0.12, gt=0.0)
-    face_height_max_m: float | None = Field(default=0.40, gt=0.0)
-    annotation_color_bgr: tuple[int, int, int] = (0, 255, 0)  # green, Figure 4.9
+    face_height_min_m: Number | None = Field(default=0.12, gt=0.0)
+    face_height_max_m: Number | None = Field(default=0.40, gt=0.0)
+    annotation_color_bgr: tuple[Integer, Integer, Integer] = (0, 255, 0)  # green, Figure 4.9
 
     @field_validator("cascade")
     @classmethod

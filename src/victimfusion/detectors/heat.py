@@ -19,6 +19,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from ..geometry.thermal import celsius_to_raw
+from ..settings.types import Integer, Number
 from .base import BlobSettings, Detector, DetectorSettings, PlacementSettings, register_detector
 from .blobs import Blob
 from .frame import Frame
@@ -57,15 +58,15 @@ class HeatSettings(DetectorSettings, BlobSettings, PlacementSettings):
 
     type: Literal["heat"] = "heat"
     feature_type: str = Field(default="heat", pattern=r"^[a-z][a-z0-9_]*$")
-    temperature_min_c: float = Field(default=25.0, ge=-100.0, le=6453.5)
-    temperature_max_c: float = Field(default=50.0, ge=-100.0, le=6453.5)
+    temperature_min_c: Number = Field(default=25.0, ge=-100.0, le=6453.5)
+    temperature_max_c: Number = Field(default=50.0, ge=-100.0, le=6453.5)
     placement: Literal["raycast"] = "raycast"
-    min_area_px: int = Field(default=6, ge=1)
-    opening_px: int = Field(default=3, ge=0, le=101)
-    closing_px: int = Field(default=3, ge=0, le=101)
-    min_range_m: float = Field(default=0.3, ge=0.0)
-    max_range_m: float = Field(default=8.0, gt=0.0)
-    annotation_color_bgr: tuple[int, int, int] = (0, 255, 0)  # green, Figure 4.15(c)
+    min_area_px: Integer = Field(default=6, ge=1)
+    opening_px: Integer = Field(default=3, ge=0, le=101)
+    closing_px: Integer = Field(default=3, ge=0, le=101)
+    min_range_m: Number = Field(default=0.3, ge=0.0)
+    max_range_m: Number = Field(default=8.0, gt=0.0)
+    annotation_color_bgr: tuple[Integer, Integer, Integer] = (0, 255, 0)  # green, Figure 4.15(c)
 
     @model_validator(mode="after")
     def _range(self) -> HeatSettings:

@@ -55,6 +55,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from ..errors import DetectorError
+from ..settings.types import Integer, Number
 from .base import Detector, DetectorSettings, register_detector
 from .blobs import Blob
 from .frame import Frame
@@ -434,17 +435,17 @@ class HoleSettings(DetectorSettings):
 
     type: Literal["hole"] = "hole"
     feature_type: str = Field(default="hole", pattern=r"^[a-z][a-z0-9_]*$")
-    gradient_threshold_m_per_px: float = Field(default=0.03, gt=0.0)
-    min_depth_difference_m: float = Field(default=0.05, ge=0.0)
-    hole_size_min_m: float = Field(default=0.05, gt=0.0)
-    hole_size_max_m: float = Field(default=0.8, gt=0.0)
-    min_area_px: int = Field(default=30, ge=1)
-    surround_width_px: int = Field(default=6, ge=1, le=50)
-    min_rim_fraction: float = Field(default=0.6, gt=0.0, le=1.0)
-    min_step_fraction: float = Field(default=0.8, ge=0.0, le=1.0)
-    min_contrast: float = Field(default=5.0, ge=0.0)
+    gradient_threshold_m_per_px: Number = Field(default=0.03, gt=0.0)
+    min_depth_difference_m: Number = Field(default=0.05, ge=0.0)
+    hole_size_min_m: Number = Field(default=0.05, gt=0.0)
+    hole_size_max_m: Number = Field(default=0.8, gt=0.0)
+    min_area_px: Integer = Field(default=30, ge=1)
+    surround_width_px: Integer = Field(default=6, ge=1, le=50)
+    min_rim_fraction: Number = Field(default=0.6, gt=0.0, le=1.0)
+    min_step_fraction: Number = Field(default=0.8, ge=0.0, le=1.0)
+    min_contrast: Number = Field(default=5.0, ge=0.0)
     hole_position: Literal["opening", "inside"] = "opening"
-    annotation_color_bgr: tuple[int, int, int] = (255, 0, 0)  # blue, Figure 4.10(d)
+    annotation_color_bgr: tuple[Integer, Integer, Integer] = (255, 0, 0)  # blue, Figure 4.10(d)
 
     @model_validator(mode="after")
     def _sizes(self) -> HoleSettings:

@@ -24,6 +24,7 @@ import cv2
 import numpy as np
 from pydantic import Field
 
+from ..settings.types import Integer, Number
 from .base import BlobSettings, Detector, DetectorSettings, register_detector
 from .blobs import Blob
 from .frame import Frame
@@ -56,11 +57,11 @@ class MotionSettings(DetectorSettings, BlobSettings):
 
     type: Literal["motion"] = "motion"
     feature_type: str = Field(default="motion", pattern=r"^[a-z][a-z0-9_]*$")
-    depth_change_threshold_m: float = Field(default=0.1, gt=0.0)
-    max_camera_speed_m_s: float | None = Field(default=0.05, ge=0.0)
-    camera_still_time_s: float = Field(default=1.0, ge=0.0)
-    min_area_px: int = Field(default=200, ge=1)
-    annotation_color_bgr: tuple[int, int, int] = (0, 255, 255)  # yellow, Figure 4.11(b)
+    depth_change_threshold_m: Number = Field(default=0.1, gt=0.0)
+    max_camera_speed_m_s: Number | None = Field(default=0.05, ge=0.0)
+    camera_still_time_s: Number = Field(default=1.0, ge=0.0)
+    min_area_px: Integer = Field(default=200, ge=1)
+    annotation_color_bgr: tuple[Integer, Integer, Integer] = (0, 255, 255)  # yellow, Figure 4.11(b)
 
 
 @register_detector

@@ -21,6 +21,7 @@ import numpy as np
 import zxingcpp
 from pydantic import Field, field_validator
 
+from ..settings.types import Flag, Integer, Number
 from .base import Detector, DetectorSettings, PlacementSettings, register_detector
 from .blobs import Blob
 from .frame import Frame
@@ -94,12 +95,12 @@ class QrSettings(DetectorSettings, PlacementSettings):
     type: Literal["qr"] = "qr"
     feature_type: str = Field(default="qr", pattern=r"^[a-z][a-z0-9_]*$")
     formats: tuple[str, ...] = ("QRCode",)
-    try_rotate: bool = True
-    try_downscale: bool = True
-    try_invert: bool = False
+    try_rotate: Flag = True
+    try_downscale: Flag = True
+    try_invert: Flag = False
     placement: Literal["depth", "raycast", "auto"] = "auto"
-    max_range_m: float = Field(default=3.0, gt=0.0)
-    annotation_color_bgr: tuple[int, int, int] = (255, 255, 0)  # cyan, Figure 4.14
+    max_range_m: Number = Field(default=3.0, gt=0.0)
+    annotation_color_bgr: tuple[Integer, Integer, Integer] = (255, 255, 0)  # cyan, Figure 4.14
 
     @field_validator("formats")
     @classmethod

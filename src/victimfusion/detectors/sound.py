@@ -36,6 +36,7 @@ from pydantic import Field, model_validator
 
 from ..errors import DetectorError
 from ..messages import Feature, SphereFov
+from ..settings.types import Integer, Number
 from .base import Detection, SampleDetector, SensorSettings, register_detector
 from .placement import place_along_rays
 
@@ -65,22 +66,22 @@ class SoundSettings(SensorSettings):
 
     type: Literal["sound"] = "sound"
     feature_type: str = Field(default="sound", pattern=r"^[a-z][a-z0-9_]*$")
-    min_range_m: float = Field(default=0.0, ge=0.0)
-    max_range_m: float = Field(default=6.0, gt=0.0, le=100.0)
-    probability_seen: float = Field(default=0.65, gt=0.0, lt=1.0)
-    probability_unseen: float = Field(default=0.45, gt=0.0, lt=1.0)
-    band_hz: tuple[float, float] = (300.0, 3400.0)
-    filter_order: int = Field(default=4, ge=1, le=10)
-    snr_db: float = Field(default=10.0, gt=0.0, le=100.0)
-    min_band_fraction: float = Field(default=0.6, ge=0.0, le=1.0)
-    noise_time_constant_s: float = Field(default=10.0, gt=0.0, le=3600.0)
-    warmup_s: float = Field(default=1.0, ge=0.0, le=600.0)
-    sample_rate_hz: int | None = Field(default=None, ge=1000, le=384000)
-    speed_of_sound_m_s: float = Field(default=343.0, ge=200.0, le=2000.0)
-    bearing_sigma_deg: float = Field(default=8.0, gt=0.0, lt=90.0)
-    min_radius_m: float = Field(default=0.25, gt=0.0, le=10.0)
-    default_distance_m: float | None = Field(default=3.0, gt=0.0)
-    annotation_color_bgr: tuple[int, int, int] = (255, 200, 0)
+    min_range_m: Number = Field(default=0.0, ge=0.0)
+    max_range_m: Number = Field(default=6.0, gt=0.0, le=100.0)
+    probability_seen: Number = Field(default=0.65, gt=0.0, lt=1.0)
+    probability_unseen: Number = Field(default=0.45, gt=0.0, lt=1.0)
+    band_hz: tuple[Number, Number] = (300.0, 3400.0)
+    filter_order: Integer = Field(default=4, ge=1, le=10)
+    snr_db: Number = Field(default=10.0, gt=0.0, le=100.0)
+    min_band_fraction: Number = Field(default=0.6, ge=0.0, le=1.0)
+    noise_time_constant_s: Number = Field(default=10.0, gt=0.0, le=3600.0)
+    warmup_s: Number = Field(default=1.0, ge=0.0, le=600.0)
+    sample_rate_hz: Integer | None = Field(default=None, ge=1000, le=384000)
+    speed_of_sound_m_s: Number = Field(default=343.0, ge=200.0, le=2000.0)
+    bearing_sigma_deg: Number = Field(default=8.0, gt=0.0, lt=90.0)
+    min_radius_m: Number = Field(default=0.25, gt=0.0, le=10.0)
+    default_distance_m: Number | None = Field(default=3.0, gt=0.0)
+    annotation_color_bgr: tuple[Integer, Integer, Integer] = (255, 200, 0)
 
     @model_validator(mode="after")
     def _band(self) -> SoundSettings:

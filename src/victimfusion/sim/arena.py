@@ -36,6 +36,7 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from ..settings.types import Flag, Integer, Number
 from .render import THERMAL, VISIBLE, Surface
 from .textures import ASTRONAUT_FACE_FRACTION, face_texture, qr_texture, surface_texture, wood_grain
 
@@ -54,9 +55,9 @@ __all__ = [
     "Wall3DSpec",
 ]
 
-Vec2 = tuple[float, float]
-Vec3 = tuple[float, float, float]
-BGR = tuple[int, int, int]
+Vec2 = tuple[Number, Number]
+Vec3 = tuple[Number, Number, Number]
+BGR = tuple[Integer, Integer, Integer]
 
 
 class _Spec(BaseModel):
@@ -66,8 +67,8 @@ class _Spec(BaseModel):
 class MotionSpec(_Spec):
     """A periodic motion: ``amplitude_m`` · sin(2π · ``frequency_hz`` · t)."""
 
-    amplitude_m: float = Field(default=0.05, ge=0.0, le=2.0)
-    frequency_hz: float = Field(default=0.5, gt=0.0, le=50.0)
+    amplitude_m: Number = Field(default=0.05, ge=0.0, le=2.0)
+    frequency_hz: Number = Field(default=0.5, gt=0.0, le=50.0)
 
 
 class OpeningSpec(_Spec):
@@ -80,13 +81,13 @@ class OpeningSpec(_Spec):
     """
 
     name: str | None = None
-    at: float = Field(ge=0.0)
-    z: float = Field(ge=0.0)
-    width: float = Field(gt=0.0, le=5.0)
-    height: float | None = Field(default=None, gt=0.0, le=5.0)
+    at: Number = Field(ge=0.0)
+    z: Number = Field(ge=0.0)
+    width: Number = Field(gt=0.0, le=5.0)
+    height: Number | None = Field(default=None, gt=0.0, le=5.0)
     shape: Literal["rect", "circle"] = "rect"
-    recess_m: float | None = Field(default=0.3, gt=0.0, le=5.0)
-    heat_c: float | None = Field(default=None, ge=-50.0, le=500.0)
+    recess_m: Number | None = Field(default=0.3, gt=0.0, le=5.0)
+    heat_c: Number | None = Field(default=None, ge=-50.0, le=500.0)
     type: str | None = None
     features: dict[str, str] = Field(default_factory=dict)
 
@@ -101,14 +102,14 @@ class Wall3DSpec(_Spec):
 
     start: Vec2
     end: Vec2
-    height: float = Field(default=1.2, gt=0.0, le=20.0)
-    base: float = Field(default=0.0, ge=0.0)
-    thickness: float = Field(default=0.05, gt=0.0)
+    height: Number = Field(default=1.2, gt=0.0, le=20.0)
+    base: Number = Field(default=0.0, ge=0.0)
+    thickness: Number = Field(default=0.05, gt=0.0)
     front: Literal["left", "right"] = "left"
     texture: str = "wood"
-    tile_m: float = Field(default=0.6, gt=0.0)
+    tile_m: Number = Field(default=0.6, gt=0.0)
     openings: tuple[OpeningSpec, ...] = ()
-    in_map: bool = True
+    in_map: Flag = True
 
     @model_validator(mode="after")
     def _openings_inside(self) -> Wall3DSpec:
@@ -137,8 +138,8 @@ class BoxSpec(_Spec):
     max: Vec3
     open: tuple[Literal["top", "bottom", "+x", "-x", "+y", "-y"], ...] = ()
     texture: str = "wood"
-    tile_m: float = Field(default=0.6, gt=0.0)
-    in_map: bool = True
+    tile_m: Number = Field(default=0.6, gt=0.0)
+    in_map: Flag = True
 
     @model_validator(mode="after")
     def _ordered(self) -> BoxSpec:
@@ -152,10 +153,10 @@ class RampSpec(_Spec):
 
     start: Vec2
     end: Vec2
-    width: float = Field(default=1.0, gt=0.0)
-    rise: float = Field(default=0.3, ge=0.0)
+    width: Number = Field(default=1.0, gt=0.0)
+    rise: Number = Field(default=0.3, ge=0.0)
     texture: str = "wood"
-    tile_m: float = Field(default=0.6, gt=0.0)
+    tile_m: Number = Field(default=0.6, gt=0.0)
 
 
 class VictimSpec(_Spec):
@@ -173,13 +174,13 @@ class VictimSpec(_Spec):
     type: str = "victim"
     kind: Literal["person", "doll"] = "person"
     position: Vec3
-    yaw_deg: float = 180.0
+    yaw_deg: Number = 180.0
     face: str | None = None
-    face_height_m: float | None = Field(default=None, gt=0.0, le=1.0)
-    skin_c: float | None = Field(default=None, ge=-50.0, le=500.0)
-    body_c: float | None = Field(default=None, ge=-50.0, le=500.0)
+    face_height_m: Number | None = Field(default=None, gt=0.0, le=1.0)
+    skin_c: Number | None = Field(default=None, ge=-50.0, le=500.0)
+    body_c: Number | None = Field(default=None, ge=-50.0, le=500.0)
     clothing_bgr: BGR = (140, 70, 40)
-    body: bool = True
+    body: Flag = True
     limb_motion: MotionSpec | None = None
     hole: str | None = None
     features: dict[str, str] = Field(default_factory=dict)
@@ -211,7 +212,7 @@ class QrCodeSpec(_Spec):
     """One code on a sheet: its ``text`` (default ``<sheet>/<index>``), side and place."""
 
     text: str | None = None
-    size_m: float = Field(default=0.09, gt=0.0, le=2.0)  # the modules, without quiet zone
+    size_m: Number = Field(default=0.09, gt=0.0, le=2.0)  # the modules, without quiet zone
     offset: Vec2 = (0.0, 0.0)  # (right, up) from the sheet's centre, seen from the front
     feature: str | None = None
 
@@ -222,7 +223,7 @@ class QrSheetSpec(_Spec):
     name: str = Field(min_length=1)
     type: str = "qr_code"
     position: Vec3
-    yaw_deg: float = 180.0
+    yaw_deg: Number = 180.0
     size: Vec2 = (0.21, 0.297)
     codes: tuple[QrCodeSpec, ...] = Field(min_length=1)
 
@@ -259,9 +260,9 @@ class DecoySpec(_Spec):
     name: str = Field(min_length=1)
     kind: DecoyKind
     position: Vec3
-    yaw_deg: float = 180.0
+    yaw_deg: Number = 180.0
     size: Vec2 | None = None
-    temperature_c: float | None = Field(default=None, ge=-50.0, le=500.0)
+    temperature_c: Number | None = Field(default=None, ge=-50.0, le=500.0)
     motion: MotionSpec | None = None
     feature: str | None = None
 
@@ -279,11 +280,11 @@ class DecoySpec(_Spec):
 class ArenaSpec(_Spec):
     """The 3D arena for ``victimfusion run --sensor-level`` (see the module docstring)."""
 
-    walls_from_map: float | None = Field(default=None, gt=0.0, le=20.0)
+    walls_from_map: Number | None = Field(default=None, gt=0.0, le=20.0)
     wall_texture: str = "wood"
     floor_texture: str = "gravel"
-    ceiling: float | None = Field(default=None, gt=0.0)
-    ambient_c: float = Field(default=20.0, ge=-50.0, le=60.0)
+    ceiling: Number | None = Field(default=None, gt=0.0)
+    ambient_c: Number = Field(default=20.0, ge=-50.0, le=60.0)
     walls: tuple[Wall3DSpec, ...] = ()
     boxes: tuple[BoxSpec, ...] = ()
     ramps: tuple[RampSpec, ...] = ()
@@ -331,9 +332,9 @@ class TruthFeature:
     id: str
     sim_type: str
     feature_type: str
-    position: tuple[float, float, float]
-    normal: tuple[float, float, float] | None
-    radius: float
+    position: tuple[Number, Number, Number]
+    normal: tuple[Number, Number, Number] | None
+    radius: Number
     text: str | None = None
 
 
@@ -341,11 +342,11 @@ class TruthFeature:
 class Thing:
     """A ground-truth object (victim, hole, QR sheet) or a decoy, and its features."""
 
-    index: int
+    index: Integer
     name: str
     kind: str  # victim | opening | qr_sheet | decoy
     object_type: str | None  # None for decoys
-    position: tuple[float, float, float]
+    position: tuple[Number, Number, Number]
     features: list[TruthFeature] = field(default_factory=list)
 
     @property
@@ -385,7 +386,7 @@ def _same_segment(p: tuple[Vec2, Vec2], q: tuple[Vec2, Vec2], tol: float = 0.01)
 
 
 def _mask_circle_rect(
-    mask: np.ndarray, cs: float, cw: float, ws: float, ww: float, shape: str, value: int
+    mask: np.ndarray, cs: Number, cw: Number, ws: Number, ww: Number, shape: str, value: Integer
 ) -> None:
     """Mark an opening (centre cs, cw and size ws, ww in texture units 0..1) in ``mask``."""
     mh, mw = mask.shape

@@ -36,6 +36,8 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from ..settings.types import Integer, Number
+
 __all__ = [
     "Co2SourceSpec",
     "LifeSensorSpec",
@@ -57,19 +59,19 @@ class _Spec(BaseModel):
 class Co2SourceSpec(_Spec):
     """A breathing victim's CO2: the excess at 0.5 m in steady state, how far it carries."""
 
-    excess_ppm: float = Field(default=2000.0, gt=0.0, le=50000.0)
-    decay_length_m: float = Field(default=1.5, gt=0.0, le=50.0)
-    rise_time_s: float = Field(default=30.0, ge=0.0, le=36000.0)
+    excess_ppm: Number = Field(default=2000.0, gt=0.0, le=50000.0)
+    decay_length_m: Number = Field(default=1.5, gt=0.0, le=50.0)
+    rise_time_s: Number = Field(default=30.0, ge=0.0, le=36000.0)
 
 
 class VoiceSpec(_Spec):
     """A victim calling for help: burst timing, pitch and loudness (dBFS at 1 m)."""
 
-    level_dbfs: float = Field(default=-20.0, ge=-120.0, le=0.0)
-    call_every_s: float = Field(default=3.0, gt=0.0, le=600.0)
-    call_length_s: float = Field(default=1.5, gt=0.0, le=600.0)
-    f0_hz: tuple[float, float] = (140.0, 260.0)
-    first_call_s: float = Field(default=0.5, ge=0.0, le=36000.0)
+    level_dbfs: Number = Field(default=-20.0, ge=-120.0, le=0.0)
+    call_every_s: Number = Field(default=3.0, gt=0.0, le=600.0)
+    call_length_s: Number = Field(default=1.5, gt=0.0, le=600.0)
+    f0_hz: tuple[Number, Number] = (140.0, 260.0)
+    first_call_s: Number = Field(default=0.5, ge=0.0, le=36000.0)
 
     @model_validator(mode="after")
     def _pitch(self) -> VoiceSpec:
@@ -87,7 +89,7 @@ class LifeSignsSpec(_Spec):
     co2: Co2SourceSpec | None = None
     voice: VoiceSpec | None = None
     #: Height of the mouth above the object's position, metres.
-    mouth_height: float = Field(default=0.0, ge=-2.0, le=2.0)
+    mouth_height: Number = Field(default=0.0, ge=-2.0, le=2.0)
 
 
 class LifeSensorSpec(_Spec):
@@ -103,20 +105,20 @@ class LifeSensorSpec(_Spec):
 
     name: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_\-]+$")
     kind: Literal["co2", "microphone"]
-    rate_hz: float = Field(default=2.0, gt=0.0, le=50.0)
-    height: float = Field(default=0.4, ge=-10.0, le=10.0)
-    mount: tuple[float, float] = (0.0, 0.0)
-    yaw_deg: float = Field(default=0.0, ge=-360.0, le=360.0)
+    rate_hz: Number = Field(default=2.0, gt=0.0, le=50.0)
+    height: Number = Field(default=0.4, ge=-10.0, le=10.0)
+    mount: tuple[Number, Number] = (0.0, 0.0)
+    yaw_deg: Number = Field(default=0.0, ge=-360.0, le=360.0)
     detector: dict[str, Any] = Field(default_factory=dict)
     # CO2
-    ambient_ppm: float = Field(default=420.0, ge=0.0, le=10000.0)
-    drift_ppm_per_min: float = Field(default=1.0, ge=-1000.0, le=1000.0)
-    noise_ppm: float = Field(default=8.0, ge=0.0, le=5000.0)
+    ambient_ppm: Number = Field(default=420.0, ge=0.0, le=10000.0)
+    drift_ppm_per_min: Number = Field(default=1.0, ge=-1000.0, le=1000.0)
+    noise_ppm: Number = Field(default=8.0, ge=0.0, le=5000.0)
     # microphones
-    sample_rate_hz: int = Field(default=16000, ge=8000, le=96000)
-    block_s: float = Field(default=0.25, ge=0.02, le=2.0)
-    mics: tuple[tuple[float, float, float], ...] = ((0.0, 0.15, 0.0), (0.0, -0.15, 0.0))
-    noise_dbfs: float = Field(default=-60.0, ge=-140.0, le=0.0)
+    sample_rate_hz: Integer = Field(default=16000, ge=8000, le=96000)
+    block_s: Number = Field(default=0.25, ge=0.02, le=2.0)
+    mics: tuple[tuple[Number, Number, Number], ...] = ((0.0, 0.15, 0.0), (0.0, -0.15, 0.0))
+    noise_dbfs: Number = Field(default=-60.0, ge=-140.0, le=0.0)
 
     @model_validator(mode="after")
     def _mics(self) -> LifeSensorSpec:
@@ -131,7 +133,21 @@ class LifeSensorSpec(_Spec):
         for key in ("type", "name"):
             if key in self.detector:
                 raise ValueError(f"detector.{key}: set by the sensor (kind and name); leave it out")
+        self._check_detector()
         return self
+
+    def _check_detector(self) -> None:
+        """The detector's settings, validated by its type's settings model (strict types)."""
+        from pydantic import ValidationError
+
+        from ..detectors.base import DETECTORS
+        from ..validation import describe_validation_error
+
+        model = DETECTORS.settings_model(self.detector_type)
+        try:
+            model.model_validate({**self.detector, "type": self.detector_type, "name": "sensor"})
+        except ValidationError as exc:
+            raise ValueError(describe_validation_error(exc, "detector", model)) from None
 
     @property
     def detector_type(self) -> str:
@@ -213,8 +229,8 @@ def voice_pressure(voice: VoiceSpec, t: np.ndarray, seed: int = 0) -> np.ndarray
 def mic_block(
     sensor: LifeSensorSpec,
     mic_positions_map: np.ndarray,
-    sources: list[tuple[np.ndarray, VoiceSpec, int]],
-    t0: float,
+    sources: list[tuple[np.ndarray, VoiceSpec, Integer]],
+    t0: Number,
     rng: np.random.Generator,
 ) -> np.ndarray:
     """One block (n, channels) of float32 audio: each source delayed and spread to each mic.

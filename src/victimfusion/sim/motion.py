@@ -25,6 +25,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from ..runtime.loop import Input, Sink
+from ..settings.types import Number
 
 #: The highest speed of each kind of motion, m/s (a sprint; a fast crawl).
 MAX_SPEED = {"walking": 3.0, "crawling": 1.0}
@@ -41,9 +42,9 @@ class MotionSpec(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     kind: Literal["walking", "crawling", "waving"]
-    path: tuple[tuple[float, float], ...] = Field(default=(), max_length=10_000)
-    speed: float | None = Field(default=None, gt=0.0, strict=True)
-    start: float = Field(default=0.0, ge=0.0, le=1.0e5, strict=True)
+    path: tuple[tuple[Number, Number], ...] = Field(default=(), max_length=10_000)
+    speed: Number | None = Field(default=None, gt=0.0, strict=True)
+    start: Number = Field(default=0.0, ge=0.0, le=1.0e5, strict=True)
 
     @model_validator(mode="after")
     def _consistent(self) -> MotionSpec:

@@ -26,7 +26,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from ..errors import ScenarioError
 from ..messages import TYPE_NAME_PATTERN
-from ..settings.types import load_yaml
+from ..settings.types import Integer, Number, load_yaml
 from ..validation import describe_validation_error
 from .arena import ArenaSpec
 from .life_signs import LifeSensorSpec, LifeSignsSpec
@@ -68,14 +68,14 @@ MAX_FRAMES = 1_000_000
 MAX_CLUTTER_FEATURES = 5_000_000
 MAX_AUDIO_SAMPLES = 2.0e8  # about 3.5 h of one 16 kHz microphone
 
-Coord = Annotated[float, Field(ge=-MAX_COORD_M, le=MAX_COORD_M)]
-Size = Annotated[float, Field(ge=0.0, le=MAX_SIZE_M)]
-Radius = Annotated[float, Field(ge=MIN_RADIUS_M, le=MAX_SIZE_M)]
-Angle = Annotated[float, Field(ge=-36000.0, le=36000.0)]
+Coord = Annotated[Number, Field(ge=-MAX_COORD_M, le=MAX_COORD_M)]
+Size = Annotated[Number, Field(ge=0.0, le=MAX_SIZE_M)]
+Radius = Annotated[Number, Field(ge=MIN_RADIUS_M, le=MAX_SIZE_M)]
+Angle = Annotated[Number, Field(ge=-36000.0, le=36000.0)]
 Vec2 = tuple[Coord, Coord]
 Vec3 = tuple[Coord, Coord, Coord]
 Sigma3 = tuple[Size, Size, Size]  # standard deviations per axis (x, y, z) in metres, each >= 0
-Rate = Annotated[float, Field(ge=0.0, le=1.0)]  # a factor on a detection probability
+Rate = Annotated[Number, Field(ge=0.0, le=1.0)]  # a factor on a detection probability
 
 
 class _Spec(BaseModel):
@@ -95,7 +95,7 @@ class WallSpec(_Spec):
 
     start: Vec2
     end: Vec2
-    thickness: float = Field(default=0.1, gt=0.0, le=MAX_SIZE_M)
+    thickness: Number = Field(default=0.1, gt=0.0, le=MAX_SIZE_M)
 
 
 class MapSpec(_Spec):
@@ -108,7 +108,7 @@ class MapSpec(_Spec):
     """
 
     file: str | None = None
-    resolution: float = Field(default=0.05, gt=0.0, le=1.0)
+    resolution: Number = Field(default=0.05, gt=0.0, le=1.0)
     bounds: tuple[Coord, Coord, Coord, Coord] | None = None
     walls: tuple[WallSpec, ...] = ()
     floor: Coord = -0.05
@@ -161,21 +161,21 @@ class ObjectFeatureSpec(_Spec):
     """
 
     feature: str
-    probability: float = Field(ge=0.0, le=1.0)
+    probability: Number = Field(ge=0.0, le=1.0)
     radius: Radius
     sigma: Sigma3 = (0.0, 0.0, 0.0)
     radius_sigma: Size = 0.0
     offset: Vec3 = (0.0, 0.0, 0.0)
     text: str | None = None
-    angle_rates: dict[float, Rate] = Field(default_factory=dict)
-    range_rates: dict[float, Rate] = Field(default_factory=dict)
+    angle_rates: dict[Number, Rate] = Field(default_factory=dict)
+    range_rates: dict[Number, Rate] = Field(default_factory=dict)
     # Physical attributes the sensor measures (optional, not in the thesis): the
     # blob's mean temperature in C (a body 28-38, a radiator 60) and the metric
     # size in metres (a face 0.15-0.22; a poster's print or a wood-grain face
     # another), each with its per-detection noise.
-    temperature_c: float | None = Field(default=None, ge=-100.0, le=1000.0)
-    temperature_sigma: float = Field(default=0.0, ge=0.0, le=100.0)
-    size_m: float | None = Field(default=None, gt=0.0, le=MAX_SIZE_M)
+    temperature_c: Number | None = Field(default=None, ge=-100.0, le=1000.0)
+    temperature_sigma: Number = Field(default=0.0, ge=0.0, le=100.0)
+    size_m: Number | None = Field(default=None, gt=0.0, le=MAX_SIZE_M)
     size_sigma: Size = 0.0
 
     @model_validator(mode="after")
@@ -206,8 +206,8 @@ class ObjectSpec(_Spec):
     position: Vec3
     yaw_deg: Angle = 0.0
     # The direction (map yaw, degrees) the object's surface faces, for angle_rates.
-    facing_deg: float | None = None
-    probability: dict[str, float] = Field(default_factory=dict)
+    facing_deg: Number | None = None
+    probability: dict[str, Number] = Field(default_factory=dict)
     texts: dict[str, str] = Field(default_factory=dict)
     # A moving victim (7.1): walking/crawling along a path, or waving a limb in place.
     motion: MotionSpec | None = None
@@ -235,25 +235,25 @@ class SensorSpec(_Spec):
     """
 
     name: str = Field(min_length=1)
-    rate_hz: float = Field(gt=0.0, le=1000.0)
-    view_distance: float = Field(gt=0.0, le=MAX_SIZE_M)
-    view_angle_deg: float = Field(gt=0.0, lt=180.0)
-    v_fov_deg: float = Field(default=45.0, gt=0.0, lt=180.0)
+    rate_hz: Number = Field(gt=0.0, le=1000.0)
+    view_distance: Number = Field(gt=0.0, le=MAX_SIZE_M)
+    view_angle_deg: Number = Field(gt=0.0, lt=180.0)
+    v_fov_deg: Number = Field(default=45.0, gt=0.0, lt=180.0)
     min_range: Size = 0.0
     height: Coord = 0.5
     mount: Vec2 = (0.0, 0.0)
     yaw_deg: Angle = 0.0
-    p_seen: float = Field(default=0.7, gt=0.0, lt=1.0)
-    p_unseen: float = Field(default=0.4, gt=0.0, lt=1.0)
-    p_seen_by: dict[str, float] = Field(default_factory=dict)
-    p_unseen_by: dict[str, float] = Field(default_factory=dict)
+    p_seen: Number = Field(default=0.7, gt=0.0, lt=1.0)
+    p_unseen: Number = Field(default=0.4, gt=0.0, lt=1.0)
+    p_seen_by: dict[str, Number] = Field(default_factory=dict)
+    p_unseen_by: dict[str, Number] = Field(default_factory=dict)
     detectors: tuple[str, ...] = Field(min_length=1)
     bias: Vec3 = (0.0, 0.0, 0.0)
     # The sensor-level run (``--sensor-level``) renders images for this sensor:
     images: Literal["rgbd", "thermal"] | None = None
     camera_info: str | None = None
-    resolution: tuple[int, int] | None = None
-    pitch_deg: float = Field(default=0.0, ge=-90.0, le=90.0)
+    resolution: tuple[Integer, Integer] | None = None
+    pitch_deg: Number = Field(default=0.0, ge=-90.0, le=90.0)
     depth_noise: dict[str, Any] = Field(default_factory=lambda: {"model": "kinect"})
 
     @property
@@ -303,8 +303,8 @@ class WaypointSpec(_Spec):
     """Drive to ``position`` at ``speed`` m/s, then stand for ``dwell`` s facing ``yaw_deg``."""
 
     position: Vec2
-    speed: float = Field(default=0.3, ge=MIN_SPEED_M_S, le=MAX_SPEED_M_S)
-    dwell: float = Field(default=0.0, ge=0.0, le=MAX_DURATION_S)
+    speed: Number = Field(default=0.3, ge=MIN_SPEED_M_S, le=MAX_SPEED_M_S)
+    dwell: Number = Field(default=0.0, ge=0.0, le=MAX_DURATION_S)
     yaw_deg: Angle | None = None
 
 
@@ -323,7 +323,7 @@ class RobotSpec(_Spec):
     name: str = "robot"
     position: Vec2
     yaw_deg: Angle = 0.0
-    radius: float = Field(default=0.3, gt=0.0, le=MAX_SIZE_M)
+    radius: Number = Field(default=0.3, gt=0.0, le=MAX_SIZE_M)
     sensors: tuple[SensorSpec, ...] = Field(min_length=1)
     waypoints: tuple[WaypointSpec, ...] = ()
     #: CO2 sensors and microphones, read by the real detectors (sim/life_run.py).
@@ -341,7 +341,7 @@ class ClutterSpec(_Spec):
     """
 
     feature: str
-    rate: float = Field(ge=0.0, le=MAX_CLUTTER_RATE)
+    rate: Number = Field(ge=0.0, le=MAX_CLUTTER_RATE)
     radius: Radius
     radius_sigma: Size = 0.0
     z_range: tuple[Coord, Coord] = (0.0, 1.0)
@@ -366,21 +366,21 @@ class FalseFeatureSpec(_Spec):
     name: str | None = None
     feature: str
     position: Vec3
-    probability: float = Field(ge=0.0, le=1.0)
+    probability: Number = Field(ge=0.0, le=1.0)
     radius: Radius
     sigma: Sigma3 = (0.0, 0.0, 0.0)
     radius_sigma: Size = 0.0
     text: str | None = None
-    facing_deg: float | None = None
-    angle_rates: dict[float, Rate] = Field(default_factory=dict)
-    range_rates: dict[float, Rate] = Field(default_factory=dict)
+    facing_deg: Number | None = None
+    angle_rates: dict[Number, Rate] = Field(default_factory=dict)
+    range_rates: dict[Number, Rate] = Field(default_factory=dict)
     # Physical attributes the sensor measures (optional, not in the thesis): the
     # blob's mean temperature in C (a body 28-38, a radiator 60) and the metric
     # size in metres (a face 0.15-0.22; a poster's print or a wood-grain face
     # another), each with its per-detection noise.
-    temperature_c: float | None = Field(default=None, ge=-100.0, le=1000.0)
-    temperature_sigma: float = Field(default=0.0, ge=0.0, le=100.0)
-    size_m: float | None = Field(default=None, gt=0.0, le=MAX_SIZE_M)
+    temperature_c: Number | None = Field(default=None, ge=-100.0, le=1000.0)
+    temperature_sigma: Number = Field(default=0.0, ge=0.0, le=100.0)
+    size_m: Number | None = Field(default=None, gt=0.0, le=MAX_SIZE_M)
     size_sigma: Size = 0.0
 
     @model_validator(mode="after")
@@ -402,8 +402,8 @@ class Scenario(_Spec):
 
     name: str = Field(min_length=1)
     description: str = ""
-    seed: int = Field(default=0, ge=0, lt=2**63)
-    duration: float | None = Field(default=None, gt=0.0, le=MAX_DURATION_S)
+    seed: Integer = Field(default=0, ge=0, lt=2**63)
+    duration: Number | None = Field(default=None, gt=0.0, le=MAX_DURATION_S)
     map: MapSpec
     feature_types: dict[str, SimFeatureTypeSpec] = Field(min_length=1)
     object_types: dict[str, SimObjectTypeSpec] = Field(min_length=1)
