@@ -22,9 +22,12 @@ from victimfusion.tracking.probability import PROBABILITY
 
 
 def test_every_config_field_has_a_description():
+    """Every key of Config and of every registered detector type's settings."""
+    models = config_models()
+    assert len(models) > 30
     missing = [
         f"{model.__name__}.{name}"
-        for model in config_models(detectors=False)
+        for model in models
         for name, field in model.model_fields.items()
         if not (field.description or "").strip()
     ]

@@ -89,15 +89,44 @@ class SensorSettings(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
-    type: str
-    name: str = Field(pattern=DETECTOR_NAME_PATTERN)
-    feature_type: str = Field(pattern=TYPE_NAME_PATTERN)
-    frame_rate: Number | None = Field(default=None, gt=0.0)
-    probability_seen: Number = Field(default=0.7, gt=0.0, lt=1.0)
-    probability_unseen: Number = Field(default=0.4, gt=0.0, lt=1.0)
-    min_range_m: Number = Field(default=0.5, ge=0.0)
-    max_range_m: Number = Field(default=4.0, gt=0.0)
-    annotation_color_bgr: BGR = (255, 255, 255)
+    type: str = Field(
+        description="The detector type (the registry key: color, face, co2, ...).",
+    )
+    name: str = Field(
+        pattern=DETECTOR_NAME_PATTERN,
+        description="The instance's name (FeatureBatch.detector, --detector NAME).",
+    )
+    feature_type: str = Field(
+        pattern=TYPE_NAME_PATTERN,
+        description="The feature type it publishes (face, heat, ...); Table 5.1's \"name of the "
+        "detected feature\".",
+    )
+    frame_rate: Number | None = Field(
+        default=None, gt=0.0,
+        description="Runs at most this often, in Hz, by the samples' stamps; samples that come "
+        "faster are skipped. None runs on every sample.",
+    )
+    probability_seen: Number = Field(
+        default=0.7, gt=0.0, lt=1.0,
+        description="P_seen of the sensor model (eq. 4.19).",
+    )
+    probability_unseen: Number = Field(
+        default=0.4, gt=0.0, lt=1.0,
+        description="P_unseen of the sensor model (eq. 4.20).",
+    )
+    min_range_m: Number = Field(
+        default=0.5, ge=0.0,
+        description="Near plane of the field of view in the batch (4.3.2).",
+    )
+    max_range_m: Number = Field(
+        default=4.0, gt=0.0,
+        description="Far plane of the field of view: the farthest a feature of this detector can"
+        " be found (for a sphere view its radius).",
+    )
+    annotation_color_bgr: BGR = Field(
+        default=(255, 255, 255),
+        description="Colour of the ellipses in the annotated image (Figures 4.7-4.15).",
+    )
 
     @model_validator(mode="after")
     def _shared_consistent(self) -> SensorSettings:
@@ -135,10 +164,24 @@ class DetectorSettings(SensorSettings):
     probabilities, the ranges, the colour) are those of :class:`SensorSettings`.
     """
 
-    use_scaling: Flag = False
-    scaling_factor: Number = Field(default=0.5, gt=0.0, le=1.0)
-    max_camera_speed_m_s: Number | None = Field(default=None, ge=0.0)
-    camera_still_time_s: Number = Field(default=0.5, ge=0.0)
+    use_scaling: Flag = Field(
+        default=False,
+        description="Run on an image downscaled by scaling_factor (faster, misses small things);"
+        " results are in full-resolution pixels.",
+    )
+    scaling_factor: Number = Field(
+        default=0.5, gt=0.0, le=1.0,
+        description="The downscaling factor used with use_scaling.",
+    )
+    max_camera_speed_m_s: Number | None = Field(
+        default=None, ge=0.0,
+        description="Skip frames while a point 1 m in front of the camera moves faster than this"
+        " (CameraMotionDetector, 5.2); None never skips.",
+    )
+    camera_still_time_s: Number = Field(
+        default=0.5, ge=0.0,
+        description="... and for this long after it last did.",
+    )
 
 
 class BlobSettings(BaseModel):
@@ -152,9 +195,18 @@ class BlobSettings(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
-    opening_px: Integer = Field(default=3, ge=0, le=101)
-    closing_px: Integer = Field(default=5, ge=0, le=101)
-    min_area_px: Integer = Field(default=50, ge=1)
+    opening_px: Integer = Field(
+        default=3, ge=0, le=101,
+        description="Size of the opening element (removes areas thinner than this).",
+    )
+    closing_px: Integer = Field(
+        default=5, ge=0, le=101,
+        description="Size of the closing element (merges areas closer than this).",
+    )
+    min_area_px: Integer = Field(
+        default=50, ge=1,
+        description="Areas with fewer pixels are dropped.",
+    )
 
 
 class PlacementSettings(BaseModel):
@@ -171,9 +223,21 @@ class PlacementSettings(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
-    placement: Literal["depth", "raycast", "auto"] = "depth"
-    depth_window_px: Integer = Field(default=5, ge=1, le=51)
-    default_distance_m: Number | None = Field(default=2.0, gt=0.0)
+    placement: Literal["depth", "raycast", "auto"] = Field(
+        default="depth",
+        description="depth (TransformationWithDepth, needs a depth image), raycast "
+        "(TransformationWithRaycasting over the frame's map), or auto (depth when "
+        "the frame has one).",
+    )
+    depth_window_px: Integer = Field(
+        default=5, ge=1, le=51,
+        description="Size of the window whose median depth is used (odd).",
+    )
+    default_distance_m: Number | None = Field(
+        default=2.0, gt=0.0,
+        description="Ray casting without a map, or where it fails, places features this far "
+        "along their rays; None drops them.",
+    )
 
     @model_validator(mode="after")
     def _odd_window(self) -> PlacementSettings:

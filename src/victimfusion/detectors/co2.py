@@ -53,19 +53,61 @@ class Co2Settings(SensorSettings):
         warmup_s: Seconds that only learn the baseline (default 10).
     """
 
-    type: Literal["co2"] = "co2"
-    feature_type: str = Field(default="co2", pattern=r"^[a-z][a-z0-9_]*$")
-    min_range_m: Number = Field(default=0.0, ge=0.0)
-    max_range_m: Number = Field(default=2.5, gt=0.0, le=50.0)
-    probability_seen: Number = Field(default=0.65, gt=0.0, lt=1.0)
-    probability_unseen: Number = Field(default=0.45, gt=0.0, lt=1.0)
-    baseline_time_constant_s: Number = Field(default=300.0, gt=0.0, le=86400.0)
-    threshold_ppm: Number = Field(default=250.0, gt=0.0, le=100000.0)
-    rise_rate_ppm_s: Number = Field(default=5.0, gt=0.0, le=10000.0)
-    min_excess_ppm: Number = Field(default=80.0, ge=0.0, le=100000.0)
-    rise_window_s: Number = Field(default=10.0, gt=0.0, le=600.0)
-    warmup_s: Number = Field(default=10.0, ge=0.0, le=3600.0)
-    annotation_color_bgr: tuple[Integer, Integer, Integer] = (160, 160, 160)
+    type: Literal["co2"] = Field(
+        default="co2",
+        description="The detector type (the registry key: color, face, co2, ...).",
+    )
+    feature_type: str = Field(
+        default="co2", pattern=r"^[a-z][a-z0-9_]*$",
+        description="The feature type it publishes (face, heat, ...); Table 5.1's \"name of the "
+        "detected feature\".",
+    )
+    min_range_m: Number = Field(
+        default=0.0, ge=0.0,
+        description="Near plane of the field of view in the batch (4.3.2).",
+    )
+    max_range_m: Number = Field(
+        default=2.5, gt=0.0, le=50.0,
+        description="The sensor's effective range: the radius of its sphere view and of its "
+        "features (default 2.5 m).",
+    )
+    probability_seen: Number = Field(
+        default=0.65, gt=0.0, lt=1.0,
+        description="P_seen of the sensor model (eq. 4.19).",
+    )
+    probability_unseen: Number = Field(
+        default=0.45, gt=0.0, lt=1.0,
+        description="P_unseen of the sensor model (eq. 4.20).",
+    )
+    baseline_time_constant_s: Number = Field(
+        default=300.0, gt=0.0, le=86400.0,
+        description="Time constant of the ambient baseline's moving average, seconds (default "
+        "300).",
+    )
+    threshold_ppm: Number = Field(
+        default=250.0, gt=0.0, le=100000.0,
+        description="Excess over the baseline that is reported (default 250).",
+    )
+    rise_rate_ppm_s: Number = Field(
+        default=5.0, gt=0.0, le=10000.0,
+        description="A rise at least this fast (ppm/s) is reported early ...",
+    )
+    min_excess_ppm: Number = Field(
+        default=80.0, ge=0.0, le=100000.0,
+        description="... once the excess reaches this (default 80).",
+    )
+    rise_window_s: Number = Field(
+        default=10.0, gt=0.0, le=600.0,
+        description="Seconds of readings the rise rate is fitted over (default 10).",
+    )
+    warmup_s: Number = Field(
+        default=10.0, ge=0.0, le=3600.0,
+        description="Seconds that only learn the baseline (default 10).",
+    )
+    annotation_color_bgr: tuple[Integer, Integer, Integer] = Field(
+        default=(160, 160, 160),
+        description="Colour of the ellipses in the annotated image (Figures 4.7-4.15).",
+    )
 
 
 @register_detector

@@ -80,15 +80,44 @@ class ColorSettings(DetectorSettings, BlobSettings, PlacementSettings):
         value_max: Upper value, 0..1.
     """
 
-    type: Literal["color"] = "color"
-    feature_type: str = Field(default="color", pattern=r"^[a-z][a-z0-9_]*$")
-    hue_min_deg: Number = Field(ge=0.0, le=360.0)
-    hue_max_deg: Number = Field(ge=0.0, le=360.0)
-    saturation_min: Number = Field(default=0.4, ge=0.0, le=1.0)
-    saturation_max: Number = Field(default=1.0, ge=0.0, le=1.0)
-    value_min: Number = Field(default=0.2, ge=0.0, le=1.0)
-    value_max: Number = Field(default=1.0, ge=0.0, le=1.0)
-    annotation_color_bgr: tuple[Integer, Integer, Integer] = (255, 0, 255)  # magenta, Figure 4.7(d)
+    type: Literal["color"] = Field(
+        default="color",
+        description="The detector type (the registry key: color, face, co2, ...).",
+    )
+    feature_type: str = Field(
+        default="color", pattern=r"^[a-z][a-z0-9_]*$",
+        description="The feature type it publishes (face, heat, ...); Table 5.1's \"name of the "
+        "detected feature\".",
+    )
+    hue_min_deg: Number = Field(
+        ge=0.0, le=360.0,
+        description="Lower hue in degrees (0 red, 60 yellow, 120 green, 240 blue).",
+    )
+    hue_max_deg: Number = Field(
+        ge=0.0, le=360.0,
+        description="Upper hue in degrees; below hue_min_deg the range wraps around 360 (red).",
+    )
+    saturation_min: Number = Field(
+        default=0.4, ge=0.0, le=1.0,
+        description="Lower saturation, 0..1 (low values accept greys).",
+    )
+    saturation_max: Number = Field(
+        default=1.0, ge=0.0, le=1.0,
+        description="Upper saturation, 0..1.",
+    )
+    value_min: Number = Field(
+        default=0.2, ge=0.0, le=1.0,
+        description="Lower value (brightness), 0..1 (low values accept black).",
+    )
+    value_max: Number = Field(
+        default=1.0, ge=0.0, le=1.0,
+        description="Upper value, 0..1.",
+    )
+    annotation_color_bgr: tuple[Integer, Integer, Integer] = Field(
+        default=(255, 0, 255),
+        description="Colour of the ellipses in the annotated image (Figures 4.7-4.15) (magenta, "
+        "Figure 4.7(d)).",
+    )
 
     @model_validator(mode="after")
     def _ranges(self) -> ColorSettings:

@@ -94,22 +94,78 @@ class FaceSettings(DetectorSettings, PlacementSettings):
         face_height_max_m: Faces taller than this are discarded; None: no limit.
     """
 
-    type: Literal["face"] = "face"
-    feature_type: str = Field(default="face", pattern=r"^[a-z][a-z0-9_]*$")
-    method: Literal["haar", "yunet"] = "haar"
-    cascade: str = "haarcascade_frontalface_default.xml"
-    scale_factor: Number = Field(default=1.1, gt=1.0, le=2.0)
-    min_neighbors: Integer = Field(default=4, ge=0)
-    min_size_px: Integer = Field(default=24, ge=1)
-    max_size_px: Integer | None = Field(default=None, ge=1)
-    equalize_histogram: Flag = False
-    score_threshold: Number = Field(default=0.6, gt=0.0, lt=1.0)
-    nms_threshold: Number = Field(default=0.3, gt=0.0, le=1.0)
-    yunet_model: str | None = None
-    yunet_sha256: str | None = Field(default=None, pattern=r"^[0-9a-fA-F]{64}$")
-    face_height_min_m: Number | None = Field(default=0.12, gt=0.0)
-    face_height_max_m: Number | None = Field(default=0.40, gt=0.0)
-    annotation_color_bgr: tuple[Integer, Integer, Integer] = (0, 255, 0)  # green, Figure 4.9
+    type: Literal["face"] = Field(
+        default="face",
+        description="The detector type (the registry key: color, face, co2, ...).",
+    )
+    feature_type: str = Field(
+        default="face", pattern=r"^[a-z][a-z0-9_]*$",
+        description="The feature type it publishes (face, heat, ...); Table 5.1's \"name of the "
+        "detected feature\".",
+    )
+    method: Literal["haar", "yunet"] = Field(
+        default="haar",
+        description="haar (the thesis' cascade) or yunet (OpenCV's CNN face detector with the "
+        "bundled model).",
+    )
+    cascade: str = Field(
+        default="haarcascade_frontalface_default.xml",
+        description="(haar) A Haar cascade: a file name in cv2.data.haarcascades or a path.",
+    )
+    scale_factor: Number = Field(
+        default=1.1, gt=1.0, le=2.0,
+        description="(haar) How much the search window grows per scale (> 1; smaller finds more "
+        "faces, slower).",
+    )
+    min_neighbors: Integer = Field(
+        default=4, ge=0,
+        description="(haar) Overlapping detections a face needs (higher: fewer false faces).",
+    )
+    min_size_px: Integer = Field(
+        default=24, ge=1,
+        description="Smallest face searched for (haar) or kept (yunet), in full-resolution "
+        "pixels.",
+    )
+    max_size_px: Integer | None = Field(
+        default=None, ge=1,
+        description="Largest face searched for or kept, or None for any.",
+    )
+    equalize_histogram: Flag = Field(
+        default=False,
+        description="(haar) Equalise the grey image first (the OpenCV tutorial's step, the "
+        "thesis' behaviour). Off by default: it lost on recall, false faces and time"
+        " in benchmarks/bench_face.py; it helps only faces of very low contrast.",
+    )
+    score_threshold: Number = Field(
+        default=0.6, gt=0.0, lt=1.0,
+        description="(yunet) Lowest face score kept (0-1).",
+    )
+    nms_threshold: Number = Field(
+        default=0.3, gt=0.0, le=1.0,
+        description="(yunet) Overlap (IoU) above which the weaker of two faces is dropped.",
+    )
+    yunet_model: str | None = Field(
+        default=None,
+        description="(yunet) An ONNX model file; None: the bundled one.",
+    )
+    yunet_sha256: str | None = Field(
+        default=None, pattern=r"^[0-9a-fA-F]{64}$",
+        description="(yunet) The SHA-256 the model file must have; None: not checked. The "
+        "bundled model is always checked.",
+    )
+    face_height_min_m: Number | None = Field(
+        default=0.12, gt=0.0,
+        description="Faces shorter than this (in metres) are discarded; None: no limit.",
+    )
+    face_height_max_m: Number | None = Field(
+        default=0.40, gt=0.0,
+        description="Faces taller than this are discarded; None: no limit.",
+    )
+    annotation_color_bgr: tuple[Integer, Integer, Integer] = Field(
+        default=(0, 255, 0),
+        description="Colour of the ellipses in the annotated image (Figures 4.7-4.15) (green, "
+        "Figure 4.9).",
+    )
 
     @field_validator("cascade")
     @classmethod

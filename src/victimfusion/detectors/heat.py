@@ -56,17 +56,55 @@ class HeatSettings(DetectorSettings, BlobSettings, PlacementSettings):
         temperature_max_c: Upper temperature in °C (50 in the thesis).
     """
 
-    type: Literal["heat"] = "heat"
-    feature_type: str = Field(default="heat", pattern=r"^[a-z][a-z0-9_]*$")
-    temperature_min_c: Number = Field(default=25.0, ge=-100.0, le=6453.5)
-    temperature_max_c: Number = Field(default=50.0, ge=-100.0, le=6453.5)
-    placement: Literal["raycast"] = "raycast"
-    min_area_px: Integer = Field(default=6, ge=1)
-    opening_px: Integer = Field(default=3, ge=0, le=101)
-    closing_px: Integer = Field(default=3, ge=0, le=101)
-    min_range_m: Number = Field(default=0.3, ge=0.0)
-    max_range_m: Number = Field(default=8.0, gt=0.0)
-    annotation_color_bgr: tuple[Integer, Integer, Integer] = (0, 255, 0)  # green, Figure 4.15(c)
+    type: Literal["heat"] = Field(
+        default="heat",
+        description="The detector type (the registry key: color, face, co2, ...).",
+    )
+    feature_type: str = Field(
+        default="heat", pattern=r"^[a-z][a-z0-9_]*$",
+        description="The feature type it publishes (face, heat, ...); Table 5.1's \"name of the "
+        "detected feature\".",
+    )
+    temperature_min_c: Number = Field(
+        default=25.0, ge=-100.0, le=6453.5,
+        description="Lower temperature in °C (25 in the thesis).",
+    )
+    temperature_max_c: Number = Field(
+        default=50.0, ge=-100.0, le=6453.5,
+        description="Upper temperature in °C (50 in the thesis).",
+    )
+    placement: Literal["raycast"] = Field(
+        default="raycast",
+        description="depth (TransformationWithDepth, needs a depth image), raycast "
+        "(TransformationWithRaycasting over the frame's map), or auto (depth when "
+        "the frame has one).",
+    )
+    min_area_px: Integer = Field(
+        default=6, ge=1,
+        description="Areas with fewer pixels are dropped.",
+    )
+    opening_px: Integer = Field(
+        default=3, ge=0, le=101,
+        description="Size of the opening element (removes areas thinner than this).",
+    )
+    closing_px: Integer = Field(
+        default=3, ge=0, le=101,
+        description="Size of the closing element (merges areas closer than this).",
+    )
+    min_range_m: Number = Field(
+        default=0.3, ge=0.0,
+        description="Near plane of the field of view in the batch (4.3.2).",
+    )
+    max_range_m: Number = Field(
+        default=8.0, gt=0.0,
+        description="Far plane of the field of view: the farthest a feature of this detector can"
+        " be found (for a sphere view its radius).",
+    )
+    annotation_color_bgr: tuple[Integer, Integer, Integer] = Field(
+        default=(0, 255, 0),
+        description="Colour of the ellipses in the annotated image (Figures 4.7-4.15) (green, "
+        "Figure 4.15(c)).",
+    )
 
     @model_validator(mode="after")
     def _range(self) -> HeatSettings:

@@ -433,19 +433,69 @@ class HoleSettings(DetectorSettings):
             ``inside`` (at the depth seen through the hole).
     """
 
-    type: Literal["hole"] = "hole"
-    feature_type: str = Field(default="hole", pattern=r"^[a-z][a-z0-9_]*$")
-    gradient_threshold_m_per_px: Number = Field(default=0.03, gt=0.0)
-    min_depth_difference_m: Number = Field(default=0.05, ge=0.0)
-    hole_size_min_m: Number = Field(default=0.05, gt=0.0)
-    hole_size_max_m: Number = Field(default=0.8, gt=0.0)
-    min_area_px: Integer = Field(default=30, ge=1)
-    surround_width_px: Integer = Field(default=6, ge=1, le=50)
-    min_rim_fraction: Number = Field(default=0.6, gt=0.0, le=1.0)
-    min_step_fraction: Number = Field(default=0.8, ge=0.0, le=1.0)
-    min_contrast: Number = Field(default=5.0, ge=0.0)
-    hole_position: Literal["opening", "inside"] = "opening"
-    annotation_color_bgr: tuple[Integer, Integer, Integer] = (255, 0, 0)  # blue, Figure 4.10(d)
+    type: Literal["hole"] = Field(
+        default="hole",
+        description="The detector type (the registry key: color, face, co2, ...).",
+    )
+    feature_type: str = Field(
+        default="hole", pattern=r"^[a-z][a-z0-9_]*$",
+        description="The feature type it publishes (face, heat, ...); Table 5.1's \"name of the "
+        "detected feature\".",
+    )
+    gradient_threshold_m_per_px: Number = Field(
+        default=0.03, gt=0.0,
+        description="Depth steps are Sobel gradients above this, in metres per full-resolution "
+        "pixel.",
+    )
+    min_depth_difference_m: Number = Field(
+        default=0.05, ge=0.0,
+        description="How much deeper than its surroundings a hole must be.",
+    )
+    hole_size_min_m: Number = Field(
+        default=0.05, gt=0.0,
+        description="Smallest hole (larger side) in metres.",
+    )
+    hole_size_max_m: Number = Field(
+        default=0.8, gt=0.0,
+        description="Largest hole in metres.",
+    )
+    min_area_px: Integer = Field(
+        default=30, ge=1,
+        description="Candidates with fewer full-resolution pixels are ignored.",
+    )
+    surround_width_px: Integer = Field(
+        default=6, ge=1, le=50,
+        description="Width of the ring around a candidate whose depth is the surroundings', "
+        "starting 3 pixels out (past the Sobel band of the step), in full-resolution"
+        " pixels.",
+    )
+    min_rim_fraction: Number = Field(
+        default=0.6, gt=0.0, le=1.0,
+        description="Share of that ring that must be a valid surface nearer than the candidate "
+        "by min_depth_difference_m (1.0: completely surrounded, as the thesis; a "
+        "real camera's shadow band hides about one side).",
+    )
+    min_step_fraction: Number = Field(
+        default=0.8, ge=0.0, le=1.0,
+        description="Share of a candidate's valid border pixels that must be a jump of "
+        "min_depth_difference_m to a neighbour (a step, not a steep slope such as a "
+        "floor seen at a grazing angle).",
+    )
+    min_contrast: Number = Field(
+        default=5.0, ge=0.0,
+        description="A hole's depth below the mean of the ring around it, in standard deviations"
+        " of the ring's depth (at least 0.5 % of it).",
+    )
+    hole_position: Literal["opening", "inside"] = Field(
+        default="opening",
+        description="opening (at the depth of the surrounding surface) or inside (at the depth "
+        "seen through the hole).",
+    )
+    annotation_color_bgr: tuple[Integer, Integer, Integer] = Field(
+        default=(255, 0, 0),
+        description="Colour of the ellipses in the annotated image (Figures 4.7-4.15) (blue, "
+        "Figure 4.10(d)).",
+    )
 
     @model_validator(mode="after")
     def _sizes(self) -> HoleSettings:

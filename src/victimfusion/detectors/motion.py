@@ -55,13 +55,37 @@ class MotionSettings(DetectorSettings, BlobSettings):
         camera_still_time_s: ... and for this long after it stopped.
     """
 
-    type: Literal["motion"] = "motion"
-    feature_type: str = Field(default="motion", pattern=r"^[a-z][a-z0-9_]*$")
-    depth_change_threshold_m: Number = Field(default=0.1, gt=0.0)
-    max_camera_speed_m_s: Number | None = Field(default=0.05, ge=0.0)
-    camera_still_time_s: Number = Field(default=1.0, ge=0.0)
-    min_area_px: Integer = Field(default=200, ge=1)
-    annotation_color_bgr: tuple[Integer, Integer, Integer] = (0, 255, 255)  # yellow, Figure 4.11(b)
+    type: Literal["motion"] = Field(
+        default="motion",
+        description="The detector type (the registry key: color, face, co2, ...).",
+    )
+    feature_type: str = Field(
+        default="motion", pattern=r"^[a-z][a-z0-9_]*$",
+        description="The feature type it publishes (face, heat, ...); Table 5.1's \"name of the "
+        "detected feature\".",
+    )
+    depth_change_threshold_m: Number = Field(
+        default=0.1, gt=0.0,
+        description="A pixel moved when its depth changed by more than this.",
+    )
+    max_camera_speed_m_s: Number | None = Field(
+        default=0.05, ge=0.0,
+        description="Skip frames while the camera moves faster than this (5.2); on by default "
+        "for this detector.",
+    )
+    camera_still_time_s: Number = Field(
+        default=1.0, ge=0.0,
+        description="... and for this long after it stopped.",
+    )
+    min_area_px: Integer = Field(
+        default=200, ge=1,
+        description="Areas with fewer pixels are dropped.",
+    )
+    annotation_color_bgr: tuple[Integer, Integer, Integer] = Field(
+        default=(0, 255, 255),
+        description="Colour of the ellipses in the annotated image (Figures 4.7-4.15) (yellow, "
+        "Figure 4.11(b)).",
+    )
 
 
 @register_detector

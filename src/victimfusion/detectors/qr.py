@@ -92,15 +92,48 @@ class QrSettings(DetectorSettings, PlacementSettings):
         try_invert: Also search light-on-dark codes.
     """
 
-    type: Literal["qr"] = "qr"
-    feature_type: str = Field(default="qr", pattern=r"^[a-z][a-z0-9_]*$")
-    formats: tuple[str, ...] = ("QRCode",)
-    try_rotate: Flag = True
-    try_downscale: Flag = True
-    try_invert: Flag = False
-    placement: Literal["depth", "raycast", "auto"] = "auto"
-    max_range_m: Number = Field(default=3.0, gt=0.0)
-    annotation_color_bgr: tuple[Integer, Integer, Integer] = (255, 255, 0)  # cyan, Figure 4.14
+    type: Literal["qr"] = Field(
+        default="qr",
+        description="The detector type (the registry key: color, face, co2, ...).",
+    )
+    feature_type: str = Field(
+        default="qr", pattern=r"^[a-z][a-z0-9_]*$",
+        description="The feature type it publishes (face, heat, ...); Table 5.1's \"name of the "
+        "detected feature\".",
+    )
+    formats: tuple[str, ...] = Field(
+        default=("QRCode",),
+        description="zxing-cpp symbologies to read (QRCode, MicroQRCode, DataMatrix, Aztec, "
+        "...).",
+    )
+    try_rotate: Flag = Field(
+        default=True,
+        description="Also search codes rotated by 90°/270°.",
+    )
+    try_downscale: Flag = Field(
+        default=True,
+        description="Also search downscaled copies (finds large codes faster).",
+    )
+    try_invert: Flag = Field(
+        default=False,
+        description="Also search light-on-dark codes.",
+    )
+    placement: Literal["depth", "raycast", "auto"] = Field(
+        default="auto",
+        description="depth (TransformationWithDepth, needs a depth image), raycast "
+        "(TransformationWithRaycasting over the frame's map), or auto (depth when "
+        "the frame has one).",
+    )
+    max_range_m: Number = Field(
+        default=3.0, gt=0.0,
+        description="Far plane of the field of view: the farthest a feature of this detector can"
+        " be found (for a sphere view its radius).",
+    )
+    annotation_color_bgr: tuple[Integer, Integer, Integer] = Field(
+        default=(255, 255, 0),
+        description="Colour of the ellipses in the annotated image (Figures 4.7-4.15) (cyan, "
+        "Figure 4.14).",
+    )
 
     @field_validator("formats")
     @classmethod

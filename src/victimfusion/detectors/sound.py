@@ -64,24 +64,82 @@ class SoundSettings(SensorSettings):
             and the radius of a one-microphone feature (default 6 m).
     """
 
-    type: Literal["sound"] = "sound"
-    feature_type: str = Field(default="sound", pattern=r"^[a-z][a-z0-9_]*$")
-    min_range_m: Number = Field(default=0.0, ge=0.0)
-    max_range_m: Number = Field(default=6.0, gt=0.0, le=100.0)
-    probability_seen: Number = Field(default=0.65, gt=0.0, lt=1.0)
-    probability_unseen: Number = Field(default=0.45, gt=0.0, lt=1.0)
-    band_hz: tuple[Number, Number] = (300.0, 3400.0)
-    filter_order: Integer = Field(default=4, ge=1, le=10)
-    snr_db: Number = Field(default=10.0, gt=0.0, le=100.0)
-    min_band_fraction: Number = Field(default=0.6, ge=0.0, le=1.0)
-    noise_time_constant_s: Number = Field(default=10.0, gt=0.0, le=3600.0)
-    warmup_s: Number = Field(default=1.0, ge=0.0, le=600.0)
-    sample_rate_hz: Integer | None = Field(default=None, ge=1000, le=384000)
-    speed_of_sound_m_s: Number = Field(default=343.0, ge=200.0, le=2000.0)
-    bearing_sigma_deg: Number = Field(default=8.0, gt=0.0, lt=90.0)
-    min_radius_m: Number = Field(default=0.25, gt=0.0, le=10.0)
-    default_distance_m: Number | None = Field(default=3.0, gt=0.0)
-    annotation_color_bgr: tuple[Integer, Integer, Integer] = (255, 200, 0)
+    type: Literal["sound"] = Field(
+        default="sound",
+        description="The detector type (the registry key: color, face, co2, ...).",
+    )
+    feature_type: str = Field(
+        default="sound", pattern=r"^[a-z][a-z0-9_]*$",
+        description="The feature type it publishes (face, heat, ...); Table 5.1's \"name of the "
+        "detected feature\".",
+    )
+    min_range_m: Number = Field(
+        default=0.0, ge=0.0,
+        description="Near plane of the field of view in the batch (4.3.2).",
+    )
+    max_range_m: Number = Field(
+        default=6.0, gt=0.0, le=100.0,
+        description="The range a voice is heard at: the sphere view's radius and the radius of a"
+        " one-microphone feature (default 6 m).",
+    )
+    probability_seen: Number = Field(
+        default=0.65, gt=0.0, lt=1.0,
+        description="P_seen of the sensor model (eq. 4.19).",
+    )
+    probability_unseen: Number = Field(
+        default=0.45, gt=0.0, lt=1.0,
+        description="P_unseen of the sensor model (eq. 4.20).",
+    )
+    band_hz: tuple[Number, Number] = Field(
+        default=(300.0, 3400.0),
+        description="The voice band [low, high] in Hz (default 300-3400).",
+    )
+    filter_order: Integer = Field(
+        default=4, ge=1, le=10,
+        description="Order of the Butterworth band-pass (default 4).",
+    )
+    snr_db: Number = Field(
+        default=10.0, gt=0.0, le=100.0,
+        description="Band level above the noise floor that is reported (default 10 dB).",
+    )
+    min_band_fraction: Number = Field(
+        default=0.6, ge=0.0, le=1.0,
+        description="Share of the block's energy that must lie in the band.",
+    )
+    noise_time_constant_s: Number = Field(
+        default=10.0, gt=0.0, le=3600.0,
+        description="Time constant of the noise floor's rise, seconds.",
+    )
+    warmup_s: Number = Field(
+        default=1.0, ge=0.0, le=600.0,
+        description="Seconds that only learn the noise floor (no batch).",
+    )
+    sample_rate_hz: Integer | None = Field(
+        default=None, ge=1000, le=384000,
+        description="The stream's sample rate; a block of another rate is an error (None: any "
+        "rate, the filter follows it).",
+    )
+    speed_of_sound_m_s: Number = Field(
+        default=343.0, ge=200.0, le=2000.0,
+        description="For the time difference of arrival (343 m/s at 20 °C).",
+    )
+    bearing_sigma_deg: Number = Field(
+        default=8.0, gt=0.0, lt=90.0,
+        description="Bearing uncertainty; gives the feature's radius.",
+    )
+    min_radius_m: Number = Field(
+        default=0.25, gt=0.0, le=10.0,
+        description="The smallest radius of a feature on a bearing ray.",
+    )
+    default_distance_m: Number | None = Field(
+        default=3.0, gt=0.0,
+        description="Distance along the ray where the cast finds no wall; None drops the "
+        "feature.",
+    )
+    annotation_color_bgr: tuple[Integer, Integer, Integer] = Field(
+        default=(255, 200, 0),
+        description="Colour of the ellipses in the annotated image (Figures 4.7-4.15).",
+    )
 
     @model_validator(mode="after")
     def _band(self) -> SoundSettings:
