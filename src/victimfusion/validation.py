@@ -10,13 +10,27 @@ from __future__ import annotations
 import json
 import re
 from collections.abc import Sequence
-from typing import Any
+from typing import Annotated, Any, get_args, get_origin
 
 from pydantic import BaseModel, ValidationError
 
 #: A message names at most this many problems (the rest are counted), so a file
 #: with thousands of wrong entries gives a readable, bounded error.
 MAX_ERRORS_SHOWN = 8
+
+
+def _union_by_tag(annotation: Any) -> dict[str, type[BaseModel]]:
+    """The members of a union of models discriminated by ``method``, by their tag."""
+    out: dict[str, type[BaseModel]] = {}
+    while get_origin(annotation) is Annotated:
+        annotation = get_args(annotation)[0]
+    for member in get_args(annotation):
+        if isinstance(member, type) and issubclass(member, BaseModel):
+            field = member.model_fields.get("method")
+            tags = get_args(field.annotation) if field is not None else ()
+            if len(tags) == 1 and isinstance(tags[0], str):
+                out[tags[0]] = member
+    return out
 
 
 def accepted_keys(root: type[BaseModel], loc: Sequence[Any]) -> list[str] | None:
@@ -28,7 +42,8 @@ def accepted_keys(root: type[BaseModel], loc: Sequence[Any]) -> list[str] | None
     """
     model: type[BaseModel] = root
     skip_entry = False
-    for part in loc[:-1]:
+    parts = list(loc[:-1])
+    for i, part in enumerate(parts):
         if skip_entry:
             skip_entry = False
             continue
@@ -37,7 +52,11 @@ def accepted_keys(root: type[BaseModel], loc: Sequence[Any]) -> list[str] | None
             return None
         annotation = field.annotation
         args = [a for a in getattr(annotation, "__args__", ()) if isinstance(a, type)]
-        if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        members = _union_by_tag(annotation)
+        if members and i + 1 < len(parts) and parts[i + 1] in members:
+            # a discriminated union: the next part is the member's tag ({method: mean})
+            model, skip_entry = members[parts[i + 1]], True
+        elif isinstance(annotation, type) and issubclass(annotation, BaseModel):
             model = annotation
         elif args and issubclass(args[-1], BaseModel):
             model, skip_entry = args[-1], True
