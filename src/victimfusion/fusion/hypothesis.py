@@ -37,7 +37,9 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
+
+from .cost import FUSION_COST
 
 if TYPE_CHECKING:
     from ..config import Config
@@ -95,6 +97,8 @@ class FusionRules:
     # "mahalanobis" (penalty_no_feature * d_M / mahalanobis_gate).
     cost_method: str = "distance"
     mahalanobis_gate: float = 2.0
+    # The cost's settings (fusion.cost), for a FUSION_COST class with parameters.
+    cost_settings: Any = None
     # pair_distance[a][b]: D_ab in metres (adding costs penalty_no_feature * d / D_ab),
     # None where the config gives no distance for the pair; None: no pair distances.
     pair_distance: tuple[tuple[float | None, ...], ...] | None = None
@@ -125,6 +129,7 @@ class FusionRules:
             max_pair_score=config.fusion.max_pair_score,
             cost_method=cost.method,
             mahalanobis_gate=getattr(cost, "gate", 2.0),
+            cost_settings=cost,
             pair_distance=table,
         )
 
@@ -135,12 +140,9 @@ class FusionRules:
         step); with the thesis' metres kappa is 1.
         """
         kappa = 1.0
-        if self.cost_method == "mahalanobis" and tracks:
-            # sigma_h^2 of a weighted mean never exceeds the largest track spread
-            top = max(t.spread for t in tracks)
-            pnf = self.penalty_no_feature
-            scale = math.inf if pnf <= 0.0 else math.sqrt(2.0 * top) * self.mahalanobis_gate / pnf
-            kappa = max(kappa, scale)  # a second track of a type still costs metres
+        if self.cost_method != "distance" and tracks:
+            # a second track of a type still costs metres: kappa never falls below 1
+            kappa = max(kappa, FUSION_COST[self.cost_method].reach_factor(self, tracks))
         if self.pair_distance is not None:
             given = [d for row in self.pair_distance for d in row if d is not None]
             if given:
@@ -273,11 +275,8 @@ def add_cost(rules: FusionRules | None, h: Hypothesis, track: FusionTrack) -> fl
         given = [row[k] for k in sorted(h.types) if row[k] is not None]
         if given:
             return pnf * d / min(given)  # type: ignore[type-var]
-    if rules.cost_method == "mahalanobis" and track.type_index not in h.types:
-        var = h.sum_w2_spread / (h.sum_weight * h.sum_weight) + track.spread
-        if var <= 0.0:
-            return 0.0 if d == 0.0 else math.inf
-        return pnf * (d / math.sqrt(var)) / rules.mahalanobis_gate
+    if rules.cost_method != "distance" and track.type_index not in h.types:
+        return FUSION_COST[rules.cost_method].add_cost(rules, h, track, d)
     return d
 
 
