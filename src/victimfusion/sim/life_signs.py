@@ -34,7 +34,15 @@ import math
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
 from ..settings.types import Integer, Number
 
@@ -133,21 +141,25 @@ class LifeSensorSpec(_Spec):
         for key in ("type", "name"):
             if key in self.detector:
                 raise ValueError(f"detector.{key}: set by the sensor (kind and name); leave it out")
-        self._check_detector()
         return self
 
-    def _check_detector(self) -> None:
+    @field_validator("detector")
+    @classmethod
+    def _check_detector(cls, value: dict[str, Any], info: ValidationInfo) -> dict[str, Any]:
         """The detector's settings, validated by its type's settings model (strict types)."""
-        from pydantic import ValidationError
-
         from ..detectors.base import DETECTORS
         from ..validation import describe_validation_error
 
-        model = DETECTORS.settings_model(self.detector_type)
+        kind = info.data.get("kind")
+        if kind is None or "type" in value or "name" in value:
+            return value  # the kind's own error, or the one of _mics
+        detector_type = "co2" if kind == "co2" else "sound"
+        model = DETECTORS.settings_model(detector_type)
         try:
-            model.model_validate({**self.detector, "type": self.detector_type, "name": "sensor"})
+            model.model_validate({**value, "type": detector_type, "name": "sensor"})
         except ValidationError as exc:
-            raise ValueError(describe_validation_error(exc, "detector", model)) from None
+            raise ValueError(describe_validation_error(exc, "", model)) from None
+        return value
 
     @property
     def detector_type(self) -> str:
