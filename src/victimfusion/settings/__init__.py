@@ -17,7 +17,8 @@ config key             model                                       module
 
 A strategy's parameters (``feature_types.*.position: {method: kalman,
 measurement_variance: 0.01}``) live beside the strategy, in its registry
-(:mod:`victimfusion.registry`). Scalars are strict (:mod:`.types`).
+(:mod:`victimfusion.registry`). Scalars are strict (:mod:`.types`). The
+checks of a loaded config (``victimfusion config check``) are in :mod:`.checks`.
 
 **The reference as data**: :func:`reference` lists every key of the config,
 both bundled profiles, as rows (dotted key, type, default, each profile's
