@@ -9,6 +9,7 @@ the id and the accepted form) instead of splitting strings.
 
 from __future__ import annotations
 
+import functools
 import re
 from typing import NamedTuple
 
@@ -48,14 +49,15 @@ class TrackId(NamedTuple):
             IdError: ``text`` is not a string ``TYPE/NUMBER`` (the message says
                 ``what`` it should have been).
         """
-        m = _ID.match(text) if isinstance(text, str) else None
-        if m is None:
-            shown = repr(text) if len(repr(text)) <= 60 else repr(text)[:57] + "..."
-            raise IdError(
-                f"{what} {shown}: not TYPE/NUMBER (a lower-case type name, '/', a whole "
-                "number without leading zeros, e.g. face/3)"
-            )
-        return cls(m.group(1), int(m.group(2)))
+        if isinstance(text, str):
+            found = _parse(text)
+            if found is not None:
+                return cls(*found) if cls is not TrackId else found
+        shown = repr(text) if len(repr(text)) <= 60 else repr(text)[:57] + "..."
+        raise IdError(
+            f"{what} {shown}: not TYPE/NUMBER (a lower-case type name, '/', a whole "
+            "number without leading zeros, e.g. face/3)"
+        )
 
     @classmethod
     def try_parse(cls, text: object) -> TrackId | None:
@@ -64,6 +66,13 @@ class TrackId(NamedTuple):
             return cls.parse(text)
         except IdError:
             return None
+
+
+@functools.lru_cache(maxsize=1 << 16)
+def _parse(text: str) -> TrackId | None:
+    """``TYPE/NUMBER`` of ``text`` or None (ids repeat: each fusion cycle parses the same)."""
+    m = _ID.match(text)
+    return None if m is None else TrackId(m.group(1), int(m.group(2)))
 
 
 class ObjectId(TrackId):
