@@ -37,6 +37,11 @@ def test_a_malformed_id_is_a_named_error(bad):
     assert TrackId.try_parse(bad) is None
 
 
+def test_id_type_of_another_robots_id_is_none():
+    assert id_type("a/face/1") is None  # a team's world holds other robots' ids
+    assert id_type("face/1") == "face"
+
+
 def test_an_object_id_is_object_slash_number():
     with pytest.raises(IdError, match="not object/NUMBER"):
         ObjectId.parse("face/2")

@@ -248,7 +248,10 @@ def object_evidence(
     """
     own: dict[str, Counts] = {}
     for tid in track_ids:
-        ftype, number = TrackId.parse(tid)
+        parsed = TrackId.try_parse(tid)  # another robot's id (a team) is no track here
+        if parsed is None:
+            continue
+        ftype, number = parsed
         tracker = trackers.get(ftype)
         if tracker is None or tracker.config.verification:
             continue

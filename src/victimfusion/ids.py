@@ -96,13 +96,15 @@ class ObjectId(TrackId):
         return cls(*parsed)
 
 
-def id_type(text: str) -> str:
-    """The type part of a ``TYPE/NUMBER`` id (``face`` of ``face/3``).
+def id_type(text: str) -> str | None:
+    """The type part of a ``TYPE/NUMBER`` id (``face`` of ``face/3``); None for another string.
 
-    Raises:
-        IdError: not ``TYPE/NUMBER``.
+    For filtering an object's tracks, which in a team's world model also hold
+    other robots' ids (``a/face/1``, :mod:`victimfusion.bus.team`): those are
+    of no type of this world.
     """
-    return TrackId.parse(text).type
+    found = TrackId.try_parse(text)
+    return None if found is None else found.type
 
 
 def id_number(text: str) -> int:

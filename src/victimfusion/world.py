@@ -391,7 +391,10 @@ class WorldModel:
         )
 
     def _live_verification(self, track_id: str) -> bool:
-        feature_type, number = TrackId.parse(track_id)
+        parsed = TrackId.try_parse(track_id)  # another robot's id (a team): not ours
+        if parsed is None:
+            return False
+        feature_type, number = parsed
         tracker = self.trackers.get(feature_type)
         return (
             tracker is not None
