@@ -40,6 +40,7 @@ from .settings.fusion import (
     ObjectProbabilityMethod,
 )
 from .settings.messages import MessagesConfig
+from .settings.operator import OperatorConfig
 from .settings.sensors import (
     AudioSensorConfig,
     CameraConfig,
@@ -105,6 +106,7 @@ __all__ = [
     "ObjectPositionMethod",
     "ObjectProbabilityMethod",
     "ObjectTypeConfig",
+    "OperatorConfig",
     "PositionSettings",
     "ProbabilitySettings",
     "Ros2Config",
@@ -219,6 +221,11 @@ class Config(SettingsModel):
     bus: BusConfig = Field(
         default=BusConfig(), description="Where the nodes meet (victimfusion live, node, nodes)."
     )
+    operator: OperatorConfig = Field(
+        default=OperatorConfig(),
+        description="The verification types of the operator's decisions (console, export, "
+        "learn).",
+    )
     source: str = Field(
         default="<built-in default>", exclude=True,
         description="The file this config was loaded from (for messages; not a key of the file).",
@@ -268,6 +275,14 @@ class Config(SettingsModel):
             if a in row:
                 raise ValueError(
                     f"fusion.pair_distances.{a}.{a}: a pair needs two feature types"
+                )
+        verification = [n for n, t in self.feature_types.items() if t.verification]
+        for role in ("confirm", "reject"):
+            name = getattr(self.operator, role)
+            if verification and name not in verification:
+                raise ValueError(
+                    f"operator.{role} = {name!r}: not a verification type of this config; "
+                    f"verification types: {', '.join(verification)}"
                 )
         for name, obj in self.object_types.items():
             unknown = sorted(set(obj.weights) - set(self.feature_types))

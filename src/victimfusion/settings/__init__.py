@@ -12,6 +12,7 @@ config key             model                                       module
 ``messages``           :class:`~.messages.MessagesConfig`          ``settings/messages.py``
 ``map``, ``sensors``   :class:`~.sensors.MapConfig`, ``SensorsConfig``  ``settings/sensors.py``
 ``bus``                :class:`~.bus.BusConfig`                    ``settings/bus.py``
+``operator``           :class:`~.operator.OperatorConfig`          ``settings/operator.py``
 ``detectors.*``        each detector type's settings model         ``detectors/<type>.py``
 =====================  ==========================================  ============================
 
