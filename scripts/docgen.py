@@ -331,12 +331,21 @@ def config_rows() -> tuple[Row, ...]:
     return tuple(_row_of(info) for info in reference())
 
 
+def _bound_text(kind: str, value: Any) -> str:
+    """One bound of a reference row: ``≥ 0``, ``each ≤ 1`` (items), ``matches `RE` ``."""
+    if kind == "pattern":
+        return f"matches `{value}`"  # code: a regex's [..] is no link
+    if kind.startswith("each_"):
+        return f"each {_BOUND_SYMBOLS.get(kind[5:], kind[5:])} {value}"
+    return f"{_BOUND_SYMBOLS.get(kind, kind)} {value}"
+
+
 def _row_of(info: dict[str, Any]) -> Row:
     """A :class:`Row` of one row of :func:`victimfusion.settings.reference`."""
     key = info["key"]
     bounds = info.get("bounds") or {}
     if isinstance(bounds, dict):
-        bounds = ", ".join(f"{_BOUND_SYMBOLS.get(k, k)} {v}" for k, v in bounds.items())
+        bounds = ", ".join(_bound_text(k, v) for k, v in bounds.items())
     profiles = {}
     for profile, value in (info.get("profiles") or {}).items():
         if "<name>" in key and isinstance(value, dict):
