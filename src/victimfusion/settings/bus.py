@@ -59,6 +59,16 @@ class Ros2Config(SettingsModel):
         default="/victimfusion/objects", pattern=r"^(/[A-Za-z0-9_]+)+$",
         description="Topic of the objects (std_msgs/String holding objects.json).",
     )
+    verification_topic: str = Field(
+        default="/victimfusion/verification", pattern=r"^(?:(/[A-Za-z0-9_]+)+)?$",
+        description="Topic of an operator's decision from a ROS 2 station (std_msgs/String, a "
+        "Verification as JSON); its answer goes to verification_result_topic. \"\" turns "
+        "verification over ROS 2 off.",
+    )
+    verification_result_topic: str = Field(
+        default="/victimfusion/verification/result", pattern=r"^(/[A-Za-z0-9_]+)+$",
+        description="Topic of the answer to each ROS 2 verification (std_msgs/String, JSON).",
+    )
 
 
 class BusConfig(SettingsModel):
