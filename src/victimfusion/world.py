@@ -21,7 +21,6 @@ The occlusion map is loaded by the caller (:func:`load_occlusion`, or
 
 from __future__ import annotations
 
-import re
 from collections import OrderedDict, defaultdict
 from collections.abc import Iterator, Mapping, Set
 from dataclasses import dataclass, replace
@@ -30,18 +29,18 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .attributes import AttributeStats, attributes_signature, object_attributes
-from .classify import classify, classify_evidence
+from .classify import classifier
 from .config import Config, MapConfig, load_config
 from .errors import ConfigError, MessageError, VictimFusionError
 from .evidence import EvidenceCounter, object_evidence, track_rows
 from .fusion.hypothesis import FusionRules, FusionTrack, Hypothesis, type_allowed
 from .fusion.objects import (
-    OBJECT_POSITION_METHODS,
-    OBJECT_PROBABILITY_METHODS,
-    track_weight,
+    OBJECT_POSITION,
+    OBJECT_PROBABILITY,
 )
 from .fusion.search import FusionCache, fuse, signature
 from .geometry.fov import points_in_view
+from .ids import ObjectId, TrackId, id_type
 from .messages import (
     FeatureBatch,
     Message,
@@ -396,27 +395,28 @@ class WorldModel:
                 held = [t for t in obj.tracks if self._live_verification(t)]
             assert position is not None and radius is not None
             held += [t for t in self._verifications_at(position, radius) if t not in held]
-            same = [t for t in held if t.rpartition("/")[0] == v.type]
+            same = [t for t in held if id_type(t) == v.type]
             if same:
                 return "verification_add", same[0], (), False
             for track_id in held:  # another verification type: replaced
-                other, _, number = track_id.rpartition("/")
-                self.trackers[other].delete(int(number))
+                other, number = TrackId.parse(track_id)
+                self.trackers[other].delete(number)
             track_id = tracker.add_verification(msg.stamp, position, radius)
             return "verification_add", track_id, tuple(held), True
         assert v.id is not None
-        feature_type, _, number = v.id.rpartition("/")
-        tracker = self.trackers.get(feature_type)
+        parsed = TrackId.try_parse(v.id)
+        tracker = self.trackers.get(parsed.type) if parsed is not None else None
         if (
-            tracker is None
+            parsed is None
+            or tracker is None
             or not tracker.config.verification
-            or not re.fullmatch(r"[1-9][0-9]{0,17}", number)
+            or not parsed.number
         ):
             raise MessageError(
                 f"verification.id = {v.id!r}: not the id of a verification track "
                 f"(expected TYPE/NUMBER with TYPE one of {', '.join(self._verification_types())})"
             )
-        if not tracker.delete(int(number)):
+        if not tracker.delete(parsed.number):
             raise MessageError(f"verification.id = {v.id!r}: no such verification track")
         return "verification_delete", v.id, (), True
 
@@ -431,8 +431,8 @@ class WorldModel:
         rules = self._rules
         index = {name: k for k, name in enumerate(rules.type_names)}
         types = frozenset(
-            index[t.rpartition("/")[0]] for t in obj.tracks
-            if t.rpartition("/")[0] in index and not rules.verification[index[t.rpartition("/")[0]]]
+            index[k] for k in map(id_type, obj.tracks)
+            if k in index and not rules.verification[index[k]]
         )
         if type_allowed(rules, types, index[verification_type]):
             return
@@ -446,12 +446,15 @@ class WorldModel:
         )
 
     def _live_verification(self, track_id: str) -> bool:
-        feature_type, _, number = track_id.rpartition("/")
+        parsed = TrackId.try_parse(track_id)  # another robot's id (a team): not ours
+        if parsed is None:
+            return False
+        feature_type, number = parsed
         tracker = self.trackers.get(feature_type)
         return (
             tracker is not None
             and tracker.config.verification
-            and bool((tracker.table.number == int(number)).any())
+            and bool((tracker.table.number == number).any())
         )
 
     def _verifications_at(self, position: tuple[float, ...], radius: float) -> list[str]:
@@ -498,7 +501,7 @@ class WorldModel:
         fusion), but a track keeps its key from cycle to cycle, so the
         clusters that did not change are reused as they are (FusionCache).
         """
-        method = self.config.fusion.position_method
+        track_weight = OBJECT_POSITION[self.config.fusion.position_method].weight
         out: list[FusionTrack] = []
         counted = [tracker.counted_rows() for tracker in self.trackers.values()]
         stable = all(
@@ -526,7 +529,7 @@ class WorldModel:
                         position=tuple(position),  # type: ignore[arg-type]
                         radius=radius,
                         probability=probability,
-                        weight=track_weight(method, weight, radius),
+                        weight=track_weight(weight, radius),
                         variance=variance,
                     )
                 )
@@ -574,7 +577,7 @@ class WorldModel:
         for h, sig, obj in zip(chosen, sigs, objects, strict=True):
             made[id(h)] = (h, sig, obj)
         self._made, self._made_for = made, self._object_cache
-        self._objects = sorted(objects, key=lambda o: int(o.id.rpartition("/")[2]))
+        self._objects = sorted(objects, key=lambda o: ObjectId.parse(o.id).number)
         self._dirty = False
         self._last_fusion_stamp = self.stamp
         self.n_fusions += 1
@@ -638,8 +641,8 @@ class WorldModel:
         attributes: dict[str, float] | None = None,
     ) -> ObjectSnapshot:
         cfg = self.config.fusion
-        position, radius = OBJECT_POSITION_METHODS[cfg.position_method](h.tracks)
-        probability = OBJECT_PROBABILITY_METHODS[cfg.probability_method](
+        position, radius = OBJECT_POSITION[cfg.position_method].estimate(h.tracks)
+        probability = OBJECT_PROBABILITY[cfg.probability_method].combine(
             [t.probability for t in h.tracks]
         )
         object_type, scores = self._classify(h, evidence, attributes)
@@ -686,9 +689,12 @@ class WorldModel:
                 evidence = object_evidence([t.id for t in h.tracks], self.trackers, self._evidence)
             if attributes is None and self._attributes is not None:
                 attributes = object_attributes([t.id for t in h.tracks], self._attributes)
-            return classify_evidence(self.config, evidence, attributes)
+        else:
+            evidence = attributes = None  # a verified object: eq. 4.29/4.30 (4.6)
         pairs = zip(types, h.tracks, strict=True)
-        return classify(self.config, [(n, t.probability) for n, t in pairs])
+        return classifier(self.config).classify(
+            self.config, [(n, t.probability) for n, t in pairs], evidence, attributes
+        )
 
     def _assign_ids(self, objects: list[ObjectSnapshot]) -> list[ObjectSnapshot]:
         """Keep object ids stable across fusion cycles (returned in the order given).
@@ -717,7 +723,7 @@ class WorldModel:
         out = []
         for i, obj in enumerate(objects):
             if i not in ids:
-                ids[i] = f"object/{self._next_object}"
+                ids[i] = str(ObjectId.of(self._next_object))
                 self._next_object += 1
             out.append(obj if obj.id == ids[i] else replace(obj, id=ids[i]))
         return out
@@ -749,27 +755,12 @@ def position_variance(tracker: FeatureTracker, rows: np.ndarray) -> np.ndarray:
     variance (0.01 m^2, or the position settings' ``measurement_variance``) over
     the number of features averaged. ``static``: one measurement's variance.
     """
-    cfg = tracker.config
-    t = tracker.table
-    r = float(getattr(cfg.position, "measurement_variance", _MEASUREMENT_VARIANCE))
-    if "kalman" in cfg.position_method:
-        if not len(rows):
-            return np.zeros(0)
-        cov = tracker.position_covariance(rows)
-        return np.trace(cov, axis1=1, axis2=2) / 3.0
-    if cfg.position_method == "mean":
-        return r / np.maximum(t.n_features[rows], 1)
-    return np.full(len(rows), r)
-
-
-#: One measurement's position variance (m^2) where the position method names none
-#: (the thesis' Kalman R, 4.3.1).
-_MEASUREMENT_VARIANCE = 0.01
+    return tracker.position.position_variance(tracker.table, rows)
 
 
 def evidence_counter(config: Config) -> EvidenceCounter | None:
     """The looks/sightings counter of ``classify.method: evidence`` (None for ``thesis``)."""
-    if config.classify.method != "evidence":
+    if not classifier(config).counts_evidence:
         return None
     return EvidenceCounter(config.classify.evidence_score)
 
