@@ -4,7 +4,7 @@ The recordings of ``tests/runtime/bagdata.py`` (4 s; 40 RGB-D frames of
 640x480 and 40 thermal frames of 160x120 at 10 Hz; /tf at 20 Hz; a map) are
 written once as a ROS 1 bag (raw rgb8 + 16UC1), a ROS 2 sqlite3 bag (raw
 bgr8 + 32FC1) and a ROS 2 MCAP bag (jpeg + compressedDepth png), and each is
-replayed through ``RecordingSource`` and ``runtime.run`` on one core
+replayed through ``Pipeline.for_recording`` (the one loop) on one core
 (``sched_setaffinity`` to one CPU, ``cv2.setNumThreads(1)``):
 
 * **baseline**: no detectors: reading, deserialising, decoding, pairing and
@@ -42,8 +42,8 @@ sys.path.insert(0, str(ROOT))
 from tests.runtime.bagdata import write_recording  # noqa: E402
 
 from victimfusion.config import load_config  # noqa: E402
-from victimfusion.runtime import run  # noqa: E402
-from victimfusion.runtime.recording import Recording, RecordingSource  # noqa: E402
+from victimfusion.runtime.pipeline import Pipeline  # noqa: E402
+from victimfusion.runtime.recording import Recording  # noqa: E402
 from victimfusion.world import WorldModel  # noqa: E402
 
 
@@ -69,24 +69,24 @@ class TimedWorld(WorldModel):
 
 def replay_once(path: Path, config) -> dict:
     with Recording(path) as rec:
-        source = RecordingSource(rec, config)
-        world = TimedWorld(config, occlusion=source.occlusion)
+        pipeline = Pipeline.for_recording(rec, config)
+        source, stage = pipeline.source, pipeline.detector_stage
+        world = pipeline.world = TimedWorld(config, occlusion=source.occlusion)
         per_frame: list[float] = []
-        process = source.stage.process
 
-        def timed(where, frame, data=None):
-            t0 = time.perf_counter()
-            try:
-                return process(where, frame, data)
-            finally:
+        def timed(items):  # the detector stage's time per frame
+            for item in items:
+                t0 = time.perf_counter()
+                out = list(stage([item]))
                 per_frame.append(time.perf_counter() - t0)
+                yield from out
 
-        source.stage.process = timed
+        pipeline.stages = [timed]
         t0 = time.perf_counter()
-        stats = run(source, world, [])
+        stats = pipeline.run()
         total = time.perf_counter() - t0
     frames = {n: s.counts["frames"] for n, s in source.streams.items()}
-    detectors = dict(source.stage.seconds)
+    detectors = dict(stage.seconds)
     rest = total - source.decode_seconds - sum(detectors.values()) - world.seconds
     return {
         "total": total,

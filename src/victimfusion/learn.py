@@ -29,7 +29,6 @@ The result is a config fragment (YAML) to merge onto a profile.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -38,6 +37,8 @@ from typing import Any
 from .config import Config, config_from_mapping, load_config
 from .errors import VictimFusionError
 from .evaluation import match_objects
+from .runtime import read_messages
+from .sim.runs import read_document
 from .world import WorldModel
 
 __all__ = ["learn_rates"]
@@ -72,12 +73,10 @@ def _run_evidence(run_dir: Path, base: Config) -> list[tuple[str, dict[str, tupl
         data["classify"] = {**data.get("classify", {}), "method": "evidence"}
         config = config_from_mapping(data, str(run_dir / "config.yaml"))
     wm = WorldModel.from_config(config)
-    with (run_dir / "features.jsonl").open(encoding="utf-8") as fh:
-        for line in fh:
-            if line.strip():
-                wm.handle(json.loads(line))
+    for message in read_messages(run_dir / "features.jsonl"):
+        wm.handle(message)
     objects = [o.to_dict() for o in wm.objects()]
-    truth = json.loads((run_dir / "ground_truth.json").read_text("utf-8"))
+    truth = read_document(run_dir / "ground_truth.json", ("objects",))
     truth.setdefault("frames", [])
     for i, obj in enumerate(truth["objects"]):
         obj.setdefault("index", i)
@@ -120,7 +119,7 @@ def _operator_evidence(
     if has_journal:
         messages = (item.message for item in journal_inputs(run_dir))
     else:
-        messages = _jsonl_messages(run_dir / "features.jsonl")
+        messages = read_messages(run_dir / "features.jsonl")
     for message in messages:
         if isinstance(message, dict) and "verification" in message:
             n_verifications += 1
@@ -149,13 +148,6 @@ def _operator_evidence(
             "(verified_victim / false_victim) in it; learn needs labelled runs"
         )
     return out
-
-
-def _jsonl_messages(path: Path):
-    with path.open(encoding="utf-8") as fh:
-        for line in fh:
-            if line.strip():
-                yield json.loads(line)
 
 
 def learn_rates(run_dirs: Sequence[Path], config: Config | None = None) -> dict[str, Any]:

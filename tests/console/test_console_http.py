@@ -21,6 +21,7 @@ from victimfusion.console import ConsoleOptions, ConsoleSession
 from victimfusion.console.state import object_priority
 from victimfusion.report import marker_color
 from victimfusion.runtime import Input, run
+from victimfusion.runtime.events import Annotated
 from victimfusion.runtime.journal import verification_records
 from victimfusion.world import WorldModel
 
@@ -36,14 +37,11 @@ def _inputs() -> list[Input]:
     for i in range(40):
         t = i * 0.25
         face = batch(t, "face", [((2.0, 0.0, 0.3), 0.1)])
-        data = {}
+        events = ()
         if i == 3:
-            data = {
-                "annotated": {"test_face": image},
-                "stamp": t,
-                "features": {"test_face": [{"u": 80, "v": 60, "width_px": 40, "height_px": 40}]},
-            }
-        out.append(Input(f"s:{2 * i + 1}", message=face, data=data))
+            events = (Annotated(t, {"test_face": image}, {
+                "test_face": [{"u": 80, "v": 60, "width_px": 40, "height_px": 40}]}),)
+        out.append(Input(f"s:{2 * i + 1}", message=face, events=events))
         out.append(Input(f"s:{2 * i + 2}", message=batch(t, "heat", [((1.0, 2.0, 0.3), 0.1)])))
     return out
 

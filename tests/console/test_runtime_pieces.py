@@ -20,8 +20,8 @@ from victimfusion.runtime.journal import (
     Journal,
     JournalError,
     journal_inputs,
-    read_meta,
     resume_position,
+    stored_meta,
     verification_records,
 )
 from victimfusion.runtime.merge import InboxClosed, OperatorInbox, with_operator
@@ -188,7 +188,7 @@ def test_journal_records_accepted_inputs_and_replays_to_the_same_state(tmp_path)
     journal = Journal(tmp_path, meta={"source": {"kind": "test"}}, position=lambda: next(position))
     run(items, world, [journal])
     assert journal.n_written == 11 and journal.n_verifications == 1
-    assert read_meta(tmp_path) == {"source": {"kind": "test"}}
+    assert stored_meta(tmp_path) == {"source": {"kind": "test"}}
     assert resume_position(tmp_path) == 11
     again = WorldModel()
     stats = run(journal_inputs(tmp_path), again, [])
@@ -209,7 +209,7 @@ def test_a_replayed_journal_is_not_journaled_twice(tmp_path):
 
 def test_a_file_that_is_not_a_journal_is_a_named_error(tmp_path):
     with pytest.raises(JournalError, match="no journal.sqlite"):
-        read_meta(tmp_path)
+        stored_meta(tmp_path)
     (tmp_path / "journal.sqlite").write_text("not a database at all, just some text here")
     with pytest.raises(JournalError, match="not a victimfusion journal"):
         list(journal_inputs(tmp_path))

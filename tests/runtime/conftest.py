@@ -12,7 +12,8 @@ pytest.importorskip("segno")
 pytest.importorskip("skimage")
 
 from victimfusion.config import Config, load_config  # noqa: E402
-from victimfusion.runtime import run  # noqa: E402
+from victimfusion.runtime.detect_stage import DetectorStage  # noqa: E402
+from victimfusion.runtime.pipeline import Pipeline  # noqa: E402
 from victimfusion.runtime.recording import Recording, RecordingSource  # noqa: E402
 from victimfusion.world import WorldModel  # noqa: E402
 
@@ -30,24 +31,26 @@ class Replayed:
     stats: object
     reports: list[str]
     batches: list
+    stage: DetectorStage
 
 
 def replay(path: Path, config: Config | None = None) -> Replayed:
     config = config or load_config()
     reports: list[str] = []
     with Recording(path) as rec:
-        source = RecordingSource(rec, config)
-        world = WorldModel(config, occlusion=source.occlusion)
+        pipeline = Pipeline.for_recording(rec, config, report=reports.append)
         batches = []
 
-        def inputs():
-            for item in source:
+        def keep(items):
+            for item in items:
                 if item.message is not None:
                     batches.append(item.message)
                 yield item
 
-        stats = run(inputs(), world, [], report=reports.append)
-    return Replayed(world, source, stats, reports, batches)
+        pipeline.stages.append(keep)
+        stats = pipeline.run()
+    return Replayed(pipeline.world, pipeline.source, stats, reports, batches,
+                    pipeline.detector_stage)
 
 
 def config_with(folder: Path, data: dict) -> Config:

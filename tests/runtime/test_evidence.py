@@ -12,6 +12,7 @@ import pytest
 from tests.helpers import batch
 from victimfusion import load_config
 from victimfusion.runtime import Input, run
+from victimfusion.runtime.events import Annotated
 from victimfusion.runtime.evidence import EvidenceStrips
 from victimfusion.world import WorldModel
 
@@ -41,17 +42,13 @@ def _inputs(image_after_batch: bool = False, offset: float = 0.0, path=(0.0, 1.0
                 "u": 160.0,
                 "v": 100.0,
             }
-            data = {
-                "annotated": {detector: _frame(k)},
-                "stamp": stamp,
-                "features": {detector: [drawn]},
-            }
+            events = (Annotated(stamp, {detector: _frame(k)}, {detector: [drawn]}),)
             where = f"test@{stamp}s {detector}"
             if image_after_batch:
                 yield Input(where, message=message)
-                yield Input(where + " image", data=data)
+                yield Input(where + " image", events=events)
             else:
-                yield Input(where, message=message, data=data)
+                yield Input(where, message=message, events=events)
 
 
 def _run(tmp_path, inputs):

@@ -17,6 +17,7 @@ from victimfusion.documents import ObjectsDocument, TracksDocument
 from victimfusion.geometry.grid import OccupancyGrid
 from victimfusion.geometry.transforms import Transform
 from victimfusion.runtime import Input, JsonlSource, ResultFiles, run
+from victimfusion.runtime.events import Annotated, MapUpdate, Transforms
 from victimfusion.runtime.scene import VizUnavailable, stamp_ns
 from victimfusion.world import WorldModel
 
@@ -43,23 +44,21 @@ def _image() -> np.ndarray:
 
 
 def _stream(grid, image):
-    yield Input("map", data={"map": grid})
+    yield Input("map", events=(MapUpdate(grid),))
     yield Input(
         "tf",
-        data={
-            "tf": [
-                (0.0, "map", "base_link", Transform([1.0, 2.0, 0.0])),
-                (0.0, "base_link", "kinect", Transform([0.1, 0.0, 0.5])),
-            ]
-        },
+        events=(Transforms([
+            (0.0, "map", "base_link", Transform([1.0, 2.0, 0.0])),
+            (0.0, "base_link", "kinect", Transform([0.1, 0.0, 0.5])),
+        ]),),
     )
     yield Input(
         "image",
-        data={
-            "annotated": {"kinect_face": image, "broken": np.zeros((4, 4), np.float32)},
-            "stamp": 0.5,
-            "features": {"kinect_face": []},
-        },
+        events=(Annotated(
+            0.5, {"kinect_face": image, "broken": np.zeros((4, 4), np.float32)},
+            {"kinect_face": []},
+        ),),
+        stamp=0.5,
     )
     with JsonlSource(None) as source:
         yield from source
@@ -241,7 +240,7 @@ def test_a_map_without_a_stamp_waits_for_the_streams_clock(tmp_path):
 
     epoch = 1_760_000_000.0
     stream = [
-        Input("map", data={"map": _grid()}),
+        Input("map", events=(MapUpdate(_grid()),)),
         *(
             Input(f"#{k}", message=batch(epoch + k, "face", [((2.0, 0.0, 0.3), 0.1)]))
             for k in range(5)

@@ -57,7 +57,7 @@ def test_time_spent_working_is_not_waited_again():
 
 def test_inputs_without_a_stamp_and_stamps_going_back_pass_at_once():
     clock = FakeClock()
-    items = [Input("map", data={"map": None}), *_items([5.0, 4.0]), Input("x", data={"stamp": 6})]
+    items = [Input("map", events=(object(),)), *_items([5.0, 4.0]), Input("x", stamp=6)]
     assert [input_stamp(i) for i in items] == [None, 5.0, 4.0, 6.0]
     assert len(list(paced(items, 1.0, clock, clock.sleep))) == 4
     assert clock.sleeps == [1.0]

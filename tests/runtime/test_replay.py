@@ -11,6 +11,9 @@ import math
 
 import pytest
 
+from victimfusion.runtime.events import Annotated, MapUpdate, Progress, Transforms
+from victimfusion.runtime.pipeline import Pipeline
+
 from . import bagdata
 from .conftest import FORMATS, config_with, replay, write_recording
 
@@ -55,7 +58,7 @@ def test_every_frame_is_made_and_every_detector_runs_at_its_rate(replays, bags, 
     assert {n: s.counts["frames"] for n, s in source.streams.items()} == {
         "rgbd": truth.frames, "thermal": truth.frames
     }
-    runs = {name: c["runs"] for name, c in source.stage.counts.items()}
+    runs = {name: c["runs"] for name, c in replays[storage].stage.counts.items()}
     # Table 5.1 frame rates of the default config on a 10 Hz camera over 4 s
     # Faces in the default profile: YuNet at 30 Hz, every frame (the thesis profile: 3 Hz)
     assert runs["kinect_face_person"] == runs["kinect_face_doll"] == 40
@@ -144,34 +147,34 @@ def test_rate_plays_at_the_recordings_speed(bags, tmp_path):
         "rgbd": {"detectors": []}, "thermal": {"detectors": []}}}})
     with Recording(bags["ros1"][0]) as rec:
         source = paced(RecordingSource(rec, config), 2.0, clock=lambda: wall[0], sleep=sleep)
-        stamps = [item.data["progress"][0] for item in source if "progress" in item.data]
+        stamps = [item.event(Progress).done for item in source if item.event(Progress)]
     # an instant CPU: the waits add up to the stream's length at twice its speed
     assert sum(sleeps) == pytest.approx((max(stamps) - min(stamps)) / 2.0, abs=1e-6)
     assert len(stamps) == 2 * bagdata.RATE_HZ * (bagdata.DRIVE_S + bagdata.STAND_S)
 
 
 def test_annotated_images_and_their_features_go_to_the_sinks(tmp_path):
-    from victimfusion.runtime.recording import Recording, RecordingSource
+    from victimfusion.runtime.recording import Recording
 
     path = tmp_path / "short.bag"
     write_recording(path, "ros1", duration_s=0.5)
     config = config_with(tmp_path, {"sensors": {"cameras": {
         "rgbd": {"detectors": ["kinect_qr"]}, "thermal": {"detectors": ["thermal_heat"]}}}})
     with Recording(path) as rec:
-        items = list(RecordingSource(rec, config, annotate=True))
-    shown = [i.data for i in items if "annotated" in i.data]
+        items = list(Pipeline.for_recording(rec, config, annotate=True).inputs())
+    shown = [i.event(Annotated) for i in items if i.event(Annotated)]
     assert len(shown) == 10  # 5 RGB-D and 5 thermal frames, each with its detector's image
-    qr = [d for d in shown if "kinect_qr" in d["annotated"]]
-    image = qr[0]["annotated"]["kinect_qr"]
+    qr = [d for d in shown if "kinect_qr" in d.images]
+    image = qr[0].images["kinect_qr"]
     assert image.dtype.name == "uint8" and image.shape == (480, 640, 3)
-    (feature,) = qr[0]["features"]["kinect_qr"]
+    (feature,) = qr[0].features["kinect_qr"]
     assert feature["text"] == bagdata.QR_TEXT
-    heat = [d for d in shown if "thermal_heat" in d["annotated"]]
-    assert heat[0]["annotated"]["thermal_heat"].shape == (120, 160, 3)  # false colour
-    assert isinstance(qr[0]["stamp"], float)
-    tf = [t for i in items for t in i.data.get("tf", ())]
+    heat = [d for d in shown if "thermal_heat" in d.images]
+    assert heat[0].images["thermal_heat"].shape == (120, 160, 3)  # false colour
+    assert isinstance(qr[0].stamp, float)
+    tf = [t for i in items if i.event(Transforms) for t in i.event(Transforms).entries]
     assert {(p, c) for _, p, c, _ in tf} >= {("map", "base_link"), ("base_link", "camera_link")}
-    (grid,) = [i.data["map"] for i in items if "map" in i.data]
+    (grid,) = [i.event(MapUpdate).grid for i in items if i.event(MapUpdate)]
     assert grid.width == 120
 
 

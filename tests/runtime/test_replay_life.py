@@ -13,6 +13,7 @@ from tests.runtime.lifebag import CONFIG, MOUNT_Z, ROBOT, SOURCE, write_life_bag
 from tests.runtime.test_replay_cli import _cli
 from victimfusion.config import load_config
 from victimfusion.errors import ConfigError
+from victimfusion.runtime.pipeline import Pipeline
 
 pytest.importorskip("rosbags")
 
@@ -91,7 +92,7 @@ def test_life_sensor_config_errors_name_the_key(tmp_path, yaml_text, expected):
 def test_a_bag_without_message_definitions_reads_audio_data_registered_from_its_msg(tmp_path):
     from rosbags.rosbag2 import Reader
 
-    from victimfusion.runtime.recording import Recording, RecordingSource
+    from victimfusion.runtime.recording import Recording
 
     bag = tmp_path / "v8"
     write_life_bag(bag, version=8)
@@ -107,8 +108,9 @@ def test_a_bag_without_message_definitions_reads_audio_data_registered_from_its_
     path.write_text(CONFIG, encoding="utf-8")
     config = load_config(path)
     with Recording(bag) as rec:
-        source = RecordingSource(rec, config)
-        inputs = list(source)
+        pipeline = Pipeline.for_recording(rec, config)
+        source = pipeline.source
+        inputs = list(pipeline.inputs())
     assert source.life["mics"].counts["samples"] == 159
     batches = [i.message for i in inputs if i.message is not None]
     assert any(b.feature_type == "sound" and b.features for b in batches)
@@ -117,7 +119,7 @@ def test_a_bag_without_message_definitions_reads_audio_data_registered_from_its_
 
 
 def test_an_unknown_detector_of_a_co2_sensor_names_its_section(life_bag, tmp_path):
-    from victimfusion.runtime.recording import Recording, RecordingSource
+    from victimfusion.runtime.recording import Recording
 
     bag, _ = life_bag
     path = tmp_path / "robot.yaml"
@@ -125,4 +127,4 @@ def test_an_unknown_detector_of_a_co2_sensor_names_its_section(life_bag, tmp_pat
                     encoding="utf-8")
     with Recording(bag) as rec, pytest.raises(ConfigError, match=r"sensors.co2.co2_a: detectors "
                                                                  r"\['nope'\] are not configured"):
-        RecordingSource(rec, load_config(path))
+        Pipeline.for_recording(rec, load_config(path))

@@ -13,8 +13,8 @@ ZenohBus` each node is its own process (``victimfusion node NAME``).
   sensor head) and publishes the FeatureBatches and a "frame done" line.
   Images wait in a bounded queue that keeps the newest; a dropped frame is
   counted and announced, so nobody waits for it.
-* :class:`WorldNode` is the world model (5.5): :func:`victimfusion.runtime.
-  run` with a source that reads the bus. It takes the frames' batches in the
+* :class:`WorldNode` is the world model (5.5): a :class:`victimfusion.runtime.
+  pipeline.Pipeline` with a source that reads the bus. It takes the frames' batches in the
   sensor's frame order (so the objects equal those of the in-process replay),
   skips the frames of a detector node that went stale, and answers
   verification requests with the new id or the named error.
@@ -36,7 +36,10 @@ from ..config import Config
 from ..detectors.frame import Frame
 from ..errors import MessageError, VictimFusionError
 from ..geometry.camera import PinholeCamera
-from ..runtime.loop import Input, RunStats, Sink, run
+from ..runtime.detect_stage import DetectorStage, Sensor
+from ..runtime.events import SAMPLE_TYPES, MapUpdate, Transforms
+from ..runtime.loop import Input, RunStats, Sink
+from ..runtime.maps import MapOcclusion, caster_for, occlusion_for
 from ..world import Update, WorldModel
 from . import codec, topics
 from .status import NodeStatus, StatusBoard
@@ -54,48 +57,14 @@ IDLE_WAKE_S = 0.5
 BUSY_WAKE_S = 0.25
 
 
-def caster_for(config: Config, grid: Any) -> Any:
-    """The detectors' ray caster (4.1.2): the config's map, else ``grid`` (as replay does)."""
-    m = config.map
-    if m.file is not None:
-        from ..geometry.visibility import load_map
-
-        return load_map(m.file, kind=m.kind, floor=m.floor, ceiling=m.ceiling)
-    if grid is None:
-        return None
-    from ..geometry.raycast import GridRayCaster
-
-    floor = 0.0 if m.floor is None else m.floor
-    ceiling = 2.5 if m.ceiling is None else m.ceiling
-    return GridRayCaster(grid, floor=floor, ceiling=ceiling)
-
-
-def occlusion_for(config: Config, grid: Any) -> Any:
-    """The world model's occlusion test through :func:`caster_for` (None: none yet)."""
-    from ..geometry.visibility import OcclusionTest
-
-    caster = caster_for(config, grid)
-    return None if caster is None else OcclusionTest(
-        caster, unknown_occludes=config.map.unknown_occludes)
-
-
 # ----------------------------------------------------------------------------- sensors
 
 
-class _FramePublisher:
-    """Stands in for the replay's detector stage: publishes each frame instead."""
+@dataclass(frozen=True)
+class _FrameGroup:
+    """The simulator's batches of one frame (one stamp and sensor)."""
 
-    def __init__(self, node: SensorNode) -> None:
-        self.node = node
-
-    def process(self, where: str, frame: Frame, data: Any = None) -> list[Input]:
-        if not isinstance(frame, Frame):  # a CO2 reading or an audio block (7.1)
-            out = [Input(where, error=f"sensor {frame.sensor!r}: the bus carries camera frames "
-                                      "only; CO2 and audio samples are detected by replay "
-                                      "in one process")]
-            return out + ([Input(where, data=data)] if data else [])
-        self.node.publish_frame(frame)
-        return [Input(where, data=data)] if data else []
+    batches: tuple[dict[str, Any], ...]
 
 
 class SensorNode:
@@ -153,6 +122,22 @@ class SensorNode:
         self.fseq += 1
         self.status.counts["frames_out"] += 1
 
+    def _publish(self, item: Input, stamp: float) -> None:
+        """One input of the recording: its frame and its map onto the bus."""
+        frame = item.event(Frame)
+        sample = item.event(SAMPLE_TYPES)
+        if frame is not None:
+            self.publish_frame(frame)
+        elif sample is not None:  # a CO2 reading or an audio block (7.1)
+            self.status.error(f"{item.where}: sensor {sample.sensor!r}: the bus carries camera "
+                              "frames only; CO2 and audio samples are detected by replay in "
+                              "one process")
+        new_map = item.event(MapUpdate)
+        if new_map is not None:
+            self.publish_map(new_map.grid, stamp)
+        if item.error is not None:
+            self.status.error(f"{item.where}: {item.error}")
+
     def publish_map(self, grid: Any, stamp: float) -> None:
         """Publish a new map on ``world/map`` (latched: a late node asks for it)."""
         self.map_seq += 1
@@ -191,13 +176,9 @@ class SensorNode:
                     time.sleep(0.05)
             with Recording(self.recording) as rec:
                 source = RecordingSource(rec, self.config)
-                source.stage = _FramePublisher(self)  # type: ignore[assignment]
                 items = source if self.rate is None else paced(source, self.rate)
-                for item in items:
-                    if "map" in item.data:
-                        self.publish_map(item.data["map"], source.stamp or 0.0)
-                    if item.error is not None:
-                        self.status.error(f"{item.where}: {item.error}")
+                for item in items:  # the recording's frames, not detected: published
+                    self._publish(item, source.stamp or 0.0)
                     if stop.is_set():
                         break
             self.bus.publish(topics.end(self.robot), json.dumps(
@@ -264,11 +245,12 @@ class SimulatorNode:
                     return
             sim = simulate(self.scenario, seed=self.seed, config=self.config)
             SensorNode.publish_map(self._sensors, sim.grid, 0.0)
-            frames = [Input(f"{self.scenario.name}@{g[0]['stamp']:.3f}s", message=g[0],
-                            data={"group": g}) for g in self._frames(sim.messages)]
+            frames = [Input(f"{self.scenario.name}@{g[0]['stamp']:.3f}s",
+                            events=(_FrameGroup(tuple(g)),), stamp=float(g[0]["stamp"]))
+                      for g in self._frames(sim.messages)]
             items = frames if self.rate is None else paced(frames, self.rate)
             for fseq, item in enumerate(items):
-                group = item.data["group"]
+                group = item.event(_FrameGroup).batches
                 meta = {"run": self.run_id, "fseq": fseq, "stamp": group[0]["stamp"],
                         "sensor": group[0].get("sensor", {}).get("frame", "sim"),
                         "map_seq": 1}
@@ -323,9 +305,8 @@ class DetectorNode:
         self._assembly: dict[tuple[str, str, int], _Assembly] = {}
         self._cond = threading.Condition()
         self._maps: dict[int, Any] = {}
-        self._stages: dict[str, Any] = {}
-        self._all: dict[str, list[Any]] = {}
-        self.disabled: set[str] = set()
+        self.stage = DetectorStage.from_config(config, {})
+        self.disabled = self.stage.disabled
         self.high_water = 0
         bus.subscribe(f"{self.robot}/sensors/*/*", self._on_sensor)
         bus.subscribe(topics.WORLD_MAP, self._on_map)
@@ -392,17 +373,13 @@ class DetectorNode:
         except (ValueError, KeyError, TypeError):
             request.finish()
             return
-        known = {d.name for ds in self._all.values() for d in ds} | set(self._known_names())
-        if detector in known:
+        if detector in self.stage.names():
             with self._cond:
                 (self.disabled.discard if enabled else self.disabled.add)(detector)
                 self.status.extra["disabled"] = sorted(self.disabled)
             request.reply(json.dumps({"node": self.name, "detector": detector,
                                       "enabled": enabled}).encode())
         request.finish()
-
-    def _known_names(self) -> list[str]:
-        return list(self.config.detectors)
 
     # -- outputs
     def _done(self, meta: dict[str, Any], n: int, dropped: bool = False) -> None:
@@ -411,17 +388,13 @@ class DetectorNode:
         self.bus.publish(topics.detections(self.robot, meta["sensor"]),
                          json.dumps(line).encode())
 
-    def _stage(self, cam: str, kinds: Sequence[str]) -> Any:
-        from ..runtime.detect_stage import DetectorStage, detectors_for
-
-        if cam not in self._stages:
+    def _stage(self, cam: str, kinds: Sequence[str]) -> DetectorStage:
+        """The detector stage, with the detectors of ``cam`` built on its first frame."""
+        if cam not in self.stage.detectors:
             camcfg = self.config.sensors.active_cameras.get(cam)
             names = camcfg.detectors if camcfg is not None else None
-            self._all[cam] = detectors_for(self.config, kinds, names)
-            self._stages[cam] = DetectorStage({cam: list(self._all[cam])})
-        stage = self._stages[cam]
-        stage.detectors[cam] = [d for d in self._all[cam] if d.name not in self.disabled]
-        return stage
+            self.stage.add_sensor(cam, Sensor(tuple(kinds), names))
+        return self.stage
 
     def _frame(self, meta: dict[str, Any], images: dict[str, bytes]) -> Frame:
         where = f"{self.robot}/{meta['sensor']}@{meta['stamp']:.3f}s"
@@ -608,11 +581,11 @@ class _BusSource:
         elif kind == "map":
             seq, grid = value
             self.maps[(robot, seq)] = grid
-            yield Input(f"world/map {robot} #{seq}", data={"map": grid})
+            yield Input(f"world/map {robot} #{seq}", events=(MapUpdate(grid),))
         elif kind == "tf":
             if self.node.namespaced:  # each robot's tf apart
                 value = [(s, f"{robot}/{p}", f"{robot}/{c}", t) for s, p, c, t in value]
-            yield Input(f"{robot}/tf", data={"tf": value})
+            yield Input(f"{robot}/tf", events=(Transforms(value),))
         elif kind == "input":  # the operator console's (WorldNode.submit)
             yield value
         elif kind == "verification":
@@ -825,8 +798,6 @@ class WorldNode:
     def __init__(self, bus: Bus, config: Config, sinks: Sequence[Sink] = (),
                  until_end: bool = False, report: Any = None, name: str = "world",
                  robots: Sequence[str] | None = None, prefix: str = "world") -> None:
-        from ..runtime.recording import MapOcclusion
-
         self.bus, self.config, self.name = bus, config, name
         self.prefix = topics.world_prefix(prefix)
         self.robot = config.bus.robot
@@ -913,10 +884,12 @@ class WorldNode:
 
     def run(self) -> RunStats:
         """The runtime loop over the bus until :attr:`stop` (or the end, with ``until_end``)."""
+        from ..runtime.pipeline import Pipeline
+
         self.status.start()
         try:
             source = itertools.chain(self.prelude, self.source)
-            return run(source, self.world, self.sinks, report=self._report)
+            return Pipeline(source, self.world, sinks=list(self.sinks), report=self._report).run()
         finally:
             self.status.stop()
 

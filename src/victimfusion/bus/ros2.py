@@ -209,7 +209,7 @@ class Ros2SensorNode:
             return
         elif route == "map":
             grid = grid_from_message(msg, where)
-            from .nodes import caster_for
+            from ..runtime.maps import caster_for
 
             self._caster_value = caster_for(self.config, grid)
             self.out.publish_map(grid, _stamp(msg.header))

@@ -172,7 +172,7 @@ class TeamModel(WorldModel):
     """
 
     def __init__(self, config: Config) -> None:
-        from ..runtime.recording import MapOcclusion
+        from ..runtime.maps import MapOcclusion
 
         super().__init__(config, occlusion=MapOcclusion())  # no map: no occlusion
         self.robot_classes = self._evidence is not None

@@ -100,16 +100,10 @@ def _console_session(cfg: Any, out_dir: Path, host: str, port: int, public_read:
 def _resumed_world_config(run_dir: Path, cfg: Any) -> Any:
     """The config of the journaled ``node world`` run in ``run_dir``, on today's bus section
     (exit 2 if the folder holds no journal of a world node on the bus)."""
-    from ..console.export import config_from_meta
-    from ..runtime.journal import read_meta
+    from ..runtime.pipeline import journaled_run
 
     try:
-        meta = read_meta(run_dir)
-        if (meta.get("source") or {}).get("kind") != "bus" or meta.get("command") != "node world":
-            raise VictimFusionError(
-                f"{run_dir}: not the journal of a `node world --console` run (it is of "
-                f"{meta.get('command')!r}); resume it with the command that made it")
-        stored = config_from_meta(meta, run_dir)
+        stored = journaled_run(run_dir, command="node world", kind="bus").config()
     except VictimFusionError as exc:
         raise fail(str(exc)) from None
     return stored.model_copy(update={"bus": cfg.bus})

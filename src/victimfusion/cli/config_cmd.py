@@ -39,9 +39,9 @@ def config_check(
     try:
         check_named_files(cfg)
         if cfg.detectors:
-            from ..detectors.run import build_detectors
+            from ..runtime.detect_stage import validate_detector_settings
 
-            build_detectors(cfg.detectors, source=cfg.source)
+            validate_detector_settings(cfg)
     except VictimFusionError as exc:
         raise fail(str(exc)) from None
     for warning in config_warnings(cfg):

@@ -33,10 +33,9 @@ def console_options(
 
 def config_document(cfg: Any) -> dict[str, Any]:
     """The config as the journal's meta keeps it (a map file by its absolute path)."""
-    document = cfg.model_dump(mode="json")
-    if (document.get("map") or {}).get("file"):
-        document["map"]["file"] = str(Path(document["map"]["file"]).resolve())
-    return document
+    from ..runtime.pipeline import config_document as document
+
+    return document(cfg)
 
 
 def require_console() -> None:
@@ -97,9 +96,7 @@ def serve_scenario(
 
     At the end (Ctrl-C) the run folder gets the same files as ``victimfusion run``.
     """
-    from ..console.export import config_from_meta
-    from ..runtime import ResultFiles, run
-    from ..runtime.journal import read_meta
+    from ..runtime.pipeline import Pipeline, config_from_meta, journaled_run
     from ..sim.runs import RunOutput, replay_config, simulator_inputs, write_run
     from ..sim.scenario import load_scenario
     from ..sim.simulator import simulate
@@ -120,7 +117,7 @@ def serve_scenario(
             sim.grid.save(run_dir / "map.yaml")
         document = replay_config(cfg, sc)
         if resume:  # the journaled run's config, whatever the files say now
-            document = read_meta(run_dir).get("config", document)
+            document = journaled_run(run_dir).raw.get("config", document)
         run_cfg = config_from_meta({"config": document}, run_dir)
         world = WorldModel.from_config(run_cfg)
     except (OSError, VictimFusionError) as exc:
@@ -141,17 +138,11 @@ def serve_scenario(
         say=say,
     )
 
-    def loop() -> Any:
-        inputs = simulator_inputs(sim)
-        return run(
-            session.source(inputs, total=len(sim.messages), unit="batches"),
-            world,
-            [ResultFiles(run_dir, checkpoint_every=10.0), *session.sinks()],
-            report=say,
-        )
-
+    pipeline = Pipeline.for_stream(simulator_inputs(sim), world=world, report=say)
+    pipeline.write_to(run_dir, checkpoint_every=10.0, features=None)
+    pipeline.with_console(session, total=len(sim.messages), unit="batches")
     try:
-        stats = serve_console(session, loop)
+        stats = serve_console(session, pipeline.run)
     except OSError as exc:
         raise fail(f"console: {exc}") from None
     from ..evaluation import evaluate_run
@@ -170,18 +161,16 @@ def serve_stream(
     resume: bool = False,
 ) -> None:
     """Run a JSON-lines stream through the world model with the console."""
-    from ..console.export import config_from_meta, map_of
-    from ..runtime import JsonlSource, ResultFiles, SourceError, run
-    from ..runtime.journal import read_meta
+    from ..console.export import map_of
+    from ..runtime import JsonlSource, SourceError
+    from ..runtime.pipeline import Pipeline, run_config
     from ..world import WorldModel
 
     require_console()
     run_dir = out_dir or default_run_dir("console")
     try:
-        if resume:  # the journaled run's config, whatever the files say now
-            cfg = config_from_meta(read_meta(run_dir), run_dir)
-        else:
-            cfg = load_config_or_exit(config_path)
+        # on a resume the journaled run's config, whatever the files say now
+        cfg = run_config(run_dir) if resume else load_config_or_exit(config_path)
         world = WorldModel.from_config(cfg)
         grid = map_of(cfg)
     except VictimFusionError as exc:
@@ -196,12 +185,9 @@ def serve_stream(
 
     def loop() -> Any:
         with JsonlSource(stream) as source:
-            return run(
-                session.source(source),
-                world,
-                [ResultFiles(run_dir, checkpoint_every=10.0), *session.sinks()],
-                report=say,
-            )
+            pipeline = Pipeline.for_stream(source, world=world, report=say)
+            pipeline.write_to(run_dir, checkpoint_every=10.0, features=None)
+            return pipeline.with_console(session).run()
 
     try:
         stats = serve_console(session, loop)
@@ -257,18 +243,19 @@ def console(
     """
     pace = None if rate == 0.0 else (1.0 if rate is None else rate)
     if resume is not None:
-        from ..runtime.journal import JournalError, read_meta
+        from ..runtime.journal import JournalError
+        from ..runtime.pipeline import journaled_run
 
         try:
-            meta = read_meta(resume)
+            meta = journaled_run(resume)
         except JournalError as exc:
             raise fail(str(exc)) from None
-        src = meta.get("source") or {}
-        stored_rate = meta.get("rate")
+        src = meta.source
+        stored_rate = meta.raw.get("rate")
         options = console_options(
             host, port, public_read, stored_rate if rate is None else pace, snapshot_every
         )
-        user_config = meta.get("user_config")
+        user_config = meta.user_config
         if src.get("kind") == "scenario":
             serve_scenario(
                 src["name"],
@@ -280,11 +267,11 @@ def console(
             )
         elif src.get("kind") == "jsonl":
             serve_stream(src["path"], config, resume, options, resume=True)
-        elif meta.get("command") == "replay":
+        elif meta.command == "replay":
             raise fail(f"{resume}: the journal of a replay; resume it with "
                        f"victimfusion replay --console --resume {resume}")
         elif src.get("kind") == "bus":
-            raise fail(f"{resume}: the journal of a run on the bus ({meta.get('command')}); "
+            raise fail(f"{resume}: the journal of a run on the bus ({meta.command}); "
                        "it cannot be resumed (the bus's past frames cannot be asked for "
                        f"again); victimfusion export {resume} writes its victims")
         else:

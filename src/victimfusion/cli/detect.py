@@ -54,17 +54,10 @@ def detect(
     """
     import cv2
 
-    from ..detectors.run import (
-        build_detectors,
-        detector_colours,
-        load_frames,
-        run_detectors,
-        select_detectors,
-        unrunnable,
-    )
     from ..errors import VictimFusionError
-    from ..geometry.visibility import load_map
+    from ..runtime.detect_stage import detect_files
     from ..runtime.jsonl import jsonl_line
+    from ..runtime.maps import caster_for
 
     cfg = load_config_or_exit(config)
     if annotate is not None:  # before any output
@@ -72,35 +65,18 @@ def detect(
             raise fail(f"{annotate}: --annotate needs an image file name (.png, .jpg, ...)")
         check_writable_file(annotate, "--annotate")
     try:
-        detectors = build_detectors(detector_colours(cfg), source=cfg.source)
-        if detector:
-            detectors = select_detectors(detectors, detector)
         # --map, else the config's map (with its floor and ceiling), else none
         if map_file is not None:
+            from ..geometry.visibility import load_map
+
             caster = load_map(map_file, floor=cfg.map.floor, ceiling=cfg.map.ceiling)
-        elif cfg.map.file is not None:
-            m = cfg.map
-            caster = load_map(m.file, kind=m.kind, floor=m.floor, ceiling=m.ceiling)
         else:
-            caster = None
-        frames = load_frames(
-            color=color,
-            depth=depth,
-            thermal=thermal,
-            camera=camera,
-            thermal_camera=thermal_camera,
-            pose=pose,
+            caster = caster_for(cfg, None)
+        batches, image = detect_files(
+            cfg, detector, caster, annotate is not None, say, color=color, depth=depth,
+            thermal=thermal, camera=camera, thermal_camera=thermal_camera, pose=pose,
             stamp=stamp,
-            raycaster=caster,
         )
-        missing = unrunnable(detectors, frames)
-        runnable = [d for d in detectors if d.name not in missing]
-        if detector:
-            for name, needs in missing.items():
-                say(f"warning: {name} needs {' and '.join(needs)}; not run")
-        if not runnable:
-            raise fail("none of the configured detectors can run on the given images")
-        batches, image = run_detectors(runnable, frames, annotate=annotate is not None)
     except VictimFusionError as exc:
         raise fail(str(exc)) from None
     for batch in batches:

@@ -24,8 +24,8 @@ from rich.table import Table
 
 from ..errors import VictimFusionError
 from ..output import default_run_dir, save_map
-from ..runtime import Input, JsonlWriter, ResultFiles, RunStats, Sink, atomic_write_text, run
-from ..runtime.pacing import paced
+from ..runtime import Input, RunStats, Sink, atomic_write_text
+from ..runtime.events import Progress as ProgressEvent
 from ..world import Update, WorldModel
 from . import viz
 from .common import (
@@ -54,10 +54,10 @@ class _ProgressSink(Sink):
         self._t0 = time.perf_counter()
 
     def data(self, item: Input) -> None:
-        done_total = item.data.get("progress")
-        if done_total is None:
+        event = item.event(ProgressEvent)
+        if event is None:
             return
-        done, total, unit = done_total
+        done, total, unit = event.as_tuple()
         self.frames += 1
         fps = self.frames / max(time.perf_counter() - self._t0, 1e-9)
         self.progress.update(
@@ -72,16 +72,16 @@ class _ProgressSink(Sink):
 
 
 def _config_document(cfg, has_map: bool) -> str:
-    data = cfg.model_dump(mode="json")
-    data["inherit"] = False
+    document = cfg.model_dump(mode="json")
+    document["inherit"] = False
     if has_map and cfg.map.file is None:
-        data["map"] = {**data["map"], "file": "map.yaml", "kind": "grid"}
+        document["map"] = {**document["map"], "file": "map.yaml", "kind": "grid"}
     note = (
         "# The config of this replay, standing alone. Its map is the recording's last\n"
         "# OccupancyGrid (the replay used each map as it arrived), so\n"
         "# `victimfusion track features.jsonl --config config.yaml` re-tracks the features.\n"
     )
-    return note + yaml.safe_dump(data, sort_keys=False)
+    return note + yaml.safe_dump(document, sort_keys=False)
 
 
 def _topics_table(rec, source_plan) -> Table:
@@ -178,7 +178,8 @@ def replay(
     Foxglove) and evidence/ (the best view of each object); --foxglove serves it live.
     """
     from ..errors import RecordingError
-    from ..runtime.recording import Recording, RecordingSource
+    from ..runtime.pipeline import Pipeline
+    from ..runtime.recording import Recording
 
     if resume is not None:  # the journaled run's recording, config, rate and folder
         recording, cfg, rate = _resumed(resume, recording, config, rate)
@@ -206,20 +207,19 @@ def replay(
         )
         scene = viz.scene_sinks(options, out_dir)  # exits 2 on contradicting options
         try:
-            source = RecordingSource(rec, cfg, annotate=bool(scene))
-            world = WorldModel(cfg, occlusion=source.occlusion)
+            pipeline = Pipeline.for_recording(rec, cfg, annotate=bool(scene), rate=rate,
+                                              report=say)
         except VictimFusionError as exc:
             raise fail(str(exc)) from None
-        for name, needs in source.unused_detectors.items():
+        source, world = pipeline.source, pipeline.world
+        for name, needs in pipeline.detector_stage.unused().items():
             say(f"note: detector {name} needs {' and '.join(needs)}: no camera of the "
                 "recording has them, it does not run")
         if console:
-            stats = _run_with_console(
-                source, world, cfg, out_dir, checkpoint, scene, rate, console_host, console_port,
-                resume=resume is not None,
-            )
+            stats = _run_with_console(pipeline, cfg, out_dir, checkpoint, scene, console_host,
+                                      console_port, resume=resume is not None)
         else:
-            stats = _run(source, world, out_dir, quiet, checkpoint, scene, rate, signals)
+            stats = _run(pipeline, out_dir, quiet, checkpoint, scene, signals)
         grid = source.grid
         try:
             if grid is not None:
@@ -238,14 +238,9 @@ def replay(
     viz.finish_scene(scene)
 
 
-def _run(source, world, out_dir: Path, quiet: bool, checkpoint: float | None,
-         scene: list[Sink], rate: float | None, signals: Signals) -> RunStats:
-    sinks: list[Sink] = [
-        JsonlWriter(out_dir / "features.jsonl"),
-        ResultFiles(out_dir, checkpoint_every=checkpoint),
-        *scene,
-    ]
-    inputs = paced(source, rate)
+def _run(pipeline, out_dir: Path, quiet: bool, checkpoint: float | None,
+         scene: list[Sink], signals: Signals) -> RunStats:
+    pipeline.write_to(out_dir, checkpoint_every=checkpoint).sinks.extend(scene)
     with terminate_as_interrupt(signals=signals), Progress(
         TextColumn("[bold]replaying[/] {task.description}"),
         BarColumn(),
@@ -257,9 +252,9 @@ def _run(source, world, out_dir: Path, quiet: bool, checkpoint: float | None,
         transient=True,
         disable=quiet or not err.is_terminal,
     ) as progress:
-        sinks.append(_ProgressSink(progress, source.recording.name))
+        pipeline.sinks.append(_ProgressSink(progress, pipeline.source.recording.name))
         try:
-            return run(inputs, world, sinks, report=say)
+            return pipeline.run()
         except OSError as exc:
             raise fail(
                 f"{out_dir}: cannot write output: {exc.strerror}; the files of the last "
@@ -272,28 +267,22 @@ def _run(source, world, out_dir: Path, quiet: bool, checkpoint: float | None,
 def _resumed(run_dir: Path, recording: Path | None, config: Path | None,
              rate: float | None) -> tuple[Path, object, float | None]:
     """(recording, config, rate) of a journaled replay, to resume it (exit 2 if it is not one)."""
-    from ..console.export import config_from_meta
-    from ..runtime.journal import JournalError, read_meta
+    from ..runtime.pipeline import journaled_run
 
     try:
-        meta = read_meta(run_dir)
-        if meta.get("command") != "replay":
-            raise JournalError(f"{run_dir}: not the journal of a replay (it is of "
-                               f"{meta.get('command') or (meta.get('source') or {}).get('kind')!r}"
-                               "); resume it with the command that made it")
-        cfg = (config_from_meta(meta, run_dir) if "config" in meta
-               else load_config_or_exit(config))
+        meta = journaled_run(run_dir, command="replay")
+        cfg = meta.config() if meta.has_config else load_config_or_exit(config)
     except VictimFusionError as exc:
         raise fail(str(exc)) from None
     if recording is None:
-        recording = Path(meta["recording"])
-    elif recording.resolve() != Path(meta["recording"]).resolve():
-        say(f"note: {run_dir} was a replay of {meta['recording']}; resuming with {recording}")
-    return recording, cfg, rate if rate is not None else meta.get("rate")
+        recording = Path(meta.recording)
+    elif recording.resolve() != Path(meta.recording).resolve():
+        say(f"note: {run_dir} was a replay of {meta.recording}; resuming with {recording}")
+    return recording, cfg, rate if rate is not None else meta.rate
 
 
-def _run_with_console(source, world, cfg, out_dir: Path, checkpoint: float | None,
-                      scene: list[Sink], rate: float | None, host: str, port: int,
+def _run_with_console(pipeline, cfg, out_dir: Path, checkpoint: float | None,
+                      scene: list[Sink], host: str, port: int,
                       resume: bool = False) -> RunStats:
     """The replay with the operator's page: verifications merged into the recording's inputs.
 
@@ -302,31 +291,21 @@ def _run_with_console(source, world, cfg, out_dir: Path, checkpoint: float | Non
     the world model); features.jsonl of the first part is kept, the rest goes to
     features-resumed.jsonl.
     """
-    from .console_cmd import (
-        config_document,
-        console_options,
-        open_session,
-        require_console,
-        serve_console,
-    )
+    from ..runtime.pipeline import config_document
+    from .console_cmd import console_options, open_session, require_console, serve_console
 
     require_console()
-    pace = 1.0 if rate is None else rate
+    pace = 1.0 if pipeline.rate is None else pipeline.rate
     options = console_options(host, port, False, pace)
-    meta = {"command": "replay", "recording": str(Path(source.recording.path).resolve()),
+    meta = {"command": "replay", "recording": str(Path(pipeline.source.recording.path).resolve()),
             "rate": pace, "config": config_document(cfg)}
     session = open_session(out_dir, cfg, options, say=say, meta=meta, resume=resume)
     features = "features-resumed.jsonl" if resume else "features.jsonl"
-    sinks: list[Sink] = [
-        JsonlWriter(out_dir / features),
-        ResultFiles(out_dir, checkpoint_every=checkpoint),
-        *scene,
-    ]
+    pipeline.write_to(out_dir, checkpoint_every=checkpoint, features=features)
+    pipeline.sinks.extend(scene)
+    pipeline.with_console(session)
     try:
-        return serve_console(
-            session, lambda: run(session.source(source), world, [*sinks, *session.sinks()],
-                                 report=say)
-        )
+        return serve_console(session, pipeline.run)
     except OSError as exc:
         raise fail(f"console: {exc}") from None
 

@@ -9,7 +9,8 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from ..errors import VictimFusionError
 from ..output import default_run_dir
-from ..runtime import JsonlSource, ResultFiles, SourceError, run
+from ..runtime import JsonlSource, SourceError
+from ..runtime.pipeline import Pipeline
 from ..world import WorldModel
 from .common import (
     check_out_dir,
@@ -62,7 +63,6 @@ def track(
     except VictimFusionError as exc:
         raise fail(str(exc)) from None
     out_dir = out_dir or default_run_dir("track")
-    results = ResultFiles(out_dir, checkpoint_every=checkpoint)
     try:
         with JsonlSource(input) as source:
             check_out_dir(out_dir)  # after the input is known to be readable
@@ -76,7 +76,10 @@ def track(
                 transient=True,
                 disable=not (err.is_terminal and big and not quiet),
             ) as progress:
-                stats = run(_progress_lines(source, progress), wm, [results], report=say)
+                pipeline = Pipeline.for_stream(_progress_lines(source, progress), world=wm,
+                                               report=say)
+                stats = pipeline.write_to(out_dir, checkpoint_every=checkpoint,
+                                          features=None).run()
             name = source.name
     except SourceError as exc:
         raise fail(str(exc)) from None

@@ -9,7 +9,7 @@ them in :class:`VizOptions` and gets its sinks from :func:`scene_sinks`::
                foxglove_keep: bool = FOXGLOVE_KEEP_OPTION):
         viz = VizOptions(mcap, no_mcap, foxglove, foxglove_host, foxglove_port, foxglove_keep)
         sinks = scene_sinks(viz, out_dir)        # exits 2 with a clear error
-        run(source, world, [...files..., *sinks])
+        pipeline.sinks.extend(sinks); pipeline.run()   # runtime.pipeline.Pipeline
         finish_scene(sinks)                      # --foxglove-keep: serve until Ctrl-C
 
 Without the ``viz`` extra (foxglove-sdk), the default ``DIR/run.mcap`` is
@@ -106,7 +106,7 @@ def scene_sinks(
         options: The command's options.
         out_dir: The run folder (``run.mcap`` and ``evidence/`` go there); None
             writes an MCAP only with an explicit ``--mcap``.
-        grid: A map to publish at the start (else the source's ``data["map"]``).
+        grid: A map to publish at the start (else the source's ``MapUpdate``).
         evidence: Add :class:`~victimfusion.runtime.evidence.EvidenceStrips`
             for ``out_dir/evidence`` (it writes only when annotated images arrive).
         note: Gets the one-line notes (the skipped default MCAP, the server's address).

@@ -21,24 +21,22 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..config import Config, load_config
-from ..errors import ConfigError
+from ..config import Config
 from ..geometry.grid import OccupancyGrid
 from ..runtime.files import atomic_write_bytes, atomic_write_text
 from ..runtime.journal import (
     JournalError,
     journal_inputs,
-    read_meta,
     restore_world,
     usable_snapshot,
     verification_records,
 )
-from ..runtime.loop import run
+from ..runtime.pipeline import Pipeline, config_from_meta, run_config
 from ..world import WorldModel
 from .render import victims_map_png
 from .state import ConsoleState
 
-__all__ = ["EXPORT_TYPES", "export_run", "victims_list", "write_export"]
+__all__ = ["EXPORT_TYPES", "config_from_meta", "export_run", "victims_list", "write_export"]
 
 #: Object types that are exported as victims.
 EXPORT_TYPES = ("victim", "verified_victim")
@@ -157,28 +155,6 @@ def write_export(
     return files
 
 
-def config_from_meta(meta: Mapping[str, Any], run_dir: str | Path) -> Config:
-    """The config a journaled run used (stored in its meta), else the built-in default.
-
-    A relative ``map.file`` is relative to the run folder (the simulator saves
-    its world there as ``map.yaml``).
-
-    Raises:
-        ConfigError: the stored config is not valid.
-    """
-    document = meta.get("config")
-    if document is None:
-        return load_config()
-    try:
-        config = Config.model_validate({k: v for k, v in document.items() if k != "inherit"})
-    except ValueError as exc:  # pydantic's ValidationError
-        raise ConfigError(f"{run_dir}: the journal's config is not valid: {exc}") from None
-    if config.map.file is not None and not Path(config.map.file).is_absolute():
-        new_map = config.map.model_copy(update={"file": str(Path(run_dir) / config.map.file)})
-        config = config.model_copy(update={"map": new_map})
-    return config
-
-
 def map_of(config: Config) -> OccupancyGrid | None:
     """The occupancy grid of the config's map for display, or None (no map, or an OctoMap)."""
     if config.map.file is None or config.map.kind != "grid":
@@ -195,7 +171,7 @@ def export_run(run_dir: str | Path, out_dir: str | Path | None = None) -> dict[s
         GeometryError: the run's map cannot be loaded.
     """
     run_dir = Path(run_dir)
-    config = config_from_meta(read_meta(run_dir), run_dir)
+    config = run_config(run_dir)
     grid = map_of(config)
     state = ConsoleState(config, grid)
     world = WorldModel.from_config(config)
@@ -207,7 +183,8 @@ def export_run(run_dir: str | Path, out_dir: str | Path | None = None) -> dict[s
         if extra is not None:
             state.load(extra)
     problems: list[str] = []
-    run(journal_inputs(run_dir, after=after), world, [state], report=problems.append)
+    Pipeline.for_stream(journal_inputs(run_dir, after=after), world=world, sinks=[state],
+                        report=problems.append).run()
     if problems:
         raise JournalError(f"{run_dir}: the journal does not replay: {problems[0]}")
     with state.lock:

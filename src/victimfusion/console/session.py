@@ -23,6 +23,7 @@ from typing import Any
 
 from ..config import Config
 from ..geometry.grid import OccupancyGrid
+from ..runtime.events import MapUpdate, Progress
 from ..runtime.journal import (
     JOURNAL_FILE,
     Journal,
@@ -257,20 +258,23 @@ def _skip(inputs: Iterable[Input], n: int, state: ConsoleState) -> Iterator[Inpu
     still reach the page (a recording's map comes with its inputs, not from the journal)."""
     iterator = iter(inputs)
     for item in itertools.islice(iterator, n):
-        if "map" in item.data:
-            state.data(Input(item.where, data={"map": item.data["map"]}))
+        new_map = item.event(MapUpdate)
+        if new_map is not None:
+            state.data(Input(item.where, events=(new_map,)))
     yield from iterator
 
 
 def _with_progress(
     inputs: Iterable[Input], start: int, total: int | None, unit: str, every: int = 20
 ) -> Iterator[Input]:
-    """Add ``data["progress"] = (done, total, unit)`` to every ``every``-th input and the last."""
+    """Add a ``Progress(done, total, unit)`` event to every ``every``-th input and the last."""
     done = start
     for item in inputs:
         done += 1
         if done % every == 0 or (total is not None and done >= total):
-            item = dataclasses.replace(item, data={**item.data, "progress": (done, total, unit)})
+            item = dataclasses.replace(
+                item, events=(*(e for e in item.events if not isinstance(e, Progress)),
+                              Progress(done, total, unit)))
         yield item
 
 

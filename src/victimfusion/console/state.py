@@ -26,6 +26,7 @@ from ..geometry.fov import points_in_view
 from ..geometry.grid import OccupancyGrid
 from ..messages import FeatureBatch, ObjectSnapshot, SensorView, SphereFov, TrackSnapshot
 from ..report import marker_color
+from ..runtime.events import Annotated, MapUpdate, Progress
 from ..runtime.loop import Input, RunStats, Sink
 from ..world import Update, WorldModel
 
@@ -122,7 +123,7 @@ class ConsoleState(Sink):
     Args:
         config: The world model's config (colours of feature and object types).
         grid: The map, if known before the stream starts (a map may also
-            arrive as ``Input.data["map"]``).
+            arrive as a ``MapUpdate`` event).
         max_log: How many verification results are kept for the page.
     """
 
@@ -176,16 +177,16 @@ class ConsoleState(Sink):
 
     def data(self, item: Input) -> None:
         with self.lock:
-            grid = item.data.get("map")
-            if isinstance(grid, OccupancyGrid):
-                self._set_map(grid)
-            progress = item.data.get("progress")
+            new_map = item.event(MapUpdate)
+            if new_map is not None and isinstance(new_map.grid, OccupancyGrid):
+                self._set_map(new_map.grid)
+            progress = item.event(Progress)
             if progress is not None:
-                self.progress = tuple(progress)  # type: ignore[assignment]
-            annotated = item.data.get("annotated")
-            if isinstance(annotated, Mapping):
-                features = item.data.get("features") or {}
-                for detector, image in annotated.items():
+                self.progress = progress.as_tuple()  # type: ignore[assignment]
+            annotated = item.event(Annotated)
+            if annotated is not None:
+                features = annotated.features or {}
+                for detector, image in annotated.images.items():
                     self._annotated[detector] = (image, features.get(detector) or [])
         self._changed()
 

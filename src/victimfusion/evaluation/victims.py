@@ -31,6 +31,8 @@ from typing import Any
 
 import numpy as np
 
+from .matching import match
+
 #: Object types a rescue team takes for a person (a possible victim, heard or
 #: smelled but not seen, is a place a team goes to look).
 VICTIM_TYPES = ("victim", "verified_victim", "possible_victim")
@@ -73,7 +75,6 @@ def victim_counts(
     Returns:
         The ``victims`` section of ``evaluation.json``.
     """
-    from .metrics import match
 
     truth = list(ground_truth["objects"])
     has_frames = bool(ground_truth.get("frames"))

@@ -18,7 +18,14 @@
   merged in).
 """
 
-from .files import ResultFiles, atomic_write_bytes, atomic_write_json, atomic_write_text
+from .files import (
+    ResultFiles,
+    atomic_write_bytes,
+    atomic_write_json,
+    atomic_write_text,
+    read_result_set,
+    write_result_set,
+)
 from .journal import Journal, JournalError, Snapshots, journal_inputs
 from .jsonl import (
     EXAMPLE_STREAM,
@@ -52,6 +59,8 @@ __all__ = [
     "atomic_write_text",
     "jsonl_line",
     "read_messages",
+    "read_result_set",
+    "write_result_set",
     "journal_inputs",
     "paced",
     "run",

@@ -8,10 +8,10 @@ the most), and when the run finishes writes one JPEG strip per object of the
 best frames of its tracks, side by side (``evidence/object-2.jpg``), and
 ``evidence/index.json`` saying which frame shows which track.
 
-It only does something when annotated images arrive (``Input.data``
-``"annotated"``: detector name -> BGR image, with ``"stamp"`` and
-``"features"``: detector name -> the feature dicts drawn on it, as sources
-such as ``victimfusion replay`` send them). A frame is matched to the
+It only does something when annotated images arrive (an
+:class:`~victimfusion.runtime.events.Annotated` event: detector name -> BGR
+image, with the frame's stamp and, per detector, the feature dicts drawn on
+it, as the detector stage of ``victimfusion replay`` sends them). A frame is matched to the
 FeatureBatch of the same detector and stamp (before or after it in the
 stream); the batch's track assignment (:class:`~victimfusion.world.Update`
 ``batch.assigned`` and ``batch.created``) says which track each drawn feature
@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from ..world import Update, WorldModel
+from .events import Annotated
 from .files import atomic_write_bytes, atomic_write_json
 from .loop import Input, RunStats, Sink
 from .scene import batch_sensor
@@ -140,16 +141,17 @@ class EvidenceStrips(Sink):
 
     # ------------------------------------------------------------ the sink
     def data(self, item: Input) -> None:
-        annotated = item.data.get("annotated")
-        if not isinstance(annotated, Mapping) or not annotated:
+        event = item.event(Annotated)
+        if event is None or not event.images:
             return
-        stamp = item.data.get("stamp")
+        annotated = event.images
+        stamp: Any = event.stamp
         if not isinstance(stamp, (int, float)):
             sensor = batch_sensor(item)
             stamp = sensor[2] if sensor is not None else None
         if stamp is None:
             return
-        drawn = item.data.get("features") or {}
+        drawn = event.features or {}
         for detector, image in annotated.items():
             if not (isinstance(image, np.ndarray) and image.dtype == np.uint8 and image.size):
                 continue

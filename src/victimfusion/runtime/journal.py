@@ -50,7 +50,7 @@ __all__ = [
     "Snapshots",
     "journal_inputs",
     "latest_snapshot",
-    "read_meta",
+    "stored_meta",
     "restore_world",
     "resume_position",
     "usable_snapshot",
@@ -113,8 +113,9 @@ def _open_existing(run_dir: str | Path) -> tuple[Path, sqlite3.Connection]:
     return path, db
 
 
-def read_meta(run_dir: str | Path) -> dict[str, Any]:
-    """The ``meta`` the run was started with (source, rate, config, ...).
+def stored_meta(run_dir: str | Path) -> dict[str, Any]:
+    """The ``meta`` document the run was started with (source, rate, config, ...), as
+    stored; :func:`victimfusion.runtime.pipeline.read_meta` reads it in its one shape.
 
     Raises:
         JournalError: no journal, or not one.

@@ -14,14 +14,16 @@ and every sink is finished, so the outputs are written.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
-from typing import Any
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any, TypeVar
 
 from ..errors import MessageError
 from ..world import Update, WorldModel
 
 __all__ = ["Input", "RunStats", "Sink", "run"]
+
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -32,20 +34,28 @@ class Input:
         where: Where it came from, for reports: ``arena.jsonl:12``,
             ``run.bag@12.300s /camera/color/image_raw``.
         message: A message for the world model (a JSON-like dict, a
-            FeatureBatch or a Verification), or None for data-only input.
+            FeatureBatch or a Verification), or None for an events-only piece.
         error: Why this piece could not become a message (it is reported
             and skipped); None when it is fine.
-        data: What only the sinks see: ``map`` (an OccupancyGrid), ``tf``
-            (a list of ``(stamp, parent, child, Transform)``), ``annotated``
-            (detector name -> annotated BGR image) with ``stamp`` and
-            ``features`` (detector name -> the feature dicts drawn),
-            ``progress`` (``(done, total or None, unit)``).
+        events: Typed events for the stages and the sinks (:mod:`.events`:
+            a Frame or Sample, Transforms, MapUpdate, Progress, Annotated);
+            :meth:`event` finds one by type.
+        stamp: The stream time of the piece when it has no message (a frame's
+            stamp), for pacing and the scene; None: the message's stamp.
     """
 
     where: str
     message: Any = None
     error: str | None = None
-    data: Mapping[str, Any] = field(default_factory=dict)
+    events: tuple[Any, ...] = ()
+    stamp: float | None = None
+
+    def event(self, kind: type[T]) -> T | None:
+        """The first event of type ``kind`` (a class or a tuple of classes), or None."""
+        for event in self.events:
+            if isinstance(event, kind):
+                return event
+        return None
 
 
 @dataclass
@@ -71,7 +81,7 @@ class Sink:
         """Called once before the first input."""
 
     def data(self, item: Input) -> None:
-        """An input with ``data`` (images, poses, a map), before its message is handled."""
+        """An input with ``events`` (images, poses, a map), before its message is handled."""
 
     def update(self, item: Input | None, update: Update) -> None:
         """A message the world model accepted (``item`` None for the final flush)."""
@@ -114,7 +124,7 @@ def run(
     try:
         for item in source:
             stats.items += 1
-            if item.data:
+            if item.events:
                 for sink in sinks:
                     sink.data(item)
             if item.error is not None:

@@ -25,7 +25,7 @@ __all__ = ["Pacer", "input_stamp", "paced"]
 
 
 def input_stamp(item: Input) -> float | None:
-    """The stream stamp of an input: its message's ``stamp``, else ``data["stamp"]``, else None."""
+    """The stream stamp of an input: its message's ``stamp``, else ``item.stamp``, else None."""
     message = item.message
     stamp: Any = None
     if isinstance(message, Mapping):
@@ -33,7 +33,7 @@ def input_stamp(item: Input) -> float | None:
     elif message is not None:
         stamp = getattr(message, "stamp", None)
     if stamp is None:
-        stamp = item.data.get("stamp")
+        stamp = item.stamp
     if isinstance(stamp, bool) or not isinstance(stamp, (int, float)) or not math.isfinite(stamp):
         return None
     return float(stamp)

@@ -2,8 +2,11 @@
 
     with Recording("run.bag") as rec:
         source = RecordingSource(rec, config)
-        world = WorldModel(config, occlusion=source.occlusion)
-        stats = run(source, world, [ResultFiles(out)])
+        for item in source:  # Inputs with Frame, Sample, Transforms, MapUpdate events
+            ...
+
+(:func:`victimfusion.runtime.pipeline.replay_pipeline` puts it together with
+the detector stage, the world model and the sinks.)
 
 :class:`Recording` opens a recording with rosbags
 (``rosbags.highlevel.AnyReader``; a plain ``.mcap`` file is opened as a
@@ -12,10 +15,11 @@ every camera of the config's ``sensors:`` section, the first candidate topic
 of each input that the recording holds. :class:`RecordingSource` reads the
 messages in log-time order, decodes them (:mod:`.ros_decode`), fills a
 :class:`~victimfusion.geometry.transforms.TransformBuffer` from /tf and
-/tf_static, makes detector frames (:mod:`.sensors`) and runs the detectors
-(:mod:`.detect_stage`); it yields runtime :class:`~victimfusion.runtime.loop.Input`
-pieces: one per FeatureBatch, and data for the sinks (``map``, ``tf``,
-``progress``, on request ``annotated``).
+/tf_static and makes detector frames and samples (:mod:`.sensors`,
+:mod:`.life_topics`); it yields runtime :class:`~victimfusion.runtime.loop.Input`
+pieces with typed events (:mod:`.events`): a ``Frame`` or ``Sample`` with its
+``Progress`` and the ``Transforms`` read since the last one, ``MapUpdate``.
+It runs no detector: that is the :class:`~.detect_stage.DetectorStage`'s job.
 
 A message that cannot be used (an image encoding that is not accepted, a
 frame without a transform) is reported with its topic and stamp and
@@ -31,12 +35,11 @@ from __future__ import annotations
 import tempfile
 import time
 from collections import Counter
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import yaml
 
 from ..config import CameraConfig, Config
@@ -44,7 +47,8 @@ from ..errors import GeometryError, RecordingError, VictimFusionError
 from ..geometry.camera import PinholeCamera
 from ..geometry.grid import OccupancyGrid
 from ..geometry.transforms import TransformBuffer
-from .detect_stage import DetectorStage, detectors_for
+from .detect_stage import Sensor
+from .events import MapUpdate, Progress, Transforms
 from .life_topics import (
     AUDIO_TYPES,
     CO2_TYPES,
@@ -54,6 +58,7 @@ from .life_topics import (
     register_life_types,
 )
 from .loop import Input
+from .maps import MapOcclusion, caster_for, occlusion_of
 from .ros_decode import (
     camera_from_info,
     decode_compressed,
@@ -433,36 +438,19 @@ def plan_topics(config: Config, topics: list[TopicInfo]) -> TopicPlan:
 # --------------------------------------------------------------------------- source
 
 
-class MapOcclusion:
-    """The world model's occlusion test through the recording's latest map (4.3, 5.1).
-
-    Before the first map it hides nothing (the field of view alone).
-    """
-
-    def __init__(self) -> None:
-        self.test: Callable[[Any, np.ndarray], np.ndarray] | None = None
-
-    def __call__(self, sensor: Any, points: np.ndarray) -> np.ndarray:
-        if self.test is None:
-            return np.ones(len(np.asarray(points).reshape(-1, 3)), dtype=bool)
-        return self.test(sensor, points)
-
-
 class RecordingSource:
-    """A recording as runtime inputs: decode, make frames, run the detectors (see the module).
+    """A recording as runtime inputs: decode, pair, look up tf, make frames (see the module).
 
     Args:
         recording: An open :class:`Recording`.
-        config: The config: its ``sensors``, ``detectors`` and ``map`` sections.
-        annotate: Add the annotated detector images to the data (for image sinks).
+        config: The config: its ``sensors`` and ``map`` sections.
 
     To play at the recording's speed, wrap it: ``paced(source, rate=1.0)``
-    (:mod:`victimfusion.runtime.pacing`); each frame's data carries its ``stamp``.
+    (:mod:`victimfusion.runtime.pacing`); each frame's input carries its ``stamp``.
 
     Raises:
         RecordingError: no configured camera topic is in the recording (naming
             the image topics it has), or a calibration file cannot be read.
-        ConfigError: invalid detector settings.
 
     Attributes:
         plan: Which topic feeds what.
@@ -471,13 +459,14 @@ class RecordingSource:
             config's map, or else the recording's latest one.
         counts: What was read, made and dropped (``frames``, ``no_transform``, ...).
         grid: The latest map (an OccupancyGrid) or None.
+        sensors: What each sensor gives and which detectors it feeds (for the
+            :class:`~.detect_stage.DetectorStage`).
     """
 
     def __init__(
         self,
         recording: Recording,
         config: Config,
-        annotate: bool = False,
     ) -> None:
         self.recording = recording
         self.config = config
@@ -495,15 +484,10 @@ class RecordingSource:
         self.tf = TransformBuffer(cache_seconds=s.tf_cache_s)
         self.occlusion = MapOcclusion()
         self.grid: OccupancyGrid | None = None
-        self._caster: Any = None
-        if config.map.file is not None:  # the config's map wins over the recording's
-            from ..geometry.visibility import OcclusionTest, load_map
-
-            m = config.map
-            self._caster = load_map(m.file, kind=m.kind, floor=m.floor, ceiling=m.ceiling)
-            self.occlusion.test = OcclusionTest(self._caster, unknown_occludes=m.unknown_occludes)
+        self._caster: Any = caster_for(config, None)  # the config's map wins over the recording's
+        self.occlusion.test = occlusion_of(config, self._caster)
         self.streams: dict[str, CameraStream] = {}
-        detectors = {}
+        self.sensors: dict[str, Sensor] = {}
         for name, cam in self.plan.active.items():
             fixed = None
             if cam.config.camera_file is not None:
@@ -523,7 +507,7 @@ class RecordingSource:
                 camera=fixed,
                 raycaster=lambda: self._caster,
             )
-            detectors[name] = detectors_for(config, cam.images, cam.config.detectors)
+            self.sensors[name] = Sensor(tuple(cam.images), cam.config.detectors)
         self.life: dict[str, SampleStream] = {}
         for kind, plan, section in (("co2", self.plan.co2, s.co2), ("audio", self.plan.audio,
                                                                      s.audio)):
@@ -536,15 +520,7 @@ class RecordingSource:
                     mic_positions=getattr(cfg, "mic_positions", None),
                     raycaster=lambda: self._caster,
                 )
-                detectors[name] = detectors_for(config, (kind,), cfg.detectors,
-                                                where=f"sensors.{kind}.{name}")
-        self.stage = DetectorStage(detectors, annotate=annotate)
-        used = {d.name for ds in detectors.values() for d in ds}
-        self.unused_detectors = {
-            n: list(d.needs()) for n, d in
-            ((d.name, d) for d in detectors_for(config, ("color", "depth", "thermal")))
-            if n not in used
-        }
+                self.sensors[name] = Sensor((kind,), cfg.detectors, where=f"sensors.{kind}.{name}")
         self._routes: dict[str, tuple[str, str, str]] = {}
         for cam in self.plan.active.values():
             for kind, topic in cam.images.items():
@@ -583,14 +559,8 @@ class RecordingSource:
         self.grid = grid
         if self.config.map.file is not None:
             return
-        from ..geometry.raycast import GridRayCaster
-        from ..geometry.visibility import OcclusionTest
-
-        m = self.config.map
-        floor = 0.0 if m.floor is None else m.floor
-        ceiling = 2.5 if m.ceiling is None else m.ceiling
-        self._caster = GridRayCaster(grid, floor=floor, ceiling=ceiling)
-        self.occlusion.test = OcclusionTest(self._caster, unknown_occludes=m.unknown_occludes)
+        self._caster = caster_for(self.config, grid)
+        self.occlusion.test = occlusion_of(self.config, self._caster)
 
     # ------------------------------------------------------------------ reading
     def __iter__(self) -> Iterator[Input]:
@@ -647,7 +617,7 @@ class RecordingSource:
                         )
                     self._set_map(grid)
                     self.counts["maps"] += 1
-                    yield Input(where, data={"map": grid})
+                    yield Input(where, events=(MapUpdate(grid),))
                 elif route in ("co2", "audio"):  # no header: the log time, the config's frame
                     if stamp is None:
                         stamp = log_ns * 1e-9
@@ -679,7 +649,7 @@ class RecordingSource:
             for life in self.life.values():
                 yield from self._frames(life.poll(now), tf_pending, start or now, total)
             if len(tf_pending) >= 100:  # no frame for a while: the sinks get the tf anyway
-                yield Input(logged, data={"tf": list(tf_pending)})
+                yield Input(logged, events=(Transforms(tf_pending),))
                 tf_pending.clear()
         for stream in self.streams.values():
             yield from self._frames(stream.poll(self.stamp or 0.0, final=True), tf_pending,
@@ -688,7 +658,7 @@ class RecordingSource:
             yield from self._frames(life.poll(self.stamp or 0.0, final=True), tf_pending,
                                     start or 0.0, total)
         if tf_pending:
-            yield Input(f"{self.recording.name}@end", data={"tf": list(tf_pending)})
+            yield Input(f"{self.recording.name}@end", events=(Transforms(tf_pending),))
         for stream in self.streams.values():
             for kind, n in stream.sync.unpaired.items():
                 self.counts[f"unpaired_{kind}"] += n
@@ -703,11 +673,8 @@ class RecordingSource:
                     yield item
                 continue
             frame = made.frame
-            data: dict[str, Any] = {
-                "stamp": float(frame.stamp),
-                "progress": (max(frame.stamp - start, 0.0), total, "s"),
-            }
+            events: list[Any] = [frame, Progress(max(frame.stamp - start, 0.0), total, "s")]
             if tf_pending:
-                data["tf"] = list(tf_pending)
+                events.append(Transforms(tf_pending))
                 tf_pending.clear()
-            yield from self.stage.process(made.where, frame, data)
+            yield Input(made.where, events=tuple(events), stamp=float(frame.stamp))

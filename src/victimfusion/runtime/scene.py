@@ -6,9 +6,9 @@ attaches an MCAP file to that context, and
 :class:`~victimfusion.runtime.foxglove_out.FoxgloveServer` a WebSocket server.
 The channels (topics):
 
-* ``/map`` (``foxglove.Grid``): when a map arrives (constructor, ``data["map"]``).
+* ``/map`` (``foxglove.Grid``): when a map arrives (constructor, a ``MapUpdate`` event).
 * ``/tf`` (``foxglove.FrameTransforms``): each batch (``map`` -> its sensor
-  frame, from the batch's sensor pose) and each ``data["tf"]``.
+  frame, from the batch's sensor pose) and each ``Transforms`` event.
 * ``/markers/tracks/<type>`` (``foxglove.SceneUpdate``): each fusion cycle,
   one topic per feature type.
 * ``/markers/objects/<type>`` (``foxglove.SceneUpdate``): each fusion cycle,
@@ -16,7 +16,7 @@ The channels (topics):
 * ``/markers/sensors`` (``foxglove.SceneUpdate``): each sensor's fields of
   view in its own frame (moved by ``/tf``), when a detector first appears.
 * ``/annotated/<detector>`` (``foxglove.CompressedImage``, JPEG or PNG):
-  each ``data["annotated"]``.
+  each ``Annotated`` event.
 * ``/objects`` (JSON with the ``victimfusion.Objects`` JSON schema,
   :class:`~victimfusion.documents.ObjectsDocument`): each fusion cycle, as
   objects.json.
@@ -51,6 +51,7 @@ from ..errors import MessageError, VictimFusionError
 from ..geometry.grid import OccupancyGrid
 from ..messages import FeatureBatch, ObjectSnapshot, TrackSnapshot
 from ..world import Update, WorldModel
+from .events import Annotated, MapUpdate, Transforms
 from .loop import Input, RunStats, Sink
 
 __all__ = [
@@ -204,8 +205,8 @@ class SceneSink(Sink):
     it in :meth:`close`.
 
     Args:
-        grid: A map to publish at the start (a run's map); a map in
-            ``data["map"]`` replaces it.
+        grid: A map to publish at the start (a run's map); a
+            ``MapUpdate`` event replaces it.
         image_format: ``jpeg`` (default) or ``png`` for the annotated images.
         map_frame: The world frame (REP-105 ``map``).
 
@@ -282,23 +283,23 @@ class SceneSink(Sink):
             self.publish_map(self.grid, world.stamp)
 
     def data(self, item: Input) -> None:
-        data = item.data
-        stamp = data.get("stamp")
-        stamp = float(stamp) if isinstance(stamp, (int, float)) else None
+        stamp = item.stamp
         sensor = batch_sensor(item)
         if stamp is None and sensor is not None:
             stamp = sensor[2]
-        if stamp is None and data.get("tf"):
-            stamps = [e[0] for e in data["tf"] if isinstance(e, tuple) and len(e) == 4]
-            stamp = max(stamps) if stamps else None
+        tf = item.event(Transforms)
+        if stamp is None and tf is not None:
+            stamp = tf.latest
         self._advance(stamp)
-        if "map" in data and isinstance(data["map"], OccupancyGrid):
-            self.grid = data["map"]
+        new_map = item.event(MapUpdate)
+        if new_map is not None and isinstance(new_map.grid, OccupancyGrid):
+            self.grid = new_map.grid
             self.publish_map(self.grid, stamp)
-        if data.get("tf"):
-            self.publish_tf(data["tf"])
-        if data.get("annotated"):
-            self.publish_images(data["annotated"], stamp, sensor)
+        if tf is not None and tf.entries:
+            self.publish_tf(list(tf.entries))
+        annotated = item.event(Annotated)
+        if annotated is not None and annotated.images:
+            self.publish_images(annotated.images, stamp, sensor)
 
     def update(self, item: Input | None, update: Update) -> None:
         self._advance(update.stamp)

@@ -23,12 +23,12 @@ from typing import Any
 import numpy as np
 
 from ..config import Config
-from ..detectors.run import build_detector
 from ..detectors.sample import AudioBlock, ScalarSample
-from ..errors import ConfigError, DetectorError, ScenarioError
-from ..geometry.transforms import Transform
+from ..errors import ConfigError, ScenarioError
 from ..messages import message_to_dict
-from .life_signs import LifeSensorSpec, mic_block, plume_ppm
+from ..runtime.pipeline import DetectorStage
+from .life_signs import mic_block, plume_ppm
+from .mount import mount_pose
 from .scenario import Scenario
 
 __all__ = ["LIFE_FEATURES", "add_life_ground_truth", "life_sign_batches", "life_sources"]
@@ -52,17 +52,6 @@ def life_sources(scenario: Scenario) -> list[dict[str, Any]]:
     return out
 
 
-def _pose(sensor: LifeSensorSpec, robot_pose: tuple[float, float, float]) -> Transform:
-    x, y, yaw = robot_pose
-    mx, my = sensor.mount
-    c, s = math.cos(yaw), math.sin(yaw)
-    yaw_s = yaw + math.radians(sensor.yaw_deg)
-    return Transform(
-        np.array([x + c * mx - s * my, y + s * mx + c * my, sensor.height]),
-        np.array([0.0, 0.0, math.sin(yaw_s / 2.0), math.cos(yaw_s / 2.0)]),
-    )
-
-
 def life_sign_batches(
     scenario: Scenario,
     config: Config,
@@ -80,23 +69,24 @@ def life_sign_batches(
     rng = np.random.default_rng([seed, 71])  # its own stream: the cameras' stay as they were
     sources = life_sources(scenario)
     ticks: list[tuple[float, int, int]] = []
-    detectors = {}
+    stages = {}
     for r, robot in enumerate(scenario.robots):
         for k, sensor in enumerate(robot.life_sensors):
             settings = {"type": sensor.detector_type, "name": sensor.name, **sensor.detector}
-            try:
-                det = build_detector(settings)
+            try:  # the scenario's own detector settings, built and run by the one stage
+                stage = DetectorStage.from_settings({sensor.name: [settings]})
             except ConfigError as exc:
                 raise ScenarioError(
                     f"{scenario.source}: robots.{r}.life_sensors.{k}.detector: {exc}"
                 ) from None
+            (det,) = stage.detectors[sensor.name]
             if det.settings.feature_type not in config.feature_types:
                 raise ScenarioError(
                     f"{scenario.source}: robots.{r}.life_sensors.{k}: feature type "
                     f"{det.settings.feature_type!r} is not in {config.source} (the default "
                     "profile has co2 and sound; the thesis profile has neither)"
                 )
-            detectors[(r, k)] = det
+            stages[(r, k)] = stage
             n = int(math.ceil(duration * sensor.rate_hz - 1e-9))
             ticks.extend((j / sensor.rate_hz, r, k) for j in range(n))
     ticks.sort()
@@ -105,8 +95,9 @@ def life_sign_batches(
     for stamp, r, k in ticks:
         sensor = scenario.robots[r].life_sensors[k]
         robot_pose = paths[r].pose(stamp)
-        pose = _pose(sensor, robot_pose)
-        det = detectors[(r, k)]
+        pose = mount_pose(sensor, robot_pose)
+        stage = stages[(r, k)]
+        (det,) = stage.detectors[sensor.name]
         sign = "co2" if sensor.kind == "co2" else "voice"
         mine = [s for s in sources if s["sign"] == sign]
         if sensor.kind == "co2":
@@ -128,12 +119,12 @@ def life_sign_batches(
             sample = AudioBlock(stamp=stamp, samples=audio, sample_rate_hz=sensor.sample_rate_hz,
                                 mic_positions=mics_body, sensor=sensor.name, pose=pose,
                                 raycaster=caster)
-        try:
-            batch = det.detect(sample)
-        except DetectorError as exc:  # the simulator made a bad sample: a bug, not input
-            raise ScenarioError(f"{scenario.source}: life sensor {sensor.name}: {exc}") from None
-        if batch is None:
+        found, errors = stage.detect(sample)
+        if errors:  # the simulator made a bad sample: a bug, not input
+            raise ScenarioError(f"{scenario.source}: life sensor {sensor.name}: {errors[0][1]}")
+        if not found:
             continue
+        batch = found[0].batch
         reach = det.settings.max_range_m
         in_range = [s for s in mine if np.linalg.norm(pose.position - s["position"]) <= reach]
         labels = [

@@ -24,7 +24,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from ..runtime.loop import Input, Sink
+from ..runtime import Input, Sink
 
 #: The highest speed of each kind of motion, m/s (a sprint; a fast crawl).
 MAX_SPEED = {"walking": 3.0, "crawling": 1.0}

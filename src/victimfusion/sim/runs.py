@@ -45,15 +45,16 @@ from ..geometry.visibility import OcclusionTest
 from ..output import save_map
 from ..runtime import (
     Input,
+    RunStats,
     Sink,
     atomic_write_json,
     atomic_write_text,
     jsonl_line,
     read_messages,
-    run,
+    read_result_set,
+    write_result_set,
 )
-from ..runtime.files import read_result_set, write_result_set
-from ..runtime.pacing import paced
+from ..runtime.pipeline import MapUpdate, Pipeline
 from ..world import Update, WorldModel
 from .motion import MovingRecorder
 from .scenario import Scenario
@@ -108,7 +109,7 @@ def run_scenario(
 
     Args:
         sinks: More sinks of the loop (an MCAP writer, a Foxglove server, ...);
-            the stream starts with the scenario's map as ``data["map"]``.
+            the stream starts with the scenario's map as a ``MapUpdate`` event.
         rate: Feed the loop at ``rate`` x stream time (1.0 = real time, for a
             live view); None is as fast as possible. Only the wall-clock time
             changes, never the result.
@@ -127,18 +128,13 @@ def run_scenario(
         should_stop=should_stop,
     )
     t1 = time.perf_counter()
-    wm = WorldModel(config, occlusion=OcclusionTest(make_caster(scenario, sim.grid)))
-    problems: list[str] = []
-    loop_sinks = [] if progress is None else [_Progress(progress, len(sim.messages))]
+    loop_sinks: list[Sink] = [] if progress is None else [_Progress(progress, len(sim.messages))]
     moving = None
     if any(o.motion is not None and o.motion.moves for o in scenario.objects):
         moving = MovingRecorder(sim.ground_truth["frames"])  # judged by trajectory (7.1)
         loop_sinks.append(moving)
-    loop_sinks.extend(sinks)
-    stats = run(scenario_source(scenario, sim.grid, simulator_inputs(sim), rate), wm,
-                loop_sinks, report=problems.append, should_stop=should_stop)
-    if problems:  # the simulator made a message the world model rejects: a bug, not input
-        raise VictimFusionError(f"simulated stream rejected: {problems[0]}")
+    wm, stats = world_run(scenario, sim.grid, simulator_inputs(sim), config,
+                          [*loop_sinks, *sinks], rate, should_stop, what="simulated")
     if stats.interrupted:
         sim = stopped_at(sim, stats.messages)
     tracks, objects = wm.tracks_document(), wm.objects_document()
@@ -194,14 +190,45 @@ def check_scenario_probabilities(scenario: Scenario, config: Config) -> None:
                         )
 
 
-def scenario_source(
-    scenario: Scenario, grid: OccupancyGrid, inputs: Iterable[Input], rate: float | None
-) -> Iterable[Input]:
-    """A simulated stream for the loop: the map first (for the sinks), then ``inputs``,
-    played at ``rate`` x real time (None: as fast as possible)."""
-    return paced(
-        itertools.chain([Input(f"{scenario.name} map", data={"map": grid})], inputs), rate
-    )
+def scenario_source(scenario: Scenario, grid: OccupancyGrid, inputs: Iterable[Input]
+                    ) -> Iterable[Input]:
+    """A simulated stream for the loop: the map first (for the sinks), then ``inputs``."""
+    return itertools.chain([Input(f"{scenario.name} map", events=(MapUpdate(grid),))], inputs)
+
+
+def world_run(
+    scenario: Scenario,
+    grid: OccupancyGrid,
+    inputs: Iterable[Input],
+    config: Config,
+    sinks: Sequence[Sink],
+    rate: float | None,
+    should_stop: Callable[[], bool] | None,
+    what: str,
+    warnings_reject: bool = True,
+) -> tuple[WorldModel, RunStats]:
+    """The world-model half of a simulated run (both simulators): the scenario's map first,
+    then ``inputs`` at ``rate``, into a world model with the map's occlusion test (4.3).
+
+    Args:
+        what: How the stream is named in the error (``simulated``, ``rendered``).
+        warnings_reject: A warning of the world model is a rejection too (the
+            feature-level simulator makes exact messages); else only a skipped input.
+
+    Raises:
+        VictimFusionError: the world model rejected a message of the stream (a bug, not
+            input: the simulator made it).
+    """
+    world = WorldModel(config, occlusion=OcclusionTest(make_caster(scenario, grid)))
+    problems: list[str] = []
+    pipeline = Pipeline.for_stream(scenario_source(scenario, grid, inputs), world=world,
+                                   sinks=list(sinks), rate=rate, report=problems.append,
+                                   should_stop=should_stop)
+    stats = pipeline.run()
+    rejected = problems if warnings_reject else [p for p in problems if ": skipped:" in p]
+    if rejected:
+        raise VictimFusionError(f"{what} stream rejected: {rejected[0]}")
+    return world, stats
 
 
 def simulator_inputs(sim: SimResult) -> Iterator[Input]:
@@ -225,16 +252,16 @@ class _Progress(Sink):
 
 def replay_config(config: Config, scenario: Scenario) -> dict[str, Any]:
     """The config document of a run folder: ``config`` with the saved map as ``map``."""
-    data = config.model_dump(mode="json")
-    data["inherit"] = False
-    data["map"] = {
+    document = config.model_dump(mode="json")
+    document["inherit"] = False
+    document["map"] = {
         "file": "map.yaml",
         "kind": "grid",
         "floor": scenario.map.floor,
         "ceiling": scenario.map.ceiling,
         "unknown_occludes": False,
     }
-    return data
+    return document
 
 
 def write_run(run: RunOutput, out_dir: Path) -> dict[str, Path]:

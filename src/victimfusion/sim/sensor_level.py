@@ -8,17 +8,17 @@ the frames, so the detection rates, the noise and the objects of chapter 6
 come out of the detectors themselves:
 
     sim = SensorLevelSim(scenario, config)
-    stats = run(sim.inputs(), world, sinks)   # victimfusion.runtime.run
+    for item in sim.inputs(): ...             # runtime Inputs, one per FeatureBatch
     sim.ground_truth                          # objects, decoys, per-frame labels
 
 :meth:`SensorLevelSim.inputs` is a source of runtime Inputs: one per
-FeatureBatch (with ``tf`` and ``progress`` data on the first of a tick).
-Detectors run per frame through :func:`~victimfusion.detectors.run.run_detections`
-(they apply their own ``frame_rate`` and camera-motion gate), one set of
-detector instances per sensor, restricted to the sensor's ``detectors``.
-The rendering (:meth:`SensorLevelSim.render_frame`) and the detection are
-separate steps, so a shared detector stage of the runtime (the one a bag
-replay uses) can take the frames instead of ``run_detections``.
+FeatureBatch (with ``Transforms`` and ``Progress`` events on the first of a
+tick). The frames go through the runtime's one
+:class:`~victimfusion.runtime.detect_stage.DetectorStage` (the stage a bag
+replay uses; the detectors apply their own ``frame_rate`` and camera-motion
+gate), with one set of detector instances per sensor: the config's detectors
+of the sensor's feature types (``detectors``). The stage's detections, blobs
+included, also give the ground-truth labels.
 
 Ground truth per frame (for eq. 6.1-6.4): a true feature is *visible* when
 its centre projects into the image, lies within the sensor's range, faces
@@ -40,19 +40,19 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from ..config import Config, load_config
 from ..detectors.base import Detection, Detector
 from ..detectors.frame import Frame
-from ..detectors.run import build_detectors, run_detections
-from ..errors import GeometryError, ScenarioError
+from ..errors import DetectorError, GeometryError, ScenarioError
 from ..geometry.camera import PinholeCamera
 from ..geometry.grid import OccupancyGrid
 from ..geometry.transforms import OPTICAL_TO_BODY, Transform
 from ..messages import message_to_dict
 from ..runtime import Input
+from ..runtime.pipeline import DetectorStage, Progress, Sensor, Transforms
 from .arena import Arena, Thing, TruthFeature
+from .mount import mount_pose
 from .render import THERMAL, VISIBLE, Hits, PackedScene, render
 from .scenario import Scenario, SensorSpec, WallSpec
 from .sensors import color_image, depth_image, depth_noise_function, thermal_image
@@ -101,15 +101,7 @@ def sensor_camera(sensor: SensorSpec, base_dir: str | Path, source: str) -> Pinh
 
 def sensor_pose(sensor: SensorSpec, pose: tuple[float, float, float]) -> Transform:
     """The camera body frame in ``map`` at robot pose (x, y, yaw): mount, height, yaw, pitch."""
-    x, y, yaw = pose
-    mx, my = sensor.mount
-    c, s = math.cos(yaw), math.sin(yaw)
-    rot = Rotation.from_euler(
-        "ZY", [yaw + math.radians(sensor.yaw_deg), math.radians(sensor.pitch_deg)]
-    )
-    return Transform(
-        np.array([x + c * mx - s * my, y + s * mx + c * my, sensor.height]), rot.as_quat()
-    )
+    return mount_pose(sensor, pose)
 
 
 def sensor_grid(scenario: Scenario, arena: Arena) -> OccupancyGrid:
@@ -190,16 +182,14 @@ class SensorLevelSim:
             PackedScene.pack(self.arena.surfaces(0.0)) if self.arena.is_static else None
         )
         self.cameras: dict[str, PinholeCamera] = {}
-        self.detectors: dict[str, list[Detector]] = {}
+        sensors: dict[str, Sensor] = {}
         self.noise: dict[str, tuple[Callable[..., np.ndarray], dict[str, Any]]] = {}
         for r, robot in enumerate(scenario.robots):
             for k, sensor in enumerate(robot.sensors):
                 self.cameras[sensor.name] = sensor_camera(sensor, scenario.base_dir,
                                                           scenario.source)
-                built = build_detectors(self.config.detectors, self.config.source)
-                self.detectors[sensor.name] = [
-                    d for d in built if d.settings.feature_type in sensor.detectors
-                ]
+                kinds = ("thermal",) if sensor.image_kind == "thermal" else ("color", "depth")
+                sensors[sensor.name] = Sensor(kinds, feature_types=tuple(sensor.detectors))
                 params = dict(sensor.depth_noise)
                 model = str(params.pop("model", "kinect"))
                 if model in ("kinect", "stereo"):  # shadow bands scale with the focal length
@@ -208,6 +198,7 @@ class SensorLevelSim:
                     depth_noise_function(model, f"robots.{r}.sensors.{k}.depth_noise.model"),
                     params,
                 )
+        self.stage = DetectorStage.from_config(self.config, sensors)
         self.messages: list[dict[str, Any]] = []
         self.frames: list[dict[str, Any]] = []
         self.render_seconds = 0.0
@@ -216,6 +207,11 @@ class SensorLevelSim:
         self._n_clutter = 0
         self._types = self._feature_types()
         self._life_features: dict[str, tuple[str, dict[str, Any]]] = {}
+
+    @property
+    def detectors(self) -> dict[str, list[Detector]]:
+        """The detector instances of each sensor (the stage's)."""
+        return self.stage.detectors  # type: ignore[return-value]
 
     # ---------------------------------------------------------------- rendering
     def ticks(self) -> list[tuple[float, int, int]]:
@@ -310,24 +306,27 @@ class SensorLevelSim:
             t0 = time.perf_counter()
             rendered = self.render_frame(stamp, r, s)
             t1 = time.perf_counter()
-            detections = run_detections(self.detectors[rendered.sensor.name], rendered.frame)
+            detections, errors = self.stage.detect(rendered.frame)
             self.detect_seconds += time.perf_counter() - t1
+            if errors:  # the renderer made a frame a detector cannot take: a bug
+                raise DetectorError(f"{name}@{stamp:.3f}s {errors[0][0]}: {errors[0][1]}")
             self.render_seconds += t1 - t0
             self.n_rendered += 1
             if self.on_frame is not None:
                 self.on_frame(rendered)
-            data = {
-                "tf": [(float(stamp), "map", rendered.sensor.name, rendered.frame.pose)],
-                "progress": (float(stamp), float(self.duration), "s simulated"),
-            }
+            events = (
+                Transforms([(float(stamp), "map", rendered.sensor.name, rendered.frame.pose)]),
+                Progress(float(stamp), float(self.duration), "s simulated"),
+            )
             lines = self._record(stamp, rendered, detections)
             if not detections:
-                yield Input(f"{name}@{stamp:.3f}s {rendered.sensor.name}", data=data)
+                yield Input(f"{name}@{stamp:.3f}s {rendered.sensor.name}", events=events,
+                            stamp=float(stamp))
             for k, (det, line) in enumerate(zip(detections, lines, strict=True)):
                 yield Input(
                     f"{name}@{stamp:.3f}s {det.detector}",
                     message=self.messages[line],
-                    data=data if k == 0 else {},
+                    events=events if k == 0 else (),
                 )
         for _, message, frame in life[k_life:]:
             frame["line"] = len(self.messages)

@@ -18,12 +18,11 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from ..config import Config, load_config
-from ..errors import VictimFusionError
 from ..evaluation import evaluate_run
-from ..geometry.visibility import OcclusionTest
-from ..runtime import Input, Sink, run
-from ..world import Update, WorldModel
-from .runs import RunOutput, scenario_source, stopped_at
+from ..runtime import Input, Sink
+from ..runtime.pipeline import Progress
+from ..world import Update
+from .runs import RunOutput, stopped_at, world_run
 from .scenario import Scenario
 from .sensor_level import SensorLevelSim
 
@@ -36,11 +35,11 @@ class _Progress(Sink):
         self.n = 0
 
     def data(self, item: Input) -> None:
-        done = item.data.get("progress")
+        done = item.event(Progress)
         if done is not None:
             self.n += 1
             if self.n % 10 == 0:
-                self.progress("simulation", done[0], done[1] or 0.0)
+                self.progress("simulation", done.done, done.total or 0.0)
 
     def update(self, item: Input | None, update: Update) -> None:
         return None
@@ -73,7 +72,7 @@ def run_sensor_scenario(
             ``victimfusion[ros]``).
         backend: ``numpy`` or ``numba`` ray casting; None: numba if installed.
         sinks: More sinks of the loop (MCAP writer, Foxglove server, ...); the
-            stream starts with the arena's map as ``data["map"]``.
+            stream starts with the arena's map as a ``MapUpdate`` event.
         rate: Feed the loop at ``rate`` x stream time (None: as fast as possible).
         should_stop: Polled after each input (a signal): True ends the run
             there, with the stream up to the last message the world model took.
@@ -94,22 +93,16 @@ def run_sensor_scenario(
         writer = RenderedBagWriter(bag_dir)
     sim = SensorLevelSim(scenario, config, seed=seed, backend=backend,
                          on_frame=None if writer is None else writer.write)
-    world = WorldModel(config, occlusion=OcclusionTest(sim.caster))
-    problems: list[str] = []
     loop_sinks: list[Sink] = [] if progress is None else [_Progress(progress)]
-    loop_sinks.extend(sinks)
-    source = scenario_source(scenario, sim.grid, sim.inputs(), rate)
     t0 = time.perf_counter()
     try:
-        stats = run(source, world, loop_sinks, report=problems.append,
-                    should_stop=should_stop)
+        world, stats = world_run(scenario, sim.grid, sim.inputs(), config,
+                                 [*loop_sinks, *sinks], rate, should_stop, what="rendered",
+                                 warnings_reject=False)
     finally:
         if writer is not None:
             writer.close()
     elapsed = time.perf_counter() - t0
-    rejected = [p for p in problems if ": skipped:" in p]
-    if rejected:
-        raise VictimFusionError(f"rendered stream rejected: {rejected[0]}")
     tracks, objects = world.tracks_document(), world.objects_document()
     result = sim.result()
     if stats.interrupted:

@@ -36,6 +36,7 @@ from ..geometry.grid import OccupancyGrid
 from ..geometry.raycast import GridRayCaster
 from ..messages import FeatureBatch, FrustumFov, SensorView, message_to_dict
 from .motion import ObjectPath
+from .mount import mount_frame
 from .scenario import Scenario, SensorSpec
 from .world import RobotPath, build_grid
 
@@ -210,14 +211,11 @@ def true_features(
 
 
 def _sensor_view(sensor: SensorSpec, pose: tuple[float, float, float]) -> SensorView:
-    x, y, yaw = pose
-    mx, my = sensor.mount
-    c, s = math.cos(yaw), math.sin(yaw)
-    yaw_s = yaw + math.radians(sensor.yaw_deg)
+    position, orientation = mount_frame(sensor, pose)
     return SensorView(
         frame=sensor.name,
-        position=(x + c * mx - s * my, y + s * mx + c * my, sensor.height),
-        orientation=(0.0, 0.0, math.sin(yaw_s / 2.0), math.cos(yaw_s / 2.0)),
+        position=position,
+        orientation=orientation,
         fov=FrustumFov(
             h_fov_deg=sensor.view_angle_deg,
             v_fov_deg=sensor.v_fov_deg,
