@@ -61,7 +61,11 @@ def rendered(tmp_path_factory):
     """The sensor-level run, its bag, and the config a replay of the bag needs."""
     tmp = tmp_path_factory.mktemp("doors")
     run_dir, bag = tmp / "run", tmp / "bag"
-    proc = _cli("run", str(MINI), "--sensor-level", "--out", str(run_dir), "--write-bag",
+    scenario = yaml.safe_load(MINI.read_text())
+    scenario["duration"] = 1.0  # 2 Kinect and 4 thermal frames: the person is found already
+    short = tmp / "sensor-mini-1s.yaml"
+    short.write_text(yaml.safe_dump(scenario, sort_keys=False))
+    proc = _cli("run", str(short), "--sensor-level", "--out", str(run_dir), "--write-bag",
                 str(bag), "--no-mcap", "-q")
     assert proc.returncode == 0, proc.stderr
     # the run's own config (standing alone, its map the scenario's world) + the bag's topics
@@ -105,5 +109,5 @@ def test_the_three_process_graph_gives_the_objects_of_the_rendered_run(rendered,
                           "--wait-for", "detectors", "--wait-for", "world", log="sensors")
         assert sensors.wait(timeout=120) == 0, g.log("sensors")
         assert world.wait(timeout=120) == 0, g.log("world")
-    assert "24 messages, 0 skipped" in g.log("world"), g.log("world")
+    assert "12 messages, 0 skipped" in g.log("world"), g.log("world")
     assert (out / "objects.json").read_bytes() == (run_dir / "objects.json").read_bytes()
