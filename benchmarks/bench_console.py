@@ -145,18 +145,17 @@ def child(mode: str, minutes: float, run_dir: str) -> None:
 def resume_seconds(run_dir: Path) -> tuple[float, int, int]:
     """What a resume does: load the latest snapshot, replay the journal after it."""
     from victimfusion.config import load_config
-    from victimfusion.console.export import config_from_meta
     from victimfusion.console.state import ConsoleState
     from victimfusion.runtime import run
     from victimfusion.runtime.journal import (
         journal_inputs,
         latest_snapshot,
-        read_meta,
         restore_world,
     )
+    from victimfusion.runtime.pipeline import run_config
     from victimfusion.world import WorldModel
 
-    cfg = config_from_meta(read_meta(run_dir), run_dir)
+    cfg = run_config(run_dir)
     world = WorldModel.from_config(cfg)
     state = ConsoleState(load_config())
     t0 = time.perf_counter()
@@ -171,12 +170,12 @@ def resume_seconds(run_dir: Path) -> tuple[float, int, int]:
 
 
 def replay_seconds(run_dir: Path) -> tuple[float, int]:
-    from victimfusion.console.export import config_from_meta
     from victimfusion.runtime import run
-    from victimfusion.runtime.journal import journal_inputs, read_meta
+    from victimfusion.runtime.journal import journal_inputs
+    from victimfusion.runtime.pipeline import run_config
     from victimfusion.world import WorldModel
 
-    cfg = config_from_meta(read_meta(run_dir), run_dir)
+    cfg = run_config(run_dir)
     world = WorldModel.from_config(cfg)
     t0 = time.perf_counter()
     stats = run(journal_inputs(run_dir), world, [])
