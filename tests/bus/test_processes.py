@@ -99,9 +99,16 @@ def graph(tmp: Path, config: str = ""):
 _wait = wait_until
 
 
+# Nothing is lost however slow the machine: the world model waits for a frame's features
+# (frame_timeout_s) and does not take a busy detector node for a dead one (stale_after_s).
+# With the defaults (10 s, 2 s) a detector node 10 s behind on a loaded machine has its
+# frames released without their features ("155 of 208 messages").
+PATIENT = "bus:\n  image_queue: 500\n  frame_timeout_s: 600\n  stale_after_s: 60\n"
+
+
 def test_three_processes_give_the_objects_of_the_in_process_replay(bag, reference, tmp_path):
     out = tmp_path / "world"
-    with graph(tmp_path, "bus:\n  image_queue: 500\n") as g:
+    with graph(tmp_path, PATIENT) as g:
         world = g.start(0, "node", "world", "--until-end", "--out", str(out), log="world")
         g.start(1, "node", "detectors", log="detectors")
         sensors = g.start(2, "node", "sensors", "--recording", str(bag), "--rate", "2",
@@ -152,9 +159,16 @@ def test_a_killed_detector_process_stops_only_its_features_and_nothing_is_lost(
             assert world.poll() is None  # the world model keeps running
             before = world_line()["counts"]["batches_in"]
             g.start(3, "node", "detectors", log="detectors-2")
+            assert sensors.wait(timeout=120) == 0, g.log("sensors")
+            # the recording may be over before a restarted Python is up (a loaded machine):
+            # a second play, once the restarted node is heard, always reaches it
+            _wait(lambda: board.live("detectors"), 60, "the restarted detectors")
+            sensors = g.start(2, "node", "sensors", "--recording", str(bag), "--rate", "2",
+                              "--wait-for", "detectors", "--wait-for", "world",
+                              log="sensors-2")
             _wait(lambda: world_line().get("counts", {}).get("batches_in", 0) > before, 60,
                   "features from the restarted detectors")
-            assert sensors.wait(timeout=120) == 0, g.log("sensors")
+            assert sensors.wait(timeout=120) == 0, g.log("sensors-2")
             _wait(lambda: world_line().get("waiting_frames", 1) == 0, 30, "the last frames")
             counts = world_line()["counts"]
             assert counts.get("frames_skipped_stale", 0) > 0  # the gap, in the status
@@ -232,7 +246,7 @@ def test_two_robots_into_one_world_model_give_each_victim_once(bag, tmp_path):
     from tests.runtime.bagdata import FACE_CENTRE
 
     out = tmp_path / "world"
-    with graph(tmp_path, "bus:\n  image_queue: 500\n") as g:
+    with graph(tmp_path, PATIENT) as g:
         world = g.start(0, "node", "world", "--robots", "alpha,bravo", "--until-end",
                         "--out", str(out), log="world")
         for slot, robot in ((1, "alpha"), (2, "bravo")):

@@ -27,11 +27,22 @@ ROS 2 MCAP: jpeg CompressedImage + compressedDepth png + mono16.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import cv2
 import numpy as np
+
+from victimfusion.sim.bag import LATCHED_TOPICS, latched_qos
+
+# the publishing node of each topic, as a ROS 1 bag's connection header names it (callerid)
+CALLERIDS = {
+    "color": "/camera/camera_nodelet_manager", "depth": "/camera/camera_nodelet_manager",
+    "info": "/camera/camera_nodelet_manager", "thermal": "/thermal_camera",
+    "thermal_info": "/thermal_camera", "tf": "/robot_pose_publisher",
+    "tf_static": "/robot_state_publisher", "map": "/map_server",
+}
 
 T0 = 1_700_000_000.0  # stamps as on a robot: seconds since the epoch
 WALL_Y = 1.5  # the wall's plane in map (y)
@@ -326,6 +337,7 @@ def write_recording(
     duration_s: float | None = None,
     log_offset_s: float = 0.0,
     thermal_rate_hz: float | None = None,
+    mutate: Callable[[str, int, object], object] | None = None,
 ) -> Truth:
     """Write one synthetic recording.
 
@@ -340,6 +352,8 @@ def write_recording(
             whose clock differs from the robot's, or sim time).
         thermal_rate_hz: The thermal camera's own rate; None: one thermal frame
             20 ms after each RGB-D frame (RATE_HZ).
+        mutate: ``mutate(key, n, message)`` -> the message written instead (a broken
+            one); ``key`` is ``color``, ``info``, ``tf``, ... and ``n`` counts its messages.
 
     Returns:
         Where things are and what was written.
@@ -385,7 +399,12 @@ def write_recording(
     rng = np.random.default_rng(3)
     events: list[tuple[int, str, object]] = []  # (log ns, key, message)
 
+    seen: dict[str, int] = {}
+
     def at(stamp: float, key: str, message: object, offset_ns: int = 0) -> None:
+        if mutate is not None:
+            seen[key] = seen.get(key, -1) + 1
+            message = mutate(key, seen[key], message)
         events.append((round((stamp + log_offset_s) * 1e9) + offset_ns, key, message))
 
     yaw90 = _quat_yaw(math.pi / 2)
@@ -450,9 +469,10 @@ def write_recording(
         from rosbags.rosbag1 import Writer as Writer1
 
         path.unlink(missing_ok=True)
-        with Writer1(path) as writer:
-            conns = {k: writer.add_connection(topics[k], ctypes[k], typestore=store)
-                     for k in ctypes}
+        with Writer1(path) as writer:  # the connection headers `rosbag record` writes
+            conns = {k: writer.add_connection(
+                topics[k], ctypes[k], typestore=store, callerid=CALLERIDS[k],
+                latching=int(topics[k] in LATCHED_TOPICS)) for k in ctypes}
             for ns, key, msg in events:
                 writer.write(conns[key], ns, store.serialize_ros1(msg, ctypes[key]))
     else:
@@ -461,8 +481,11 @@ def write_recording(
 
         plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
         with Writer2(path, version=9, storage_plugin=plugin) as writer:
-            conns = {k: writer.add_connection(topics[k], ctypes[k], typestore=store)
-                     for k in ctypes}
+            conns = {k: writer.add_connection(
+                topics[k], ctypes[k], typestore=store,
+                offered_qos_profiles=latched_qos(LATCHED_TOPICS[topics[k]])
+                if topics[k] in LATCHED_TOPICS else ())
+                for k in ctypes}
             for ns, key, msg in events:
                 writer.write(conns[key], ns, store.serialize_cdr(msg, ctypes[key]))
     return Truth(frames=n_frames, topics=topics)

@@ -52,7 +52,9 @@ def _victim_line(evaluation: dict[str, Any]) -> str:
         f"[bold]{v['false_victims']} false victims[/]{f' ({false})' if false else ''}, "
         f"[bold]{v['missed_detectable_victims']} missed detectable victims[/]"
         f" ({v['missed_victims']} missed{': ' + missed if missed else ''}), "
-        f"{v['duplicate_victims']} duplicates; {v['found_victims']}/{v['true_victims']} found "
+        f"{v['duplicate_victims']} duplicates; {v['found_victims']}/{v['true_victims']} found; "
+        f"{v.get('possible_victims', 0)} possible victims beside the victims "
+        f"({v.get('false_possible_victims', 0)} at no victim) "
         f"(profile {evaluation.get('profile')})"
     )
 
@@ -194,6 +196,8 @@ def run_command(
             if phase not in tasks:
                 name = f"{phase} ({sc.name})" if phase == "simulation" else phase
                 tasks[phase] = bar.add_task(name, total=max(total, 1e-9), done="")
+                if not err.is_terminal and not quiet:  # a log has no bar: say each phase
+                    err.print(f"{name}: under way", markup=False, highlight=False)
             unit = "s simulated" if phase == "simulation" else "batches"
             bar.update(
                 tasks[phase],
@@ -255,14 +259,30 @@ def generate_command(
     out_file: Path | None = typer.Option(
         None, "--out", "-o", help="Scenario YAML to write (default: print it)."
     ),
+    site: bool = typer.Option(
+        False,
+        "--site",
+        help="A site of unseen kind instead (sim/sites.py: rubble, rooms, held-out corridors; "
+        "silent, calling, trapped, crawling, child victims; hot decoys; two robots). "
+        "Seeds from 1000 on are held out of tuning.",
+    ),
 ) -> None:
     """Generate a random arena (rooms, victims, holes, QR sheets, decoys) as a scenario."""
     from ..sim.generate import generate_mapping
 
-    text = (
-        f"# victimfusion sim generate --seed {seed}\n"
-        + yaml.safe_dump(generate_mapping(seed), sort_keys=False, width=100)
-    )
+    if site:
+        from ..sim.sites import site_mapping
+
+        mapping = site_mapping(seed)
+        family, held_out = mapping.pop("family"), mapping.pop("held_out")
+        head = (
+            f"# victimfusion sim generate --site --seed {seed}: family {family}"
+            f"{' (held out)' if held_out else ''}; needs the default profile\n"
+        )
+    else:
+        mapping = generate_mapping(seed)
+        head = f"# victimfusion sim generate --seed {seed}\n"
+    text = head + yaml.safe_dump(mapping, sort_keys=False, width=100)
     if out_file is None:
         typer.echo(text, nl=False)
         return
