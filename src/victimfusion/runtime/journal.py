@@ -24,7 +24,7 @@ Damage: every entry carries the CRC-32 of its message; :func:`check_journal`
 checksum, a message that is not a JSON object, a missing entry, a page SQLite
 cannot read) with the last good one (:class:`DamagedJournalError`), and
 :func:`keep_good_entries` (``--resume-to-last-good``) keeps the good entries
-and every later decision that still reads. :func:`read_meta` names a meta key
+and every later decision that still reads. :func:`stored_meta` names a meta key
 of the wrong type.
 
 Snapshots: replaying an hour-long mission takes minutes (``benchmarks/
@@ -73,7 +73,7 @@ __all__ = [
     "Snapshots",
     "journal_inputs",
     "latest_snapshot",
-    "read_meta",
+    "stored_meta",
     "restore_world",
     "resume_position",
     "usable_snapshot",
@@ -177,8 +177,9 @@ def _open_existing(run_dir: str | Path) -> tuple[Path, sqlite3.Connection]:
     return path, db
 
 
-def read_meta(run_dir: str | Path) -> dict[str, Any]:
-    """The ``meta`` the run was started with (source, rate, config, ...).
+def stored_meta(run_dir: str | Path) -> dict[str, Any]:
+    """The ``meta`` document the run was started with (source, rate, config, ...), as
+    stored; :func:`victimfusion.runtime.pipeline.read_meta` reads it in its one shape.
 
     Raises:
         JournalError: no journal, or not one.
@@ -327,7 +328,7 @@ def check_journal(run_dir: str | Path, report: Callable[[str], None] | None = No
             f"{WAL_FILE} is missing: the entries and decisions after its last checkpoint "
             f"are lost. If the run folder was copied, copy {WAL_FILE} with it"
         )
-    read_meta(run_dir)
+    stored_meta(run_dir)
     path, db = _open_existing(run_dir)
     try:
         return sum(1 for _ in _entries(path, db))
@@ -358,7 +359,7 @@ def keep_good_entries(run_dir: str | Path) -> tuple[int, int, Path | None]:
         return check_journal(folder), 0, None
     except DamagedJournalError as exc:
         last_good = exc.last_good
-    meta = read_meta(folder)
+    meta = stored_meta(folder)
     backup = folder / f"journal.damaged-{time.strftime('%Y%m%dT%H%M%S')}.sqlite"
     for suffix in ("", "-wal", "-shm"):
         old = folder / (JOURNAL_FILE + suffix)

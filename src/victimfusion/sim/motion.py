@@ -24,7 +24,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from ..runtime.loop import Input, Sink
+from ..runtime import Input, Sink
 from ..settings.types import Number
 
 #: The highest speed of each kind of motion, m/s (a sprint; a fast crawl).
