@@ -29,16 +29,22 @@ The result is a config fragment (YAML) to merge onto a profile.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from .classify import EvidenceClassifier, classifier
 from .config import Config, config_from_mapping, load_config
 from .errors import VictimFusionError
 from .evaluation import match_objects
+from .ids import id_type
+from .runtime import read_messages
+from .sim.runs import read_document
 from .world import WorldModel
+
+#: The classification method learn fits (its presences, priors and bands).
+EVIDENCE = EvidenceClassifier.name
 
 __all__ = ["learn_rates"]
 
@@ -71,15 +77,13 @@ def _run_evidence(run_dir: Path, base: Config) -> list[tuple[str, dict[str, tupl
     if (run_dir / "config.yaml").is_file():
         run_cfg = load_config(run_dir / "config.yaml")
         data = run_cfg.model_dump(mode="json")
-        data["classify"] = {**data.get("classify", {}), "method": "evidence"}
+        data["classify"] = {**data.get("classify", {}), "method": EVIDENCE}
         config = config_from_mapping(data, str(run_dir / "config.yaml"))
     wm = WorldModel.from_config(config)
-    with (run_dir / "features.jsonl").open(encoding="utf-8") as fh:
-        for line in fh:
-            if line.strip():
-                wm.handle(json.loads(line))
+    for message in read_messages(run_dir / "features.jsonl"):
+        wm.handle(message)
     objects = [o.to_dict() for o in wm.objects()]
-    truth = json.loads((run_dir / "ground_truth.json").read_text("utf-8"))
+    truth = read_document(run_dir / "ground_truth.json", ("objects",))
     truth.setdefault("frames", [])
     for i, obj in enumerate(truth["objects"]):
         obj.setdefault("index", i)
@@ -98,14 +102,14 @@ def _run_evidence(run_dir: Path, base: Config) -> list[tuple[str, dict[str, tupl
 def _run_config(run_dir: Path, base: Config) -> Config:
     """The run's own config (its ``config.yaml``) with the evidence method, else ``base``."""
     if not (run_dir / "config.yaml").is_file():
-        if base.classify.method == "evidence":
+        if classifier(base).counts_evidence:
             return base
         data = base.model_dump(mode="json")
-        data["classify"] = {**data.get("classify", {}), "method": "evidence"}
+        data["classify"] = {**data.get("classify", {}), "method": EVIDENCE}
         return config_from_mapping(data, base.source)
     run_cfg = load_config(run_dir / "config.yaml")
     data = run_cfg.model_dump(mode="json")
-    data["classify"] = {**data.get("classify", {}), "method": "evidence"}
+    data["classify"] = {**data.get("classify", {}), "method": EVIDENCE}
     return config_from_mapping(data, str(run_dir / "config.yaml"))
 
 
@@ -123,7 +127,7 @@ def _operator_evidence(
     if has_journal:
         messages = (item.message for item in journal_inputs(run_dir))
     else:
-        messages = _jsonl_messages(run_dir / "features.jsonl")
+        messages = read_messages(run_dir / "features.jsonl")
     for message in messages:
         if isinstance(message, dict) and "verification" in message:
             n_verifications += 1
@@ -131,11 +135,11 @@ def _operator_evidence(
     wm.flush()
     out = []
     for obj in wm.objects():
-        kinds = {t.rpartition("/")[0] for t in obj.tracks} & set(labels)
+        kinds = {id_type(t) for t in obj.tracks} & set(labels)
         if len(kinds) != 1:
             continue
         (kind,) = kinds
-        own = [t for t in obj.tracks if t.rpartition("/")[0] not in labels]
+        own = [t for t in obj.tracks if id_type(t) not in labels]
         if not own:
             continue  # a verification at a place where nothing was detected
         evidence = wm.object_evidence(own)
@@ -152,13 +156,6 @@ def _operator_evidence(
             f"({' / '.join(labels)}) in it; learn needs labelled runs"
         )
     return out
-
-
-def _jsonl_messages(path: Path):
-    with path.open(encoding="utf-8") as fh:
-        for line in fh:
-            if line.strip():
-                yield json.loads(line)
 
 
 def learn_rates(run_dirs: Sequence[Path], config: Config | None = None,

@@ -29,7 +29,7 @@ from victimfusion.runtime.journal import (
     check_journal,
     journal_inputs,
     keep_good_entries,
-    read_meta,
+    stored_meta,
     verification_records,
 )
 from victimfusion.runtime.loop import Input, run
@@ -213,7 +213,7 @@ def test_a_damaged_entry_is_named_with_the_last_good_one_and_the_rest_can_resume
     replayed = WorldModel()
     run(journal_inputs(tmp_path), replayed, [])
     assert any(t.id == "verified_victim/1" for t in replayed.tracks())  # the decision kept
-    assert read_meta(tmp_path)["source"] == {"kind": "jsonl", "path": "x"}
+    assert stored_meta(tmp_path)["source"] == {"kind": "jsonl", "path": "x"}
 
 
 @pytest.mark.parametrize(("how", "match"), [
@@ -224,7 +224,7 @@ def test_a_damaged_meta_is_a_named_journal_error(tmp_path, how, match):
     _journal_run(tmp_path)
     _damage(tmp_path, how)
     with pytest.raises(JournalError, match=match):
-        read_meta(tmp_path)
+        stored_meta(tmp_path)
     with pytest.raises(JournalError, match=match):
         keep_good_entries(tmp_path)  # no resume without the meta
 

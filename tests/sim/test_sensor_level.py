@@ -262,11 +262,12 @@ def test_run_sensor_level_end_to_end_with_a_bag(tmp_path):
     assert replayed.returncode == 0, replayed.stderr
     assert re.search(r"\b4 rgbd, 8 thermal frames\b", replayed.stdout), replayed.stdout
     from victimfusion import load_config
+    from victimfusion.runtime.events import Progress
     from victimfusion.runtime.recording import Recording, RecordingSource
 
     with Recording(bag) as rec:
-        done = [item.data["progress"][0] for item in RecordingSource(rec, load_config())
-                if "progress" in item.data]
+        done = [p.done for item in RecordingSource(rec, load_config())
+                if (p := item.event(Progress)) is not None]
     assert done[0] < 0.5 and done == sorted(done) and done[-1] > 1.0
 
 

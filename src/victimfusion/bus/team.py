@@ -61,6 +61,7 @@ from ..config import Config
 from ..errors import MessageError, VictimFusionError
 from ..fusion.hypothesis import FusionTrack, Hypothesis
 from ..fusion.objects import track_weight
+from ..ids import TrackId
 from ..messages import ObjectSnapshot
 from ..runtime.merge import decision_reply
 from ..world import WorldModel
@@ -179,7 +180,7 @@ class TeamModel(WorldModel):
     """
 
     def __init__(self, config: Config) -> None:
-        from ..runtime.recording import MapOcclusion
+        from ..runtime.maps import MapOcclusion
 
         super().__init__(config, occlusion=MapOcclusion())  # no map: no occlusion
         self.robot_classes = self._evidence is not None
@@ -366,9 +367,9 @@ class TeamNode:
                     "action": "delete", "id": gone}}),
                 Update(update.stamp, "verification_delete", track_id=gone))
         if update.kind == "verification_add":
-            feature_type, _, number = str(update.track_id).rpartition("/")
+            feature_type, number = TrackId.parse(str(update.track_id))
             t = self.model.trackers[feature_type].table
-            row = int(np.flatnonzero(t.number == int(number))[0])
+            row = int(np.flatnonzero(t.number == number)[0])
             message = {"stamp": message["stamp"], "verification": {
                 "action": "add", "type": feature_type,
                 "position": [float(c) for c in t.position[row]], "radius": float(t.radius[row])}}

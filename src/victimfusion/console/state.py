@@ -24,8 +24,10 @@ import numpy as np
 from ..config import Config
 from ..geometry.fov import points_in_view
 from ..geometry.grid import OccupancyGrid
+from ..ids import TrackId, id_type
 from ..messages import FeatureBatch, ObjectSnapshot, SensorView, SphereFov, TrackSnapshot
 from ..report import marker_color
+from ..runtime.events import Annotated, MapUpdate, Progress
 from ..runtime.loop import Input, RunStats, Sink
 from ..world import Update, WorldModel
 
@@ -72,8 +74,8 @@ def object_priority(
         group = 3
     else:
         group = 1
-    number = obj["id"].rpartition("/")[2]
-    return group, -float(obj["probability"]), int(number) if number.isdigit() else 0
+    parsed = TrackId.try_parse(obj["id"])
+    return group, -float(obj["probability"]), parsed.number if parsed is not None else 0
 
 
 class Sightings:
@@ -128,7 +130,7 @@ class ConsoleState(Sink):
     Args:
         config: The world model's config (colours of feature and object types).
         grid: The map, if known before the stream starts (a map may also
-            arrive as ``Input.data["map"]``).
+            arrive as a ``MapUpdate`` event).
         max_log: How many verification results are kept for the page.
     """
 
@@ -193,16 +195,16 @@ class ConsoleState(Sink):
 
     def data(self, item: Input) -> None:
         with self.lock:
-            grid = item.data.get("map")
-            if isinstance(grid, OccupancyGrid):
-                self._set_map(grid)
-            progress = item.data.get("progress")
+            new_map = item.event(MapUpdate)
+            if new_map is not None and isinstance(new_map.grid, OccupancyGrid):
+                self._set_map(new_map.grid)
+            progress = item.event(Progress)
             if progress is not None:
-                self.progress = tuple(progress)  # type: ignore[assignment]
-            annotated = item.data.get("annotated")
-            if isinstance(annotated, Mapping):
-                features = item.data.get("features") or {}
-                for detector, image in annotated.items():
+                self.progress = progress.as_tuple()  # type: ignore[assignment]
+            annotated = item.event(Annotated)
+            if annotated is not None:
+                features = annotated.features or {}
+                for detector, image in annotated.images.items():
                     self._annotated[detector] = (image, features.get(detector) or [])
         self._changed()
 
@@ -504,11 +506,11 @@ class ConsoleState(Sink):
                 base_color=rgb_hex(base),
                 first_seen=first,
                 last_seen=last,
-                verifications=[t for t in o.tracks if t.rpartition("/")[0] in verification_types],
+                verifications=[t for t in o.tracks if id_type(t) in verification_types],
                 crops=[t for t in o.tracks if t in self.crops],
                 appeared=self.appeared.get(o.id),
                 # the world model refuses a decision the fusion rules would not put on it
-                undecidable=sorted({t.rpartition("/")[0] for t in o.tracks} & exclusive),
+                undecidable=sorted({id_type(t) for t in o.tracks} & exclusive),
             )
             out.append(d)
         operator = self.config.operator

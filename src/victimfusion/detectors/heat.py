@@ -28,6 +28,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from ..geometry.thermal import celsius_to_raw
+from ..settings.types import Integer, Number
 from .base import BlobSettings, Detector, DetectorSettings, PlacementSettings, register_detector
 from .blobs import Blob
 from .frame import Frame
@@ -67,17 +68,55 @@ class HeatSettings(DetectorSettings, BlobSettings, PlacementSettings):
         temperature_max_c: Upper temperature in °C (50 in the thesis).
     """
 
-    type: Literal["heat"] = "heat"
-    feature_type: str = Field(default="heat", pattern=r"^[a-z][a-z0-9_]*$")
-    temperature_min_c: float = Field(default=25.0, ge=-100.0, le=6453.5)
-    temperature_max_c: float = Field(default=50.0, ge=-100.0, le=6453.5)
-    placement: Literal["raycast"] = "raycast"
-    min_area_px: int = Field(default=6, ge=1)
-    opening_px: int = Field(default=3, ge=0, le=101)
-    closing_px: int = Field(default=3, ge=0, le=101)
-    min_range_m: float = Field(default=0.3, ge=0.0)
-    max_range_m: float = Field(default=8.0, gt=0.0)
-    annotation_color_bgr: tuple[int, int, int] = (0, 255, 0)  # green, Figure 4.15(c)
+    type: Literal["heat"] = Field(
+        default="heat",
+        description="The detector type (the registry key: color, face, co2, ...).",
+    )
+    feature_type: str = Field(
+        default="heat", pattern=r"^[a-z][a-z0-9_]*$",
+        description="The feature type it publishes (face, heat, ...); Table 5.1's \"name of the "
+        "detected feature\".",
+    )
+    temperature_min_c: Number = Field(
+        default=25.0, ge=-100.0, le=6453.5,
+        description="Lower temperature in °C (25 in the thesis).",
+    )
+    temperature_max_c: Number = Field(
+        default=50.0, ge=-100.0, le=6453.5,
+        description="Upper temperature in °C (50 in the thesis).",
+    )
+    placement: Literal["raycast"] = Field(
+        default="raycast",
+        description="depth (TransformationWithDepth, needs a depth image), raycast "
+        "(TransformationWithRaycasting over the frame's map), or auto (depth when "
+        "the frame has one).",
+    )
+    min_area_px: Integer = Field(
+        default=6, ge=1,
+        description="Areas with fewer pixels are dropped.",
+    )
+    opening_px: Integer = Field(
+        default=3, ge=0, le=101,
+        description="Size of the opening element (removes areas thinner than this).",
+    )
+    closing_px: Integer = Field(
+        default=3, ge=0, le=101,
+        description="Size of the closing element (merges areas closer than this).",
+    )
+    min_range_m: Number = Field(
+        default=0.3, ge=0.0,
+        description="Near plane of the field of view in the batch (4.3.2).",
+    )
+    max_range_m: Number = Field(
+        default=8.0, gt=0.0,
+        description="Far plane of the field of view: the farthest a feature of this detector can"
+        " be found (for a sphere view its radius).",
+    )
+    annotation_color_bgr: tuple[Integer, Integer, Integer] = Field(
+        default=(0, 255, 0),
+        description="Colour of the ellipses in the annotated image (Figures 4.7-4.15) (green, "
+        "Figure 4.15(c)).",
+    )
     segmentation: Literal["range", "warm"] = Field(
         default="range",
         description=(
@@ -86,13 +125,13 @@ class HeatSettings(DetectorSettings, BlobSettings, PlacementSettings):
             "hot (a hot core merged with its rim; the blob's true mean and maximum)."
         ),
     )
-    warm_above_ambient_c: float = Field(
+    warm_above_ambient_c: Number = Field(
         default=3.0,
         gt=0.0,
         le=100.0,
         description="segmentation warm: degrees C above the ambient that count as warm.",
     )
-    ambient_c: float | None = Field(
+    ambient_c: Number | None = Field(
         default=None,
         ge=-100.0,
         le=200.0,
@@ -101,7 +140,7 @@ class HeatSettings(DetectorSettings, BlobSettings, PlacementSettings):
             "(most of a scene is at ambient temperature), at most ambient_max_c."
         ),
     )
-    hot_c: float = Field(
+    hot_c: Number = Field(
         default=45.0,
         ge=-100.0,
         le=6453.5,
@@ -111,13 +150,13 @@ class HeatSettings(DetectorSettings, BlobSettings, PlacementSettings):
             "regions they touch (a person in front of an engine)."
         ),
     )
-    rim_px: int = Field(
+    rim_px: Integer = Field(
         default=3,
         ge=0,
         le=50,
         description="segmentation warm: pixels around a hot region that are its rim.",
     )
-    ambient_max_c: float = Field(
+    ambient_max_c: Number = Field(
         default=26.0,
         ge=-100.0,
         le=200.0,
