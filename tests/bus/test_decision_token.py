@@ -17,6 +17,7 @@ from victimfusion.bus.team import TeamNode  # noqa: E402
 from victimfusion.bus.transport import LocalBus, ZenohBus  # noqa: E402
 from victimfusion.config import BusConfig, load_config  # noqa: E402
 from victimfusion.runtime.journal import Journal, verification_records  # noqa: E402
+from victimfusion.runtime.loop import Input  # noqa: E402
 
 TOKEN = "s3cret-decision-token"
 ADD = {"stamp": 1.0, "verification": {"action": "add", "type": "verified_victim",
@@ -109,3 +110,16 @@ def test_the_bus_answers_a_decision_as_the_console_does(world_on_zenoh):
     assert ok["kind"] == "verification_add" and ok["stamp"] == 1.0
     (obj,) = ok["objects"]
     assert obj["type"] == "verified_victim" and ok["id"] in obj["tracks"]
+
+
+def test_a_bus_decision_takes_the_streams_time_not_the_peers(world_on_zenoh):
+    # a peer's stamp 3000 s ahead would jump the world's clock (fusion frozen until the
+    # stream caught up); the world node stamps a decision with the stream's time
+    world, peer, _, _ = world_on_zenoh
+    from tests.helpers import batch
+
+    world.submit(Input("test", message=batch(10.0, "face", [((2.0, 1.0, 0.3), 0.1)])))
+    wait_until(lambda: world.world.stamp == 10.0, 30, "the batch")
+    (ok,) = request_verification(peer, {**ADD, "stamp": 3010.0}, TOKEN, timeout_s=10)
+    assert ok["ok"] and ok["stamp"] == 10.0, ok
+    assert world.world.stamp == 10.0

@@ -600,6 +600,11 @@ class _BusSource:
                 message = inbound.json_object(req.key, req.payload, "verification")
             except inbound.InboundError as exc:
                 error = str(exc)
+            now = self.node.world.stamp
+            if message is not None and now is not None:
+                # the stream's time, never the peer's: a stamp ahead would move the world's
+                # clock past the stream (fusion frozen until it caught up), as the console
+                message = {**message, "stamp": now}
             item = Input("world/verification", message=message, error=error)
             self.replies[id(item)] = req
             yield item
