@@ -281,6 +281,33 @@ def test_the_report_map_is_turned_by_its_yaw():
     assert svg_straight != svg_turned
 
 
+def test_report_labels_of_near_objects_do_not_overlap_and_stay_inside():
+    # four objects 3 cm apart and a ground-truth name at the same place, one at the edge
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    from victimfusion.report import _place_labels
+
+    fig, ax = plt.subplots(figsize=(6, 6))
+    ax.set_xlim(0, 2)
+    ax.set_ylim(0, 2)
+    labels = [(ax, "Person 1", (1.0, 1.0), (4, 4), "#222222", "normal")]
+    labels += [(ax, f"{i} FALSE VICTIM", (1.0 + 0.03 * i, 1.0), (4, -9), "#d00000", "bold")
+               for i in range(4)]
+    labels.append((ax, "7 correct", (1.99, 1.99), (4, 4), "#006400", "bold"))
+    _place_labels(fig, labels)
+    renderer = fig.canvas.get_renderer()
+    boxes = [t.get_window_extent(renderer) for t in ax.texts]
+    assert len(boxes) == 6
+    for i, a in enumerate(boxes):
+        assert not any(a.overlaps(b) for b in boxes[i + 1:])
+    inside = ax.get_window_extent(renderer)
+    assert boxes[-1].x1 <= inside.x1 and boxes[-1].y1 <= inside.y1  # turned to stay inside
+    plt.close(fig)
+
+
 def test_matching_finds_the_most_matches_on_a_long_chain():
     # Review regression: places 0.5 m apart along a snake; a_i sits at place i and b_i at
     # place i + 1, so a perfect one-to-one matching within 0.5 m exists. The cheapest

@@ -91,6 +91,40 @@ def _draw_map(ax: Any, grid: OccupancyGrid) -> None:
     shown.set_transform(Affine2D().rotate_around(x0, y0, yaw) + ax.transData)
 
 
+#: Where a label may go beside its point (offset in points, horizontal alignment): the
+#: preferred place first, then the others, so labels of near objects do not overlap.
+LABEL_PLACES = ((4, 4, "left"), (4, -9, "left"), (-4, 4, "right"), (-4, -9, "right"),
+                (4, 14, "left"), (4, -19, "left"), (-4, 14, "right"), (-4, -19, "right"))
+
+
+def _place_labels(fig: Any, labels: Sequence[tuple[Any, str, tuple[float, float],
+                                                   tuple[int, int], str, str]]) -> None:
+    """Put each label at the first of its places that overlaps no label placed before and
+    stays inside its axes (the preferred place when none does)."""
+    renderer = fig.canvas.get_renderer()
+    placed: list[Any] = []
+    for ax, text, xy, preferred, color, weight in labels:
+        inside = ax.get_window_extent(renderer)
+        first = next((p for p in LABEL_PLACES if p[:2] == preferred), LABEL_PLACES[0])
+        chosen = None
+        for dx, dy, ha in (first, *(p for p in LABEL_PLACES if p is not first)):
+            label = ax.annotate(text, xy, textcoords="offset points", xytext=(dx, dy),
+                                fontsize=6.5, color=color, fontweight=weight, ha=ha)
+            box = label.get_window_extent(renderer)
+            fits = (box.x0 >= inside.x0 and box.x1 <= inside.x1 and box.y0 >= inside.y0
+                    and box.y1 <= inside.y1)
+            if fits and not any(box.overlaps(other) for other in placed):
+                chosen = (label, box)
+                break
+            label.remove()
+        if chosen is None:
+            dx, dy, ha = first
+            label = ax.annotate(text, xy, textcoords="offset points", xytext=(dx, dy),
+                                fontsize=6.5, color=color, fontweight=weight, ha=ha)
+            chosen = (label, label.get_window_extent(renderer))
+        placed.append(chosen[1])
+
+
 def render_map_svg(
     grid: OccupancyGrid,
     ground_truth: Mapping[str, Any],
@@ -120,6 +154,7 @@ def render_map_svg(
     width = 13.0
     fig, axes = plt.subplots(1, 2, figsize=(width, min(max(width / 2 * aspect, 3.5), 9.0) + 1.2))
     titles = ("Feature tracks", "Objects")
+    labels: list[tuple[Any, str, tuple[float, float], tuple[int, int], str, str]] = []
     for ax, title, items, kind in (
         (axes[0], titles[0], tracks, "track"),
         (axes[1], titles[1], objects, "object"),
@@ -137,14 +172,7 @@ def render_map_svg(
         for obj in ground_truth.get("objects", []):
             x, y = obj["position"][:2]
             ax.plot([x], [y], marker="x", color="black", ms=7, mew=1.6)
-            ax.annotate(
-                obj["name"],
-                (x, y),
-                textcoords="offset points",
-                xytext=(4, 4),
-                fontsize=6.5,
-                color="#222222",
-            )
+            labels.append((ax, obj["name"], (x, y), (4, 4), "#222222", "normal"))
         for f in ground_truth.get("false_features", []):
             x, y = f["position"][:2]
             ax.plot([x], [y], marker="+", color="#888888", ms=6, mew=1.2)
@@ -160,28 +188,13 @@ def render_map_svg(
             ax.add_patch(Circle((x, y), r, fc=(*color, 0.55), ec=color, lw=1.2))
             if kind == "object" and item["id"] in verdicts:
                 v = verdicts[item["id"]]
-                ax.annotate(
-                    f"{item['id'].rpartition('/')[2]} {VERDICT_LABELS.get(v, v)}",
-                    (x, y),
-                    textcoords="offset points",
-                    xytext=(4, -9),
-                    fontsize=6.5,
-                    color=VERDICT_COLORS.get(v, "#222222"),
-                    fontweight="bold",
-                )
+                labels.append((ax, f"{item['id'].rpartition('/')[2]} {VERDICT_LABELS.get(v, v)}",
+                               (x, y), (4, -9), VERDICT_COLORS.get(v, "#222222"), "bold"))
         if kind == "object":
             for m in missed:
                 x, y = m["position"][:2]
                 ax.add_patch(Circle((x, y), 0.2, fc="none", ec="#d00000", lw=1.4, ls="--"))
-                ax.annotate(
-                    f"missed {m['name']}",
-                    (x, y),
-                    textcoords="offset points",
-                    xytext=(4, -9),
-                    fontsize=6.5,
-                    color="#d00000",
-                    fontweight="bold",
-                )
+                labels.append((ax, f"missed {m['name']}", (x, y), (4, -9), "#d00000", "bold"))
         ax.set_title(title)
         ax.set_xlim(extent[0], extent[1])
         ax.set_ylim(extent[2], extent[3])
@@ -213,6 +226,7 @@ def render_map_svg(
             frameon=False,
         )
     fig.tight_layout()
+    _place_labels(fig, labels)
     buf = io.StringIO()
     fig.savefig(buf, format="svg")
     plt.close(fig)
