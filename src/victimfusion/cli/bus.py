@@ -112,16 +112,40 @@ def _console_session(cfg: Any, out_dir: Path, host: str, port: int, public_read:
     return open_session(out_dir, cfg, options, meta, say=say, resume=resume)
 
 
-def _resumed_world_config(run_dir: Path, cfg: Any) -> Any:
-    """The config of the journaled ``node world`` run in ``run_dir``, on today's bus section
-    (exit 2 if the folder holds no journal of a world node on the bus)."""
+def _resumed_world_config(run_dir: Path, cfg: Any) -> tuple[Any, bool]:
+    """The config of the journaled ``node world`` run in ``run_dir``, on today's bus section,
+    and whether that run had the console (exit 2 if the folder holds no journal of a world
+    node on the bus)."""
     from ..runtime.pipeline import journaled_run
 
     try:
-        stored = journaled_run(run_dir, command="node world", kind="bus").config()
+        meta = journaled_run(run_dir, command="node world", kind="bus")
+        stored = meta.config()
     except VictimFusionError as exc:
         raise fail(str(exc)) from None
-    return stored.model_copy(update={"bus": cfg.bus})
+    return stored.model_copy(update={"bus": cfg.bus}), meta.raw.get("console") is not False
+
+
+def _world_journal(cfg: Any, out_dir: Path | None, command: str,
+                   resume: bool = False) -> tuple[Any, Path]:
+    """The journal of a world node without a console (:class:`~victimfusion.runtime.journal.
+    RunJournal`, as the console's): every accepted input in the run folder (``--out``, or a
+    new ``runs/<command>-...``), a decision committed before its reply; on a resume, the
+    snapshot and the entries after it first (exit 2 on a used folder or a damaged journal)."""
+    from ..output import default_run_dir
+    from ..runtime.journal import RunJournal
+    from .console_cmd import config_document
+
+    kind = command.split()[-1]
+    out_dir = out_dir or default_run_dir(kind)
+    meta = {"command": command, "source": {"kind": "bus"}, "console": False,
+            "config": config_document(cfg)}
+    try:
+        journal = RunJournal(out_dir, cfg, meta, resume=resume, say=say)
+    except VictimFusionError as exc:
+        raise fail(str(exc)) from None
+    say(f"run folder: {out_dir} (the journal of every input and decision)")
+    return journal, out_dir
 
 
 def _journaled_inbox(cfg: Any, out_dir: Path | None, sinks: list[Sink]) -> tuple[Any, Path]:
@@ -370,9 +394,9 @@ def node(
     console_port: int = CONSOLE_PORT_OPTION,
     public_read: bool = PUBLIC_READ_OPTION,
     resume: Path | None = typer.Option(
-        None, "--resume", help="world: go on with the `node world --console` run in this "
-        "folder after a crash or restart: its journal's state and every decision first "
-        "(snapshot + the entries after it), then the bus's new inputs (implies --console)."),
+        None, "--resume", help="world: go on with the `node world` run in this folder after "
+        "a crash or restart: its journal's state and every decision first (snapshot + the "
+        "entries after it), then the bus's new inputs (with the console if that run had it)."),
     resume_to_last_good: bool = RESUME_TO_LAST_GOOD_OPTION,
     token: str | None = TOKEN_OPTION,
 ) -> None:
@@ -395,9 +419,9 @@ def node(
     if resume is not None and name.startswith("team"):  # the station's decisions first
         out_dir = resume
     elif resume is not None:  # the same run folder, its journal's config and decisions
-        cfg = _resumed_world_config(resume, cfg)
-        out_dir, console = resume, True
-    session = None
+        cfg, had_console = _resumed_world_config(resume, cfg)
+        out_dir, console = resume, console or had_console
+    session = journal = None
     token, made = decision_token(token)
     if console:
         from ..output import default_run_dir
@@ -405,6 +429,8 @@ def node(
         out_dir = out_dir or default_run_dir("world")
         session = _console_session(cfg, out_dir, console_host, console_port, public_read,
                                    "node world", resume=resume is not None, token=token)
+    elif name.startswith("world"):  # no console: the same journal, before the replies
+        journal, out_dir = _world_journal(cfg, out_dir, "node world", resume=resume is not None)
     if made and name.startswith(("world", "team")):
         out.print(f"{name}: decisions over the bus need the token {token} (give it to this "
                   f"node with --token or ${TOKEN_ENV})", highlight=False, markup=False,
@@ -430,13 +456,12 @@ def node(
             options = viz.VizOptions(mcap, mcap is None, foxglove, foxglove_host,
                                      foxglove_port, False)
             names = [r.strip() for r in robots.split(",") if r.strip()] if robots else None
-            world = WorldNode(bus, cfg, [*_world_sinks(out_dir, options),
-                                         *(session.sinks() if session else [])],
+            journaled = session if session is not None else journal
+            world = WorldNode(bus, cfg, [*_world_sinks(out_dir, options), *journaled.sinks()],
                               until_end=until_end, report=say, name=name, robots=names,
                               prefix=prefix, token=token)
             world.stop = stop
-            if session is not None:
-                world.prelude = session.resumed_inputs()
+            world.prelude = journaled.resumed_inputs()
             try:
                 stats = _run_world(world, session)
             except OSError as exc:

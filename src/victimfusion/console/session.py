@@ -24,17 +24,7 @@ from typing import Any
 from ..config import Config
 from ..geometry.grid import OccupancyGrid
 from ..runtime.events import MapUpdate, Progress
-from ..runtime.journal import (
-    JOURNAL_FILE,
-    Journal,
-    JournalError,
-    Snapshots,
-    check_journal,
-    journal_inputs,
-    restore_world,
-    resume_position,
-    usable_snapshot,
-)
+from ..runtime.journal import RunJournal, restore_world, resume_position
 from ..runtime.loop import Input, Sink
 from ..runtime.merge import MergedSource, OperatorInbox, with_operator
 from ..world import WorldModel
@@ -101,17 +91,7 @@ class ConsoleSession:
         from .server import ConsoleServer, create_app, new_token
 
         self.run_dir = Path(run_dir)
-        journal_file = self.run_dir / JOURNAL_FILE
-        if resume and not journal_file.is_file():
-            raise JournalError(f"{self.run_dir}: no {JOURNAL_FILE} to resume from")
-        if not resume and journal_file.exists():
-            raise JournalError(
-                f"{self.run_dir}: has a journal of another run already; resume it with "
-                f"--resume {self.run_dir}, or choose another --out"
-            )
         self.say = say or (lambda line: None)
-        if resume:  # every entry read before anything starts: a damaged one is named now
-            check_journal(self.run_dir, report=self.say)
         self.options = options or ConsoleOptions()
         self.token = self.options.token or new_token()
         self.resume = resume
@@ -119,16 +99,18 @@ class ConsoleSession:
         # what the operator clicked becomes a Verification as the run takes it
         self.inbox = OperatorInbox(resolve=self.state.operator_message)
         self.merged: MergedSource | None = None
-        self.journal = Journal(self.run_dir, meta, position=self._position)
         every = snapshot_every if snapshot_every is not None else self.options.snapshot_every
-        self.snapshots = Snapshots(self.journal, every, extra=self.state.save)
-        self._restore = _Restore(self)
+        # the folder's journal, new or resumed (the same as node world's without a console)
+        self.run_journal = RunJournal(
+            self.run_dir, config, meta, resume=resume, say=self.say, position=self._position,
+            snapshot_every=every, extra=self.state.save, load_extra=self.state.load)
+        self.journal = self.run_journal.journal
+        self.snapshots = self.run_journal.snapshots
         if resume:  # the page shows the restored state from its first request on
-            self._restore.saved = usable_snapshot(self.run_dir, self.say, config)
-            if self._restore.saved is not None:
+            if self.run_journal.saved is not None:
                 from ..config import MapConfig
 
-                _, saved_state, extra = self._restore.saved
+                _, saved_state, extra = self.run_journal.saved
                 if extra is not None:
                     self.state.load(extra)
                 shown = WorldModel(config.model_copy(update={"map": MapConfig()}))
@@ -178,19 +160,13 @@ class ConsoleSession:
         self.state.source_done = lambda: self.merged is not None and self.merged.source_done
         if not self.resume:
             return self.merged
-        snapshot = self._restore.saved  # read when the session was opened
-        after = snapshot[0] if snapshot is not None else 0
-        return itertools.chain(journal_inputs(self.run_dir, after=after), self.merged)
+        return itertools.chain(self.run_journal.resumed_inputs(), self.merged)
 
     def resumed_inputs(self) -> Iterable[Input]:
         """On a resume of a run whose source this session does not build (the bus): the
         journal's inputs after the latest snapshot that loads (which :meth:`sinks` gives the
         world model at its start), to take before the source's new inputs."""
-        if not self.resume:
-            return ()
-        snapshot = self._restore.saved  # read when the session was opened
-        after = snapshot[0] if snapshot is not None else 0
-        return journal_inputs(self.run_dir, after=after)
+        return self.run_journal.resumed_inputs()
 
     def feed(
         self,
@@ -240,7 +216,8 @@ class ConsoleSession:
     def sinks(self) -> list[Sink]:
         """Journal (first: a verification is on disk before anyone is told), page, snapshots,
         replies (last)."""
-        return [self._restore, self.journal, self.state, self.snapshots, self.inbox.replies]
+        return [self.run_journal.restore, self.journal, self.state, self.snapshots,
+                self.inbox.replies]
 
     def export(self) -> dict[str, Path]:
         """Write the victims list and map of the current state into ``run_dir/export``."""
@@ -297,19 +274,3 @@ def _with_progress(
                 item, events=(*(e for e in item.events if not isinstance(e, Progress)),
                               Progress(done, total, unit)))
         yield item
-
-
-class _Restore(Sink):
-    """On a resume from a snapshot: gives the world model and the page their saved state."""
-
-    def __init__(self, session: ConsoleSession) -> None:
-        self.session = session
-        self.saved: tuple[int, WorldModel, Any] | None = None
-
-    def start(self, world: WorldModel) -> None:
-        if self.saved is None:
-            return
-        _, saved_world, extra = self.saved
-        restore_world(world, saved_world)
-        if extra is not None:
-            self.session.state.load(extra)

@@ -67,6 +67,7 @@ __all__ = [
     "JOURNAL_WHERE",
     "Journal",
     "JournalError",
+    "RunJournal",
     "check_journal",
     "keep_good_entries",
     "SnapshotError",
@@ -757,3 +758,91 @@ class Snapshots(Sink):
         self._since = 0
         self._last = time.monotonic()
         self.n_written += 1
+
+
+class RunJournal:
+    """The journal of one run folder, new or resumed: what every door with a journal shares
+    (the console's runs, ``node world`` without a console).
+
+    A new run refuses a folder that holds a journal already; a resume needs one, reads
+    every entry first (a damaged one is named before anything starts) and takes the
+    latest snapshot that loads. Its sinks, in the loop's order: :attr:`restore` (gives
+    the world model the snapshot's state at the start), :attr:`journal` (before any
+    sink that replies), then :attr:`snapshots` (after the sinks whose state ``extra``
+    returns). :meth:`resumed_inputs` are the journal's entries after that snapshot, to
+    take before the source's new inputs.
+
+    Args:
+        run_dir: The run folder.
+        config: The world model's config (a snapshot is tried on it before it is used).
+        meta: What the run was started with (stored once; a resume keeps the first run's).
+        resume: Go on with the journal in ``run_dir``.
+        say: Gets the warnings (a missing write-ahead log, a snapshot not used).
+        position: The source position of the input being handled (:class:`Journal`).
+        snapshot_every: Journaled messages between snapshots.
+        extra: More state for each snapshot (:class:`Snapshots`); ``load_extra`` gets it
+            back on a resume.
+
+    Raises:
+        JournalError: a resume without a journal, or a new run into a folder with one.
+        DamagedJournalError: a resume of a journal with a damaged entry.
+    """
+
+    def __init__(
+        self,
+        run_dir: str | Path,
+        config: Any,
+        meta: Mapping[str, Any] | None = None,
+        resume: bool = False,
+        say: Callable[[str], None] | None = None,
+        position: Callable[[], int | None] | None = None,
+        snapshot_every: int = 5000,
+        extra: Callable[[], Any] | None = None,
+        load_extra: Callable[[Any], None] | None = None,
+    ) -> None:
+        self.run_dir = Path(run_dir)
+        journal_file = self.run_dir / JOURNAL_FILE
+        if resume and not journal_file.is_file():
+            raise JournalError(f"{self.run_dir}: no {JOURNAL_FILE} to resume from")
+        if not resume and journal_file.exists():
+            raise JournalError(
+                f"{self.run_dir}: has a journal of another run already; resume it with "
+                f"--resume {self.run_dir}, or choose another --out"
+            )
+        if resume:  # every entry read before anything starts: a damaged one is named now
+            check_journal(self.run_dir, report=say)
+        self.resume = resume
+        self.load_extra = load_extra
+        self.journal = Journal(self.run_dir, meta, position=position)
+        self.snapshots = Snapshots(self.journal, snapshot_every, extra=extra)
+        #: The snapshot a resume starts from: (its last entry, world state, extra), or None.
+        self.saved = usable_snapshot(self.run_dir, say, config) if resume else None
+        self.restore = _RestoreSnapshot(self)
+
+    @property
+    def after(self) -> int:
+        """The last journal entry the snapshot holds (0: replay the whole journal)."""
+        return self.saved[0] if self.saved is not None else 0
+
+    def resumed_inputs(self) -> Iterator[Input] | tuple[()]:
+        """On a resume: the journal's entries after the snapshot; else nothing."""
+        return journal_inputs(self.run_dir, after=self.after) if self.resume else ()
+
+    def sinks(self) -> list[Sink]:
+        """restore, journal, snapshots: for a run without sinks between them (no console)."""
+        return [self.restore, self.journal, self.snapshots]
+
+
+class _RestoreSnapshot(Sink):
+    """On a resume from a snapshot: gives the world model (and ``load_extra``) its state."""
+
+    def __init__(self, owner: RunJournal) -> None:
+        self.owner = owner
+
+    def start(self, world: WorldModel) -> None:
+        if self.owner.saved is None:
+            return
+        _, saved_world, extra = self.owner.saved
+        restore_world(world, saved_world)
+        if extra is not None and self.owner.load_extra is not None:
+            self.owner.load_extra(extra)
