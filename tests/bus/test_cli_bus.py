@@ -28,6 +28,12 @@ def test_live_runs_the_whole_graph_in_one_process_and_writes_the_objects(bag, re
     assert "the detectors took all 80 camera frames (none dropped at --rate 4)" in result.stdout
     # nothing dropped: the objects of the replay
     assert json.loads((out / "objects.json").read_text()) == reference
+    # without --console too, every accepted input is in the run folder's journal
+    from victimfusion.runtime.journal import check_journal
+    from victimfusion.runtime.pipeline import read_meta
+
+    assert check_journal(out) > 0 and read_meta(out).command == "live"
+    assert not (out / "journal.sqlite-running").exists()  # a clean stop
 
 
 def test_live_on_a_recording_says_how_many_frames_it_dropped_and_what_that_costs(bag, tmp_path):

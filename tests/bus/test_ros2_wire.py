@@ -120,7 +120,7 @@ def test_victimfusion_started_after_the_robots_static_tf_places_the_victim_and_l
     t_start = time.time_ns()
     log = tmp_path / "live.log"
     proc = subprocess.Popen([sys.executable, "-m", "victimfusion", "live", "-c", str(config)],
-                            env=ENV, stdout=log.open("w"),
+                            env=ENV, cwd=tmp_path, stdout=log.open("w"),  # its runs/ there
                             stderr=subprocess.STDOUT)
     try:
         # discovery: victimfusion's node and its subscription to the colour images

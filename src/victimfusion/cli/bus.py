@@ -148,21 +148,15 @@ def _world_journal(cfg: Any, out_dir: Path | None, command: str,
     return journal, out_dir
 
 
-def _journaled_inbox(cfg: Any, out_dir: Path | None, sinks: list[Sink]) -> tuple[Any, Path]:
-    """An operator inbox for the ROS 2 station's decisions of a run without a console: a
-    journal in the run folder (``--out``, or a new ``runs/live-...``) records every input
-    before the inbox's replies answer, as with the console (its sinks join ``sinks``)."""
-    from ..output import default_run_dir
-    from ..runtime.journal import Journal
+def _inbox_after_journal(sinks: list[Sink]) -> Any:
+    """An operator inbox for the ROS 2 station's decisions of a run without a console: its
+    replies join ``sinks`` after the run's journal (:func:`_world_journal`), so a decision is
+    on disk before it is answered, as with the console."""
     from ..runtime.merge import OperatorInbox
-    from .console_cmd import config_document
 
-    out_dir = out_dir or default_run_dir("live")
     inbox = OperatorInbox()
-    meta = {"command": "live", "source": {"kind": "bus"}, "config": config_document(cfg)}
-    sinks.extend([Journal(out_dir, meta), inbox.replies])
-    say(f"run folder: {out_dir} (the journal of the verifications from ROS 2)")
-    return inbox, out_dir
+    sinks.append(inbox.replies)
+    return inbox
 
 
 def _pump(inbox: Any, world: Any) -> None:
@@ -205,7 +199,8 @@ def live(
         help="Play the recording at this multiple of its speed (detectors keep the newest "
         "frames if they fall behind)."),
     out_dir: Path | None = typer.Option(
-        None, "--out", "-o", help="Write tracks.json/objects.json here at the end."),
+        None, "--out", "-o", help="The run folder: tracks.json/objects.json at the end, the "
+        "journal of every input and decision (default: a new runs/live-...)."),
     mcap: Path | None = viz.MCAP_OPTION,
     foxglove: bool = viz.FOXGLOVE_OPTION,
     foxglove_host: str = viz.FOXGLOVE_HOST_OPTION,
@@ -243,11 +238,14 @@ def live(
 
         out_dir = out_dir or default_run_dir("live")
         session = _console_session(cfg, out_dir, console_host, console_port, public_read, "live")
+        journaled: Any = session
+    else:  # no console: the same journal, before the replies
+        journaled, out_dir = _world_journal(cfg, out_dir, "live")
     bus = LocalBus()
     ros = None
     operator = None  # the ROS 2 station's decisions without a console: their own inbox
     try:
-        sinks = [*_world_sinks(out_dir, options), *(session.sinks() if session else [])]
+        sinks = [*_world_sinks(out_dir, options), *journaled.sinks()]
         if ros2:
             from ..bus.ros2 import Ros2Outputs, open_ros2
 
@@ -256,7 +254,7 @@ def live(
             ros = open_ros2(rcfg)
             sinks.append(Ros2Outputs(ros, cfg))
             if rcfg.verification_topic and session is None:
-                operator, out_dir = _journaled_inbox(cfg, out_dir, sinks)
+                operator = _inbox_after_journal(sinks)
         world = WorldNode(bus, cfg, sinks, until_end=session is None and (
                           recording is not None or scenario is not None), report=say,
                           token=session.token if session is not None else None)
@@ -370,7 +368,9 @@ def node(
         None, "--camera", help="detectors: only this camera (repeatable)."),
     wait_for: list[str] | None = typer.Option(
         None, "--wait-for", help="sensors: start once these nodes are heard (repeatable)."),
-    out_dir: Path | None = typer.Option(None, "--out", "-o", help="world: result folder."),
+    out_dir: Path | None = typer.Option(
+        None, "--out", "-o", help="world: the run folder (results, the journal of every "
+        "input and decision; default: a new runs/world-...)."),
     until_end: bool = typer.Option(
         False, "--until-end", help="world: stop after the sensors' last frame."),
     robots: str | None = typer.Option(
