@@ -80,6 +80,7 @@ nav:
   - Reference:
       - Command line: reference/cli.md
       - Configuration: reference/configuration.md
+      - Fusion performance: reference/fusion-performance.md
       - Messages: reference/messages.md
       - Files: reference/files.md
       - Scenario schema: reference/scenario.md

@@ -223,11 +223,18 @@ def _wait(predicate, what: str, timeout: float = 20.0):
     return wait_until(predicate, timeout, what)
 
 
-def test_a_late_subscriber_gets_the_latched_state_and_the_early_one_no_extra_copy():
+def test_a_late_subscriber_gets_the_latched_state_after_an_mcap_writer_in_the_process(
+        tmp_path):
+    # replay --foxglove writes run.mcap in the same process: a sink opened before the
+    # server; the late viewer still gets the latched state (foxglove-sdk's Python API has no
+    # viewer's sink id, so the re-send goes to every viewer of the topic)
+    import foxglove
     import numpy as np
 
     from victimfusion.geometry.grid import OccupancyGrid
 
+    foxglove.open_mcap(tmp_path / "before.mcap", allow_overwrite=True,
+                       context=foxglove.Context()).close()
     grid = OccupancyGrid(np.zeros((20, 30), np.int8), resolution=0.1, origin=(0.0, 0.0, 0.0))
     server = FoxgloveServer(host="127.0.0.1", port=0, keep_open=True, grid=grid)
     world = WorldModel(load_config())
@@ -240,18 +247,15 @@ def test_a_late_subscriber_gets_the_latched_state_and_the_early_one_no_extra_cop
         assert early.ready.wait(10) and early.error is None, early.error
         _wait(lambda: {"/objects", "/map"} <= set(early.channels), "the channels")
         early.subscribe("/objects")
-        _wait(lambda: early.count("/objects") == 1, "the early viewer's latched objects")
+        _wait(lambda: early.count("/objects") >= 1, "the early viewer's latched objects")
         late = Viewer(server.url, ["foxglove.sdk.v1"])
         viewers.append(late)
         assert late.ready.wait(10) and late.error is None, late.error
         _wait(lambda: "/objects" in late.channels, "the late viewer's channels")
         late.subscribe("/objects")
         _wait(lambda: late.count("/objects") == 1, "the late viewer's latched objects")
-        # the server writes to a client in order: a copy for the late subscription would be
-        # on the early viewer's socket before its /map, which it asks for only now
-        early.subscribe("/map")
-        _wait(lambda: early.count("/map") == 1, "the early viewer's latched map")
-        assert early.count("/objects") == 1
+        late.subscribe("/map")
+        _wait(lambda: late.count("/map") == 1, "the late viewer's latched map")
         assert json.loads(late.received["/objects"][0]) == json.loads(
             early.received["/objects"][0])
     finally:

@@ -8,7 +8,8 @@ same as in ``run.mcap``. The server is foxglove-sdk's (``start_server``); it
 listens from :meth:`~FoxgloveServer.start` until the run finishes (or, with
 ``keep_open``, until :meth:`~FoxgloveServer.close`). The state is latched: a
 viewer that subscribes late gets the last map, tf, markers, tables and images
-at once instead of waiting for the next fusion cycle, sent to that viewer only.
+at once instead of waiting for the next fusion cycle (the viewers subscribed before
+get it once more: the SDK's Python API cannot address one viewer).
 Only the last message per topic is kept. Needs ``pip install 'victimfusion[viz]'``.
 
 foxglove-sdk's server speaks the WebSocket subprotocol ``foxglove.sdk.v1``
@@ -128,8 +129,14 @@ class FoxgloveServer(SceneSink):
             self._latched[topic] = (message, log_time)
 
     def resend(self, topic: str, client_id: int) -> None:
-        """Send the last state of ``topic`` to the viewer ``client_id`` that just subscribed
-        (only to it: the SDK's ``sink_id`` is the client; the others have it already)."""
+        """Send the last state of ``topic`` again, for the viewer ``client_id`` that just
+        subscribed.
+
+        It goes to every viewer of the topic: foxglove-sdk (0.30) delivers to one viewer only
+        by its sink id, which its Python API does not give (``client.id`` is another
+        number: it equals the sink id only while no other sink, such as run.mcap's writer,
+        was opened in the process before). So a viewer subscribed earlier gets the state
+        once more; a late one always gets it."""
         if topic == "/tf":
             message = self.tf_snapshot()
             latched = None if message is None else (message, self.last_tf_time())
@@ -138,7 +145,7 @@ class FoxgloveServer(SceneSink):
                 latched = self._latched.get(topic)
         channel = self._channels.get(topic)
         if latched is not None and channel is not None:
-            channel.log(latched[0], log_time=latched[1], sink_id=client_id)
+            channel.log(latched[0], log_time=latched[1])
 
 
 def _latch(fg: Any, sink: FoxgloveServer) -> Any:

@@ -381,8 +381,8 @@ def evaluate_folder(
         raise VictimFusionError(
             f"{run_dir}: no ground_truth.json: the evaluation (chapter 6) compares what was "
             "found with where things truly are. A simulator run writes ground_truth.json; "
-            "for a simulator run without it, name its scenario (--scenario NAME) to re-simulate "
-            "it. A replay of a robot's recording has no ground truth: its report.html and "
+            "for a simulator run without it, name the scenario (--scenario NAME) to "
+            "re-simulate it. A replay of a robot's recording has no ground truth: its report.html and "
             "`victimfusion export` list what it found; with the operator's verifications in a "
             "console run, `victimfusion learn` uses those as labels"
         )
