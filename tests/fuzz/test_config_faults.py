@@ -12,7 +12,6 @@ the key (a crash is any other exception, a silent acceptance one that loads).
 
 from __future__ import annotations
 
-import json
 import math
 import random
 import re
@@ -116,7 +115,8 @@ def _case(rng: random.Random) -> tuple[str, str, Any, tuple | None, str]:
     what, bad = _wrong(rng, value)
     if path in ALSO_BOOLEAN and bad is False:
         bad = "false"  # `interval: false` means never, by design; its string is not
-    return family, name, set_at(base, path, bad), path, f"{what}: {'.'.join(map(str, path))} = {bad!r}"
+    shown = ".".join(map(str, path))
+    return family, name, set_at(base, path, bad), path, f"{what}: {shown} = {bad!r}"
 
 
 def _write(folder: Path, doc: Any, family: str, name: str, via_file: bool) -> Path:
