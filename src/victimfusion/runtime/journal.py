@@ -186,7 +186,8 @@ def stored_meta(run_dir: str | Path) -> dict[str, Any]:
     """
     path, db = _open_existing(run_dir)
     try:
-        meta = {k: json.loads(v) for k, v in db.execute("SELECT key, value FROM meta")}
+        texts = dict(db.execute("SELECT key, value FROM meta").fetchall())
+        meta = {k: json.loads(v) for k, v in texts.items() if not k.startswith(_META_CRC)}
     except (sqlite3.DatabaseError, json.JSONDecodeError, TypeError) as exc:
         raise JournalError(f"{path}: meta cannot be read ({type(exc).__name__}: {exc}); "
                            "the run cannot be resumed from it") from None
@@ -200,7 +201,26 @@ def stored_meta(run_dir: str | Path) -> dict[str, Any]:
                 f"{path}: meta {key!r} = {shown}: a {type(value).__name__}, expected "
                 f"{accepted[1]}; the journal is damaged or not victimfusion's"
             )
+    for key, text in texts.items():  # (a journal written before the CRCs has none)
+        crc = texts.get(_META_CRC + key)
+        if crc is not None and not key.startswith(_META_CRC) and str(_crc(text)) != crc:
+            raise JournalError(
+                f"{path}: meta {key!r} is damaged (its CRC does not match); the run cannot "
+                "be resumed from it: restore the run folder from a copy"
+            )
     return meta
+
+
+#: The meta key prefix of a meta value's CRC (``crc:config``), written beside it.
+_META_CRC = "crc:"
+
+
+def _insert_meta(db: sqlite3.Connection, key: str, value: Any, verb: str = "INSERT") -> None:
+    """Store a meta value and, when it was stored, its CRC (read by :func:`stored_meta`)."""
+    text = json.dumps(value, allow_nan=verb == "INSERT")  # (a new run's meta: never NaN)
+    if db.execute(f"{verb} INTO meta (key, value) VALUES (?, ?)", (key, text)).rowcount:
+        db.execute(f"{verb} INTO meta (key, value) VALUES (?, ?)",
+                   (_META_CRC + key, str(_crc(text))))
 
 
 #: The types of the meta keys the commands read (None: not stored).
@@ -372,7 +392,7 @@ def keep_good_entries(run_dir: str | Path) -> tuple[int, int, Path | None]:
     try:
         new.execute("BEGIN")
         for key, value in meta.items():
-            new.execute("INSERT INTO meta (key, value) VALUES (?, ?)", (key, json.dumps(value)))
+            _insert_meta(new, key, value)
         crc = ", crc" if _has_crc(src) else ", NULL"
         select = ("SELECT seq, kind, stamp, source_position, origin, wall_time, message, "
                   f"result{crc} FROM inputs")
@@ -572,10 +592,7 @@ class Journal(Sink):
         db = _connect(self.path)
         db.execute("PRAGMA synchronous=NORMAL")
         for key, value in self.meta.items():
-            db.execute(
-                "INSERT OR IGNORE INTO meta (key, value) VALUES (?, ?)",
-                (key, json.dumps(value, allow_nan=False)),
-            )
+            _insert_meta(db, key, value, "INSERT OR IGNORE")
         row = db.execute("SELECT max(seq) FROM inputs").fetchone()
         self.last_seq = int(row[0] or 0)
         db.execute("PRAGMA wal_checkpoint(TRUNCATE)")  # the tables and meta in the file itself

@@ -34,6 +34,8 @@ import io
 import json
 import math
 import types
+import zipfile
+import zlib
 from typing import Any
 
 import numpy as np
@@ -381,7 +383,8 @@ def decode_state(doc: bytes, arrays: bytes | None) -> Any:
     try:
         npz = np.load(io.BytesIO(arrays or b""), allow_pickle=False) if arrays else {}
         loaded = {name: npz[name] for name in (npz.files if arrays else ())}
-    except (ValueError, OSError, EOFError, KeyError) as exc:
+    except (ValueError, OSError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as exc:
+        # (a flipped byte in an array member fails its CRC-32: BadZipFile)
         raise StateCodecError(f"the arrays archive cannot be read: {exc}") from None
     try:
         return _Decoder(loaded).dec(parsed["state"])
