@@ -322,3 +322,46 @@ def test_damaged_and_killed_journals_resume_as_documented(tally, templates, tmp_
         tally.add(outcome, f"{what}: {why}")
         shutil.rmtree(folder, ignore_errors=True)
     tally.check()
+
+
+# ----------------------------------------------------------------------------- what it found
+def test_a_changed_meta_value_is_named_by_its_crc(tmp_path):
+    """A flipped byte in the stored config that still reads as JSON changed the config
+    the resume ran with, without a word; each meta value now has its CRC."""
+    stream = tmp_path / "s.jsonl"
+    stream.write_text("".join(_line(i) for i in range(12)))
+    _clean(tmp_path / "run", stream)
+    path = tmp_path / "run" / JOURNAL_FILE
+    db = sqlite3.connect(path)
+    (text,) = db.execute("SELECT value FROM meta WHERE key = 'config'").fetchone()
+    assert '"new_track_score": 1.5' in text
+    db.execute("UPDATE meta SET value = ? WHERE key = 'config'",
+               (text.replace('"new_track_score": 1.5', '"new_track_score": 1.7', 1),))
+    db.commit()
+    with pytest.raises(JournalError, match=r"meta 'config' is damaged \(its CRC"):
+        check_journal(path.parent)
+    db.execute("DELETE FROM meta WHERE key LIKE 'crc:%'")  # a journal from before the CRCs
+    db.commit()
+    db.close()
+    assert check_journal(path.parent) == ENTRIES
+    assert "crc:config" not in stored_meta(path.parent)
+
+
+def test_a_snapshot_archive_that_fails_its_crc_is_not_used(tmp_path):
+    """A flipped byte in a snapshot's arrays archive crashed the resume (BadZipFile)."""
+    stream = tmp_path / "s.jsonl"
+    stream.write_text("".join(_line(i) for i in range(12)))
+    _clean(tmp_path / "run", stream)
+    db = sqlite3.connect(tmp_path / "run" / JOURNAL_FILE)
+    seq, arrays = db.execute(
+        "SELECT seq, arrays FROM state_snapshots ORDER BY seq DESC LIMIT 1").fetchone()
+    data = bytearray(arrays)
+    data[60] ^= 0x10  # inside the first array member: its CRC-32 no longer matches
+    db.execute("UPDATE state_snapshots SET arrays = ? WHERE seq = ?", (bytes(data), seq))
+    db.commit()
+    db.close()
+    said: list[str] = []
+    assert usable_snapshot(tmp_path / "run", report=said.append) is None
+    assert said and "SnapshotError" in said[0] and "replaying the whole journal" in said[0]
+    world, _ = _replayed(tmp_path / "run")  # the resume replays the journal instead
+    assert _has_decision(world)
