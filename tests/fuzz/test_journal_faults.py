@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import json
 import random
+import re
 import shutil
 import sqlite3
 import time
@@ -298,25 +299,34 @@ def _cli(folder: Path) -> str | None:
     return None
 
 
+def _case(n: int, rng: random.Random, templates: dict[str, Any], folder: Path
+          ) -> tuple[str, str, str]:
+    """(outcome, why, what was done) of case ``n``."""
+    what = _damaged(rng, templates, folder)
+    try:
+        outcome, why = _resume(folder, templates, what)
+        if (outcome, why) == ("rejected", "") and n % 10 == 0:
+            # the same damage again, to the command line (when it is an error, not a
+            # warning: a warned resume goes on serving)
+            shutil.rmtree(folder)
+            _damaged(random.Random(n), templates, folder)
+            if _resume(folder, templates, what) == ("rejected", ""):
+                shutil.rmtree(folder)
+                what = _damaged(random.Random(n), templates, folder) + " (and the cli)"
+                problem = _cli(folder)
+                if problem:
+                    outcome, why = "crashes", problem
+    except Exception as exc:  # noqa: BLE001 - any other exception is a crash
+        outcome, why = "crashes", repr(exc)
+    return outcome, why, what
+
+
 def test_damaged_and_killed_journals_resume_as_documented(tally, templates, tmp_path):
     rng = random.Random(264)
     for n in range(cases(120, 10_000)):
         folder = tmp_path / f"c{n}"
-        what = _damaged(rng, templates, folder)
         before = time.monotonic()
-        try:
-            outcome, why = _resume(folder, templates, what)
-        except Exception as exc:  # noqa: BLE001 - any other exception is a crash
-            outcome, why = "crashes", repr(exc)
-        if (outcome, why) == ("rejected", "") and n % 10 == 0:
-            shutil.rmtree(folder)  # the same damage again, to the command line
-            what = _damaged(random.Random(n), templates, folder) + " (cli)"
-            if _resume(folder, templates, what) == ("rejected", ""):  # an error, not a warning
-                shutil.rmtree(folder)
-                _damaged(random.Random(n), templates, folder)
-                problem = _cli(folder)
-                if problem:
-                    outcome, why = "crashes", problem
+        outcome, why, what = _case(n, rng, templates, folder)
         if time.monotonic() - before > HANG_S:
             outcome, why = "hangs", f"{time.monotonic() - before:.0f} s"
         tally.add(outcome, f"{what}: {why}")
@@ -365,3 +375,20 @@ def test_a_snapshot_archive_that_fails_its_crc_is_not_used(tmp_path):
     assert said and "SnapshotError" in said[0] and "replaying the whole journal" in said[0]
     world, _ = _replayed(tmp_path / "run")  # the resume replays the journal instead
     assert _has_decision(world)
+
+
+def test_a_flipped_byte_in_the_schema_text_is_a_named_error(tmp_path):
+    """Text in SQLite's schema that is not UTF-8 raised UnicodeDecodeError, not a
+    DatabaseError, and crashed the resume."""
+    stream = tmp_path / "s.jsonl"
+    stream.write_text("".join(_line(i) for i in range(12)))
+    _clean(tmp_path / "run", stream)
+    path = tmp_path / "run" / JOURNAL_FILE
+    data = bytearray(path.read_bytes())
+    at = data.index(b"CREATE TABLE meta")
+    data[at + 7] = 0x9F  # "CREATE \\x9fABLE meta"
+    path.write_bytes(bytes(data))
+    with pytest.raises(JournalError, match=re.escape(str(path))):
+        check_journal(path.parent)
+    result = CliRunner().invoke(app, ["export", str(path.parent)])
+    assert result.exit_code == 2 and not isinstance(result.exception, UnicodeDecodeError)

@@ -139,6 +139,11 @@ class DamagedJournalError(JournalError):
         super().__init__(f"{path}: entry {bad_entry} is damaged ({why}); {good}")
 
 
+#: What SQLite raises for a file it cannot read: a damaged page, or damaged text in the
+#: schema (UnicodeDecodeError, not a DatabaseError).
+_UNREADABLE = (sqlite3.DatabaseError, UnicodeDecodeError)
+
+
 def _crc(text: str) -> int:
     return zlib.crc32(text.encode("utf-8"))
 
@@ -151,7 +156,7 @@ def _connect(path: Path) -> sqlite3.Connection:
         columns = {row[1] for row in db.execute("PRAGMA table_info(inputs)")}
         if "crc" not in columns:  # a journal of before the checksums: new entries get one
             db.execute("ALTER TABLE inputs ADD COLUMN crc INTEGER")
-    except sqlite3.DatabaseError as exc:
+    except _UNREADABLE as exc:
         raise JournalError(f"{path}: not a victimfusion journal: {exc}") from None
     return db
 
@@ -161,7 +166,7 @@ def _has_crc(db: sqlite3.Connection) -> bool:
     own reading then names the damage)."""
     try:
         return any(row[1] == "crc" for row in db.execute("PRAGMA table_info(inputs)"))
-    except sqlite3.DatabaseError:
+    except _UNREADABLE:
         return False
 
 
@@ -172,7 +177,7 @@ def _open_existing(run_dir: str | Path) -> tuple[Path, sqlite3.Connection]:
     try:
         db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
         db.execute("SELECT count(*) FROM inputs").fetchone()
-    except sqlite3.DatabaseError as exc:
+    except _UNREADABLE as exc:
         raise JournalError(f"{path}: not a victimfusion journal: {exc}") from None
     return path, db
 
@@ -188,7 +193,7 @@ def stored_meta(run_dir: str | Path) -> dict[str, Any]:
     try:
         texts = dict(db.execute("SELECT key, value FROM meta").fetchall())
         meta = {k: json.loads(v) for k, v in texts.items() if not k.startswith(_META_CRC)}
-    except (sqlite3.DatabaseError, json.JSONDecodeError, TypeError) as exc:
+    except (*_UNREADABLE, json.JSONDecodeError, TypeError) as exc:
         raise JournalError(f"{path}: meta cannot be read ({type(exc).__name__}: {exc}); "
                            "the run cannot be resumed from it") from None
     finally:
@@ -263,7 +268,7 @@ def verification_records(run_dir: str | Path) -> list[dict[str, Any]]:
             "SELECT kind, result, stamp, origin, wall_time FROM inputs "
             "WHERE kind != 'batch' ORDER BY seq"
         ).fetchall()
-    except sqlite3.DatabaseError as exc:
+    except _UNREADABLE as exc:
         raise JournalError(f"{path}: cannot be read: {exc}") from None
     finally:
         db.close()
@@ -326,7 +331,7 @@ def _entries(path: Path, db: sqlite3.Connection, after: int = 0,
                 raise DamagedJournalError(path, seq, previous, why)
             yield seq, message
             previous, expected = seq, seq + 1
-    except sqlite3.DatabaseError as exc:
+    except _UNREADABLE as exc:
         raise DamagedJournalError(path, expected, previous, f"SQLite: {exc}") from None
 
 
@@ -403,7 +408,7 @@ def keep_good_entries(run_dir: str | Path) -> tuple[int, int, Path | None]:
             for snap in src.execute("SELECT seq, wall_time, document, arrays FROM "
                                     "state_snapshots WHERE seq <= ?", (last_good,)):
                 new.execute("INSERT INTO state_snapshots VALUES (?, ?, ?, ?)", snap)
-        except sqlite3.DatabaseError:
+        except _UNREADABLE:
             pass  # no snapshot is kept: the resume replays the good entries
         for row in _later_decisions(src, select, last_good):
             new.execute(f"INSERT INTO inputs ({columns}) VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
@@ -424,13 +429,13 @@ def _later_decisions(db: sqlite3.Connection, select: str, after: int) -> list[tu
     try:
         seqs = [r[0] for r in db.execute("SELECT seq FROM inputs WHERE seq > ? AND "
                                          "kind != 'batch' AND kind != 'duplicate'", (after,))]
-    except sqlite3.DatabaseError:
+    except _UNREADABLE:
         return []
     out = []
     for seq in seqs:
         try:
             row = db.execute(f"{select} WHERE seq = ?", (seq,)).fetchone()
-        except sqlite3.DatabaseError:
+        except _UNREADABLE:
             continue
         text, check = row[6], row[8]
         if not isinstance(text, str) or (check is not None and _crc(text) != check):
@@ -462,7 +467,7 @@ def latest_snapshot(run_dir: str | Path) -> tuple[int, dict[str, Any], Any] | No
         row = db.execute(
             "SELECT seq, document, arrays FROM state_snapshots ORDER BY seq DESC LIMIT 1"
         ).fetchone()
-    except sqlite3.DatabaseError as exc:
+    except _UNREADABLE as exc:
         if "no such table" in str(exc):  # a journal of before the safe snapshots
             return None
         raise JournalError(f"{path}: cannot be read: {exc}") from None
