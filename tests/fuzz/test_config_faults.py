@@ -58,6 +58,14 @@ def _wrong(rng: random.Random, value: Any) -> tuple[str, Any]:
     return "huge int", rng.choice(HUGE)
 
 
+def _names_near(message: str, path: tuple) -> bool:
+    """The message names a key on ``path`` and the path's last name (``mics: positions
+    ...`` for ``mics.0.0``, ``objects.0: 'junk' is not a feature ...``)."""
+    last = next((str(p) for p in reversed(path) if isinstance(p, str)), None)
+    return last is not None and last in message and any(
+        _names_key(message, path[:k]) for k in range(1, len(path)))
+
+
 def bad_value(doc: Any, path: tuple | None) -> Any:
     """The value at ``path`` (None when there is none)."""
     try:
@@ -89,7 +97,8 @@ def _names_key(message: str, path: tuple) -> bool:
     """The message names ``path`` (``a.b.0 = value`` or ``a.b.junk: unknown key``; a
     discriminated union's tag may sit between its parts, as in test_strict_types)."""
     parts = [re.escape(str(p)) for p in path]
-    return re.search(r"(?:\.|: )(?:[a-z_]+\.)?".join(parts) + r"(?: = |: )", message) is not None
+    after = r"(?: = |: |\.\[key\] = )"  # a value, a complaint, or a mapping's key
+    return re.search(r"(?:\.|: )(?:[a-z_]+\.)?".join(parts) + after, message) is not None
 
 
 def _case(rng: random.Random) -> tuple[str, str, Any, tuple | None, str]:
@@ -163,8 +172,7 @@ def test_wrong_configs_and_scenarios_are_named_errors(tally, tmp_path):
             _load(family, name, doc, tmp_path, via_file)
         except named as exc:
             message = str(exc)
-            if key is not None and not _names_key(message, key) and not (
-                    _names_key(message, key[:-1]) and str(key[-1]) in message):
+            if key is not None and not _names_key(message, key) and not _names_near(message, key):
                 tally.add("silent_acceptances", f"{example}: the error does not name the key: "
                           f"{message}")
             else:
@@ -178,3 +186,29 @@ def test_wrong_configs_and_scenarios_are_named_errors(tally, tmp_path):
             tally.add("accepted" if what.startswith("huge int") and finite_int
                       else "silent_acceptances", example)
     tally.check()
+
+
+# ----------------------------------------------------------------------------- what it found
+def test_a_scenario_file_that_is_not_utf8_is_a_scenario_error(tmp_path):
+    """It raised UnicodeDecodeError (a config file was already a ConfigError)."""
+    path = tmp_path / "arena.yaml"
+    path.write_bytes(b"\xff\xfe\x00bad")
+    try:
+        load_scenario(path)
+    except ScenarioError as exc:
+        assert "arena.yaml" in str(exc) and "UTF-8" in str(exc)
+    else:
+        raise AssertionError("a scenario file that is not text loaded")
+
+
+def test_a_presence_of_an_unknown_feature_type_is_named(tmp_path):
+    """``object_types.victim.presence.junk: 0.5`` was taken without a word (``weights``
+    and ``optional`` already named unknown feature types)."""
+    path = tmp_path / "robot.yaml"
+    path.write_text("object_types: {victim: {presence: {junk: 0.5}}}\n")
+    try:
+        load_config(path)
+    except ConfigError as exc:
+        assert "object_types.victim.presence: unknown feature type(s) ['junk']" in str(exc)
+    else:
+        raise AssertionError("an unknown feature type's presence loaded")

@@ -598,6 +598,8 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         data = load_yaml(path.read_text("utf-8"))
     except OSError as exc:
         raise ScenarioError(f"{source}: cannot read: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{source}: not a YAML text (UTF-8): {exc}") from None
     except yaml.YAMLError as exc:
         raise ScenarioError(f"{source}: invalid YAML: {exc}") from None
     return scenario_from_mapping(data, source=source, base_dir=path.parent)
