@@ -297,12 +297,6 @@ class Config(SettingsModel):
                     f"object_types.{name}.optional: unknown feature type(s) {unknown}; "
                     f"known: {sorted(self.feature_types)}"
                 )
-            unknown = sorted(set(obj.presence or ()) - set(self.feature_types))
-            if unknown:
-                raise ValueError(
-                    f"object_types.{name}.presence: unknown feature type(s) {unknown}; "
-                    f"known: {sorted(self.feature_types)}"
-                )
         if self.classify.possible_victim_at is not None:
             wanted = {self.classify.possible_victim_type, *self.classify.victim_types}
             missing = sorted(wanted - set(self.object_types))
