@@ -392,3 +392,15 @@ def test_a_flipped_byte_in_the_schema_text_is_a_named_error(tmp_path):
         check_journal(path.parent)
     result = CliRunner().invoke(app, ["export", str(path.parent)])
     assert result.exit_code == 2 and not isinstance(result.exception, UnicodeDecodeError)
+
+
+def test_export_of_a_damaged_journal_with_a_snapshot_after_the_damage_is_refused(tmp_path):
+    """The export started from the latest snapshot and never read the damaged entry:
+    exit 0 without a word on a journal every resume refuses."""
+    stream = tmp_path / "s.jsonl"
+    stream.write_text("".join(_line(i) for i in range(12)))
+    _clean(tmp_path / "run", stream)
+    _damage(tmp_path / "run", "not JSON")  # entry 6; the snapshots are at 10 and 13
+    result = CliRunner().invoke(app, ["export", str(tmp_path / "run")])
+    assert result.exit_code == 2, result.output
+    assert "entry 6 is damaged" in result.output.replace("\n", "")

@@ -27,6 +27,7 @@ from ..runtime.files import atomic_write_bytes, atomic_write_text
 from ..runtime.journal import (
     JOURNAL_FILE,
     JournalError,
+    check_journal,
     journal_inputs,
     restore_world,
     usable_snapshot,
@@ -202,6 +203,9 @@ def export_run(run_dir: str | Path, out_dir: str | Path | None = None,
     if not (run_dir / JOURNAL_FILE).is_file():
         return export_files(run_dir, out_dir)
     config = run_config(run_dir)
+    # every entry read first, as a resume does: a damaged journal is named (exit 2), also
+    # when a snapshot after the damage would let the export skip the entries
+    check_journal(run_dir)
     grid = map_of(config)
     state = ConsoleState(config, grid)
     world = WorldModel.from_config(config)

@@ -383,8 +383,10 @@ def decode_state(doc: bytes, arrays: bytes | None) -> Any:
     try:
         npz = np.load(io.BytesIO(arrays or b""), allow_pickle=False) if arrays else {}
         loaded = {name: npz[name] for name in (npz.files if arrays else ())}
-    except (ValueError, OSError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as exc:
-        # (a flipped byte in an array member fails its CRC-32: BadZipFile)
+    except (ValueError, OSError, EOFError, KeyError, NotImplementedError, zipfile.BadZipFile,
+            zlib.error) as exc:
+        # (a flipped byte in an array member fails its CRC-32: BadZipFile; in its header:
+        # NotImplementedError, "zip file version 21.7")
         raise StateCodecError(f"the arrays archive cannot be read: {exc}") from None
     try:
         return _Decoder(loaded).dec(parsed["state"])
