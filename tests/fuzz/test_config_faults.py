@@ -93,14 +93,18 @@ DICT_PATHS = {**{("config", n): [p for p in _dict_paths(d) if p and p[0] != "pro
                                   # (a user file that drops one) is ignored by design
                                   and p[-1] != "presence"]
                  for n, d in PROFILES.items()},
-              **{("scenario", n): _dict_paths(d) for n, d in SCENARIO_DATA.items()}}
+              # (a sensor's depth_noise holds its model's parameters, free-form: a
+              # module:function model takes its own; an unknown one there is not refused)
+              **{("scenario", n): [p for p in _dict_paths(d) if p[-1:] != ("depth_noise",)]
+                 for n, d in SCENARIO_DATA.items()}}
 
 
 def _names_key(message: str, path: tuple) -> bool:
     """The message names ``path`` (``a.b.0 = value`` or ``a.b.junk: unknown key``; a
     discriminated union's tag may sit between its parts, as in test_strict_types)."""
     parts = [re.escape(str(p)) for p in path]
-    after = r"(?: = |: |\.\[key\] = )"  # a value, a complaint, or a mapping's key
+    after = r"(?: = |: |\.\[key\] = |\.[a-z_]+: )"  # a value, a complaint, a mapping's
+    # key, or a complaint about a key inside it (``detectors.junk.type: missing``)
     return re.search(r"(?:\.|: )(?:[a-z_]+\.)?".join(parts) + after, message) is not None
 
 
