@@ -10,13 +10,12 @@ Groups, one module each:
   ``no-cors`` POST from real Chromium;
 * ``test_broken_recordings.py`` broken messages in rosbags-written bags, and mutated
   messages straight into the decode layer;
-* config and scenario types: ``tests/test_fuzz.py`` (hypothesis; its long mode is the
-  same switch);
-* journal kills and damage: the place for a ``test_journal_faults.py`` (a SIGKILL after
-  acknowledged batches and decisions, a run folder without its WAL, flipped bytes, a
-  journaled message that is not JSON, a meta of the wrong type) once the journal's
-  bounded commits and its damaged-journal errors are in (issue 26, part 4). It uses
-  ``cases`` and ``tally`` like the others.
+* ``test_config_faults.py``  wrong-typed values, NaN/inf, huge ints, unknown keys, non-mapping
+  and non-YAML documents in both profiles and the built-in scenarios (and
+  ``tests/test_fuzz.py``, hypothesis; its long mode is the same switch);
+* ``test_journal_faults.py`` flipped bytes, truncation, entries not JSON or missing, meta of
+  wrong types, a killed run without its WAL, then the documented resume and the
+  command line.
 
 Default: a few hundred cases per group (the whole suite stays short). Long mode,
 ``VICTIMFUSION_FUZZ_LONG=1`` or ``pytest --fuzz-long tests/fuzz``: at least 10 000
