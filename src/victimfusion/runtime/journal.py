@@ -140,6 +140,11 @@ class DamagedJournalError(JournalError):
         super().__init__(f"{path}: entry {bad_entry} is damaged ({why}); {good}")
 
 
+#: What SQLite raises for a file it cannot read: a damaged page, or damaged text in the
+#: schema (UnicodeDecodeError, not a DatabaseError).
+_UNREADABLE = (sqlite3.DatabaseError, UnicodeDecodeError)
+
+
 def _crc(text: str) -> int:
     return zlib.crc32(text.encode("utf-8"))
 
@@ -152,7 +157,7 @@ def _connect(path: Path) -> sqlite3.Connection:
         columns = {row[1] for row in db.execute("PRAGMA table_info(inputs)")}
         if "crc" not in columns:  # a journal of before the checksums: new entries get one
             db.execute("ALTER TABLE inputs ADD COLUMN crc INTEGER")
-    except sqlite3.DatabaseError as exc:
+    except _UNREADABLE as exc:
         raise JournalError(f"{path}: not a victimfusion journal: {exc}") from None
     return db
 
@@ -162,7 +167,7 @@ def _has_crc(db: sqlite3.Connection) -> bool:
     own reading then names the damage)."""
     try:
         return any(row[1] == "crc" for row in db.execute("PRAGMA table_info(inputs)"))
-    except sqlite3.DatabaseError:
+    except _UNREADABLE:
         return False
 
 
@@ -173,7 +178,7 @@ def _open_existing(run_dir: str | Path) -> tuple[Path, sqlite3.Connection]:
     try:
         db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
         db.execute("SELECT count(*) FROM inputs").fetchone()
-    except sqlite3.DatabaseError as exc:
+    except _UNREADABLE as exc:
         raise JournalError(f"{path}: not a victimfusion journal: {exc}") from None
     return path, db
 
@@ -187,8 +192,9 @@ def stored_meta(run_dir: str | Path) -> dict[str, Any]:
     """
     path, db = _open_existing(run_dir)
     try:
-        meta = {k: json.loads(v) for k, v in db.execute("SELECT key, value FROM meta")}
-    except (sqlite3.DatabaseError, json.JSONDecodeError, TypeError) as exc:
+        texts = dict(db.execute("SELECT key, value FROM meta").fetchall())
+        meta = {k: json.loads(v) for k, v in texts.items() if not k.startswith(_META_CRC)}
+    except (*_UNREADABLE, json.JSONDecodeError, TypeError) as exc:
         raise JournalError(f"{path}: meta cannot be read ({type(exc).__name__}: {exc}); "
                            "the run cannot be resumed from it") from None
     finally:
@@ -201,7 +207,26 @@ def stored_meta(run_dir: str | Path) -> dict[str, Any]:
                 f"{path}: meta {key!r} = {shown}: a {type(value).__name__}, expected "
                 f"{accepted[1]}; the journal is damaged or not victimfusion's"
             )
+    for key, text in texts.items():  # (a journal written before the CRCs has none)
+        crc = texts.get(_META_CRC + key)
+        if crc is not None and not key.startswith(_META_CRC) and str(_crc(text)) != crc:
+            raise JournalError(
+                f"{path}: meta {key!r} is damaged (its CRC does not match); the run cannot "
+                "be resumed from it: restore the run folder from a copy"
+            )
     return meta
+
+
+#: The meta key prefix of a meta value's CRC (``crc:config``), written beside it.
+_META_CRC = "crc:"
+
+
+def _insert_meta(db: sqlite3.Connection, key: str, value: Any, verb: str = "INSERT") -> None:
+    """Store a meta value and, when it was stored, its CRC (read by :func:`stored_meta`)."""
+    text = json.dumps(value, allow_nan=verb == "INSERT")  # (a new run's meta: never NaN)
+    if db.execute(f"{verb} INTO meta (key, value) VALUES (?, ?)", (key, text)).rowcount:
+        db.execute(f"{verb} INTO meta (key, value) VALUES (?, ?)",
+                   (_META_CRC + key, str(_crc(text))))
 
 
 #: The types of the meta keys the commands read (None: not stored).
@@ -244,7 +269,7 @@ def verification_records(run_dir: str | Path) -> list[dict[str, Any]]:
             "SELECT kind, result, stamp, origin, wall_time FROM inputs "
             "WHERE kind != 'batch' ORDER BY seq"
         ).fetchall()
-    except sqlite3.DatabaseError as exc:
+    except _UNREADABLE as exc:
         raise JournalError(f"{path}: cannot be read: {exc}") from None
     finally:
         db.close()
@@ -307,7 +332,7 @@ def _entries(path: Path, db: sqlite3.Connection, after: int = 0,
                 raise DamagedJournalError(path, seq, previous, why)
             yield seq, message
             previous, expected = seq, seq + 1
-    except sqlite3.DatabaseError as exc:
+    except _UNREADABLE as exc:
         raise DamagedJournalError(path, expected, previous, f"SQLite: {exc}") from None
 
 
@@ -373,7 +398,7 @@ def keep_good_entries(run_dir: str | Path) -> tuple[int, int, Path | None]:
     try:
         new.execute("BEGIN")
         for key, value in meta.items():
-            new.execute("INSERT INTO meta (key, value) VALUES (?, ?)", (key, json.dumps(value)))
+            _insert_meta(new, key, value)
         crc = ", crc" if _has_crc(src) else ", NULL"
         select = ("SELECT seq, kind, stamp, source_position, origin, wall_time, message, "
                   f"result{crc} FROM inputs")
@@ -384,7 +409,7 @@ def keep_good_entries(run_dir: str | Path) -> tuple[int, int, Path | None]:
             for snap in src.execute("SELECT seq, wall_time, document, arrays FROM "
                                     "state_snapshots WHERE seq <= ?", (last_good,)):
                 new.execute("INSERT INTO state_snapshots VALUES (?, ?, ?, ?)", snap)
-        except sqlite3.DatabaseError:
+        except _UNREADABLE:
             pass  # no snapshot is kept: the resume replays the good entries
         for row in _later_decisions(src, select, last_good):
             new.execute(f"INSERT INTO inputs ({columns}) VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
@@ -405,13 +430,13 @@ def _later_decisions(db: sqlite3.Connection, select: str, after: int) -> list[tu
     try:
         seqs = [r[0] for r in db.execute("SELECT seq FROM inputs WHERE seq > ? AND "
                                          "kind != 'batch' AND kind != 'duplicate'", (after,))]
-    except sqlite3.DatabaseError:
+    except _UNREADABLE:
         return []
     out = []
     for seq in seqs:
         try:
             row = db.execute(f"{select} WHERE seq = ?", (seq,)).fetchone()
-        except sqlite3.DatabaseError:
+        except _UNREADABLE:
             continue
         text, check = row[6], row[8]
         if not isinstance(text, str) or (check is not None and _crc(text) != check):
@@ -443,7 +468,7 @@ def latest_snapshot(run_dir: str | Path) -> tuple[int, dict[str, Any], Any] | No
         row = db.execute(
             "SELECT seq, document, arrays FROM state_snapshots ORDER BY seq DESC LIMIT 1"
         ).fetchone()
-    except sqlite3.DatabaseError as exc:
+    except _UNREADABLE as exc:
         if "no such table" in str(exc):  # a journal of before the safe snapshots
             return None
         raise JournalError(f"{path}: cannot be read: {exc}") from None
@@ -573,10 +598,7 @@ class Journal(Sink):
         db = _connect(self.path)
         db.execute("PRAGMA synchronous=NORMAL")
         for key, value in self.meta.items():
-            db.execute(
-                "INSERT OR IGNORE INTO meta (key, value) VALUES (?, ?)",
-                (key, json.dumps(value, allow_nan=False)),
-            )
+            _insert_meta(db, key, value, "INSERT OR IGNORE")
         row = db.execute("SELECT max(seq) FROM inputs").fetchone()
         self.last_seq = int(row[0] or 0)
         db.execute("PRAGMA wal_checkpoint(TRUNCATE)")  # the tables and meta in the file itself
