@@ -12,6 +12,15 @@ from victimfusion.config import Config
 T = TypeVar("T")
 
 
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that is free now (for a process the test starts)."""
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
 def wait_until(predicate: Callable[[], T], timeout: float = 60.0, what: str = "the condition",
                every: float = 0.05) -> T:
     """``predicate()``'s first true value within ``timeout`` seconds (polled every ``every``).

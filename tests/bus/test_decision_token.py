@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import json
-import socket
 import threading
 
 import pytest
 
 zenoh = pytest.importorskip("zenoh")
 
+from tests.helpers import free_port as _port  # noqa: E402
 from tests.helpers import wait_until  # noqa: E402
 from victimfusion.bus.authority import decision_token, request_verification  # noqa: E402
 from victimfusion.bus.nodes import WorldNode  # noqa: E402
@@ -22,12 +22,6 @@ from victimfusion.runtime.loop import Input  # noqa: E402
 TOKEN = "s3cret-decision-token"
 ADD = {"stamp": 1.0, "verification": {"action": "add", "type": "verified_victim",
                                       "position": [2.0, 1.0, 0.3], "radius": 0.3}}
-
-
-def _port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @pytest.fixture

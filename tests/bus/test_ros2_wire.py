@@ -13,7 +13,6 @@ from __future__ import annotations
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -24,6 +23,7 @@ import pytest
 zenoh = pytest.importorskip("zenoh")
 pytest.importorskip("xxhash")
 
+from tests.helpers import free_port as _port  # noqa: E402
 from tests.helpers import wait_until  # noqa: E402
 from victimfusion.bus import rmw_zenoh as rz  # noqa: E402
 from victimfusion.colors import marker_color  # noqa: E402
@@ -32,12 +32,6 @@ from victimfusion.config import load_config  # noqa: E402
 SRC = Path(__file__).resolve().parents[2] / "src"
 ENV = {**os.environ, "PYTHONPATH": str(SRC)}
 DOMAIN = 7
-
-
-def _port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _session(listen: int, connect: int | None = None):

@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 from pathlib import Path
@@ -15,6 +14,7 @@ import pytest
 
 zenoh = pytest.importorskip("zenoh")
 
+from tests.helpers import free_port as _port  # noqa: E402
 from tests.helpers import wait_until  # noqa: E402
 from victimfusion.bus.authority import request_verification  # noqa: E402
 from victimfusion.bus.transport import ZenohBus  # noqa: E402
@@ -24,12 +24,6 @@ from victimfusion.runtime.journal import verification_records  # noqa: E402
 SRC = Path(__file__).resolve().parents[2] / "src"
 TOKEN = "station-token"
 ENV = {**os.environ, "PYTHONPATH": str(SRC), "VICTIMFUSION_TOKEN": TOKEN}
-
-
-def _port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _team(endpoint: str, log: Path, *args: str) -> subprocess.Popen:

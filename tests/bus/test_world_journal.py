@@ -7,7 +7,6 @@ from __future__ import annotations
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 from pathlib import Path
@@ -16,6 +15,7 @@ import pytest
 
 zenoh = pytest.importorskip("zenoh")
 
+from tests.helpers import free_port as _port  # noqa: E402
 from tests.helpers import wait_until  # noqa: E402
 from victimfusion.bus.authority import request_verification  # noqa: E402
 from victimfusion.bus.transport import ZenohBus  # noqa: E402
@@ -25,12 +25,6 @@ from victimfusion.runtime.journal import verification_records  # noqa: E402
 SRC = Path(__file__).resolve().parents[2] / "src"
 TOKEN = "world-node-token"
 ENV = {**os.environ, "PYTHONPATH": str(SRC), "VICTIMFUSION_TOKEN": TOKEN}
-
-
-def _port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _world(endpoint: str, log: Path, cwd: Path, *args: str) -> subprocess.Popen:
