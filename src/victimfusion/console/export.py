@@ -257,9 +257,10 @@ def export_files(run_dir: str | Path, out_dir: str | Path | None = None) -> dict
     map_file = run_dir / "map.yaml"
     grid = OccupancyGrid.load(map_file) if map_file.is_file() else map_of(config)
     rows = [{**o, "first_seen": None, "last_seen": None} for o in objects]
-    victims = victims_list(rows, [])
+    confirm = config.operator.confirm
+    victims = victims_list(rows, [], confirm)
     for v in victims:
-        if v["type"] == "verified_victim":
+        if v["type"] == confirm:
             v["verified_by"] = "stream"
     paths = sensor_paths(run_dir / "features.jsonl")
     return write_export(out_dir or run_dir / "export", victims, grid, paths, title=str(run_dir))
